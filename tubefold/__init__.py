@@ -1,0 +1,40 @@
+"""tubefold: kink and pinch laws of pressurized inflatable tubes.
+
+Fay & Steele, "Bending and symmetric pinching of pressurized tubes",
+Int. J. Solids Structures (2000).  The kink law (Secs. 3, 5) is `KinkLaw`; the
+symmetric blade pinch (Sec. 4) is `PinchLaw`; the simpler models and the paper's
+conversions are in `tubefold.classic`.
+"""
+from __future__ import annotations
+
+__version__ = "0.1.0"
+
+from .tube import Tube
+from .kink.law import KinkLaw, PARTITIONS, crossover_angle
+from . import classic
+from .classic import (
+    end_displacement_factor,
+    lukasiewicz_glockner_force_factor,
+    lukasiewicz_glockner_moment_factor,
+    moment_factor_from_force,
+)
+
+__all__ = [
+    "Tube",
+    "KinkLaw",
+    "PARTITIONS",
+    "crossover_angle",
+    "classic",
+    "end_displacement_factor",
+    "lukasiewicz_glockner_force_factor",
+    "lukasiewicz_glockner_moment_factor",
+    "moment_factor_from_force",
+    "__version__",
+]
+
+try:  # the pinch law is written in its own module
+    from .pinch import PinchLaw  # noqa: F401
+
+    __all__.append("PinchLaw")
+except ImportError:  # pragma: no cover - only while the module does not exist yet
+    pass

@@ -1,0 +1,268 @@
+"""KinkLaw: moment, end force and end displacement of a kinked pressurized tube.
+
+Sec. 5 of Fay & Steele (2000), read as in ``docs/theory-notes.md``.  For one half of
+the tube (R0 = 1 inside, SI at the edges):
+
+    M = -p dV_half/dphi                              Eq. (51)
+    Q = -p (dV_half/dphi) / (d delta/dphi) = M / delta'   Eq. (50), corrected
+    delta = (L/2)(1 - cos phi) + h(phi)              Eq. (49)
+
+so that M* = M/M_w = -(2/pi) dV/dphi and Q* = Q/(p pi R0^2) = M* R0 / (2 delta').
+``partition`` chooses the model of the fold beyond phi = 1 (Fig. 8): "straight" (b),
+"wrinkled" (c), or "minimum-energy": at each phi the one that keeps the larger volume,
+i.e. the lower potential energy -pV of Eq. (3); that is (b) up to the crossover angle
+and (c) beyond it.
+"""
+from __future__ import annotations
+
+import math
+from typing import Union
+
+import numpy as np
+
+from ..tube import Tube
+from . import geometry, volume
+
+__all__ = ["KinkLaw", "PARTITIONS", "crossover_angle", "ArrayLike"]
+
+ArrayLike = Union[float, np.ndarray]
+
+#: The partition models of the fold beyond phi = 1 (Fig. 8b, 8c, and their minimum).
+PARTITIONS = ("minimum-energy", "straight", "wrinkled")
+METHODS = ("exact", "table")
+
+_CS_STEP = 1e-30  # complex-step size for the stiffness d2V/dphi2
+
+
+def crossover_angle() -> float:
+    """The kink angle [rad] where the straight (b) and wrinkled (c) partitions keep the
+    same volume; below it (b) keeps more, above it (c).  Independent of p, R0 and L."""
+    return volume.crossover_angle(volume.DEFAULT_NODES)
+
+
+def _case_of(phi: float, partition: str) -> str:
+    """The case of Fig. 8 that handles one angle: (a) for phi <= 1; beyond, (b) for
+    the straight partition, (c) for the wrinkled one, and for the minimum-energy
+    partition (b) on (1, phi_x] and (c) beyond the crossover angle phi_x."""
+    if phi <= geometry.KINK_CONTACT_ANGLE:
+        return "a"
+    if partition == "straight" or (partition == "minimum-energy" and phi <= crossover_angle()):
+        return "b"
+    return "c"
+
+
+def _cases(phi: np.ndarray, partition: str) -> dict[str, np.ndarray]:
+    """Masks of the angles that each case handles (see _case_of)."""
+    a = phi <= geometry.KINK_CONTACT_ANGLE
+    if partition == "straight":
+        return {"a": a, "b": ~a}
+    if partition == "wrinkled":
+        return {"a": a, "c": ~a}
+    b = ~a & (phi <= crossover_angle())
+    return {"a": a, "b": b, "c": ~a & ~b}
+
+
+def _case_law(x: np.ndarray, case: str, nodes: int, want_volume: bool, want_stiffness: bool):
+    """The dimensionless law of one case at angles x: (m, h, dh, v or None, dm or None)."""
+    geom = geometry.straight_geometry(x) if case == "b" else None
+    v = dm = None
+    if want_stiffness:
+        # complex step: Im dV(phi + i s)/s = d2V/dphi2 to rounding (s = 1e-30)
+        vz, dvz = volume.half_volume(x + 1j * _CS_STEP, case, nodes)
+        dv = dvz.real
+        v = vz.real
+        dm = -2.0 / math.pi * dvz.imag / _CS_STEP
+    else:
+        v, dv = volume.half_volume(x, case, nodes, geom, with_volume=want_volume)
+    m = -2.0 / math.pi * dv  # Eq. (51) divided by M_w = p pi R0^3 / 2
+    if geom is not None:
+        beta, r_b, dbeta, dr_b = geom
+        h, dh = geometry.shift(x, r_b, beta, dr_b, dbeta)  # Eq. (49)
+    else:  # r_b = 2, beta = phi: h = 2 phi cos(phi), Eq. (1)
+        h = 2.0 * x * np.cos(x)
+        dh = 2.0 * (np.cos(x) - x * np.sin(x))
+    return m, h, dh, (v if want_volume else None), dm
+
+
+def dimensionless_law(phi: np.ndarray, partition: str, nodes: int = volume.DEFAULT_NODES,
+                      want_volume: bool = False, want_stiffness: bool = False) -> dict[str, np.ndarray]:
+    """The dimensionless kink law at angles ``phi`` (1-d float array, in the domain).
+
+    Returns a dict with ``m`` (M*), ``h`` and ``dh`` (Eq. (49): delta/R0 =
+    (L/2R0)(1 - cos phi) + h), and on request ``v`` (V_half/R0^3 - pi L/(2 R0)) and
+    ``dm`` (dM*/dphi, by complex-step differentiation of the exact dV/dphi).
+    """
+    keys = ("m", "h", "dh", "v", "dm")
+    if phi.size == 1:  # the scalar path: no masks
+        parts = _case_law(phi, _case_of(float(phi[0]), partition), nodes, want_volume, want_stiffness)
+        return {k: p for k, p in zip(keys, parts) if p is not None}
+    out = {k: np.empty_like(phi) for k in keys[:3]}
+    if want_volume:
+        out["v"] = np.empty_like(phi)
+    if want_stiffness:
+        out["dm"] = np.empty_like(phi)
+    for case, mask in _cases(phi, partition).items():
+        if mask.any():
+            parts = _case_law(phi[mask], case, nodes, want_volume, want_stiffness)
+            for k, p in zip(keys, parts):
+                if p is not None:
+                    out[k][mask] = p
+    return out
+
+
+class KinkLaw:
+    """The moment-angle and force-angle law of a kinked pressurized tube (Sec. 5).
+
+    Parameters
+    ----------
+    tube : Tube
+        Radius, length and pressure in SI units.
+    partition : {"minimum-energy", "straight", "wrinkled"}
+        Model of the fold beyond phi = 1 (Fig. 8b, 8c, or the one with the lower
+        potential energy at each angle).
+    method : {"exact", "table"}
+        "exact" integrates the volume (Gauss-Legendre, exact derivative) at each
+        call; "table" evaluates a precomputed, verified piecewise fit of the same law.
+    tolerance : float
+        For ``method="table"``: the relative error the fit must meet (verified).
+    phi_max : float, optional
+        Largest angle [rad] asked for.  Default: pi/2 for "wrinkled" and
+        "minimum-energy"; for "straight", the angle where the kink region fills the
+        half tube (r_b beta = L/2), which is below pi/2.
+
+    All methods take phi [rad], a scalar or an array, in [0, phi_max], and return a
+    float for a scalar and a float64 ndarray of the same shape for an array.  At
+    phi = 0 they return the one-sided limits (M* = 2, Q* = 1/2).  At phi = 1 and at
+    the crossover angle they return the value of the lower regime (the limit from
+    below).
+    """
+
+    def __init__(self, tube: Tube, partition: str = "minimum-energy", method: str = "exact",
+                 tolerance: float = 1e-9, phi_max: float | None = None,
+                 nodes: int = volume.DEFAULT_NODES) -> None:
+        if not isinstance(tube, Tube):
+            raise TypeError(f"tube must be a tubefold.Tube, got {type(tube).__name__}")
+        if partition not in PARTITIONS:
+            raise ValueError(f"partition must be one of {', '.join(PARTITIONS)}; got {partition!r}")
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
+        if not (isinstance(nodes, (int, np.integer)) and 2 <= nodes <= 512):
+            raise ValueError(f"nodes must be an integer in [2, 512], got {nodes!r}")
+        self.tube = tube
+        self.partition = partition
+        self.method = method
+        self.nodes = int(nodes)
+        lam = tube.slenderness
+        if partition == "straight":
+            limit = geometry.straight_domain_end(lam)
+            where = "the kink region r_b*beta fills the half tube L/2"
+        else:
+            limit = geometry.HALF_PI
+            where = "pi/2"
+        if phi_max is None:
+            phi_max = limit
+        else:
+            phi_max = float(phi_max)
+            if not (0.0 < phi_max <= limit):
+                raise ValueError(
+                    f"phi_max must be in (0, {limit!r}] rad for the {partition} partition "
+                    f"(the upper end is where {where}), got {phi_max!r}")
+        need = self.required_slenderness(partition, phi_max)
+        if lam < need:
+            raise ValueError(
+                f"tube too short for the kink region: L/R0 = {lam!r}, but the {partition} "
+                f"partition up to phi = {phi_max!r} rad needs L/R0 >= {need!r} "
+                f"(L >= {need * tube.radius!r} m)")
+        self.phi_max = phi_max
+        self._table = None
+        if method == "table":
+            from ..tables import KinkTable  # deferred: the exact path needs no table code
+
+            self._table = KinkTable.build(partition, tolerance=tolerance, phi_max=phi_max)
+        self.tolerance = float(tolerance)
+
+    @staticmethod
+    def required_slenderness(partition: str, phi_max: float) -> float:
+        """Shortest L/R0 in which the kink region up to ``phi_max`` fits in the half tube:
+        the kink length (2 phi in cases (a), (c); r_b beta in case (b)) <= L/(2 R0)."""
+        return geometry.min_slenderness(partition, phi_max, crossover_angle())
+
+    def __repr__(self) -> str:
+        return (f"KinkLaw({self.tube!r}, partition={self.partition!r}, method={self.method!r}, "
+                f"phi_max={self.phi_max!r})")
+
+    # -- input handling -------------------------------------------------------------
+    def _angles(self, phi) -> tuple[np.ndarray, bool]:
+        scalar = not isinstance(phi, np.ndarray) and np.ndim(phi) == 0
+        try:
+            arr = np.asarray(phi, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"phi must be a real number or array of real numbers [rad], got {phi!r}") from None
+        flat = arr.reshape(-1)
+        bad = ~np.isfinite(flat) | (flat < 0.0) | (flat > self.phi_max)
+        if bad.any():
+            i = int(np.argmax(bad))
+            where = "" if scalar or arr.ndim == 0 else f" (element {np.unravel_index(i, arr.shape)})"
+            raise ValueError(
+                f"phi must be in [0, {self.phi_max!r}] rad for the {self.partition} partition, "
+                f"got {flat[i]!r}{where}")
+        return arr, scalar
+
+    @staticmethod
+    def _shape(values: np.ndarray, arr: np.ndarray, scalar: bool) -> ArrayLike:
+        return float(values[0]) if scalar else values.reshape(arr.shape)
+
+    def _law(self, phi, **want) -> tuple[dict[str, np.ndarray], np.ndarray, bool]:
+        arr, scalar = self._angles(phi)
+        flat = np.ascontiguousarray(arr.reshape(-1))
+        if self._table is not None:
+            return self._table.evaluate(flat, **want), arr, scalar
+        return dimensionless_law(flat, self.partition, self.nodes, **want), arr, scalar
+
+    def _slope(self, flat: np.ndarray, law: dict[str, np.ndarray]) -> np.ndarray:
+        """d delta/dphi / R0 = (L/2R0) sin(phi) + h'(phi)   (derivative of Eq. 49)."""
+        return 0.5 * self.tube.slenderness * np.sin(flat) + law["dh"]
+
+    # -- dimensionless ----------------------------------------------------------------
+    def moment_factor(self, phi: ArrayLike) -> ArrayLike:
+        """M* = M / M_w = 2M/(p pi R0^3) (Eq. 2's normalisation of Eq. 51)."""
+        law, arr, scalar = self._law(phi)
+        return self._shape(law["m"], arr, scalar)
+
+    def force_factor(self, phi: ArrayLike) -> ArrayLike:
+        """Q* = Q / (p pi R0^2) = M* R0 / (2 d delta/dphi) (Eq. 50, corrected)."""
+        law, arr, scalar = self._law(phi)
+        flat = arr.reshape(-1)
+        return self._shape(law["m"] / (2.0 * self._slope(flat, law)), arr, scalar)
+
+    # -- SI -------------------------------------------------------------------------
+    def moment(self, phi: ArrayLike) -> ArrayLike:
+        """Moment at the kink M = -p dV_half/dphi [N m] (Eq. 51)."""
+        law, arr, scalar = self._law(phi)
+        return self._shape(law["m"] * self.tube.wrinkling_moment, arr, scalar)
+
+    def force(self, phi: ArrayLike) -> ArrayLike:
+        """End force Q = -p (dV_half/dphi) / (d delta/dphi) [N] (Eq. 50, corrected)."""
+        law, arr, scalar = self._law(phi)
+        flat = arr.reshape(-1)
+        q = law["m"] * self.tube.wrinkling_moment / (self.tube.radius * self._slope(flat, law))
+        return self._shape(q, arr, scalar)
+
+    def end_displacement(self, phi: ArrayLike) -> ArrayLike:
+        """Axial displacement of one end delta [m] (Eq. 49)."""
+        law, arr, scalar = self._law(phi)
+        flat = arr.reshape(-1)
+        d = 0.5 * self.tube.slenderness * (1.0 - np.cos(flat)) + law["h"]
+        return self._shape(d * self.tube.radius, arr, scalar)
+
+    def volume(self, phi: ArrayLike) -> ArrayLike:
+        """Enclosed volume of one half of the tube V_half [m^3] (Eq. 10)."""
+        law, arr, scalar = self._law(phi, want_volume=True)
+        v = law["v"] + 0.5 * math.pi * self.tube.slenderness
+        return self._shape(v * self.tube.volume_scale, arr, scalar)
+
+    def stiffness(self, phi: ArrayLike) -> ArrayLike:
+        """dM/dphi [N m / rad], the tangent stiffness of the joint law (one-sided at
+        phi = 1 and at the crossover, like the law itself)."""
+        law, arr, scalar = self._law(phi, want_stiffness=True)
+        return self._shape(law["dm"] * self.tube.wrinkling_moment, arr, scalar)
