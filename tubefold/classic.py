@@ -74,7 +74,8 @@ def end_displacement_factor(phi: ArrayLike, slenderness: float) -> ArrayLike:
     """
     lam = check_positive("slenderness", slenderness)
     arr, scalar = _phi(phi)
-    return _out(1.0 - np.cos(arr) + 4.0 / lam * arr * np.cos(arr), scalar)  # Eq. (1)
+    # 1 - cos(phi) = 2 sin^2(phi/2), without cancellation for small phi
+    return _out(2.0 * np.sin(0.5 * arr) ** 2 + 4.0 / lam * arr * np.cos(arr), scalar)  # Eq. (1)
 
 
 def moment_factor_from_force(force_factor: ArrayLike, phi: ArrayLike, slenderness: float) -> ArrayLike:

@@ -97,14 +97,15 @@ def _nodes_linear(lo: np.ndarray, hi: np.ndarray, n: int):
     return lo[..., None] + span * x, span * wt
 
 
-def _nodes_sinh(lo: np.ndarray, hi: np.ndarray, eps: np.ndarray, n: int):
+def _nodes_sinh(lo: np.ndarray, hi: np.ndarray, eps: np.ndarray, n: int,
+                plain_below: float = _EPS_PLAIN):
     """Nodes and weights for int_lo^hi after w = a + b sinh(s), a = -eps/4, b = |eps|/4.
 
     The map puts the branch point of |D| at s = asinh(+-i) distance from the real
-    axis, far from the interval in s.  Where |eps| < _EPS_PLAIN the plain rule is used.
+    axis, far from the interval in s.  Where |eps| < plain_below the plain rule is used.
     """
     x, wt = _gauss(n)
-    plain = np.abs(eps.real) < _EPS_PLAIN
+    plain = np.abs(eps.real) < plain_below
     if plain.all():
         return _nodes_linear(lo, hi, n)
     safe_eps = np.where(plain, 1.0, eps)
@@ -193,15 +194,60 @@ def kink_volume_c(phi: np.ndarray, nodes: int = DEFAULT_NODES, with_volume: bool
     eps = 2.0 - 2.0 * phi
     eta = phi - 1.0
     w, wt = _nodes_sinh(eta, phi, eps, nodes)
-    f, df = _integrand_ac(_with_ends(w, phi, eta), eps[..., None])
+    f, df = _integrand_ac(_with_ends(w, phi), eps[..., None])
     # The split point w = eta moves with phi (d eta/dphi = 1): the contact piece gains
-    # g(eta), the other piece loses f(eta; eps).  P = S there, but P' jumps from (2, 0)
-    # to 0, so the two integrands differ at the split point and both terms stay.
-    dv = f[..., -2] - f[..., -1] + _integrand_contact(eta) - 2.0 * _dot(wt, df)
+    # g(eta), the other piece loses f(eta; eps).  P = 0 on both sides (eps + 2 eta = 0),
+    # but P' jumps from (2, 0) to 0, so the integrands differ there:
+    # f(eta; eps) = (pi/2)(4 sin eta + 8 sin^2(eta/2))(1 - sin(eta/2)) and
+    # g(eta) = 4 pi sin^2(eta/2)(1 - sin(eta/2)), so g - f = -2 pi (1 - sin(eta/2)) sin eta.
+    jump = -2.0 * math.pi * (1.0 - np.sin(0.5 * eta)) * np.sin(eta)
+    dv = f[..., -1] + jump - 2.0 * _dot(wt, df)
     if not with_volume:
         return np.full_like(dv, np.nan), dv
     w0, wt0 = _nodes_linear(np.zeros_like(phi), eta, nodes)
     return _dot(wt, f) + _dot(wt0, _integrand_contact(w0)), dv
+
+
+#: The second derivative (stiffness) integrates d2f/d eps2, whose near-singularity at
+#: the end of the interval is stronger than that of f: it uses the sinh map down to
+#: |eps| = _EPS_PLAIN_D2 with STIFFNESS_NODES nodes.
+STIFFNESS_NODES = 40
+_EPS_PLAIN_D2 = 1e-14
+_CS = 1e-30  # complex step: Im f(x + i s)/s = f'(x) to rounding
+
+
+def second_derivative_ac(phi: np.ndarray, case: str, nodes: int = STIFFNESS_NODES) -> np.ndarray:
+    """d2 V_half / dphi2 for case (a) or (c), by the Leibniz rule applied twice.
+
+    case (a):  V'' = f_w(phi) - 4 f_eps(phi) + 4 int_0^phi f_eps,eps dw
+    case (c):  V'' = f_w(phi) - 4 f_eps(phi) + 2 f_eps(eta) + jump'(eta)
+                     + 4 int_eta^phi f_eps,eps dw,   eta = phi - 1
+    (f at fixed w and eps; d eps/dphi = -2; the straight part -2 pi phi adds nothing).
+    The partial derivatives of the integrand come from complex steps in w and eps at
+    fixed nodes: this is the quadrature of the exact second derivative, not the
+    derivative of a quadrature whose nodes move with phi.
+    """
+    phi = _as_array(phi)
+    eps = 2.0 - 2.0 * phi
+    lo = np.zeros_like(phi) if case == "a" else phi - 1.0
+    w, wt = _nodes_sinh(lo, phi, eps, nodes, plain_below=_EPS_PLAIN_D2)
+    n = w.shape[-1]
+    ws = _with_ends(w + 0j, phi + 1j * _CS)
+    es = np.concatenate([np.broadcast_to((eps + 1j * _CS)[..., None], w.shape),
+                         (eps + 0j)[..., None]], axis=-1)
+    f, df = _integrand_ac(ws, es)
+    f_ee = _dot(wt, df.imag[..., :n]) / _CS
+    out = f.imag[..., n] / _CS - 4.0 * df.real[..., n] + 4.0 * f_ee
+    if case == "c":
+        eta = lo
+        sh = np.sin(0.5 * eta)
+        # f_eps at the split point w = eta (D = S there, |D| = 4 sin(eta/2), D_x/|D| = sin(eta/2))
+        cross = 4.0 * (np.sin(eta) + 2.0 * sh * sh)
+        f_eps_split = _PI_2 * (2.0 * np.cos(eta) * (1.0 - sh) + 0.25 * cross * sh)
+        # jump(eta) = -2 pi (1 - sin(eta/2)) sin(eta), see kink_volume_c
+        djump = -2.0 * math.pi * ((1.0 - sh) * np.cos(eta) - 0.5 * np.cos(0.5 * eta) * np.sin(eta))
+        out = out + 2.0 * f_eps_split + djump
+    return out
 
 
 def _integrand_b(w: np.ndarray, gamma: np.ndarray, r_b: np.ndarray):

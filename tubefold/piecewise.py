@@ -1,0 +1,151 @@
+"""Piecewise polynomials: the run-time half of tubefold's tables.
+
+A `PiecewisePolynomial` holds, for each interval [x_j, x_{j+1}] of its break
+points, the coefficients of a polynomial in the local variable
+t = (x - mid_j) / half_j in [-1, 1], monomial basis, highest power first (ready
+for Horner's rule).  The fits are made in the Chebyshev basis (tubefold.tables) and
+converted; on [-1, 1] and at the degrees used (<= 12) the conversion costs less than
+1e-13 relative.
+
+Intervals are closed on the right: x in (x_j, x_{j+1}] belongs to interval j (and
+x = x_0 to interval 0), so that at a break point where the law jumps (phi = 1, the
+crossover angle) the value of the lower regime is returned, as the exact law does.
+
+This module is self-contained (math, bisect and numpy only): the FMU build copies
+it into the FMU's resources, where tubefold is not installed.
+"""
+from __future__ import annotations
+
+import bisect
+import json
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["PiecewisePolynomial", "Shift", "ShiftSlope", "load_table", "TABLE_FORMAT"]
+
+#: Version of the .npz layout written by tubefold.tables.KinkTable.save.
+TABLE_FORMAT = 1
+
+
+class PiecewisePolynomial:
+    """A piecewise polynomial on break points ``breaks`` (increasing, n + 1 values)
+    with coefficients ``coeffs`` of shape (n, degree + 1), highest power first, in
+    the local variable t = (x - mid) / half of each interval."""
+
+    __slots__ = ("breaks", "coeffs", "_mid", "_inv_half", "_blist", "_rows", "_cols")
+
+    def __init__(self, breaks: np.ndarray, coeffs: np.ndarray) -> None:
+        breaks = np.ascontiguousarray(breaks, dtype=float)
+        coeffs = np.ascontiguousarray(coeffs, dtype=float)
+        if breaks.ndim != 1 or coeffs.ndim != 2 or coeffs.shape[0] != breaks.size - 1:
+            raise ValueError("PiecewisePolynomial: need breaks (n+1,) and coeffs (n, k+1)")
+        if not np.all(np.diff(breaks) > 0.0):
+            raise ValueError("PiecewisePolynomial: break points must increase")
+        self.breaks = breaks
+        self.coeffs = coeffs
+        self._mid = 0.5 * (breaks[1:] + breaks[:-1])
+        self._inv_half = 2.0 / (breaks[1:] - breaks[:-1])
+        # Python-level copies for the scalar path (no numpy calls per evaluation)
+        self._blist = breaks.tolist()
+        self._rows = [(float(m), float(ih), row.tolist())
+                      for m, ih, row in zip(self._mid, self._inv_half, coeffs)]
+        self._cols = [np.ascontiguousarray(coeffs[:, j]) for j in range(coeffs.shape[1])]
+
+    @property
+    def domain(self) -> tuple[float, float]:
+        return self._blist[0], self._blist[-1]
+
+    def interval(self, x: float) -> int:
+        """Index j of the interval (x_j, x_{j+1}] that holds x (x_0 -> 0)."""
+        j = bisect.bisect_left(self._blist, x) - 1
+        return 0 if j < 0 else (len(self._rows) - 1 if j >= len(self._rows) else j)
+
+    def scalar(self, x: float) -> float:
+        """Value at one float x (pure Python; x must lie in the domain)."""
+        mid, inv_half, row = self._rows[self.interval(x)]
+        t = (x - mid) * inv_half
+        acc = 0.0
+        for c in row:
+            acc = acc * t + c
+        return acc
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """Values at an array x (any shape; values must lie in the domain)."""
+        x = np.asarray(x, dtype=float)
+        j = np.searchsorted(self.breaks, x, side="left") - 1
+        np.clip(j, 0, len(self._rows) - 1, out=j)
+        t = (x - self._mid[j]) * self._inv_half[j]
+        acc = self._cols[0][j]
+        for col in self._cols[1:]:
+            acc *= t
+            acc += col[j]
+        return acc
+
+    def derivative(self) -> "PiecewisePolynomial":
+        """The exact derivative d/dx (degree one lower, same break points)."""
+        k = self.coeffs.shape[1] - 1
+        if k == 0:
+            return PiecewisePolynomial(self.breaks, np.zeros((self.coeffs.shape[0], 1)))
+        powers = np.arange(k, 0, -1, dtype=float)
+        return PiecewisePolynomial(self.breaks, self.coeffs[:, :-1] * powers * self._inv_half[:, None])
+
+    def to_arrays(self, prefix: str) -> dict[str, np.ndarray]:
+        return {f"{prefix}_breaks": self.breaks, f"{prefix}_coeffs": self.coeffs}
+
+    @classmethod
+    def from_arrays(cls, arrays, prefix: str) -> "PiecewisePolynomial":
+        return cls(np.asarray(arrays[f"{prefix}_breaks"]), np.asarray(arrays[f"{prefix}_coeffs"]))
+
+
+class Shift:
+    """h(x) = x g(x) for a piecewise polynomial g: the table keeps g = h/phi so that
+    h (and the end displacement) keep full relative accuracy as phi -> 0."""
+
+    __slots__ = ("g",)
+
+    def __init__(self, g: PiecewisePolynomial) -> None:
+        self.g = g
+
+    def scalar(self, x: float) -> float:
+        return x * self.g.scalar(x)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        return x * self.g(x)
+
+
+class ShiftSlope:
+    """h'(x) = g(x) + x g'(x), the exact derivative of `Shift`."""
+
+    __slots__ = ("g", "dg")
+
+    def __init__(self, g: PiecewisePolynomial) -> None:
+        self.g = g
+        self.dg = g.derivative()
+
+    def scalar(self, x: float) -> float:
+        return self.g.scalar(x) + x * self.dg.scalar(x)
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        x = np.asarray(x, dtype=float)
+        return self.g(x) + x * self.dg(x)
+
+
+def load_table(path: str | Path) -> dict:
+    """Read a kink table written by ``tubefold.tables.KinkTable.save``.
+
+    Returns {"moment": M*(phi), "moment_slope": dM*/dphi (derivative of the same
+    fit), "shift": h(phi), "shift_slope": h'(phi), "meta": dict}, each entry with
+    ``.scalar(x)`` and ``__call__(array)``, where h is the L-free part of the end
+    displacement, Eq. (49): delta/R0 = (L/2R0)(1 - cos phi) + h(phi).  The table
+    stores g = h/phi; h = phi g and h' = g + phi g' are exact functions of that fit.
+    """
+    with np.load(Path(path), allow_pickle=False) as data:
+        meta = json.loads(str(data["meta"]))
+        if meta.get("format") != TABLE_FORMAT:
+            raise ValueError(f"{path}: table format {meta.get('format')!r}, expected {TABLE_FORMAT}")
+        moment = PiecewisePolynomial.from_arrays(data, "moment")
+        ratio = PiecewisePolynomial.from_arrays(data, "ratio")
+    return {"moment": moment, "moment_slope": moment.derivative(), "shift": Shift(ratio),
+            "shift_slope": ShiftSlope(ratio), "meta": meta}

@@ -1,0 +1,424 @@
+"""Verified tables of the joint law: fit once, check, save, ship.
+
+`KinkTable` holds the dimensionless kink law of one partition as piecewise
+polynomials in phi (tubefold.piecewise), fitted by adaptive Chebyshev interpolation
+to the exact path (tubefold.kink.law) regime by regime: [0, 1] (case a), (1, phi_x]
+and (phi_x, phi_max] (cases b and c, as the partition says), so that the jumps at
+phi = 1 and at the crossover fall on break points and every piece is smooth.
+
+What the table holds (R0 = 1):
+    M*(phi)                 fitted; dM*/dphi is the derivative of the same fit
+    g(phi) = h(phi)/phi     fitted; h = phi g, h' = g + phi g' (Eq. 49:
+                            delta/R0 = (L/2R0)(1 - cos phi) + h), so delta' is the
+                            exact derivative of delta and h keeps relative accuracy
+                            as phi -> 0
+    V_half - pi L/2 = -(pi/2) int_0^phi M* dphi   (Eq. 51 integrated), so the
+                            pressure's work p dV is exactly the joint's M dphi.
+None of it depends on p, R0 or L: one table serves every tube.  Q* depends on L
+through delta' = (L/2R0) sin(phi) + h'; its error is largest for the shortest tube
+the partition admits, and the verification uses that one.
+
+Verification: after the fit, the table is compared with the exact path on a grid the
+fit never saw (a uniform grid, points inside every interval away from the fitting
+and check nodes, and points approaching 0, 1 and the crossover from both sides).
+The largest relative errors of M* and Q* are stored as ``verified_error`` and must not
+exceed the tolerance; the build raises otherwise.
+"""
+from __future__ import annotations
+
+import functools
+import json
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from . import __version__
+from .kink import geometry, volume
+from .kink.law import PARTITIONS, _case_law, crossover_angle
+from .piecewise import TABLE_FORMAT, PiecewisePolynomial, Shift, ShiftSlope, load_table
+
+__all__ = ["KinkTable", "adaptive_fit", "DEFAULT_DEGREE"]
+
+#: Polynomial degree per interval (measured: degree 10 meets 1e-9 with the fewest
+#: coefficients; see benchmarks/README.md).
+DEFAULT_DEGREE = 10
+_SAFETY = 0.25  # the fit must meet SAFETY * tolerance at its check nodes
+_MIN_WIDTH = 1e-13  # intervals are not split below this width
+_MAX_INTERVALS = 2000
+
+
+def _cheb_points(k: int) -> np.ndarray:
+    """Chebyshev extreme points cos(pi j / k), j = 0..k, ascending, in [-1, 1]."""
+    return np.cos(np.pi * np.arange(k, -1, -1) / k)
+
+
+def _check_points(k: int) -> np.ndarray:
+    """Points half-way (in angle) between the Chebyshev extreme points, and points
+    close to both ends (where a regime boundary may hide a weak singularity: near
+    phi = 1, d2M/dphi2 grows like log|1 - phi|)."""
+    near = 1.0 - 10.0 ** -np.arange(3.0, 13.0, 3.0)
+    return np.sort(np.concatenate([np.cos(np.pi * (np.arange(k, 0, -1) - 0.5) / k), near, -near]))
+
+
+def _monomial_coeffs(values: np.ndarray, k: int) -> np.ndarray:
+    """Coefficients (highest power first, local t in [-1, 1]) of the degree-k
+    polynomial interpolating ``values`` (shape (..., k+1)) at _cheb_points(k)."""
+    cheb = np.polynomial.chebyshev.chebfit(_cheb_points(k), values.T, k)  # (k+1, ...)
+    mono = np.polynomial.chebyshev.cheb2poly(cheb) if cheb.ndim == 1 else \
+        np.stack([np.polynomial.chebyshev.cheb2poly(cheb[:, i]) for i in range(cheb.shape[1])])
+    return np.atleast_2d(mono)[..., ::-1]
+
+
+def _horner(coeffs: np.ndarray, t: np.ndarray) -> np.ndarray:
+    """Row-wise Horner: coeffs (m, k+1) highest power first, t (m, n) -> (m, n)."""
+    acc = coeffs[:, :1] + 0.0 * t
+    for j in range(1, coeffs.shape[-1]):
+        acc = acc * t + coeffs[:, j:j + 1]
+    return acc
+
+
+def adaptive_fit(evaluate, intervals, names, accept, degree: int = DEFAULT_DEGREE):
+    """Fit piecewise polynomials of ``degree`` to the functions ``names`` by bisection.
+
+    ``intervals``: list of (lo, hi, regime); ``evaluate(x, regime)`` returns a dict
+    of arrays, at least one for every name (exact values at the 1-d array x);
+    ``accept(x, exact, fitted_coeffs, lo, hi, at_nodes)`` returns True where an
+    interval's fit is good enough (called with the check nodes x and the exact values
+    there, shapes (m, n_check), for all pending intervals of one regime at once;
+    ``at_nodes`` has the exact values at the fitting nodes, the first being lo).  Returns (breaks, {name: coeffs}, regimes of the
+    intervals), in order.
+    """
+    k = degree
+    tc, tk = _cheb_points(k), _check_points(k)
+    done = []
+    pending = list(intervals)
+    while pending:
+        if len(done) + len(pending) > _MAX_INTERVALS:
+            raise RuntimeError(f"adaptive_fit: more than {_MAX_INTERVALS} intervals needed; "
+                               f"still failing near {[(a, b) for a, b, _ in pending[:4]]}")
+        next_pending = []
+        for regime in dict.fromkeys(r for _, _, r in pending):
+            group = [(lo, hi) for lo, hi, r in pending if r == regime]
+            lo = np.array([g[0] for g in group])
+            hi = np.array([g[1] for g in group])
+            mid, half = 0.5 * (lo + hi), 0.5 * (hi - lo)
+            xc = mid[:, None] + half[:, None] * tc
+            xk = mid[:, None] + half[:, None] * tk
+            xc[:, 0], xc[:, -1] = lo, hi  # the end points exactly
+            both = np.concatenate([xc, xk], axis=1)
+            exact = {n: v.reshape(both.shape) for n, v in evaluate(both.reshape(-1), regime).items()}
+            coeffs = {n: _monomial_coeffs(exact[n][:, : k + 1], k) for n in names}
+            ok = accept(xk, {n: v[:, k + 1:] for n, v in exact.items()}, coeffs, lo, hi,
+                        {n: v[:, : k + 1] for n, v in exact.items()})
+            for i, (a, b) in enumerate(group):
+                if ok[i] or b - a < _MIN_WIDTH:
+                    done.append((a, b, regime, {n: coeffs[n][i] for n in names}))
+                else:
+                    m = 0.5 * (a + b)
+                    next_pending += [(a, m, regime), (m, b, regime)]
+        pending = next_pending
+    done.sort(key=lambda d: d[0])
+    breaks = np.array([d[0] for d in done] + [done[-1][1]])
+    return breaks, {n: np.array([d[3][n] for d in done]) for n in names}, [d[2] for d in done]
+
+
+def _regimes(partition: str, phi_max: float) -> list[tuple[float, float, str]]:
+    """The smooth pieces of the law: (lo, hi, case of Fig. 8)."""
+    one = geometry.KINK_CONTACT_ANGLE
+    if phi_max <= one:
+        return [(0.0, phi_max, "a")]
+    if partition == "straight":
+        return [(0.0, one, "a"), (one, phi_max, "b")]
+    if partition == "wrinkled":
+        return [(0.0, one, "a"), (one, phi_max, "c")]
+    phi_x = crossover_angle()
+    if phi_max <= phi_x:
+        return [(0.0, one, "a"), (one, phi_max, "b")]
+    return [(0.0, one, "a"), (one, phi_x, "b"), (phi_x, phi_max, "c")]
+
+
+def _exact(x: np.ndarray, case: str, stiffness: bool = False) -> dict[str, np.ndarray]:
+    """Exact dimensionless law of one case: m, g = h/phi, dh (and dm)."""
+    m, h, dh, _, dm = _case_law(x, case, volume.DEFAULT_NODES, False, stiffness)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        g = np.where(x > 0.0, h / np.where(x > 0.0, x, 1.0), dh)
+    out = {"m": m, "g": g, "dh": dh}
+    if stiffness:
+        out["dm"] = dm
+    return out
+
+
+@dataclass
+class KinkTable:
+    """A verified piecewise-polynomial table of the dimensionless kink law.
+
+    Attributes
+    ----------
+    partition : str
+    phi_max : float        upper end of the table [rad] (the lower end is 0)
+    tolerance : float      relative error the table was built to
+    verified_error : float largest relative error of M* and Q* found on the
+                           verification grid (<= tolerance)
+    errors : dict          the verified errors per quantity ("moment_factor",
+                           "force_factor", "end_displacement", "stiffness")
+    meta : dict            provenance (also what ``save`` writes)
+    """
+
+    moment: PiecewisePolynomial
+    ratio: PiecewisePolynomial
+    meta: dict
+    _slope: PiecewisePolynomial = field(init=False, repr=False)
+    _volume: PiecewisePolynomial = field(init=False, repr=False)
+
+    def __post_init__(self) -> None:
+        self._slope = self.moment.derivative()
+        self._shift = Shift(self.ratio)
+        self._shift_slope = ShiftSlope(self.ratio)
+        self._volume = _antiderivative(self.moment, -0.5 * math.pi)
+
+    partition = property(lambda self: self.meta["partition"])
+    phi_max = property(lambda self: self.meta["phi_max"])
+    tolerance = property(lambda self: self.meta["tolerance"])
+    verified_error = property(lambda self: self.meta["verified_error"])
+    errors = property(lambda self: self.meta["errors"])
+    crossover = property(lambda self: self.meta["crossover"])
+
+    @classmethod
+    def build(cls, partition: str = "minimum-energy", tolerance: float = 1e-9,
+              phi_max: float | None = None, degree: int = DEFAULT_DEGREE) -> "KinkTable":
+        """Fit and verify a table for ``partition`` on [0, phi_max].
+
+        ``phi_max`` defaults to pi/2 (wrinkled, minimum-energy); the straight
+        partition needs an explicit phi_max < pi/2 (its moment grows without bound
+        as phi -> pi/2; `tubefold.kink.geometry.straight_domain_end` gives the end
+        of its domain for a given L/R0).  Tables are cached per arguments.
+        """
+        if partition not in PARTITIONS:
+            raise ValueError(f"partition must be one of {', '.join(PARTITIONS)}; got {partition!r}")
+        tol = float(tolerance)
+        if not (1e-13 <= tol <= 1e-2):
+            raise ValueError(f"tolerance must be in [1e-13, 1e-2], got {tolerance!r}")
+        if phi_max is None:
+            if partition == "straight":
+                raise ValueError("the straight partition's table needs phi_max < pi/2 "
+                                 "(e.g. tubefold.kink.geometry.straight_domain_end(L/R0))")
+            phi_max = geometry.HALF_PI
+        phi_max = float(phi_max)
+        top = geometry.HALF_PI if partition != "straight" else np.nextafter(geometry.HALF_PI, 0.0)
+        if not (0.0 < phi_max <= top):
+            raise ValueError(f"phi_max must be in (0, {top!r}] rad for the {partition} partition, "
+                             f"got {phi_max!r}")
+        if not (isinstance(degree, (int, np.integer)) and 2 <= degree <= 16):
+            raise ValueError(f"degree must be an integer in [2, 16], got {degree!r}")
+        return _build_cached(partition, tol, phi_max, int(degree))
+
+    # -- evaluation -----------------------------------------------------------------
+    def evaluate(self, phi: np.ndarray, want_volume: bool = False,
+                 want_stiffness: bool = False) -> dict[str, np.ndarray]:
+        """The same dict as tubefold.kink.law.dimensionless_law, from the table."""
+        out = {"m": self.moment(phi), "h": self._shift(phi), "dh": self._shift_slope(phi)}
+        if want_volume:
+            out["v"] = self._volume(phi)
+        if want_stiffness:
+            out["dm"] = self._slope(phi)
+        return out
+
+    def moment_factor_scalar(self, phi: float) -> float:
+        """M*(phi) for one float in [0, phi_max] (pure Python, no checks)."""
+        return self.moment.scalar(phi)
+
+    def scalar(self, phi: float) -> tuple[float, float, float, float]:
+        """(M*, dM*/dphi, h, h') for one float in [0, phi_max] (pure Python)."""
+        return (self.moment.scalar(phi), self._slope.scalar(phi),
+                self._shift.scalar(phi), self._shift_slope.scalar(phi))
+
+    # -- persistence ----------------------------------------------------------------
+    def save(self, path: str | Path) -> Path:
+        """Write the table and its provenance to an .npz file (no pickles)."""
+        path = Path(path)
+        arrays = {**self.moment.to_arrays("moment"), **self.ratio.to_arrays("ratio")}
+        np.savez(path, meta=np.array(json.dumps(self.meta)), **arrays)
+        return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
+
+    @classmethod
+    def load(cls, path: str | Path) -> "KinkTable":
+        """Read a table written by `save` (checks the format version)."""
+        data = load_table(path)
+        return cls(data["moment"], data["shift"].g, data["meta"])
+
+
+def _antiderivative(p: PiecewisePolynomial, scale: float = 1.0,
+                    restarts: dict[int, float] | None = None) -> PiecewisePolynomial:
+    """scale * int p, as a piecewise polynomial one degree higher.
+
+    The result is 0 at x_0 and continuous, except at the intervals named in
+    ``restarts`` ({interval index: value at its left end}), where it starts afresh
+    (the kink law's moment jumps at phi = 1 and at the crossover)."""
+    c = p.coeffs
+    k = c.shape[1] - 1
+    half = 0.5 * np.diff(p.breaks)
+    powers = np.arange(k + 1, 0, -1, dtype=float)
+    integ = np.concatenate([c / powers, np.zeros((c.shape[0], 1))], axis=1) * (half * scale)[:, None]
+    at_left = _horner(integ, np.full((c.shape[0], 1), -1.0))[:, 0]
+    at_right = integ.sum(axis=1)
+    restarts = restarts or {}
+    value = 0.0
+    for j in range(c.shape[0]):
+        value = restarts.get(j, value)
+        integ[j, -1] += value - at_left[j]
+        value += at_right[j] - at_left[j]
+    return PiecewisePolynomial(p.breaks, integ)
+
+
+def _verification_grid(breaks: np.ndarray, regimes_: list, phi_max: float) -> dict[str, np.ndarray]:
+    """Angles the fit never saw, grouped by case."""
+    k = DEFAULT_DEGREE
+    inner = np.array([-0.913, -0.571, -0.207, 0.111, 0.463, 0.789, 0.977])  # not Chebyshev nodes
+    lo, hi = breaks[:-1], breaks[1:]
+    pts = (0.5 * (lo + hi))[:, None] + (0.5 * (hi - lo))[:, None] * inner
+    cases = np.repeat(np.array(regimes_), inner.size)
+    grid = {c: [pts.reshape(-1)[cases == c]] for c in set(regimes_)}
+    uniform = np.linspace(0.0, phi_max, 4001)
+    edges = 10.0 ** -np.arange(1, 13)
+    for lo_r, hi_r, case in _regime_spans(breaks, regimes_):
+        sel = uniform[(uniform > lo_r) & (uniform <= hi_r)] if lo_r > 0 else uniform[uniform <= hi_r]
+        near = np.concatenate([lo_r + edges * (hi_r - lo_r), hi_r - edges * (hi_r - lo_r), [hi_r]])
+        grid[case] += [sel, near[(near > lo_r) & (near <= hi_r)]]
+    del k
+    return {c: np.unique(np.concatenate(v)) for c, v in grid.items()}
+
+
+def _regime_spans(breaks, regimes_):
+    spans = []
+    for j, case in enumerate(regimes_):
+        if spans and spans[-1][2] == case:
+            spans[-1][1] = breaks[j + 1]
+        else:
+            spans.append([breaks[j], breaks[j + 1], case])
+    return [tuple(s) for s in spans]
+
+
+def _local(x: np.ndarray, lo: np.ndarray, hi: np.ndarray):
+    """Local variable t in [-1, 1] of each row's interval, and the half widths."""
+    half = 0.5 * (hi - lo)
+    return (x - (0.5 * (lo + hi))[:, None]) / half[:, None], half[:, None]
+
+
+def _fit_moment(regimes_, degree: int, target: float) -> tuple[PiecewisePolynomial, list]:
+    """M*(phi) as the antiderivative of a piecewise fit of dM*/dphi.
+
+    Fitting the slope and integrating keeps dM*/dphi accurate where the intervals
+    must be short: near phi = 1, dM*/dphi behaves like |1 - phi| log|1 - phi|, and the
+    derivative of a fit of M* itself would amplify rounding by k^2 / width there.
+    Each regime starts from the exact M* at its lower end.
+    """
+    def accept(x, exact, coeffs, lo, hi, at_nodes):
+        t, half = _local(x, lo, hi)
+        c = coeffs["dm"]
+        dm = _horner(c, t)
+        k = c.shape[1] - 1
+        integ = np.concatenate([c / np.arange(k + 1, 0, -1), np.zeros((c.shape[0], 1))], axis=1)
+        m = at_nodes["m"][:, :1] + half * (_horner(integ, t) - _horner(integ, np.full_like(t[:, :1], -1.0)))
+        err = np.maximum(np.abs(dm - exact["dm"]) / np.maximum(np.abs(exact["dm"]), 1.0),
+                         np.abs(m - exact["m"]) / np.abs(exact["m"]))
+        return np.max(err, axis=1) <= target
+
+    breaks, coeffs, regimes_of = adaptive_fit(lambda x, case: _exact(x, case, stiffness=True),
+                                              regimes_, ("dm",), accept, degree)
+    slope = PiecewisePolynomial(breaks, coeffs["dm"])
+    restarts = {}
+    for j, case in enumerate(regimes_of):
+        if j == 0 or case != regimes_of[j - 1]:
+            restarts[j] = float(_exact(np.array([breaks[j]]), case)["m"][0])
+    return _antiderivative(slope, 1.0, restarts), regimes_of
+
+
+def _fit_ratio(regimes_, degree: int, target: float, lam_v: float) -> PiecewisePolynomial:
+    """g(phi) = h(phi)/phi, fitted by values; h = phi g is checked relative to delta
+    and h' = g + phi g' relative to delta' = (lam_v/2) sin(phi) + h' (it sets Q*)."""
+    def accept(x, exact, coeffs, lo, hi, at_nodes):
+        t, half = _local(x, lo, hi)
+        c = coeffs["g"]
+        g = _horner(c, t)
+        dg = _horner(c[:, :-1] * np.arange(c.shape[1] - 1, 0, -1), t) / half
+        slope = 0.5 * lam_v * np.sin(x) + exact["dh"]
+        # h = phi g relative to delta/R0 = (lam_v/2)(1 - cos phi) + h (g itself
+        # vanishes at pi/2 in case (c)); h' relative to delta'
+        delta = lam_v * np.sin(0.5 * x) ** 2 + x * exact["g"]
+        err = np.maximum(x * np.abs(g - exact["g"]) / np.where(x > 0.0, np.abs(delta), 1.0),
+                         np.abs(g + x * dg - exact["dh"]) / np.abs(slope))
+        return np.max(err, axis=1) <= target
+
+    breaks, coeffs, _ = adaptive_fit(lambda x, case: _exact(x, case), regimes_, ("g",), accept, degree)
+    return PiecewisePolynomial(breaks, coeffs["g"])
+
+
+@functools.lru_cache(maxsize=32)
+def _build_cached(partition: str, tol: float, phi_max: float, degree: int) -> KinkTable:
+    phi_x = crossover_angle()
+    lam_min = geometry.min_slenderness(partition, phi_max, phi_x)
+    # Q* is verified for L/R0 >= lam_v.  Its relative error is that of
+    # delta' = (L/2R0) sin(phi) + h', which only shrinks as L grows; at the shortest
+    # tube the kink fits in, delta' vanishes at phi_max (the kink region reaches the
+    # tube end) and Q* is unbounded there, so the check uses twice that length.
+    lam_v = 2.0 * lam_min
+    target = _SAFETY * tol
+    regimes_ = _regimes(partition, phi_max)
+    moment, regimes_of = _fit_moment(regimes_, degree, target)
+    ratio = _fit_ratio(regimes_, degree, target, lam_v)
+    meta = {
+        "format": TABLE_FORMAT,
+        "kind": "tubefold kink law (dimensionless, R0 = 1)",
+        "partition": partition,
+        "phi_min": 0.0,
+        "phi_max": phi_max,
+        "tolerance": tol,
+        "degree": degree,
+        "intervals": {"moment": int(moment.breaks.size - 1), "ratio": int(ratio.breaks.size - 1)},
+        "crossover": phi_x,
+        "min_slenderness": lam_min,
+        "verified_at_slenderness": lam_v,
+        "quadrature_nodes": volume.DEFAULT_NODES,
+        "version": __version__,
+        "numpy": np.__version__,
+        "regimes": [list(r) for r in regimes_],
+    }
+    table = KinkTable(moment, ratio, meta)
+    errors = _verify(table, moment.breaks, regimes_of, phi_max, lam_v)
+    meta["verification_points"] = errors.pop("points")
+    meta["errors"] = errors
+    meta["verified_error"] = max(errors["moment_factor"], errors["force_factor"])
+    if meta["verified_error"] > tol:
+        raise RuntimeError(f"kink table for {partition}: verified error {meta['verified_error']:.3g} "
+                           f"exceeds the tolerance {tol:.3g}")
+    return table
+
+
+def _verify(table: KinkTable, breaks, regimes_, phi_max: float, lam: float) -> dict[str, float]:
+    """Largest relative errors of the table against the exact path, on fresh angles."""
+    worst = dict.fromkeys(("moment_factor", "force_factor", "end_displacement", "stiffness"), 0.0)
+    count = 0
+    for case, x in _verification_grid(breaks, regimes_, phi_max).items():
+        ex = _exact(x, case, stiffness=True)
+        # The table's own lookup puts a break point into the lower regime, as the law
+        # does; evaluating each regime's points on that regime's pieces:
+        tab = table.evaluate(x, want_stiffness=True)
+        h_ex = x * ex["g"]
+        d_ex = lam * np.sin(0.5 * x) ** 2 + h_ex
+        d_tab = lam * np.sin(0.5 * x) ** 2 + tab["h"]
+        q_ex = ex["m"] / (0.5 * lam * np.sin(x) + ex["dh"])
+        q_tab = tab["m"] / (0.5 * lam * np.sin(x) + tab["dh"])
+        with np.errstate(invalid="ignore", divide="ignore"):
+            rel = {
+                "moment_factor": np.abs(tab["m"] / ex["m"] - 1.0),
+                "force_factor": np.abs(q_tab / q_ex - 1.0),
+                "end_displacement": np.where(x > 0, np.abs(d_tab - d_ex) / np.where(x > 0, d_ex, 1.0), 0.0),
+                "stiffness": np.abs(tab["dm"] - ex["dm"]) / np.maximum(np.abs(ex["dm"]), 1.0),
+            }
+        for name, r in rel.items():
+            worst[name] = max(worst[name], float(np.max(r)))
+        count += x.size
+    worst["points"] = count
+    return worst
