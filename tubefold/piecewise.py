@@ -22,7 +22,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["PiecewisePolynomial", "Shift", "ShiftSlope", "load_table", "TABLE_FORMAT"]
+__all__ = ["PiecewisePolynomial", "Shift", "load_table", "TABLE_FORMAT"]
 
 #: Version of the .npz layout written by tubefold.tables.KinkTable.save.
 TABLE_FORMAT = 1
@@ -70,17 +70,28 @@ class PiecewisePolynomial:
             acc = acc * t + c
         return acc
 
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        """Values at an array x (any shape; values must lie in the domain)."""
+    def locate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Interval indices j and local variables t of the points x (any shape)."""
         x = np.asarray(x, dtype=float)
-        j = np.searchsorted(self.breaks, x, side="left") - 1
+        j = np.searchsorted(self.breaks, x, side="left")
+        j -= 1
         np.clip(j, 0, len(self._rows) - 1, out=j)
-        t = (x - self._mid[j]) * self._inv_half[j]
-        acc = self._cols[0][j]
+        t = x - np.take(self._mid, j)
+        t *= np.take(self._inv_half, j)
+        return j, t
+
+    def at(self, j: np.ndarray, t: np.ndarray) -> np.ndarray:
+        """Values at located points (j, t) from `locate` (Horner's rule, in place)."""
+        acc = np.take(self._cols[0], j)
+        buf = np.empty_like(acc)
         for col in self._cols[1:]:
             acc *= t
-            acc += col[j]
+            acc += np.take(col, j, out=buf)
         return acc
+
+    def __call__(self, x: np.ndarray) -> np.ndarray:
+        """Values at an array x (any shape; values must lie in the domain)."""
+        return self.at(*self.locate(x))
 
     def derivative(self) -> "PiecewisePolynomial":
         """The exact derivative d/dx (degree one lower, same break points)."""
@@ -89,6 +100,15 @@ class PiecewisePolynomial:
             return PiecewisePolynomial(self.breaks, np.zeros((self.coeffs.shape[0], 1)))
         powers = np.arange(k, 0, -1, dtype=float)
         return PiecewisePolynomial(self.breaks, self.coeffs[:, :-1] * powers * self._inv_half[:, None])
+
+    def times_x(self) -> "PiecewisePolynomial":
+        """The product x p(x) (degree one higher, same break points), expanded exactly
+        in each interval's local variable: x = mid + half t."""
+        c = self.coeffs
+        half = (1.0 / self._inv_half)[:, None]
+        shifted = np.concatenate([c * half, np.zeros((c.shape[0], 1))], axis=1)  # half t p(t)
+        shifted[:, 1:] += c * self._mid[:, None]  # mid p(t)
+        return PiecewisePolynomial(self.breaks, shifted)
 
     def to_arrays(self, prefix: str) -> dict[str, np.ndarray]:
         return {f"{prefix}_breaks": self.breaks, f"{prefix}_coeffs": self.coeffs}
@@ -99,8 +119,9 @@ class PiecewisePolynomial:
 
 
 class Shift:
-    """h(x) = x g(x) for a piecewise polynomial g: the table keeps g = h/phi so that
-    h (and the end displacement) keep full relative accuracy as phi -> 0."""
+    """h(x) = x g(x) for a piecewise polynomial g, evaluated as a product: the table
+    keeps g = h/phi so that h (and the end displacement) keep full relative accuracy
+    as phi -> 0, where an expanded x g(x) would lose digits to cancellation."""
 
     __slots__ = ("g",)
 
@@ -115,23 +136,6 @@ class Shift:
         return x * self.g(x)
 
 
-class ShiftSlope:
-    """h'(x) = g(x) + x g'(x), the exact derivative of `Shift`."""
-
-    __slots__ = ("g", "dg")
-
-    def __init__(self, g: PiecewisePolynomial) -> None:
-        self.g = g
-        self.dg = g.derivative()
-
-    def scalar(self, x: float) -> float:
-        return self.g.scalar(x) + x * self.dg.scalar(x)
-
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        x = np.asarray(x, dtype=float)
-        return self.g(x) + x * self.dg(x)
-
-
 def load_table(path: str | Path) -> dict:
     """Read a kink table written by ``tubefold.tables.KinkTable.save``.
 
@@ -139,7 +143,8 @@ def load_table(path: str | Path) -> dict:
     fit), "shift": h(phi), "shift_slope": h'(phi), "meta": dict}, each entry with
     ``.scalar(x)`` and ``__call__(array)``, where h is the L-free part of the end
     displacement, Eq. (49): delta/R0 = (L/2R0)(1 - cos phi) + h(phi).  The table
-    stores g = h/phi; h = phi g and h' = g + phi g' are exact functions of that fit.
+    stores g = h/phi; h = phi g (evaluated as a product, for full relative accuracy as
+    phi -> 0) and h' = (phi g)' (expanded exactly) are functions of that one fit.
     """
     with np.load(Path(path), allow_pickle=False) as data:
         meta = json.loads(str(data["meta"]))
@@ -148,4 +153,4 @@ def load_table(path: str | Path) -> dict:
         moment = PiecewisePolynomial.from_arrays(data, "moment")
         ratio = PiecewisePolynomial.from_arrays(data, "ratio")
     return {"moment": moment, "moment_slope": moment.derivative(), "shift": Shift(ratio),
-            "shift_slope": ShiftSlope(ratio), "meta": meta}
+            "shift_slope": ratio.times_x().derivative(), "meta": meta}

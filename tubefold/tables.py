@@ -37,7 +37,7 @@ import numpy as np
 from . import __version__
 from .kink import geometry, volume
 from .kink.law import PARTITIONS, _case_law, crossover_angle
-from .piecewise import TABLE_FORMAT, PiecewisePolynomial, Shift, ShiftSlope, load_table
+from .piecewise import TABLE_FORMAT, PiecewisePolynomial, Shift, load_table
 
 __all__ = ["KinkTable", "adaptive_fit", "DEFAULT_DEGREE"]
 
@@ -175,7 +175,9 @@ class KinkTable:
     def __post_init__(self) -> None:
         self._slope = self.moment.derivative()
         self._shift = Shift(self.ratio)
-        self._shift_slope = ShiftSlope(self.ratio)
+        self._shift_slope = self.ratio.times_x().derivative()
+        # M* and Q* in one pass share the interval search when the break points agree
+        self._shared = np.array_equal(self.moment.breaks, self.ratio.breaks)
         self._volume = _antiderivative(self.moment, -0.5 * math.pi)
 
     partition = property(lambda self: self.meta["partition"])
@@ -215,24 +217,28 @@ class KinkTable:
         return _build_cached(partition, tol, phi_max, int(degree))
 
     # -- evaluation -----------------------------------------------------------------
-    def evaluate(self, phi: np.ndarray, want_volume: bool = False,
-                 want_stiffness: bool = False) -> dict[str, np.ndarray]:
-        """The same dict as tubefold.kink.law.dimensionless_law, from the table."""
-        out = {"m": self.moment(phi), "h": self._shift(phi), "dh": self._shift_slope(phi)}
-        if want_volume:
-            out["v"] = self._volume(phi)
-        if want_stiffness:
-            out["dm"] = self._slope(phi)
-        return out
+    def _parts(self):
+        return {"m": self.moment, "dm": self._slope, "h": self._shift, "dh": self._shift_slope,
+                "v": self._volume}
 
-    def moment_factor_scalar(self, phi: float) -> float:
-        """M*(phi) for one float in [0, phi_max] (pure Python, no checks)."""
-        return self.moment.scalar(phi)
+    def evaluate(self, phi: np.ndarray, needs=frozenset({"m", "h", "dh"})) -> dict[str, np.ndarray]:
+        """The parts ``needs`` of the dimensionless law at the angles ``phi`` (in
+        [0, phi_max], unchecked): m = M*, dm = dM*/dphi, h and dh of Eq. (49), v =
+        V_half - pi L/2 (all R0 = 1), the keys of tubefold.kink.law.dimensionless_law."""
+        parts = self._parts()
+        if self._shared and "m" in needs and "dh" in needs:
+            j, t = self.moment.locate(phi)
+            out = {"m": self.moment.at(j, t), "dh": self._shift_slope.at(j, t)}
+            out.update((k, parts[k](phi)) for k in needs if k not in out)
+            return out
+        return {k: parts[k](phi) for k in needs}
 
-    def scalar(self, phi: float) -> tuple[float, float, float, float]:
-        """(M*, dM*/dphi, h, h') for one float in [0, phi_max] (pure Python)."""
-        return (self.moment.scalar(phi), self._slope.scalar(phi),
-                self._shift.scalar(phi), self._shift_slope.scalar(phi))
+    def scalar(self, phi: float, needs=frozenset({"m", "dm", "h", "dh"})) -> dict[str, float]:
+        """The same for one float (pure Python, no numpy call)."""
+        parts = self._parts()
+        return {k: parts[k].scalar(phi) for k in needs}
+
+
 
     # -- persistence ----------------------------------------------------------------
     def save(self, path: str | Path) -> Path:
@@ -335,9 +341,11 @@ def _fit_moment(regimes_, degree: int, target: float) -> tuple[PiecewisePolynomi
     return _antiderivative(slope, 1.0, restarts), regimes_of
 
 
-def _fit_ratio(regimes_, degree: int, target: float, lam_v: float) -> PiecewisePolynomial:
+def _fit_ratio(intervals, degree: int, target: float, lam_v: float) -> PiecewisePolynomial:
     """g(phi) = h(phi)/phi, fitted by values; h = phi g is checked relative to delta
-    and h' = g + phi g' relative to delta' = (lam_v/2) sin(phi) + h' (it sets Q*)."""
+    and h' = g + phi g' relative to delta' = (lam_v/2) sin(phi) + h' (it sets Q*).
+    Started on the moment's intervals, so that both usually share their break
+    points (one interval search for M and Q)."""
     def accept(x, exact, coeffs, lo, hi, at_nodes):
         t, half = _local(x, lo, hi)
         c = coeffs["g"]
@@ -351,7 +359,7 @@ def _fit_ratio(regimes_, degree: int, target: float, lam_v: float) -> PiecewiseP
                          np.abs(g + x * dg - exact["dh"]) / np.abs(slope))
         return np.max(err, axis=1) <= target
 
-    breaks, coeffs, _ = adaptive_fit(lambda x, case: _exact(x, case), regimes_, ("g",), accept, degree)
+    breaks, coeffs, _ = adaptive_fit(lambda x, case: _exact(x, case), intervals, ("g",), accept, degree)
     return PiecewisePolynomial(breaks, coeffs["g"])
 
 
@@ -367,7 +375,8 @@ def _build_cached(partition: str, tol: float, phi_max: float, degree: int) -> Ki
     target = _SAFETY * tol
     regimes_ = _regimes(partition, phi_max)
     moment, regimes_of = _fit_moment(regimes_, degree, target)
-    ratio = _fit_ratio(regimes_, degree, target, lam_v)
+    b = moment.breaks
+    ratio = _fit_ratio([(b[j], b[j + 1], c) for j, c in enumerate(regimes_of)], degree, target, lam_v)
     meta = {
         "format": TABLE_FORMAT,
         "kind": "tubefold kink law (dimensionless, R0 = 1)",
@@ -404,7 +413,7 @@ def _verify(table: KinkTable, breaks, regimes_, phi_max: float, lam: float) -> d
         ex = _exact(x, case, stiffness=True)
         # The table's own lookup puts a break point into the lower regime, as the law
         # does; evaluating each regime's points on that regime's pieces:
-        tab = table.evaluate(x, want_stiffness=True)
+        tab = table.evaluate(x, frozenset({"m", "dm", "h", "dh"}))
         h_ex = x * ex["g"]
         d_ex = lam * np.sin(0.5 * x) ** 2 + h_ex
         d_tab = lam * np.sin(0.5 * x) ** 2 + tab["h"]

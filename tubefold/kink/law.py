@@ -202,8 +202,9 @@ class KinkLaw:
         except (TypeError, ValueError):
             raise ValueError(f"phi must be a real number or array of real numbers [rad], got {phi!r}") from None
         flat = arr.reshape(-1)
-        bad = ~np.isfinite(flat) | (flat < 0.0) | (flat > self.phi_max)
-        if bad.any():
+        inside = (flat >= 0.0) & (flat <= self.phi_max)  # False for NaN as well
+        if not inside.all():
+            bad = ~inside
             i = int(np.argmax(bad))
             where = "" if scalar or arr.ndim == 0 else f" (element {np.unravel_index(i, arr.shape)})"
             raise ValueError(
@@ -215,58 +216,100 @@ class KinkLaw:
     def _shape(values: np.ndarray, arr: np.ndarray, scalar: bool) -> ArrayLike:
         return float(values[0]) if scalar else values.reshape(arr.shape)
 
-    def _law(self, phi, **want) -> tuple[dict[str, np.ndarray], np.ndarray, bool]:
+
+    def _law(self, phi, needs: frozenset):
         arr, scalar = self._angles(phi)
         flat = np.ascontiguousarray(arr.reshape(-1))
         if self._table is not None:
-            return self._table.evaluate(flat, **want), arr, scalar
-        return dimensionless_law(flat, self.partition, self.nodes, **want), arr, scalar
+            law = self._table.evaluate(flat, needs)
+        else:
+            law = dimensionless_law(flat, self.partition, self.nodes, "v" in needs, "dm" in needs)
+        return law, flat, arr, scalar
 
-    def _slope(self, flat: np.ndarray, law: dict[str, np.ndarray]) -> np.ndarray:
-        """d delta/dphi / R0 = (L/2R0) sin(phi) + h'(phi)   (derivative of Eq. 49)."""
-        return 0.5 * self.tube.slenderness * np.sin(flat) + law["dh"]
+    def _finish(self, name: str, law, phi, sin):
+        """One quantity from the dimensionless law (arrays with np.sin, floats with math.sin)."""
+        tube = self.tube
+        if name == "moment_factor":
+            return law["m"]
+        if name == "moment":
+            return law["m"] * tube.wrinkling_moment  # Eq. (51)
+        if name == "stiffness":
+            return law["dm"] * tube.wrinkling_moment
+        if name == "end_displacement":
+            # Eq. (49); (L/2R0)(1 - cos phi) as (L/R0) sin^2(phi/2), exact at small phi
+            half = sin(0.5 * phi)
+            return (tube.slenderness * half * half + law["h"]) * tube.radius
+        if name == "volume":
+            return (law["v"] + 0.5 * math.pi * tube.slenderness) * tube.volume_scale
+        # d delta/dphi / R0 = (L/2R0) sin(phi) + h'  (derivative of Eq. 49)
+        slope = 0.5 * tube.slenderness * sin(phi) + law["dh"]
+        if name == "force_factor":
+            return law["m"] / (2.0 * slope)  # Eq. (50) corrected, / (p pi R0^2)
+        return law["m"] * tube.wrinkling_moment / (tube.radius * slope)  # "force", Eq. (50)
+
+    def _one(self, phi, name: str) -> ArrayLike:
+        table = self._table
+        needs = _NEEDS[name]
+        if table is not None and type(phi) is float and 0.0 <= phi <= self.phi_max:
+            # the table's scalar path: pure Python, no numpy call
+            return self._finish(name, table.scalar(phi, needs), phi, math.sin)
+        law, flat, arr, scalar = self._law(phi, needs)
+        return self._shape(self._finish(name, law, flat, np.sin), arr, scalar)
+
+    def evaluate(self, phi: ArrayLike, quantities=("moment", "force")) -> dict[str, ArrayLike]:
+        """Several quantities from one evaluation of the law, as a dict by name.
+
+        ``quantities``: any of "moment", "force", "end_displacement", "volume",
+        "stiffness", "moment_factor", "force_factor" (the method names).
+        """
+        unknown = [q for q in quantities if q not in _QUANTITIES]
+        if unknown:
+            raise ValueError(f"unknown quantities {unknown}; choose from {', '.join(_QUANTITIES)}")
+        needs = frozenset().union(*(_NEEDS[q] for q in quantities))
+        law, flat, arr, scalar = self._law(phi, needs)
+        return {q: self._shape(self._finish(q, law, flat, np.sin), arr, scalar) for q in quantities}
 
     # -- dimensionless ----------------------------------------------------------------
     def moment_factor(self, phi: ArrayLike) -> ArrayLike:
-        """M* = M / M_w = 2M/(p pi R0^3) (Eq. 2's normalisation of Eq. 51)."""
-        law, arr, scalar = self._law(phi)
-        return self._shape(law["m"], arr, scalar)
+        """M* = M / M_w = 2M/(p pi R0^3), M_w = p pi R0^3/2 (Eq. 2's normalisation of Eq. 51)."""
+        return self._one(phi, "moment_factor")
 
     def force_factor(self, phi: ArrayLike) -> ArrayLike:
         """Q* = Q / (p pi R0^2) = M* R0 / (2 d delta/dphi) (Eq. 50, corrected)."""
-        law, arr, scalar = self._law(phi)
-        flat = arr.reshape(-1)
-        return self._shape(law["m"] / (2.0 * self._slope(flat, law)), arr, scalar)
+        return self._one(phi, "force_factor")
 
     # -- SI -------------------------------------------------------------------------
     def moment(self, phi: ArrayLike) -> ArrayLike:
         """Moment at the kink M = -p dV_half/dphi [N m] (Eq. 51)."""
-        law, arr, scalar = self._law(phi)
-        return self._shape(law["m"] * self.tube.wrinkling_moment, arr, scalar)
+        return self._one(phi, "moment")
 
     def force(self, phi: ArrayLike) -> ArrayLike:
         """End force Q = -p (dV_half/dphi) / (d delta/dphi) [N] (Eq. 50, corrected)."""
-        law, arr, scalar = self._law(phi)
-        flat = arr.reshape(-1)
-        q = law["m"] * self.tube.wrinkling_moment / (self.tube.radius * self._slope(flat, law))
-        return self._shape(q, arr, scalar)
+        return self._one(phi, "force")
 
     def end_displacement(self, phi: ArrayLike) -> ArrayLike:
         """Axial displacement of one end delta [m] (Eq. 49)."""
-        law, arr, scalar = self._law(phi)
-        flat = arr.reshape(-1)
-        # (L/2R0)(1 - cos phi), written as (L/R0) sin^2(phi/2): no cancellation at small phi
-        d = self.tube.slenderness * np.sin(0.5 * flat) ** 2 + law["h"]
-        return self._shape(d * self.tube.radius, arr, scalar)
+        return self._one(phi, "end_displacement")
 
     def volume(self, phi: ArrayLike) -> ArrayLike:
         """Enclosed volume of one half of the tube V_half [m^3] (Eq. 10)."""
-        law, arr, scalar = self._law(phi, want_volume=True)
-        v = law["v"] + 0.5 * math.pi * self.tube.slenderness
-        return self._shape(v * self.tube.volume_scale, arr, scalar)
+        return self._one(phi, "volume")
 
     def stiffness(self, phi: ArrayLike) -> ArrayLike:
         """dM/dphi [N m / rad], the tangent stiffness of the joint law (one-sided at
         phi = 1 and at the crossover, like the law itself)."""
-        law, arr, scalar = self._law(phi, want_stiffness=True)
-        return self._shape(law["dm"] * self.tube.wrinkling_moment, arr, scalar)
+        return self._one(phi, "stiffness")
+
+
+#: What each quantity needs of the dimensionless law: m = M*, dm = dM*/dphi, and
+#: h, dh (Eq. 49), v (the volume); the table evaluates only those.
+_NEEDS = {
+    "moment": frozenset({"m"}),
+    "moment_factor": frozenset({"m"}),
+    "force": frozenset({"m", "dh"}),
+    "force_factor": frozenset({"m", "dh"}),
+    "end_displacement": frozenset({"h"}),
+    "volume": frozenset({"v"}),
+    "stiffness": frozenset({"dm"}),
+}
+_QUANTITIES = tuple(_NEEDS)
