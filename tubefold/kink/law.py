@@ -206,10 +206,11 @@ class KinkLaw:
         if not inside.all():
             bad = ~inside
             i = int(np.argmax(bad))
-            where = "" if scalar or arr.ndim == 0 else f" (element {np.unravel_index(i, arr.shape)})"
+            index = tuple(int(k) for k in np.unravel_index(i, arr.shape))
+            where = "" if scalar or arr.ndim == 0 else f" (at index {index[0] if len(index) == 1 else index})"
             raise ValueError(
                 f"phi must be in [0, {self.phi_max!r}] rad for the {self.partition} partition, "
-                f"got {flat[i]!r}{where}")
+                f"got {float(flat[i])!r}{where}")
         return arr, scalar
 
     @staticmethod

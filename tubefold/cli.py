@@ -1,0 +1,173 @@
+"""The ``tubefold`` command line: kink and pinch laws as tables, the paper's figures,
+and the FMU build.
+
+    tubefold kink --phi 0.2 0.5 1.1 --partition wrinkled --pressure 6900
+    tubefold pinch --delta 0.003 0.01 --end-stiffness 1
+    tubefold figures DIR
+    tubefold build-fmu [--out DIR]
+
+Errors are reported as one line on stderr with exit status 2 (no traceback).
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import io
+import json
+import sys
+from typing import Sequence
+
+from . import __version__
+from .tube import Tube
+
+# The paper's experiment (Sec. 2): R0 = 30 mm, L = 1.380 m; 6900 Pa is one of the
+# pressures of Fig. 4.
+DEFAULT_RADIUS = 0.03
+DEFAULT_LENGTH = 1.38
+DEFAULT_PRESSURE = 6900.0
+
+
+class CLIError(Exception):
+    """An error to report on one line with exit status 2."""
+
+
+def _tube_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--radius", type=float, default=DEFAULT_RADIUS, help="tube radius R0 [m] (default %(default)s)")
+    p.add_argument("--length", type=float, default=DEFAULT_LENGTH, help="tube length L [m] (default %(default)s)")
+    p.add_argument("--pressure", type=float, default=DEFAULT_PRESSURE,
+                   help="internal pressure p [Pa] (default %(default)s)")
+    out = p.add_mutually_exclusive_group()
+    out.add_argument("--csv", action="store_true", help="write CSV instead of a table")
+    out.add_argument("--json", action="store_true", help="write JSON instead of a table")
+
+
+def _parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="tubefold",
+        description="Kink and pinch laws of pressurized tubes (Fay & Steele 2000) and the "
+                    "TubeKink FMU.")
+    parser.add_argument("--version", action="version", version=f"tubefold {__version__}")
+    sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    k = sub.add_parser("kink", help="moment, end force and end displacement of a kinked tube",
+                       description="Evaluate the kink law (Eqs. 49-51) at kink angles phi.")
+    k.add_argument("--phi", type=float, nargs="+", required=True, metavar="RAD",
+                   help="kink angles [rad], 0 <= phi <= pi/2")
+    k.add_argument("--partition", default="minimum-energy",
+                   choices=("minimum-energy", "straight", "wrinkled"),
+                   help="model of the fold beyond phi = 1 (default %(default)s)")
+    k.add_argument("--method", default="exact", choices=("exact", "table"),
+                   help="exact quadrature or the verified table (default %(default)s)")
+    _tube_arguments(k)
+
+    q = sub.add_parser("pinch", help="force of the symmetric blade pinch",
+                       description="Evaluate the pinch law (Eqs. 13-23, 43) at blade displacements delta.")
+    q.add_argument("--delta", type=float, nargs="+", required=True, metavar="M",
+                   help="displacement of each blade [m], 0 <= delta <= R0")
+    q.add_argument("--end-stiffness", type=float, default=0.0,
+                   help="dimensionless end stiffness C* of Eq. (18) (default %(default)s)")
+    q.add_argument("--blade-width", type=float, default=0.0,
+                   help="blade width [m] for the contact solution, Eq. (43) (default %(default)s)")
+    _tube_arguments(q)
+
+    f = sub.add_parser("figures", help="write the paper's theory figures (Figs. 3-6) as PNG",
+                       description="Write PNGs of the theory curves of Figs. 3, 4, 5 and 6 for the "
+                                   "paper's experiment (L = 1.38 m, R0 = 30 mm).")
+    f.add_argument("directory", help="output directory (created if missing)")
+
+    b = sub.add_parser("build-fmu", help="build the TubeKink FMU (FMI 2.0 co-simulation)",
+                       description="Build DIR/TubeKink.fmu with pythonfmu (needs the 'fmu' extra).")
+    b.add_argument("--out", default="dist", help="output directory (default %(default)s)")
+    return parser
+
+
+def _emit(rows: list[dict], columns: list[tuple[str, str]], args, out) -> None:
+    """Write rows as an aligned table, CSV or JSON; columns are (key, header)."""
+    if args.json:
+        json.dump([{key: row[key] for key, _ in columns} for row in rows], out, indent=2)
+        out.write("\n")
+        return
+    if args.csv:
+        w = csv.writer(out, lineterminator="\n")
+        w.writerow([h for _, h in columns])
+        for row in rows:
+            w.writerow([repr(row[key]) for key, _ in columns])
+        return
+    cells = [[h for _, h in columns]] + [[f"{row[key]:.10g}" for key, _ in columns] for row in rows]
+    widths = [max(len(r[i]) for r in cells) for i in range(len(columns))]
+    for r in cells:
+        out.write("  ".join(c.rjust(w) for c, w in zip(r, widths)).rstrip() + "\n")
+
+
+def _kink(args, out) -> None:
+    from .kink.law import KinkLaw
+
+    tube = Tube(args.radius, args.length, args.pressure)
+    law = KinkLaw(tube, args.partition, method=args.method)
+    rows = []
+    for phi in args.phi:
+        v = law.evaluate(phi, ("moment", "force", "end_displacement", "moment_factor", "force_factor"))
+        rows.append({"phi": phi, **v})
+    _emit(rows, [("phi", "phi[rad]"), ("moment", "M[N.m]"), ("force", "Q[N]"),
+                 ("end_displacement", "delta[m]"), ("moment_factor", "M*"), ("force_factor", "Q*")],
+          args, out)
+
+
+def _pinch(args, out) -> None:
+    from .pinch import PinchLaw
+
+    tube = Tube(args.radius, args.length, args.pressure)
+    law = PinchLaw(tube, end_stiffness=args.end_stiffness, blade_width=args.blade_width)
+    rows = []
+    for delta in args.delta:
+        ratio = delta / tube.radius
+        rows.append({
+            "delta": delta,
+            "delta_ratio": ratio,
+            "force": law.force(delta),
+            "force_factor": law.force_factor(ratio),
+            "angle": law.angle(delta),
+            "contact_force_factor": law.contact_force_factor(ratio),
+            "estimate_force_factor": law.estimate_force_factor(ratio),
+        })
+    _emit(rows, [("delta", "delta[m]"), ("delta_ratio", "delta*"), ("force", "Q[N]"),
+                 ("force_factor", "Q*"), ("angle", "beta[rad]"),
+                 ("contact_force_factor", "Q*_contact"), ("estimate_force_factor", "Q*_estimate")],
+          args, out)
+
+
+def _figures(args, out) -> None:
+    from .figures import write_figures
+
+    for path in write_figures(args.directory):
+        out.write(f"{path}\n")
+
+
+def _build_fmu(args, out) -> None:
+    try:
+        from .fmu_src.build import build_fmu
+    except ImportError as exc:  # pythonfmu or the FMU sources missing
+        raise CLIError(f"cannot build the FMU: {exc} (install the 'fmu' extra: pip install 'tubefold[fmu]')")
+    out.write(f"{build_fmu(args.out)}\n")
+
+
+_COMMANDS = {"kink": _kink, "pinch": _pinch, "figures": _figures, "build-fmu": _build_fmu}
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status (0, or 2 on any error)."""
+    parser = _parser()
+    args = parser.parse_args(argv)  # exits with status 2 on bad usage
+    out = io.StringIO()
+    try:
+        _COMMANDS[args.command](args, out)
+    except (CLIError, ValueError, TypeError, OSError, RuntimeError) as exc:
+        # nothing of a failed command is printed but the error, on one line
+        print(f"tubefold {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    sys.stdout.write(out.getvalue())
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
