@@ -27,6 +27,7 @@ __all__ = [
     "straight_domain_end",
     "min_slenderness",
     "shift",
+    "cos_complement",
 ]
 
 #: pi/2 split in two floats, so that pi/2 - phi is exact for phi near pi/2.
@@ -70,7 +71,7 @@ def _sin_minus_x_cos(x: np.ndarray) -> np.ndarray:
     return np.where(np.abs(x) < _SERIES_SWITCH, _odd_series(x, _SMXC), np.sin(x) - x * np.cos(x))
 
 
-def _cos_complement(phi: np.ndarray) -> np.ndarray:
+def cos_complement(phi: np.ndarray) -> np.ndarray:
     """pi/2 - phi, exact to rounding also for phi close to pi/2."""
     return (HALF_PI - phi) + _HALF_PI_LO
 
@@ -110,7 +111,7 @@ def straight_beta(phi: np.ndarray) -> np.ndarray:
     phi = _as_array(phi)
     if phi.size == 1 and not np.iscomplexobj(phi):
         return np.full(phi.shape, _straight_beta_scalar(float(phi.reshape(-1)[0])))
-    c = _cos_complement(phi)
+    c = cos_complement(phi)
     target = np.sqrt(2.0) * np.sin(0.5 * c)  # sqrt(1 - sin(phi))
     beta = np.sqrt(6.0) * target  # small-beta limit: sqrt(beta^2 / 6) = target
     for _ in range(_NEWTON_STEPS):
@@ -141,16 +142,22 @@ def straight_geometry(phi: np.ndarray):
     phi = _as_array(phi)
     beta = straight_beta(phi)
     half = 0.5 * beta
-    # Eq. (48) with sin(phi) - sin(phi - beta) = 2 cos(phi - beta/2) sin(beta/2).
-    cos_mid = np.sin(_cos_complement(phi) + half)  # cos(phi - beta/2)
+    # Cosines of angles near pi/2 are taken as sines of their complements (c = pi/2 - phi
+    # is exact): cos(phi) = sin(c), cos(phi - beta/2) = sin(c + beta/2); as phi -> pi/2
+    # both vanish and np.cos would lose their relative accuracy.
+    c = cos_complement(phi)
+    cos_phi = np.sin(c)
+    cos_mid = np.sin(c + half)
+    sin_mid = np.cos(c + half)
     sin_half = np.sin(half)
+    # Eq. (48) with sin(phi) - sin(phi - beta) = 2 cos(phi - beta/2) sin(beta/2).
     r_b = np.sin(phi) / (cos_mid * sin_half)
     # d/dphi of Eq. (47): (d/d beta)(sin b / b) beta' = cos(phi).
-    dbeta = -np.cos(phi) * beta * beta / _sin_minus_x_cos(beta)
+    dbeta = -cos_phi * beta * beta / _sin_minus_x_cos(beta)
     # ln r_b = ln sin(phi) - ln cos(phi - beta/2) - ln sin(beta/2)
     dlog = (
-        np.cos(phi) / np.sin(phi)
-        + np.tan(phi - half) * (1.0 - 0.5 * dbeta)
+        cos_phi / np.sin(phi)
+        + sin_mid / cos_mid * (1.0 - 0.5 * dbeta)
         - 0.5 * dbeta * np.cos(half) / sin_half
     )
     return beta, r_b, dbeta, r_b * dlog
@@ -215,18 +222,21 @@ def shift(phi: np.ndarray, r_b: np.ndarray, beta: np.ndarray, dr_b: np.ndarray, 
     Eq. (49): delta = (L/2)(1 - cos phi) + h(phi) with
     h = 2 sin(phi) + r_b [beta cos(phi) - (sin(phi) - sin(phi - beta))]
     (R0 = 1).  Returns ``(h, dh/dphi)``.  Cases (a) and (c) pass r_b = 2, beta = phi,
-    dr_b = 0, dbeta = 1, which gives h = 2 phi cos(phi), i.e. Eq. (1).
+    dr_b = 0, dbeta = 1, which gives h = 2 phi cos(phi), i.e. Eq. (1).  Cosines near
+    pi/2 are sines of the exact complement (see straight_geometry).
     """
     half = 0.5 * beta
+    c = cos_complement(phi)
+    cos_phi = np.sin(c)
     sin_half = np.sin(half)
-    cos_mid = np.cos(phi - half)
-    bracket = beta * np.cos(phi) - 2.0 * cos_mid * sin_half
+    cos_mid = np.sin(c + half)  # cos(phi - beta/2)
+    bracket = beta * cos_phi - 2.0 * cos_mid * sin_half
     dbracket = (
-        dbeta * np.cos(phi)
+        dbeta * cos_phi
         - beta * np.sin(phi)
-        + 2.0 * np.sin(phi - half) * (1.0 - 0.5 * dbeta) * sin_half
+        + 2.0 * np.cos(c + half) * (1.0 - 0.5 * dbeta) * sin_half
         - cos_mid * np.cos(half) * dbeta
     )
     h = 2.0 * np.sin(phi) + r_b * bracket
-    dh = 2.0 * np.cos(phi) + dr_b * bracket + r_b * dbracket
+    dh = 2.0 * cos_phi + dr_b * bracket + r_b * dbracket
     return h, dh

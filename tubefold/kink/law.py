@@ -66,17 +66,14 @@ def _case_law(x: np.ndarray, case: str, nodes: int, want_volume: bool, want_stif
     """The dimensionless law of one case at angles x: (m, h, dh, v or None, dm or None)."""
     geom = geometry.straight_geometry(x) if case == "b" else None
     v = dm = None
+    v, dv = volume.half_volume(x, case, nodes, geom, with_volume=want_volume)
     if want_stiffness and case == "b":
         # complex step: Im dV(phi + i s)/s = d2V/dphi2 to rounding (s = 1e-30); the
         # plain Gauss rule of case (b) has no phi-dependent node grading to spoil it
-        vz, dvz = volume.half_volume(x + 1j * _CS_STEP, case, nodes)
-        dv = dvz.real
-        v = vz.real
+        dvz = volume.half_volume(x + 1j * _CS_STEP, case, nodes, with_volume=False)[1]
         dm = -2.0 / math.pi * dvz.imag / _CS_STEP
-    else:
-        v, dv = volume.half_volume(x, case, nodes, geom, with_volume=want_volume)
-        if want_stiffness:
-            dm = -2.0 / math.pi * volume.second_derivative_ac(x, case)
+    elif want_stiffness:
+        dm = -2.0 / math.pi * volume.second_derivative_ac(x, case)
     m = -2.0 / math.pi * dv  # Eq. (51) divided by M_w = p pi R0^3 / 2
     if geom is not None:
         beta, r_b, dbeta, dr_b = geom

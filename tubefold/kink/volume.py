@@ -250,8 +250,11 @@ def second_derivative_ac(phi: np.ndarray, case: str, nodes: int = STIFFNESS_NODE
     return out
 
 
-def _integrand_b(w: np.ndarray, gamma: np.ndarray, r_b: np.ndarray):
-    """Case (b): f, df/dr_b, df/dgamma with gamma = phi - beta (R0 = 1).
+def _integrand_b(w: np.ndarray, gamma_c: np.ndarray, r_b: np.ndarray):
+    """Case (b): f, df/dr_b, df/dgamma with gamma = phi - beta (R0 = 1), given as its
+    complement gamma_c = pi/2 - gamma = (pi/2 - phi) + beta: near phi = pi/2, gamma is
+    close to pi/2 and cos(gamma + ...) would lose its relative accuracy; with the
+    complement, cos(gamma + x) = sin(gamma_c - x) and sin(gamma + x) = cos(gamma_c - x).
 
     S = 2 r_b sin(w/2) (sin(gamma + w/2), cos(gamma + w/2))   Eqs. (45)-(46)
     P = (r_b w, 0)                                            partition, x0 = r_b beta
@@ -261,12 +264,12 @@ def _integrand_b(w: np.ndarray, gamma: np.ndarray, r_b: np.ndarray):
     f = (pi/2) r_b^2 |Eh x Dh| (1 - r_b |Dh| / 4)             Eqs. (5), (10)
     """
     s = np.sin(0.5 * w)
-    sm = np.sin(gamma + 0.5 * w)
-    cm = np.cos(gamma + 0.5 * w)
+    sm = np.cos(gamma_c - 0.5 * w)  # sin(gamma + w/2)
+    cm = np.sin(gamma_c - 0.5 * w)  # cos(gamma + w/2)
     two_s = 2.0 * s
     dx = two_s * sm - w
     dy = two_s * cm
-    cross = two_s * (cm + s) + w * np.cos(gamma + w)
+    cross = two_s * (cm + s) + w * np.sin(gamma_c - w)  # ... + w cos(gamma + w)
     h = np.sqrt(dx * dx + dy * dy)
     sign = np.sign(cross.real)
     acr = sign * cross
@@ -277,7 +280,7 @@ def _integrand_b(w: np.ndarray, gamma: np.ndarray, r_b: np.ndarray):
     df_dr = _PI_2 * acr * r_b * (2.0 - 0.75 * rh)
     # d/d gamma: d(Eh x Dh) = -2 sin(w/2) sin(gamma + w/2) - w sin(gamma + w),
     # dDh = (Dh_y, -2 sin(w/2) sin(gamma + w/2)), so d|Dh| = -w Dh_y / |Dh|
-    dcross = -two_s * sm - w * np.sin(gamma + w)
+    dcross = -two_s * sm - w * np.cos(gamma_c - w)  # ... - w sin(gamma + w)
     df_dg = r2 * sign * (dcross * one_m + 0.25 * cross * r_b * w * dy / h)
     return f, df_dr, df_dg
 
@@ -291,9 +294,9 @@ def kink_volume_b(phi: np.ndarray, nodes: int = DEFAULT_NODES, geom=None):
     """
     phi = _as_array(phi)
     beta, r_b, dbeta, dr_b = geometry.straight_geometry(phi) if geom is None else geom
-    gamma = phi - beta
+    gamma_c = geometry.cos_complement(phi) + beta  # pi/2 - (phi - beta)
     w, wt = _nodes_linear(np.zeros_like(phi), beta, nodes)
-    f, df_dr, df_dg = _integrand_b(_with_ends(w, beta), gamma[..., None], r_b[..., None])
+    f, df_dr, df_dg = _integrand_b(_with_ends(w, beta), gamma_c[..., None], r_b[..., None])
     # Leibniz rule: the end w = beta moves (beta'), r_b and gamma = phi - beta change.
     dv = f[..., -1] * dbeta + _dot(wt, df_dr) * dr_b + _dot(wt, df_dg) * (1.0 - dbeta)
     return _dot(wt, f), dv, r_b * beta, dr_b * beta + r_b * dbeta
