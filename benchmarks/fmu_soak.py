@@ -1,0 +1,115 @@
+"""Soak test of TubeKink.fmu: 10^6 co-simulation steps through fmpy, resident memory growth.
+
+    .venv/bin/python benchmarks/fmu_soak.py [--fmu dist/TubeKink.fmu] [--steps 1000000]
+                                            [--error-every 10000] [--logging]
+
+Each step: fmi2SetReal(phi) + fmi2DoStep + fmi2GetReal(all six outputs), phi sweeping
+the domain with both signs.  Every ``--error-every`` steps a NaN is set instead (the
+step is discarded, the next good phi recovers), so the error and logging paths are
+soaked too.  RSS (VmRSS from /proc/self/status) is sampled after a warm-up of 10^4
+steps and then every 10 % of the run; the growth reported is last sample - first
+sample.  Target (issue 5): under 1 MB.  Exit status 1 if the target is missed.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+TARGET_MB = 1.0
+
+
+def rss_kib() -> int:
+    with open("/proc/self/status") as f:
+        for line in f:
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+    raise RuntimeError("no VmRSS in /proc/self/status")
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--fmu", type=Path, help="TubeKink.fmu (default: build one)")
+    ap.add_argument("--steps", type=int, default=1_000_000)
+    ap.add_argument("--error-every", type=int, default=10_000, help="0: no bad inputs")
+    ap.add_argument("--logging", action="store_true", help="instantiate with loggingOn (messages counted)")
+    args = ap.parse_args(argv)
+
+    from fmpy import extract, read_model_description
+    from fmpy.fmi1 import FMICallException
+    from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+
+    with tempfile.TemporaryDirectory(prefix="fmu_soak_") as tmpd:
+        fmu = args.fmu
+        if fmu is None:
+            sys.path.insert(0, str(ROOT))
+            from fmu_src.build import build_fmu
+
+            fmu = build_fmu(Path(tmpd) / "dist")
+        md = read_model_description(str(fmu))
+        vr = {v.name: v.valueReference for v in md.modelVariables}
+        unzipdir = extract(str(fmu), unzipdir=str(Path(tmpd) / "x"))
+        messages = [0]
+
+        callbacks = None
+        if args.logging:
+            from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
+            from fmpy import calloc, free
+
+            def logger(env, name, status, category, message):
+                messages[0] += 1
+
+            callbacks = fmi2CallbackFunctions()
+            callbacks.logger = fmi2CallbackLoggerTYPE(logger)
+            callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+            callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+
+        s = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="TubeKink", instanceName="soak")
+        s.instantiate(callbacks=callbacks, loggingOn=args.logging)
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+
+        vin = [vr["phi"]]
+        vout = [vr[n] for n in ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")]
+        set_real, do_step, get_real = s.setReal, s.doStep, s.getReal
+        warmup, n = 10_000, args.steps
+        every = args.error_every or (n + warmup + 1)
+        samples = []
+        discards = 0
+        h = 1e-3
+        t0 = time.perf_counter()
+        for k in range(warmup + n):
+            if k == warmup or (k > warmup and (k - warmup) % max(n // 10, 1) == 0):
+                samples.append((k - warmup, rss_kib()))
+            phi = 1.5 * math.sin(0.001 * k)
+            if k % every == every - 1:
+                phi = math.nan
+            set_real(vin, [phi])
+            try:
+                do_step(k * h, h)
+            except FMICallException:
+                discards += 1
+            out = get_real(vout)
+            if out[0] != out[0]:
+                raise SystemExit(f"NaN output at step {k}")
+        elapsed = time.perf_counter() - t0
+        samples.append((n, rss_kib()))
+        s.terminate()
+        s.freeInstance()
+
+    growth_mb = (samples[-1][1] - samples[0][1]) / 1024.0
+    print(f"{n} steps (+{warmup} warm-up) in {elapsed:.1f} s, {elapsed / (n + warmup) * 1e6:.2f} us/step; "
+          f"{discards} discarded steps (NaN every {args.error_every or 'never'}), "
+          f"{messages[0] if args.logging else 'n/a'} log messages")
+    print("RSS [MiB] at step: " + ", ".join(f"{k}: {r / 1024:.2f}" for k, r in samples))
+    print(f"RSS growth: {growth_mb:+.3f} MiB (target < {TARGET_MB} MB)")
+    return 0 if growth_mb < TARGET_MB else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

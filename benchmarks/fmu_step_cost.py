@@ -1,0 +1,175 @@
+"""Per-step cost of TubeKink.fmu through fmpy, side by side with a trivial pythonfmu slave.
+
+    .venv/bin/python benchmarks/fmu_step_cost.py [--fmu dist/TubeKink.fmu] [--steps 20000] [--rounds 7]
+
+A step is fmi2SetReal(phi) + fmi2DoStep + fmi2GetReal(outputs), called through
+fmpy.fmi2.FMU2Slave in this process.  The reference is a trivial pythonfmu slave with
+the same variables (names, types, causalities, value references) whose doStep sets
+each output to a constant times phi, built here with the same pythonfmu.  Both FMUs
+are loaded at once and measured in alternating rounds; the table gives the median
+over the rounds.  Two scenes: reading M only, and reading all six outputs.  phi sweeps
+the domain, so no two consecutive steps see the same angle (no cache hits).
+
+Also: instantiation time, fmi2Instantiate through fmi2ExitInitializationMode (the
+table is loaded there), first instance in the process and the median of later ones.
+
+Targets (issue 5): per-step cost <= 1.3 x the trivial slave; instantiation < 50 ms.
+Without --fmu the FMU is built first (tubefold build-fmu into a temporary directory).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import subprocess
+import sys
+import tempfile
+import textwrap
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+
+TRIVIAL_SLAVE = textwrap.dedent('''
+    from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
+
+
+    class TubeKinkTrivial(Fmi2Slave):
+        """Same variables as TubeKink; the law is a constant times phi."""
+
+        def __init__(self, **kwargs):
+            super().__init__(**kwargs)
+            self.phi = 0.0
+            self.M = self.Q = self.delta = self.M_star = self.Q_star = self.dM_dphi = 0.0
+            self.p, self.R0, self.L, self.partition, self.phi_reg = 6900.0, 0.03, 1.38, 0, 1e-3
+            c, v = Fmi2Causality, Fmi2Variability
+            self.register_variable(Real("phi", causality=c.input, variability=v.continuous, start=0.0))
+            for name in ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi"):
+                self.register_variable(Real(name, causality=c.output, variability=v.continuous,
+                                            initial=Fmi2Initial.exact, start=0.0))
+            for name in ("p", "R0", "L"):
+                self.register_variable(Real(name, causality=c.parameter, variability=v.fixed))
+            self.register_variable(Integer("partition", causality=c.parameter, variability=v.fixed))
+            self.register_variable(Real("phi_reg", causality=c.parameter, variability=v.fixed))
+
+        def do_step(self, current_time, step_size):
+            phi = self.phi
+            self.M = 0.29 * phi
+            self.Q = 0.9 * phi
+            self.delta = 0.1 * phi
+            self.M_star = 2.0 * phi
+            self.Q_star = 0.5 * phi
+            self.dM_dphi = -0.5 * phi
+            return True
+''')
+
+OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
+
+
+def build_trivial(dest: Path) -> Path:
+    src = dest / "src"
+    src.mkdir(parents=True)
+    script = src / "tubekink_trivial_slave.py"
+    script.write_text(TRIVIAL_SLAVE)
+    subprocess.run([sys.executable, "-m", "pythonfmu", "build", "-f", str(script), "-d", str(dest),
+                    "--no-external-tool"], check=True, capture_output=True, cwd=dest)
+    return dest / "TubeKinkTrivial.fmu"
+
+
+class Loaded:
+    def __init__(self, path: Path, tmp: Path):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.md = read_model_description(str(path))
+        self.dir = extract(str(path), unzipdir=str(tmp / path.stem))
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        self._cls = FMU2Slave
+        self.slave = None
+
+    def new(self, name: str):
+        s = self._cls(guid=self.md.guid, unzipDirectory=self.dir,
+                      modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
+        t0 = time.perf_counter()
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+        return s, time.perf_counter() - t0
+
+
+def run_steps(slave, vr_phi: int, vr_out: list[int], phis: list[float]) -> float:
+    set_real, do_step, get_real = slave.setReal, slave.doStep, slave.getReal
+    vin = [vr_phi]
+    t = 0.0
+    t0 = time.perf_counter()
+    for phi in phis:
+        set_real(vin, [phi])
+        do_step(t, 1e-3)
+        get_real(vr_out)
+        t += 1e-3
+    return (time.perf_counter() - t0) / len(phis)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--fmu", type=Path, help="TubeKink.fmu to measure (default: build one)")
+    ap.add_argument("--steps", type=int, default=20000)
+    ap.add_argument("--rounds", type=int, default=7)
+    ap.add_argument("--instances", type=int, default=20, help="instantiations timed after the first")
+    args = ap.parse_args(argv)
+
+    with tempfile.TemporaryDirectory(prefix="fmu_bench_") as tmpd:
+        tmp = Path(tmpd)
+        fmu = args.fmu
+        if fmu is None:
+            sys.path.insert(0, str(ROOT))
+            from fmu_src.build import build_fmu
+
+            t0 = time.perf_counter()
+            fmu = build_fmu(tmp / "dist")
+            print(f"built {fmu.name} in {time.perf_counter() - t0:.1f} s")
+        trivial = build_trivial(tmp / "trivial")
+        kinds = {"trivial pythonfmu slave": Loaded(trivial, tmp), "TubeKink": Loaded(Path(fmu), tmp)}
+
+        inst_first, inst_later, slaves = {}, {}, {}
+        for label, ld in kinds.items():
+            s, inst_first[label] = ld.new(label + "0")
+            times = []
+            for i in range(args.instances):
+                s2, dt = ld.new(f"{label}{i + 1}")
+                times.append(dt)
+                s2.terminate()
+                s2.freeInstance()
+            inst_later[label] = statistics.median(times)
+            slaves[label] = s
+
+        n = args.steps
+        phis = [1.5 * (0.5 + 0.5 * math.sin(0.37 * k)) + 1e-6 * (k % 7) for k in range(n)]  # in (0, 1.5]
+        scenes = {"M only": ("M",), "all six outputs": OUTPUTS}
+        cost = {(label, scene): [] for label in kinds for scene in scenes}
+        for _ in range(args.rounds):
+            for scene, names in scenes.items():
+                for label, ld in kinds.items():
+                    vr_out = [ld.vr[x] for x in names]
+                    cost[(label, scene)].append(run_steps(slaves[label], ld.vr["phi"], vr_out, phis))
+
+        print(f"\nper-step cost through fmpy (setReal + doStep + getReal), median of {args.rounds} rounds "
+              f"x {n} steps, Python {sys.version.split()[0]}")
+        print(f"{'scene':18s} {'trivial [us]':>13s} {'TubeKink [us]':>14s} {'ratio':>7s}")
+        for scene in scenes:
+            a = statistics.median(cost[("trivial pythonfmu slave", scene)]) * 1e6
+            b = statistics.median(cost[("TubeKink", scene)]) * 1e6
+            print(f"{scene:18s} {a:13.2f} {b:14.2f} {b / a:7.3f}")
+        print("\ninstantiation (fmi2Instantiate .. fmi2ExitInitializationMode)")
+        print(f"{'FMU':26s} {'first [ms]':>11s} {'later, median [ms]':>19s}")
+        for label in kinds:
+            print(f"{label:26s} {inst_first[label] * 1e3:11.2f} {inst_later[label] * 1e3:19.2f}")
+        for s in slaves.values():
+            s.terminate()
+            s.freeInstance()
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

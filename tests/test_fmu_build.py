@@ -1,0 +1,190 @@
+"""TubeKink.fmu: the build, modelDescription.xml, the FMU's contents, run-time isolation."""
+from __future__ import annotations
+
+import math
+import os
+import subprocess
+import sys
+import textwrap
+import uuid
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+
+import pytest
+
+OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
+PARAMETERS = ("p", "R0", "L", "partition", "phi_reg")
+
+
+@pytest.fixture(scope="module")
+def md_xml(tubekink_fmu):
+    with zipfile.ZipFile(tubekink_fmu) as z:
+        return ET.fromstring(z.read("modelDescription.xml"))
+
+
+@pytest.fixture(scope="module")
+def variables(md_xml):
+    return {sv.get("name"): sv for sv in md_xml.find("ModelVariables")}
+
+
+def test_build_writes_tubekink_fmu(tubekink_fmu):
+    assert tubekink_fmu.name == "TubeKink.fmu" and tubekink_fmu.is_file()
+
+
+def test_fmpy_validate_reports_no_problems(tubekink_fmu):
+    from fmpy.validation import validate_fmu
+
+    assert validate_fmu(str(tubekink_fmu)) == []
+    fmpy_cli = Path(sys.executable).with_name("fmpy")
+    if fmpy_cli.exists():
+        res = subprocess.run([str(fmpy_cli), "validate", str(tubekink_fmu)], capture_output=True, text=True)
+        assert res.returncode == 0, res.stdout + res.stderr
+        assert "No problems found" in res.stdout
+
+
+def test_co_simulation_flags_and_identity(md_xml):
+    assert md_xml.get("fmiVersion") == "2.0"
+    assert md_xml.get("modelName") == "TubeKink"
+    uuid.UUID(md_xml.get("guid"))  # pythonfmu's guid, kept
+    cs = md_xml.find("CoSimulation")
+    assert cs.get("modelIdentifier") == "TubeKink"
+    assert cs.get("needsExecutionTool") == "false"
+    assert cs.get("canHandleVariableCommunicationStepSize") == "true"
+    assert cs.get("canGetAndSetFMUstate") == "true"
+    assert cs.get("canSerializeFMUstate") == "true"
+    assert md_xml.find("ModelExchange") is None
+    de = md_xml.find("DefaultExperiment")
+    assert float(de.get("startTime")) == 0.0 and float(de.get("stopTime")) > 0 and float(de.get("stepSize")) > 0
+
+
+def test_unit_definitions_with_base_units(md_xml):
+    units = {u.get("name"): u for u in md_xml.find("UnitDefinitions")}
+    expected = {
+        "rad": {"rad": "1"},
+        "m": {"m": "1"},
+        "N": {"kg": "1", "m": "1", "s": "-2"},
+        "N.m": {"kg": "1", "m": "2", "s": "-2"},
+        "N.m/rad": {"kg": "1", "m": "2", "s": "-2", "rad": "-1"},
+        "Pa": {"kg": "1", "m": "-1", "s": "-2"},
+        "1": {},
+    }
+    for name, exps in expected.items():
+        base = units[name].find("BaseUnit")
+        assert base is not None, name
+        assert dict(base.attrib) == exps, name
+    deg = units["rad"].find("DisplayUnit")
+    assert deg.get("name") == "deg" and float(deg.get("factor")) == pytest.approx(180 / math.pi)
+
+
+def test_every_real_has_a_unit_and_every_variable_a_description(variables):
+    units = {"phi": "rad", "M": "N.m", "Q": "N", "delta": "m", "M_star": "1", "Q_star": "1",
+             "dM_dphi": "N.m/rad", "p": "Pa", "R0": "m", "L": "m", "phi_reg": "rad"}
+    assert set(variables) == set(units) | {"partition"}
+    for name, sv in variables.items():
+        assert len(sv.get("description", "")) > 10, name
+        if name == "partition":
+            assert sv[0].tag == "Integer" and sv[0].get("unit") is None
+        else:
+            assert sv[0].tag == "Real" and sv[0].get("unit") == units[name], name
+
+
+def test_causality_variability_start_min_max(variables):
+    phi = variables["phi"]
+    assert (phi.get("causality"), phi.get("variability")) == ("input", "continuous")
+    assert float(phi[0].get("start")) == 0.0
+    assert float(phi[0].get("min")) == -math.pi / 2 and float(phi[0].get("max")) == math.pi / 2
+    for name in OUTPUTS:
+        sv = variables[name]
+        assert (sv.get("causality"), sv.get("variability"), sv.get("initial")) == ("output", "continuous", "calculated")
+        assert sv[0].get("start") is None
+    for name in ("delta", "Q", "Q_star"):  # M* > 0 and d delta/d phi > 0 on (0, phi_max]
+        assert float(variables[name][0].get("min")) == 0.0
+    starts = {"p": 6900.0, "R0": 0.03, "L": 1.38, "partition": 0, "phi_reg": 1e-3}
+    for name, start in starts.items():
+        sv = variables[name]
+        assert (sv.get("causality"), sv.get("variability"), sv.get("initial")) == ("parameter", "fixed", "exact")
+        assert float(sv[0].get("start")) == start, name
+    part = variables["partition"][0]
+    assert (part.get("min"), part.get("max")) == ("0", "2")
+    assert float(variables["phi_reg"][0].get("min")) == 0.0
+
+
+def test_model_structure(md_xml, variables):
+    index = {sv.get("name"): i + 1 for i, sv in enumerate(md_xml.find("ModelVariables"))}
+    ms = md_xml.find("ModelStructure")
+    outs = {int(u.get("index")): u for u in ms.find("Outputs")}
+    assert set(outs) == {index[n] for n in OUTPUTS}
+    for u in outs.values():
+        assert u.get("dependencies") == str(index["phi"])
+        assert u.get("dependenciesKind") == "dependent"
+    inits = {int(u.get("index")): u for u in ms.find("InitialUnknowns")}
+    assert set(inits) == {index[n] for n in OUTPUTS}
+    allowed = {index[n] for n in ("phi",) + PARAMETERS}
+    for i, u in inits.items():
+        deps = [int(d) for d in u.get("dependencies").split()]
+        assert deps == sorted(deps) and index["phi"] in deps and set(deps) <= allowed
+    assert index["p"] in [int(d) for d in inits[index["M"]].get("dependencies").split()]
+    assert index["L"] in [int(d) for d in inits[index["Q"]].get("dependencies").split()]
+    # value references are the registration order
+    assert [int(sv.get("valueReference")) for sv in md_xml.find("ModelVariables")] == list(range(12))
+
+
+def test_resources_carry_the_runtime_and_one_table_per_partition(tubekink_fmu):
+    with zipfile.ZipFile(tubekink_fmu) as z:
+        names = set(z.namelist())
+        assert z.read("resources/slavemodule.txt").decode().strip() == "tubekink_slave"
+    for f in ("resources/tubekink_slave.py", "resources/_tubekink_rt/__init__.py",
+              "resources/_tubekink_rt/slave.py", "resources/_tubekink_rt/piecewise.py",
+              "resources/_tubekink_rt/geometry.py", "binaries/linux64/TubeKink.so",
+              "documentation/index.html"):
+        assert f in names, f
+    tables = sorted(n for n in names if n.startswith("resources/_tubekink_rt/tables/"))
+    assert tables == [f"resources/_tubekink_rt/tables/{p}.npz" for p in ("minimum-energy", "straight", "wrinkled")]
+    assert not any("tubefold" in n for n in names)
+    assert not any("__pycache__" in n or n.endswith(".pyc") for n in names)
+
+
+def test_runtime_copies_are_tubefold_modules(tubekink_fmu):
+    root = Path(__file__).resolve().parents[1]
+    with zipfile.ZipFile(tubekink_fmu) as z:
+        assert z.read("resources/_tubekink_rt/piecewise.py") == (root / "tubefold" / "piecewise.py").read_bytes()
+        assert z.read("resources/_tubekink_rt/geometry.py") == (root / "tubefold" / "kink" / "geometry.py").read_bytes()
+
+
+def test_runs_with_numpy_only(tubekink_fmu, tmp_path):
+    """In a fresh process where tubefold, scipy and matplotlib cannot be imported, the
+    FMU runs; it loads only the chosen partition's table and imports none of those."""
+    script = textwrap.dedent(f"""
+        import sys, importlib.abc
+        BLOCKED = ("tubefold", "scipy", "matplotlib", "fmu_src")
+        class Block(importlib.abc.MetaPathFinder):
+            def find_spec(self, name, path=None, target=None):
+                if name.split(".")[0] in BLOCKED:
+                    raise ImportError("blocked: " + name)
+                return None
+        sys.meta_path.insert(0, Block())
+        sys.path = [p for p in sys.path if p not in ("", {str(Path(__file__).resolve().parents[1])!r})]
+        from fmpy import read_model_description, extract
+        from fmpy.fmi2 import FMU2Slave
+        md = read_model_description({str(tubekink_fmu)!r})
+        d = extract({str(tubekink_fmu)!r}, unzipdir={str(tmp_path / "x")!r})
+        s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="TubeKink", instanceName="iso")
+        s.instantiate(); s.setupExperiment(startTime=0.0); s.enterInitializationMode()
+        s.setInteger([10], [2]); s.exitInitializationMode()
+        for k in range(100):
+            s.setReal([0], [0.015 * k]); s.doStep(0.01 * k, 0.01)
+            out = s.getReal([1, 2, 3, 4, 5, 6])
+            assert all(v == v for v in out)
+        print("M*", out[3])
+        s.terminate(); s.freeInstance()
+        bad = sorted(m for m in sys.modules if m.split(".")[0] in BLOCKED)
+        assert not bad, bad
+        slave = sys.modules["_tubekink_rt.slave"]
+        print("tables", sorted(k.rsplit("/", 1)[-1] for k in slave._TABLES))
+    """)
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    res = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True, cwd=tmp_path, env=env)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "tables ['wrinkled.npz']" in res.stdout
+    assert float(res.stdout.split("M*")[1].split()[0]) > 2.0  # wrinkled, phi = 1.485

@@ -1,0 +1,276 @@
+"""TubeKink.fmu: bad input never crashes the host and never yields NaN.
+
+pythonfmu 0.7.0 returns fmi2OK from fmi2SetReal/fmi2SetInteger/fmi2ExitInitialization
+Mode unless the slave raises, and a raise becomes fmi2Fatal with the slave freed.  So the
+contract tested here (fmu_src/README.md, "Errors"): the call that brings a bad value
+logs one fmi2Error message naming the variable and the value, the previous good value
+is kept (outputs finite), fmi2DoStep returns fmi2Discard while the rejection is pending,
+and a good value makes the instance work again (for fixed parameters: in
+initialization mode, or after fmi2Reset).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from test_fmu_fmpy import OUTPUTS, VR, VR_OUT, assert_close, reference
+
+FMI2_ERROR, FMI2_DISCARD = 3, 2
+
+
+@pytest.fixture(scope="module")
+def unzipped(tubekink_fmu, tmp_path_factory):
+    from fmpy import extract, read_model_description
+
+    md = read_model_description(str(tubekink_fmu))
+    return md, extract(str(tubekink_fmu), unzipdir=str(tmp_path_factory.mktemp("tubekink_err")))
+
+
+class Logged:
+    """An FMU2Slave instantiated with logging on; ``messages`` collects (status, text)."""
+
+    def __init__(self, unzipped, name="err", init_params=None, phi=None, init=True):
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+        md, d = unzipped
+        self.messages: list[tuple[int, str]] = []
+
+        def logger(env, instance, status, category, message):
+            self.messages.append((status, message.decode()))
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self.s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="TubeKink", instanceName=name)
+        self.s.instantiate(callbacks=cb, loggingOn=True)
+        self.start(init_params or {}, phi, init)
+
+    def start(self, params, phi=None, init=True):
+        s = self.s
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        for k, v in params.items():
+            if k == "partition":
+                s.setInteger([VR[k]], [v])
+            else:
+                s.setReal([VR[k]], [v])
+        if phi is not None:
+            s.setReal([VR["phi"]], [phi])
+        if init:
+            s.exitInitializationMode()
+
+    def outputs(self):
+        out = self.s.getReal(VR_OUT)
+        assert all(math.isfinite(v) for v in out), out
+        return out
+
+    def step_ok(self, phi, t=0.0):
+        self.s.setReal([VR["phi"]], [phi])
+        self.s.doStep(t, 1e-3)
+        return dict(zip(OUTPUTS, self.outputs()))
+
+    def assert_discard(self, t=0.0):
+        from fmpy.fmi1 import FMICallException
+
+        with pytest.raises(FMICallException) as e:
+            self.s.doStep(t, 1e-3)
+        assert e.value.status == FMI2_DISCARD
+        self.outputs()
+
+    def one_error(self, *words):
+        errors = [m for st, m in self.messages if st == FMI2_ERROR]
+        assert len(errors) == 1, self.messages
+        for w in words:
+            assert w in errors[0], (w, errors[0])
+        self.messages.clear()
+        return errors[0]
+
+    def close(self):
+        self.s.terminate()
+        self.s.freeInstance()
+
+
+BAD_PHI = [math.nan, math.inf, -math.inf, math.nextafter(math.pi / 2, 4.0), -1.6, 10.0, 1e308]
+
+
+@pytest.mark.parametrize("bad", BAD_PHI, ids=repr)
+def test_bad_phi_in_step_mode(unzipped, bad):
+    f = Logged(unzipped)
+    f.step_ok(0.4)
+    before = f.outputs()
+    f.messages.clear()
+    f.s.setReal([VR["phi"]], [bad])  # no exception: fmi2OK
+    f.one_error("phi", repr(bad))
+    assert f.outputs() == before  # previous good phi kept
+    assert f.s.getReal([VR["phi"]]) == [0.4]
+    f.assert_discard()
+    f.assert_discard()  # still pending, no new message
+    assert f.messages == []
+    got = f.step_ok(-0.8)  # recovered
+    assert_close({k: [v] for k, v in got.items()}, reference([-0.8]))
+    assert f.messages == []
+    f.close()
+
+
+def test_phi_beyond_the_straight_domain(unzipped):
+    f = Logged(unzipped, init_params={"partition": 1})  # L/R0 = 46: domain ends at 1.5242 rad
+    f.step_ok(1.52)
+    f.s.setReal([VR["phi"]], [1.53])
+    msg = f.one_error("phi = 1.53", "straight", "1.524")
+    assert "46" in msg
+    f.assert_discard()
+    f.step_ok(1.5)
+    f.close()
+
+
+def test_bad_phi_in_initialization_mode(unzipped):
+    f = Logged(unzipped, phi=math.nan)
+    f.one_error("phi = nan")
+    assert f.s.getReal([VR["phi"]]) == [0.0]
+    f.assert_discard()
+    f.step_ok(0.3)
+    f.close()
+
+
+def test_phi_outside_the_domain_at_initialization(unzipped):
+    f = Logged(unzipped, init_params={"partition": 1}, phi=1.55)  # fine for pi/2, not for straight L/R0=46
+    f.one_error("phi = 1.55", "initialization", "straight")
+    f.assert_discard()
+    f.step_ok(1.0)
+    f.close()
+
+
+@pytest.mark.parametrize("name", ["p", "R0", "L", "phi_reg"])
+@pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf, -math.inf], ids=repr)
+def test_bad_parameter(unzipped, name, bad):
+    f = Logged(unzipped, init=False)
+    default = f.s.getReal([VR[name]])[0]
+    f.s.setReal([VR[name]], [bad])
+    f.one_error(f"{name} = {bad!r}")
+    assert f.s.getReal([VR[name]]) == [default]
+    f.s.exitInitializationMode()
+    assert f.messages == []  # one message per bad value
+    f.outputs()
+    f.assert_discard()
+    # fixed parameters cannot change in step mode; fmi2Reset makes the instance new
+    f.s.reset()
+    f.start({name: default * 1.5})
+    got = f.step_ok(0.6)
+    assert_close({k: [v] for k, v in got.items()}, reference([0.6], **{name: default * 1.5}))
+    f.close()
+
+
+def test_bad_then_good_parameter_in_initialization_mode(unzipped):
+    f = Logged(unzipped, init=False)
+    f.s.setReal([VR["p"]], [-5.0])
+    f.one_error("p = -5.0")
+    f.s.setReal([VR["p"]], [5000.0])
+    f.s.exitInitializationMode()
+    got = f.step_ok(0.6)
+    assert_close({k: [v] for k, v in got.items()}, reference([0.6], p=5000.0))
+    assert f.messages == []
+    f.close()
+
+
+@pytest.mark.parametrize("partition", [0, 2])
+def test_tube_too_short_for_the_kink(unzipped, partition):
+    f = Logged(unzipped, init_params={"partition": partition, "L": 0.1})  # L/R0 = 3.3 < 2 pi
+    f.one_error("L = 0.1", "too short", "6.28")
+    assert f.outputs() == [0.0] * 6
+    f.assert_discard()
+    f.s.setReal([VR["phi"]], [0.2])
+    f.assert_discard()  # a parameter problem: phi does not clear it
+    f.s.reset()
+    f.start({"partition": partition, "L": 0.2})
+    f.step_ok(1.5)
+    f.close()
+
+
+def test_short_tube_shrinks_the_straight_domain(unzipped):
+    f = Logged(unzipped, init_params={"partition": 1, "L": 0.1})  # domain L/(4 R0) = 0.833
+    assert f.messages == []
+    got = f.step_ok(0.8)
+    assert_close({k: [v] for k, v in got.items()}, reference([0.8], partition=1, L=0.1))
+    f.s.setReal([VR["phi"]], [0.9])
+    f.one_error("phi = 0.9", "0.833")
+    f.assert_discard()
+    f.close()
+
+
+def test_straight_tube_too_short_for_phi_reg(unzipped):
+    f = Logged(unzipped, init_params={"partition": 1, "L": 1e-4})  # domain 8.3e-4 rad < phi_reg
+    f.one_error("phi_reg = 0.001", "too short", "L = 0.0001")
+    f.assert_discard()
+    f.close()
+
+
+@pytest.mark.parametrize("bad", [3, -1, 99, 2**31 - 1])
+def test_unknown_partition(unzipped, bad):
+    f = Logged(unzipped, init=False)
+    f.s.setInteger([VR["partition"]], [bad])
+    f.one_error(f"partition = {bad}")
+    assert f.s.getInteger([VR["partition"]]) == [0]
+    f.s.exitInitializationMode()
+    f.assert_discard()
+    f.close()
+
+
+def test_phi_reg_beyond_the_domain(unzipped):
+    f = Logged(unzipped, init_params={"phi_reg": 1.6})
+    f.one_error("phi_reg = 1.6")
+    f.assert_discard()
+    f.close()
+
+
+def test_fixed_parameter_in_step_mode_is_ignored(unzipped):
+    f = Logged(unzipped)
+    f.s.setReal([VR["p"]], [1.0e4])
+    f.one_error("p = 10000.0", "fixed")
+    f.s.setInteger([VR["partition"]], [2])
+    f.one_error("partition = 2", "fixed")
+    assert f.s.getReal([VR["p"]]) == [6900.0] and f.s.getInteger([VR["partition"]]) == [0]
+    got = f.step_ok(0.5)  # not blocked: the law is unchanged
+    assert_close({k: [v] for k, v in got.items()}, reference([0.5]))
+    f.close()
+
+
+def test_host_misuse_is_logged_not_fatal(unzipped):
+    f = Logged(unzipped)
+    f.s.setReal([99], [1.0])
+    f.one_error("99")
+    f.s.setReal([VR["M"]], [1.0])
+    f.one_error("M = 1.0", "output")
+    assert f.s.getReal([99]) == [0.0]
+    f.one_error("99")
+    assert f.s.getInteger([5]) == [0]
+    f.one_error("5")
+    f.step_ok(0.2)
+    f.close()
+
+
+def test_do_step_before_initialization_and_negative_step(unzipped):
+    from fmpy.fmi1 import FMICallException
+
+    f = Logged(unzipped, init=False)
+    f.assert_discard()
+    f.one_error("fmi2DoStep", "fmi2ExitInitializationMode")
+    f.s.exitInitializationMode()
+    with pytest.raises(FMICallException):
+        f.s.doStep(0.0, -1.0)
+    f.one_error("communicationStepSize = -1.0")
+    f.step_ok(0.1)
+    f.close()
+
+
+def test_simulate_fmu_stops_cleanly_on_a_bad_input(tubekink_fmu):
+    from fmpy import simulate_fmu
+
+    signal = np.array([(0.0, 0.0), (0.5, 1.0), (0.5, 3.0), (1.0, 3.0)], dtype=[("time", float), ("phi", float)])
+    res = simulate_fmu(str(tubekink_fmu), input=signal, output=["phi", "M"], stop_time=1.0, output_interval=1e-2)
+    assert np.all(np.isfinite(res["M"]))
+    assert res["time"][-1] <= 0.51  # stopped at the last good step (fmi2Terminated after the discard)

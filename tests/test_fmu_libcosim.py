@@ -1,0 +1,95 @@
+"""TubeKink.fmu in a second, independent master: libcosim (Open Simulation Platform)
+through libcosimpy, two instances in one execution, results equal to fmpy's."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from test_fmu_fmpy import OUTPUTS, VR, VR_OUT, assert_close, new_slave, reference
+
+libcosimpy = pytest.importorskip("libcosimpy")
+
+STEP_NS = 1_000_000  # 1 ms
+PARAMS = {
+    "a": dict(p=6900.0, R0=0.03, L=1.38, partition=0, phi_reg=1e-3),
+    "b": dict(p=2.5e4, R0=0.05, L=0.8, partition=1, phi_reg=5e-3),
+}
+
+
+def phi_series(n: int, amp: float, sign: float) -> np.ndarray:
+    k = np.arange(n)
+    return sign * amp * np.sin(0.05 * k) * (0.8 + 0.2 * np.cos(0.013 * k))  # |phi| <= amp
+
+
+@pytest.fixture(scope="module")
+def execution(tubekink_fmu):
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    log_output_level(CosimLogLevel.ERROR)
+    ex = CosimExecution.from_step_size(STEP_NS)
+    idx = {name: ex.add_local_slave(CosimLocalSlave(fmu_path=str(tubekink_fmu.resolve()), instance_name=name))
+           for name in PARAMS}
+    assert sorted(idx.values()) == [0, 1], libcosimpy._internal.get_last_error_message()
+    vr = {v.name.decode(): v.reference for v in ex.slave_variables(idx["a"])}
+    assert vr == VR
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    man = CosimManipulator.create_override()
+    ex.add_manipulator(man)
+    for name, params in PARAMS.items():
+        for k, v in params.items():
+            if k == "partition":
+                ex.integer_initial_value(idx[name], vr[k], v)
+            else:
+                ex.real_initial_value(idx[name], vr[k], v)
+    return ex, idx, obs, man
+
+
+def test_two_instances_in_one_execution_equal_fmpy(execution, tubekink_fmu, tmp_path):
+    from fmpy import extract, read_model_description
+
+    ex, idx, obs, man = execution
+    n = 600
+    phis = {"a": phi_series(n, 1.5, 1.0), "b": phi_series(n, 1.4, -1.0)}
+    cosim = {name: {o: [] for o in OUTPUTS} for name in PARAMS}
+    for k in range(n):
+        for name in PARAMS:
+            man.slave_real_values(idx[name], [VR["phi"]], [float(phis[name][k])])
+        assert ex.step(1)
+        for name in PARAMS:
+            assert obs.last_real_values(idx[name], [VR["phi"]]) == [float(phis[name][k])]
+            for o, v in zip(OUTPUTS, obs.last_real_values(idx[name], VR_OUT)):
+                cosim[name][o].append(v)
+
+    md = read_model_description(str(tubekink_fmu))
+    unzipped = (md, extract(str(tubekink_fmu), unzipdir=str(tmp_path / "fmpy")))
+    for name, params in PARAMS.items():
+        s = new_slave(unzipped, "fmpy_" + name, **params)
+        fm = {o: [] for o in OUTPUTS}
+        for k in range(n):
+            s.setReal([VR["phi"]], [float(phis[name][k])])
+            s.doStep(k * 1e-3, 1e-3)
+            for o, v in zip(OUTPUTS, s.getReal(VR_OUT)):
+                fm[o].append(v)
+        s.terminate()
+        s.freeInstance()
+        for o in OUTPUTS:
+            np.testing.assert_array_equal(cosim[name][o], fm[o], err_msg=f"{name}.{o}")  # bit for bit
+        assert_close(cosim[name], reference(phis[name], **params))
+
+
+def test_bad_input_fails_the_step_and_recovers(execution):
+    ex, idx, obs, man = execution
+    man.slave_real_values(idx["a"], [VR["phi"]], [math.nan])
+    assert not ex.step(1)  # fmi2Discard: libcosim reports the step as failed
+    assert all(math.isfinite(v) for v in obs.last_real_values(idx["a"], VR_OUT))
+    man.slave_real_values(idx["a"], [VR["phi"]], [0.7])
+    assert ex.step(1)
+    m = obs.last_real_values(idx["a"], [VR["M"]])[0]
+    assert m == pytest.approx(reference([0.7], **PARAMS["a"])["M"][0], rel=1e-9)
