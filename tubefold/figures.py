@@ -83,53 +83,45 @@ def write_figures(directory: str | Path, tube: Tube = EXPERIMENT) -> list[Path]:
     caption = f"L = {tube.length:g} m, R0 = {tube.radius * 1e3:g} mm (L/R0 = {lam:.4g})"
     paths = []
 
-    # Fig. 4: Q* against phi
-    fig, ax = plt.subplots(figsize=(6.4, 4.4), dpi=120)
-    for partition, c in curves.items():
-        ax.plot(c["phi"], c["q"], **_STYLE[partition])
-    ax.plot(phi_lg, q_lg, color="tab:green", lw=1.2, ls=":", label="Lukasiewicz & Glockner, Eq. (53)")
-    ax.set_ylim(0.0, 0.55)
-    ax.set_xlim(0.0, math.pi / 2)
-    _finish(ax, r"kink angle $\phi$ [rad]", r"end force factor $Q^* = Q/(p\pi R_0^2)$",
-            f"Fig. 4: end force against kink angle\n{caption}")
-    paths.append(out / "fig4_force_angle.png")
-    fig.tight_layout()
-    fig.savefig(paths[-1])
-    plt.close(fig)
+    kink_x = {"phi": (r"kink angle $\phi$ [rad]", (0.0, math.pi / 2)),
+              "d": (r"end displacement factor $\delta^* = 2\delta/L$", (0.0, None))}
+    figures = [  # file, x, y, y label, y range, title, extra curves
+        ("fig4_force_angle.png", "phi", "q", r"end force factor $Q^* = Q/(p\pi R_0^2)$", (0.0, 0.55),
+         "Fig. 4: end force against kink angle",
+         lambda ax: ax.plot(phi_lg, q_lg, color="tab:green", lw=1.2, ls=":",
+                            label="Lukasiewicz & Glockner, Eq. (53)")),
+        ("fig5_force_displacement.png", "d", "q", r"end force factor $Q^*$", (0.0, 0.55),
+         "Fig. 5: end force against end displacement",
+         lambda ax: ax.plot(end_displacement_factor(phi_lg, lam), q_lg, color="tab:green", lw=1.2,
+                            ls=":", label="Lukasiewicz & Glockner, Eqs. (1), (53)")),
+        ("fig6_moment_angle.png", "phi", "m", r"moment factor $M^* = M/M_w = 2M/(p\pi R_0^3)$",
+         (0.0, 4.0), "Fig. 6: moment at the kink against kink angle", _moment_bounds),
+    ]
+    for name, x, y, ylabel, ylim, title, extra in figures:
+        fig, ax = plt.subplots(figsize=(6.4, 4.4), dpi=120)
+        for partition, c in curves.items():
+            ax.plot(c[x], c[y], **_STYLE[partition])
+        extra(ax)
+        ax.set_ylim(*ylim)
+        ax.set_xlim(*kink_x[x][1])
+        _finish(ax, kink_x[x][0], ylabel, f"{title}\n{caption}")
+        paths.append(_save(plt, fig, out / name))
+    paths.append(_pinch_figure(plt, out / "fig3_pinch.png", tube))
+    return paths
 
-    # Fig. 5: Q* against delta* = 2 delta / L
-    fig, ax = plt.subplots(figsize=(6.4, 4.4), dpi=120)
-    for partition, c in curves.items():
-        ax.plot(c["d"], c["q"], **_STYLE[partition])
-    ax.plot(end_displacement_factor(phi_lg, lam), q_lg, color="tab:green", lw=1.2, ls=":",
-            label="Lukasiewicz & Glockner, Eqs. (1), (53)")
-    ax.set_ylim(0.0, 0.55)
-    ax.set_xlim(left=0.0)
-    _finish(ax, r"end displacement factor $\delta^* = 2\delta/L$", r"end force factor $Q^*$",
-            f"Fig. 5: end force against end displacement\n{caption}")
-    paths.append(out / "fig5_force_displacement.png")
-    fig.tight_layout()
-    fig.savefig(paths[-1])
-    plt.close(fig)
 
-    # Fig. 6: M* against phi, with the bounds of Stein & Hedgepeth
-    fig, ax = plt.subplots(figsize=(6.4, 4.4), dpi=120)
-    for partition, c in curves.items():
-        ax.plot(c["phi"], c["m"], **_STYLE[partition])
+def _moment_bounds(ax) -> None:
+    """The bounds of Stein & Hedgepeth on Fig. 6: wrinkles at M* = 1, collapse at 2."""
     ax.axhline(WRINKLING_MOMENT_FACTOR, color="gray", lw=1.0, ls="-.", label="$M^* = 1$: first wrinkles")
     ax.axhline(COLLAPSE_MOMENT_FACTOR, color="gray", lw=1.0, ls="--",
                label="$M^* = 2$: collapse; Lukasiewicz & Glockner, Eq. (55)")
-    ax.set_ylim(0.0, 4.0)
-    ax.set_xlim(0.0, math.pi / 2)
-    _finish(ax, r"kink angle $\phi$ [rad]", r"moment factor $M^* = M/M_w = 2M/(p\pi R_0^3)$",
-            f"Fig. 6: moment at the kink against kink angle\n{caption}")
-    paths.append(out / "fig6_moment_angle.png")
-    fig.tight_layout()
-    fig.savefig(paths[-1])
-    plt.close(fig)
 
-    paths.append(_pinch_figure(plt, out / "fig3_pinch.png", tube))
-    return paths
+
+def _save(plt, fig, path: Path) -> Path:
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
 
 
 def _pinch_figure(plt, path: Path, tube: Tube) -> Path:
@@ -152,7 +144,4 @@ def _pinch_figure(plt, path: Path, tube: Tube) -> Path:
     ax.set_ylim(0.0, 1.6)
     _finish(ax, r"blade displacement $\delta^* = \delta/R_0$", r"load factor $Q^* = Q/(p\pi R_0^2)$",
             "Fig. 3: symmetric blade pinch")
-    fig.tight_layout()
-    fig.savefig(path)
-    plt.close(fig)
-    return path
+    return _save(plt, fig, path)
