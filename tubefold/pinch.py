@@ -48,7 +48,7 @@ from __future__ import annotations
 
 import math
 import numbers
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from fractions import Fraction
 from typing import Union
 
@@ -64,6 +64,7 @@ __all__ = [
     "SERIES_SLOPE",
     "SERIES_ANGLE_SLOPE",
     "ESTIMATE_WINDOW",
+    "METHODS",
 ]
 
 ArrayLike = npt.ArrayLike
@@ -78,6 +79,9 @@ SERIES_SLOPE: float = 4.0 / 3.0 * math.sqrt(6.0 / 5.0)
 #: delta* window over which :meth:`PinchLaw.estimate_force_factor` blends the contact
 #: solution into the volume solution (centred on the observed transition delta/R0 = 0.2).
 ESTIMATE_WINDOW: tuple[float, float] = (0.1, 0.3)
+#: How the volume solution is evaluated: "exact" solves Eq. (19) at each call,
+#: "table" evaluates a verified piecewise-polynomial fit (tubefold.tables.PinchTable).
+METHODS = ("exact", "table")
 
 
 # --------------------------------------------------------------------------------------
@@ -378,6 +382,11 @@ def _finish(value: float | np.ndarray, scalar: bool) -> float | np.ndarray:
     return float(value) if scalar else np.asarray(value, dtype=np.float64)
 
 
+def _on_flat(fn, d: np.ndarray) -> np.ndarray:  # type: ignore[no-untyped-def]
+    """Apply a table's 1-d evaluation to an array of any shape (0-d and empty included)."""
+    return fn(d.reshape(-1)).reshape(d.shape)
+
+
 def _ratio_from_length(value: object, radius: float) -> tuple[float | np.ndarray, bool]:
     """delta [m] -> delta* = delta / R0, validating 0 <= delta <= R0."""
     x, scalar = _as_domain(value, "delta", radius, "m (0 to the tube radius)")
@@ -433,18 +442,34 @@ class PinchLaw:
     blade_width : float, default 0.0
         Blade width B [m], finite and >= 0; enters only the contact solution, Eq. (43).
         The experiment had B / R0 = 0.067 (Eq. 44).
+    method : {"exact", "table"}, default "exact"
+        How the volume solution (``force_factor``, ``force``, ``angle``,
+        ``axial_shortening``, and the volume part of ``estimate_force_factor``) is
+        evaluated: "exact" solves Eq. (19) by Newton's method at each call; "table"
+        evaluates a precomputed piecewise-polynomial fit of the same solution for this
+        C* (:class:`tubefold.tables.PinchTable`, built once per C* and tolerance and
+        cached, verified to ``tolerance`` on points the fit never saw). The contact
+        and series solutions are closed forms either way. "table" needs
+        C* <= 1e20 (``tubefold.tables.PINCH_MAX_STIFFNESS``).
+    tolerance : float, default 1e-9
+        For ``method="table"``: the relative error of Q*, beta and Delta that the fit
+        must meet (verified); a real number in [1e-13, 1e-2] (checked for either method).
 
     Notes
     -----
     ``delta`` is the displacement of each blade [m], 0 <= delta <= R0 (the blades meet
     on the axis at delta = R0); the ``*_factor`` methods take delta* = delta / R0 in
     [0, 1]. All methods accept a scalar (-> float) or an array (-> float64 ndarray of the
-    same shape). Values outside the domain, NaN and inf raise ValueError.
+    same shape; a 0-d array gives a 0-d ndarray). Values outside the domain, NaN and inf
+    raise ValueError.
     """
 
     tube: Tube
     end_stiffness: float = 0.0
     blade_width: float = 0.0
+    method: str = "exact"
+    tolerance: float = 1e-9
+    _table: object = field(default=None, init=False, repr=False, compare=False)
 
     def __post_init__(self) -> None:
         if not isinstance(self.tube, Tube):
@@ -453,10 +478,25 @@ class PinchLaw:
             self, "end_stiffness", _check_nonnegative("end_stiffness", self.end_stiffness)
         )
         object.__setattr__(self, "blade_width", _check_nonnegative("blade_width", self.blade_width))
+        if not isinstance(self.method, str) or self.method not in METHODS:
+            raise ValueError(f"method must be one of {', '.join(METHODS)}; got {self.method!r}")
+        from tubefold import tables  # deferred: tubefold.tables imports this module
+
+        object.__setattr__(self, "tolerance", tables._check_tolerance(self.tolerance))
+        if self.method == "table":
+            object.__setattr__(
+                self, "_table", tables.PinchTable.build(self.end_stiffness, self.tolerance)
+            )
 
     @classmethod
     def fixed_ends(
-        cls, tube: Tube, modulus: float, thickness: float, blade_width: float = 0.0
+        cls,
+        tube: Tube,
+        modulus: float,
+        thickness: float,
+        blade_width: float = 0.0,
+        method: str = "exact",
+        tolerance: float = 1e-9,
     ) -> "PinchLaw":
         """The law for a tube with fixed ends: C* = 8 E t / (p L), Eq. (21).
 
@@ -470,30 +510,49 @@ class PinchLaw:
             Wall thickness t [m], > 0.
         blade_width : float, default 0.0
             Blade width B [m], >= 0.
+        method, tolerance
+            As for the constructor.
         """
         if not isinstance(tube, Tube):
             raise ValueError(f"tube must be a tubefold.Tube, got {tube!r}")
         c_star = fixed_end_stiffness(modulus, thickness, tube.pressure, tube.length)
-        return cls(tube, end_stiffness=c_star, blade_width=blade_width)
+        return cls(tube, c_star, blade_width, method, tolerance)
 
     @property
     def blade_width_ratio(self) -> float:
         """B / R0 (dimensionless), the coefficient of the linear term of Eq. (43)."""
         return self.blade_width / self.tube.radius
 
-    # ---- core (a precomputed fit, e.g. method="table", would replace these two) ----
+    # ---- core: the exact solve, or the table (method="table") ----
 
     def _q_star(self, d: float | np.ndarray, scalar: bool) -> float | np.ndarray:
         """Q* of the volume solution at validated delta* (float if ``scalar``)."""
+        table = self._table
+        if table is not None:
+            if scalar:
+                return table.q_star_scalar(d)  # type: ignore[attr-defined]
+            return _on_flat(table.q_star, d)  # type: ignore[attr-defined]
         if scalar:
             return _solve_scalar(d, self.end_stiffness)[1]  # type: ignore[arg-type]
         return _solve_array(d, self.end_stiffness)[1]  # type: ignore[arg-type]
 
     def _beta(self, d: float | np.ndarray, scalar: bool) -> float | np.ndarray:
         """beta of the volume solution at validated delta*."""
+        table = self._table
+        if table is not None:
+            if scalar:
+                return table.beta_scalar(d)  # type: ignore[attr-defined]
+            return _on_flat(table.beta, d)  # type: ignore[attr-defined]
         if scalar:
             return _solve_scalar(d, self.end_stiffness)[0]  # type: ignore[arg-type]
         return _solve_array(d, self.end_stiffness)[0]  # type: ignore[arg-type]
+
+    def _shortening(self, d: float | np.ndarray, scalar: bool) -> float | np.ndarray:
+        """Delta / R0 = delta* F2(beta) (Eqs. 13-14) at validated delta*, from the table."""
+        table = self._table
+        if scalar:
+            return table.shortening_scalar(d)  # type: ignore[attr-defined]
+        return _on_flat(table.shortening, d)  # type: ignore[attr-defined]
 
     # ---- volume solution, Sec. 4.1 ----
 
@@ -514,6 +573,8 @@ class PinchLaw:
             Q* (dimensionless), >= 0 and increasing in delta*; Q* -> 1.4606 delta*
             as delta* -> 0 (Eq. 23).
         """
+        if self._table is not None and type(delta_ratio) is float and 0.0 <= delta_ratio <= 1.0:
+            return self._table.q_star_scalar(delta_ratio)  # type: ignore[attr-defined]  # fast path
         d, scalar = _as_domain(delta_ratio, "delta_ratio", 1.0, "")
         return self._q_star(d, scalar)
 
@@ -555,6 +616,8 @@ class PinchLaw:
             Displacement of each blade [m], in [0, R0].
         """
         d, scalar = _ratio_from_length(delta, self.tube.radius)
+        if self._table is not None:
+            return _finish(self.tube.radius * self._shortening(d, scalar), scalar)
         beta = self._beta(d, scalar)
         a2 = _scaled_series(beta * beta)[3]  # type: ignore[operator]  # F2 / beta
         # Delta = R0 delta* F2 with F2 = beta a2

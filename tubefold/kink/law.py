@@ -33,6 +33,9 @@ METHODS = ("exact", "table")
 
 _CS_STEP = 1e-30  # complex-step size for the stiffness d2V/dphi2
 
+#: Narrowest last regime of a table (rad); see _table_extent.
+_TABLE_MIN_REGIME = 0.1
+
 
 def crossover_angle() -> float:
     """The kink angle [rad] where the straight (b) and wrinkled (c) partitions keep the
@@ -60,6 +63,30 @@ def _cases(phi: np.ndarray, partition: str) -> dict[str, np.ndarray]:
         return {"a": a, "c": ~a}
     b = ~a & (phi <= crossover_angle())
     return {"a": a, "b": b, "c": ~a & ~b}
+
+
+def _table_extent(partition: str, phi_max: float) -> float:
+    """Upper end of the table that serves a law on [0, phi_max]: phi_max, unless the
+    last regime of the table, (1, phi_max] or (crossover, phi_max], would be narrower
+    than _TABLE_MIN_REGIME; then the table reaches _TABLE_MIN_REGIME beyond its start
+    (the law still refuses angles above its own phi_max).
+
+    Why: the table gets h' by differentiating its fit of h/phi, which amplifies the
+    rounding of the fitted values by ~degree^2 / (interval width); on a narrow regime
+    bisection only makes that worse.  Measured (tubefold 0.1.0, tolerance 1e-9): the
+    straight partition's default phi_max = straight_domain_end(L/R0) is just above 1
+    for 4 < L/R0 < ~4.1, and KinkTable.build then failed (RuntimeError: more than
+    2000 intervals at L/R0 = 4.0001 or 4 + 1e-9; "verified error 1.34" at
+    nextafter(4, 5)); regimes of width 1e-3 failed for the wrinkled partition,
+    width 1e-2 and more passed for all three partitions.
+    """
+    starts = [geometry.KINK_CONTACT_ANGLE]
+    if partition == "minimum-energy":
+        starts.append(crossover_angle())
+    for lo in starts:
+        if lo < phi_max < lo + _TABLE_MIN_REGIME:
+            return lo + _TABLE_MIN_REGIME  # < 1.31 < pi/2, inside every partition's domain
+    return phi_max
 
 
 def _case_law(x: np.ndarray, case: str, nodes: int, want_volume: bool, want_stiffness: bool):
@@ -131,7 +158,8 @@ class KinkLaw:
         half tube (r_b beta = L/2), which is below pi/2.
 
     All methods take phi [rad], a scalar or an array, in [0, phi_max], and return a
-    float for a scalar and a float64 ndarray of the same shape for an array.  At
+    float for a scalar (Python or numpy) and a float64 ndarray of the same shape for
+    an array (lists, 0-d arrays -> 0-d ndarray, empty arrays).  At
     phi = 0 they return the one-sided limits (M* = 2, Q* = 1/2).  At phi = 1 and at
     the crossover angle they return the value of the lower regime (the limit from
     below).
@@ -164,9 +192,16 @@ class KinkLaw:
         else:
             phi_max = float(phi_max)
             if not (0.0 < phi_max <= limit):
+                hint = ""
+                if partition == "straight" and limit < phi_max < geometry.HALF_PI:
+                    # the usual cause: the tube is too short for this phi_max; say so
+                    # in the terms of the other slenderness error
+                    need = self.required_slenderness(partition, phi_max)
+                    hint = (f"; the tube is too short for it: L/R0 = {lam!r}, but phi_max = "
+                            f"{phi_max!r} rad needs L/R0 >= {need!r} (L >= {need * tube.radius!r} m)")
                 raise ValueError(
                     f"phi_max must be in (0, {limit!r}] rad for the {partition} partition "
-                    f"(the upper end is where {where}), got {phi_max!r}")
+                    f"(the upper end is where {where}), got {phi_max!r}{hint}")
         need = self.required_slenderness(partition, phi_max)
         if lam < need:
             raise ValueError(
@@ -178,8 +213,19 @@ class KinkLaw:
         if method == "table":
             from ..tables import KinkTable  # deferred: the exact path needs no table code
 
-            self._table = KinkTable.build(partition, tolerance=tolerance, phi_max=phi_max)
+            self._table = KinkTable.build(partition, tolerance=tolerance,
+                                          phi_max=_table_extent(partition, phi_max))
         self.tolerance = float(tolerance)
+        # d delta/dphi from the closed form in cases (a), (c) (see _slope): always on the
+        # exact path.  On the table path only where it matters: a case-(c) regime (where
+        # d delta/dphi -> 0 at pi/2 in the shortest tube) in a tube shorter than the
+        # table's verification slenderness (2x the shortest).  Elsewhere the fitted h'
+        # keeps Q* within the tolerance (the condition number of the plain sum is < 5)
+        # and the table path stays as fast as before.
+        has_c = (partition == "wrinkled" and phi_max > geometry.KINK_CONTACT_ANGLE) or (
+            partition == "minimum-energy" and phi_max > crossover_angle())
+        self._closed_slope = self._table is None or (
+            has_c and lam < self._table.meta["verified_at_slenderness"])
 
     @staticmethod
     def required_slenderness(partition: str, phi_max: float) -> float:
@@ -239,11 +285,37 @@ class KinkLaw:
             return (tube.slenderness * half * half + law["h"]) * tube.radius
         if name == "volume":
             return (law["v"] + 0.5 * math.pi * tube.slenderness) * tube.volume_scale
-        # d delta/dphi / R0 = (L/2R0) sin(phi) + h'  (derivative of Eq. 49)
-        slope = 0.5 * tube.slenderness * sin(phi) + law["dh"]
+        slope = self._slope(law, phi, sin)
         if name == "force_factor":
             return law["m"] / (2.0 * slope)  # Eq. (50) corrected, / (p pi R0^2)
         return law["m"] * tube.wrinkling_moment / (tube.radius * slope)  # "force", Eq. (50)
+
+    def _slope(self, law, phi, sin):
+        """d delta/dphi / R0 = (L/2R0) sin(phi) + h'  (derivative of Eq. 49).
+
+        In cases (a) and (c), h' = 2 (cos phi - phi sin phi) (Eq. 1), and the sum is
+        evaluated as  sin(phi) (L/2R0 - 2 phi) + 2 cos(phi):  both terms are >= 0
+        (L/R0 >= 4 phi_max), so nothing cancels.  The plain sum cancels where
+        d delta/dphi -> 0, which happens at phi -> pi/2 in the shortest tube the
+        kink fits in (L/R0 = 2 pi for phi_max = pi/2: the kink region then reaches
+        the tube end, and Q* has a pole).  Measured against mpmath at L/R0 = 4*(pi/2)
+        (tests/test_stress.py): the plain sum gave Q* with relative error 3e-9 at
+        pi/2 - 1e-8, 14 % at nextafter(pi/2, 0), and a division by zero (inf and a
+        RuntimeWarning) at pi/2; the table's fitted h' (verified only for L/R0 >= 2x
+        the shortest) gave a negative Q* there.  Case (b) keeps the plain sum: its
+        d delta/dphi stays close to (L/2R0) sin(phi) up to the end of its domain.
+        """
+        lam = self.tube.slenderness
+        if not self._closed_slope:
+            return 0.5 * lam * sin(phi) + law["dh"]  # the table, verified for this L/R0
+        if sin is math.sin:  # one Python float (the table's scalar path)
+            if _case_of(phi, self.partition) == "b":
+                return 0.5 * lam * math.sin(phi) + law["dh"]
+            return math.sin(phi) * (0.5 * lam - 2.0 * phi) + 2.0 * math.cos(phi)
+        s = np.sin(phi)
+        closed = s * (0.5 * lam - 2.0 * phi) + 2.0 * np.cos(phi)
+        in_b = _cases(phi, self.partition).get("b")
+        return closed if in_b is None else np.where(in_b, 0.5 * lam * s + law["dh"], closed)
 
     def _one(self, phi, name: str) -> ArrayLike:
         table = self._table
