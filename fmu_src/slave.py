@@ -531,9 +531,16 @@ class TubeKink(Fmi2Slave):
             ms = self._reg_slope * x
             dms = self._reg_slope
         half_lam, Mw = self._half_lam, self._Mw
-        slope = half_lam * math.sin(x) + dh  # (d delta/d phi) / R0
+        # (d delta/d phi) / R0 = (lam/2) sin x + h' (Eq. 49).  In cases (a) and (c),
+        # h' = 2 (cos x - x sin x) and the sum is sin x (lam/2 - 2x) + 2 cos x: both terms
+        # >= 0, no cancellation where d delta/dphi -> 0 (shortest tube, x -> pi/2).
+        if x <= 1.0 or x > self._closed_above:
+            slope = math.sin(x) * (half_lam - 2.0 * x) + 2.0 * math.cos(x)
+        else:
+            slope = half_lam * math.sin(x) + dh
         self._dM = Mw * dms
-        self._delta = self.R0 * (half_lam * (1.0 - math.cos(x)) + h)
+        s_half = math.sin(0.5 * x)  # (lam/2)(1 - cos x) = lam sin^2(x/2): exact at small x
+        self._delta = self.R0 * (2.0 * half_lam * s_half * s_half + h)
         if slope > 0.0:
             self._Q = ms * Mw / (self.R0 * slope)
             self._Qs = ms / (2.0 * slope)
@@ -590,6 +597,9 @@ class TubeKink(Fmi2Slave):
             self._m_star, self._full = m_star, full
             self._Mw = self.p * math.pi * self.R0 ** 3 / 2.0
             self._half_lam = 0.5 * lam
+            # beyond this angle (and below phi = 1) the law is case (a) or (c), r_b = 2,
+            # beta = phi: d delta/dphi has the cancellation-free closed form (_eval_full)
+            self._closed_above = {"straight": math.inf, "wrinkled": 1.0}.get(name, table["meta"]["crossover"])
             self._reg_slope = m_star(self.phi_reg) / self.phi_reg
             self._limit = limit
             self._ok = True

@@ -340,3 +340,30 @@ def test_state_restores_a_pending_rejection(unzipped):
     s.freeFMUstate(bad)
     s.terminate()
     s.freeInstance()
+
+
+def test_edges_of_the_domain_against_the_exact_law(unzipped):
+    """The shortest tube the kink fits in (L = 2 pi R0): d delta/dphi -> 0 at pi/2 and Q*
+    has a pole there; the FMU's Q stays finite and right up to it.  And delta keeps its
+    relative accuracy at tiny angles."""
+    R0 = 0.03
+    L = 2.0 * math.pi * R0
+    exact = KinkLaw(Tube(radius=R0, length=L, pressure=6900.0), "wrinkled")
+    s = new_slave(unzipped, R0=R0, L=L, partition=2)
+    try:
+        for phi in (1.2, math.pi / 2 - 1e-6, math.pi / 2 - 1e-8, np.nextafter(math.pi / 2, 0.0)):
+            got = step_series(s, [phi])
+            assert math.isfinite(got["Q"][0]) and got["Q"][0] > 0
+            assert got["Q"][0] == pytest.approx(exact.force(phi), rel=1e-9)
+    finally:
+        s.terminate()
+        s.freeInstance()
+    s = new_slave(unzipped)
+    try:
+        law = KinkLaw(Tube(radius=0.03, length=1.38, pressure=6900.0), "minimum-energy")
+        for phi in (1e-7, 1e-5):  # in the phi_reg ramp, delta is the law's own
+            got = step_series(s, [phi])
+            assert got["delta"][0] == pytest.approx(law.end_displacement(phi), rel=1e-12)
+    finally:
+        s.terminate()
+        s.freeInstance()
