@@ -173,9 +173,12 @@ def test_rejects_angles_outside_the_domain(law, bad):
         law.force(np.array([0.1, 0.2, bad]))
 
 
-def test_rejects_non_numbers(law):
+@pytest.mark.parametrize("bad", ["half a radian", "0.5", True, np.bool_(False), 0.5j, None,
+                                 [0.1, "x"], np.array([0.1, 0.2], dtype=object)])
+def test_rejects_non_numbers(law, bad):
+    """Strings, booleans, complex numbers and objects are refused, not converted."""
     with pytest.raises(ValueError, match="phi must be a real number"):
-        law.moment("half a radian")
+        law.moment(bad)
 
 
 def test_straight_partition_domain_ends_where_the_kink_fills_the_tube():

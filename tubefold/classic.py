@@ -11,7 +11,7 @@ from typing import Union
 
 import numpy as np
 
-from .tube import check_positive
+from .tube import check_positive, real_input
 
 __all__ = [
     "lukasiewicz_glockner_force_factor",
@@ -31,16 +31,7 @@ COLLAPSE_MOMENT_FACTOR = 2.0
 
 
 def _phi(phi) -> tuple[np.ndarray, bool]:
-    scalar = not isinstance(phi, np.ndarray) and np.ndim(phi) == 0
-    try:
-        arr = np.asarray(phi, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"phi must be a real number or array [rad], got {phi!r}") from None
-    flat = arr.reshape(-1)
-    bad = ~np.isfinite(flat) | (flat < 0.0) | (flat > np.pi / 2)
-    if bad.any():
-        raise ValueError(f"phi must be in [0, pi/2] rad, got {flat[int(np.argmax(bad))]!r}")
-    return arr, scalar
+    return real_input("phi", phi, 0.0, np.pi / 2, "rad")
 
 
 def _out(x: np.ndarray, scalar: bool) -> ArrayLike:

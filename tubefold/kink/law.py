@@ -20,7 +20,7 @@ from typing import Union
 
 import numpy as np
 
-from ..tube import Tube
+from ..tube import Tube, real_input
 from . import geometry, volume
 
 __all__ = ["KinkLaw", "PARTITIONS", "crossover_angle", "ArrayLike"]
@@ -239,22 +239,7 @@ class KinkLaw:
 
     # -- input handling -------------------------------------------------------------
     def _angles(self, phi) -> tuple[np.ndarray, bool]:
-        scalar = not isinstance(phi, np.ndarray) and np.ndim(phi) == 0
-        try:
-            arr = np.asarray(phi, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(f"phi must be a real number or array of real numbers [rad], got {phi!r}") from None
-        flat = arr.reshape(-1)
-        inside = (flat >= 0.0) & (flat <= self.phi_max)  # False for NaN as well
-        if not inside.all():
-            bad = ~inside
-            i = int(np.argmax(bad))
-            index = tuple(int(k) for k in np.unravel_index(i, arr.shape))
-            where = "" if scalar or arr.ndim == 0 else f" (at index {index[0] if len(index) == 1 else index})"
-            raise ValueError(
-                f"phi must be in [0, {self.phi_max!r}] rad for the {self.partition} partition, "
-                f"got {float(flat[i])!r}{where}")
-        return arr, scalar
+        return real_input("phi", phi, 0.0, self.phi_max, "rad", f" for the {self.partition} partition")
 
     @staticmethod
     def _shape(values: np.ndarray, arr: np.ndarray, scalar: bool) -> ArrayLike:
