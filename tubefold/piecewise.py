@@ -63,7 +63,12 @@ class PiecewisePolynomial:
 
     def scalar(self, x: float) -> float:
         """Value at one float x (pure Python; x must lie in the domain)."""
-        mid, inv_half, row = self._rows[self.interval(x)]
+        return self.scalar_at(self.interval(x), x)
+
+    def scalar_at(self, j: int, x: float) -> float:
+        """Value at x in interval j (from `interval`; polynomials that share break
+        points share the search)."""
+        mid, inv_half, row = self._rows[j]
         t = (x - mid) * inv_half
         acc = 0.0
         for c in row:
@@ -76,17 +81,18 @@ class PiecewisePolynomial:
         j = np.searchsorted(self.breaks, x, side="left")
         j -= 1
         np.clip(j, 0, len(self._rows) - 1, out=j)
-        t = x - np.take(self._mid, j)
-        t *= np.take(self._inv_half, j)
+        t = x - np.take(self._mid, j, mode="clip")
+        t *= np.take(self._inv_half, j, mode="clip")
         return j, t
 
     def at(self, j: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Values at located points (j, t) from `locate` (Horner's rule, in place)."""
-        acc = np.take(self._cols[0], j)
+        """Values at located points (j, t) from `locate` (Horner's rule, in place).
+        (mode="clip": j is in range already, and take(out=) does not buffer then.)"""
+        acc = np.take(self._cols[0], j, mode="clip")
         buf = np.empty_like(acc)
         for col in self._cols[1:]:
             acc *= t
-            acc += np.take(col, j, out=buf)
+            acc += np.take(col, j, out=buf, mode="clip")
         return acc
 
     def __call__(self, x: np.ndarray) -> np.ndarray:

@@ -184,6 +184,7 @@ class KinkTable:
         self._shift_slope = self.ratio.times_x().derivative()
         # M* and Q* in one pass share the interval search when the break points agree
         self._shared = np.array_equal(self.moment.breaks, self.ratio.breaks)
+        self._part_map = None
         self._volume = _antiderivative(self.moment, -0.5 * math.pi)
 
     partition = property(lambda self: self.meta["partition"])
@@ -224,8 +225,10 @@ class KinkTable:
 
     # -- evaluation -----------------------------------------------------------------
     def _parts(self):
-        return {"m": self.moment, "dm": self._slope, "h": self._shift, "dh": self._shift_slope,
-                "v": self._volume}
+        if self._part_map is None:
+            self._part_map = {"m": self.moment, "dm": self._slope, "h": self._shift,
+                              "dh": self._shift_slope, "v": self._volume}
+        return self._part_map
 
     def evaluate(self, phi: np.ndarray, needs=frozenset({"m", "h", "dh"})) -> dict[str, np.ndarray]:
         """The parts ``needs`` of the dimensionless law at the angles ``phi`` (in
@@ -242,6 +245,13 @@ class KinkTable:
     def scalar(self, phi: float, needs=frozenset({"m", "dm", "h", "dh"})) -> dict[str, float]:
         """The same for one float (pure Python, no numpy call)."""
         parts = self._parts()
+        if self._shared and "m" in needs and "dh" in needs:
+            j = self.moment.interval(phi)
+            out = {"m": self.moment.scalar_at(j, phi), "dh": self._shift_slope.scalar_at(j, phi)}
+            for k in needs:
+                if k not in out:
+                    out[k] = parts[k].scalar(phi)
+            return out
         return {k: parts[k].scalar(phi) for k in needs}
 
 

@@ -15,6 +15,7 @@ and (c) beyond it.
 """
 from __future__ import annotations
 
+import functools
 import math
 from typing import Union
 
@@ -32,6 +33,7 @@ PARTITIONS = ("minimum-energy", "straight", "wrinkled")
 METHODS = ("exact", "table")
 
 _CS_STEP = 1e-30  # complex-step size for the stiffness d2V/dphi2
+_CHUNK = 2048  # angles per pass of the exact path
 
 #: Narrowest last regime of a table (rad); see _table_extent.
 _TABLE_MIN_REGIME = 0.1
@@ -120,6 +122,12 @@ def dimensionless_law(phi: np.ndarray, partition: str, nodes: int = volume.DEFAU
     ``dm`` (dM*/dphi, by complex-step differentiation of the exact dV/dphi).
     """
     keys = ("m", "h", "dh", "v", "dm")
+    if phi.size > _CHUNK:
+        # the (angles x nodes) temporaries stay in cache: measured for 10^4 angles,
+        # 29 ms in one pass, 16 ms in passes of 2048 (and 7x per angle at 10^6)
+        parts = [dimensionless_law(phi[i:i + _CHUNK], partition, nodes, want_volume, want_stiffness)
+                 for i in range(0, phi.size, _CHUNK)]
+        return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
     if phi.size == 1:  # the scalar path: no masks
         parts = _case_law(phi, _case_of(float(phi[0]), partition), nodes, want_volume, want_stiffness)
         return {k: p for k, p in zip(keys, parts) if p is not None}
@@ -320,7 +328,11 @@ class KinkLaw:
         unknown = [q for q in quantities if q not in _QUANTITIES]
         if unknown:
             raise ValueError(f"unknown quantities {unknown}; choose from {', '.join(_QUANTITIES)}")
-        needs = frozenset().union(*(_NEEDS[q] for q in quantities))
+        needs = _needs_of(quantities)
+        table = self._table
+        if table is not None and type(phi) is float and 0.0 <= phi <= self.phi_max:
+            law = table.scalar(phi, needs)  # the table's pure-Python scalar path
+            return {q: self._finish(q, law, phi, math.sin) for q in quantities}
         law, flat, arr, scalar = self._law(phi, needs)
         return {q: self._shape(self._finish(q, law, flat, np.sin), arr, scalar) for q in quantities}
 
@@ -368,3 +380,8 @@ _NEEDS = {
     "stiffness": frozenset({"dm"}),
 }
 _QUANTITIES = tuple(_NEEDS)
+
+
+@functools.lru_cache(maxsize=64)
+def _needs_of(quantities: tuple) -> frozenset:
+    return frozenset().union(*(_NEEDS[q] for q in quantities))
