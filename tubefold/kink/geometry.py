@@ -138,27 +138,39 @@ def straight_geometry(phi: np.ndarray):
     Returns ``(beta, r_b, dbeta, dr_b)`` for 1 <= phi < pi/2: beta from Eq. (47),
     r_b from Eq. (48), and their derivatives with respect to phi (implicit
     differentiation of Eq. (47), logarithmic differentiation of Eq. (48)).
+    A one-element real input takes the pure-Python path (same formulas, math module).
     """
     phi = _as_array(phi)
-    beta = straight_beta(phi)
+    if phi.size == 1 and not np.iscomplexobj(phi):
+        x = float(phi.reshape(-1)[0])
+        parts = _geometry_from_beta(x, _straight_beta_scalar(x), math.sin, math.cos,
+                                    _sin_minus_x_cos_scalar)
+        return tuple(np.full(phi.shape, v) for v in parts)
+    return _geometry_from_beta(phi, straight_beta(phi), np.sin, np.cos, _sin_minus_x_cos)
+
+
+def _geometry_from_beta(phi, beta, sin, cos, sin_minus_x_cos):
+    """r_b and the derivatives of the case-(b) geometry, for numpy arrays (np.sin, ...)
+    or floats (math.sin, ...)."""
     half = 0.5 * beta
     # Cosines of angles near pi/2 are taken as sines of their complements (c = pi/2 - phi
     # is exact): cos(phi) = sin(c), cos(phi - beta/2) = sin(c + beta/2); as phi -> pi/2
-    # both vanish and np.cos would lose their relative accuracy.
+    # both vanish and cos would lose their relative accuracy.
     c = cos_complement(phi)
-    cos_phi = np.sin(c)
-    cos_mid = np.sin(c + half)
-    sin_mid = np.cos(c + half)
-    sin_half = np.sin(half)
+    cos_phi = sin(c)
+    cos_mid = sin(c + half)
+    sin_mid = cos(c + half)
+    sin_half = sin(half)
+    sin_phi = sin(phi)
     # Eq. (48) with sin(phi) - sin(phi - beta) = 2 cos(phi - beta/2) sin(beta/2).
-    r_b = np.sin(phi) / (cos_mid * sin_half)
+    r_b = sin_phi / (cos_mid * sin_half)
     # d/dphi of Eq. (47): (d/d beta)(sin b / b) beta' = cos(phi).
-    dbeta = -cos_phi * beta * beta / _sin_minus_x_cos(beta)
+    dbeta = -cos_phi * beta * beta / sin_minus_x_cos(beta)
     # ln r_b = ln sin(phi) - ln cos(phi - beta/2) - ln sin(beta/2)
     dlog = (
-        cos_phi / np.sin(phi)
+        cos_phi / sin_phi
         + sin_mid / cos_mid * (1.0 - 0.5 * dbeta)
-        - 0.5 * dbeta * np.cos(half) / sin_half
+        - 0.5 * dbeta * cos(half) / sin_half
     )
     return beta, r_b, dbeta, r_b * dlog
 
@@ -216,27 +228,29 @@ def min_slenderness(partition: str, phi_max: float, crossover: float | None = No
     return max(need, 2.0 * straight_kink_length(last_b))
 
 
-def shift(phi: np.ndarray, r_b: np.ndarray, beta: np.ndarray, dr_b: np.ndarray, dbeta: np.ndarray):
+def shift(phi: np.ndarray, r_b: np.ndarray, beta: np.ndarray, dr_b: np.ndarray, dbeta: np.ndarray,
+          sin=np.sin, cos=np.cos):
     """The part of the end displacement that does not scale with L, and its slope.
 
     Eq. (49): delta = (L/2)(1 - cos phi) + h(phi) with
     h = 2 sin(phi) + r_b [beta cos(phi) - (sin(phi) - sin(phi - beta))]
     (R0 = 1).  Returns ``(h, dh/dphi)``.  Cases (a) and (c) pass r_b = 2, beta = phi,
     dr_b = 0, dbeta = 1, which gives h = 2 phi cos(phi), i.e. Eq. (1).  Cosines near
-    pi/2 are sines of the exact complement (see straight_geometry).
+    pi/2 are sines of the exact complement (see straight_geometry).  Floats work with
+    sin=math.sin, cos=math.cos (the scalar path).
     """
     half = 0.5 * beta
     c = cos_complement(phi)
-    cos_phi = np.sin(c)
-    sin_half = np.sin(half)
-    cos_mid = np.sin(c + half)  # cos(phi - beta/2)
+    cos_phi = sin(c)
+    sin_half = sin(half)
+    cos_mid = sin(c + half)  # cos(phi - beta/2)
     bracket = beta * cos_phi - 2.0 * cos_mid * sin_half
     dbracket = (
         dbeta * cos_phi
-        - beta * np.sin(phi)
-        + 2.0 * np.cos(c + half) * (1.0 - 0.5 * dbeta) * sin_half
-        - cos_mid * np.cos(half) * dbeta
+        - beta * sin(phi)
+        + 2.0 * cos(c + half) * (1.0 - 0.5 * dbeta) * sin_half
+        - cos_mid * cos(half) * dbeta
     )
-    h = 2.0 * np.sin(phi) + r_b * bracket
+    h = 2.0 * sin(phi) + r_b * bracket
     dh = 2.0 * cos_phi + dr_b * bracket + r_b * dbracket
     return h, dh

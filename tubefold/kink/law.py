@@ -104,7 +104,11 @@ def _case_law(x: np.ndarray, case: str, nodes: int, want_volume: bool, want_stif
     elif want_stiffness:
         dm = -2.0 / math.pi * volume.second_derivative_ac(x, case)
     m = -2.0 / math.pi * dv  # Eq. (51) divided by M_w = p pi R0^3 / 2
-    if geom is not None:
+    if geom is not None and x.size == 1:  # the scalar path, in floats
+        h, dh = geometry.shift(float(x[0]), *(float(g[0]) for g in (geom[1], geom[0], geom[3], geom[2])),
+                               sin=math.sin, cos=math.cos)
+        h, dh = np.full(x.shape, h), np.full(x.shape, dh)
+    elif geom is not None:
         beta, r_b, dbeta, dr_b = geom
         h, dh = geometry.shift(x, r_b, beta, dr_b, dbeta)  # Eq. (49)
     else:  # r_b = 2, beta = phi: h = 2 phi cos(phi), Eq. (1)
