@@ -107,6 +107,28 @@ class PiecewisePolynomial:
         powers = np.arange(k, 0, -1, dtype=float)
         return PiecewisePolynomial(self.breaks, self.coeffs[:, :-1] * powers * self._inv_half[:, None])
 
+    def refined(self, breaks: np.ndarray) -> "PiecewisePolynomial":
+        """The same function on finer break points (which must include the current
+        ones): each piece re-expanded exactly in the local variable of its sub-intervals,
+        t_old = alpha + gamma t_new with |alpha| + |gamma| <= 1, so nothing is refitted."""
+        breaks = np.asarray(breaks, dtype=float)
+        if not np.all(np.isin(self.breaks, breaks)):
+            raise ValueError("refined: the new break points must include the old ones")
+        lo, hi = breaks[:-1], breaks[1:]
+        j = np.clip(np.searchsorted(self.breaks, 0.5 * (lo + hi)) - 1, 0, len(self._rows) - 1)
+        alpha = (0.5 * (lo + hi) - self._mid[j]) * self._inv_half[j]
+        gamma = 0.5 * (hi - lo) * self._inv_half[j]
+        k = self.coeffs.shape[1]
+        out = np.zeros((lo.size, k))
+        for i in range(lo.size):  # Horner in polynomial arithmetic: p(alpha + gamma t)
+            acc = np.zeros(k)
+            for c in self.coeffs[j[i]]:
+                # acc <- acc * (alpha + gamma t) + c, coefficients lowest power first
+                acc = np.concatenate([[0.0], acc[:-1]]) * gamma[i] + acc * alpha[i]
+                acc[0] += c
+            out[i] = acc[::-1]
+        return PiecewisePolynomial(breaks, out)
+
     def times_x(self) -> "PiecewisePolynomial":
         """The product x p(x) (degree one higher, same break points), expanded exactly
         in each interval's local variable: x = mid + half t."""

@@ -207,8 +207,10 @@ class KinkTable:
         if partition not in PARTITIONS:
             raise ValueError(f"partition must be one of {', '.join(PARTITIONS)}; got {partition!r}")
         tol = float(tolerance)
-        if not (1e-13 <= tol <= 1e-2):
-            raise ValueError(f"tolerance must be in [1e-13, 1e-2], got {tolerance!r}")
+        # The fit must meet 0.25 tol against the exact path, whose own error is ~1e-14:
+        # measured, 1e-11 builds for every partition, 1e-12 not (near phi = 0).
+        if not (1e-11 <= tol <= 1e-2):
+            raise ValueError(f"tolerance must be in [1e-11, 1e-2], got {tolerance!r}")
         if phi_max is None:
             if partition == "straight":
                 raise ValueError("the straight partition's table needs phi_max < pi/2 "
@@ -359,9 +361,7 @@ def _fit_moment(regimes_, degree: int, target: float) -> tuple[PiecewisePolynomi
 
 def _fit_ratio(intervals, degree: int, target: float, lam_v: float) -> PiecewisePolynomial:
     """g(phi) = h(phi)/phi, fitted by values; h = phi g is checked relative to delta
-    and h' = g + phi g' relative to delta' = (lam_v/2) sin(phi) + h' (it sets Q*).
-    Started on the moment's intervals, so that both usually share their break
-    points (one interval search for M and Q)."""
+    and h' = g + phi g' relative to delta' = (lam_v/2) sin(phi) + h' (it sets Q*)."""
     def accept(x, exact, coeffs, lo, hi, at_nodes):
         t, half = _local(x, lo, hi)
         c = coeffs["g"]
@@ -391,8 +391,14 @@ def _build_cached(partition: str, tol: float, phi_max: float, degree: int) -> Ki
     target = _SAFETY * tol
     regimes_ = _regimes(partition, phi_max)
     moment, regimes_of = _fit_moment(regimes_, degree, target)
-    b = moment.breaks
-    ratio = _fit_ratio([(b[j], b[j + 1], c) for j, c in enumerate(regimes_of)], degree, target, lam_v)
+    # g is smooth in each regime: fitted on its own (wider) intervals, then re-expanded
+    # exactly onto the union of both sets of break points, so that M* and h' share the
+    # interval search and no derivative is taken of a fit on a needlessly narrow interval
+    ratio = _fit_ratio(regimes_, degree, target, lam_v)
+    union = np.union1d(moment.breaks, ratio.breaks)
+    moment, ratio = moment.refined(union), ratio.refined(union)
+    regimes_of = [next(c for lo, hi, c in regimes_ if lo <= 0.5 * (a + b) <= hi)
+                  for a, b in zip(union[:-1], union[1:])]
     meta = {
         "format": TABLE_FORMAT,
         "kind": "tubefold kink law (dimensionless, R0 = 1)",
