@@ -57,7 +57,7 @@ TUBE = Tube(radius=1.0, length=LAM, pressure=1.0)  # L/R0 = 46 exactly; timing d
 TIMING_PARTITION = "minimum-energy"
 PAPER_N = (50, 500, 5000)
 EXACT_NODES = (32, 24, 16, 12, 8)
-TABLE_TOLS = (1e-6, 1e-9, 1e-10, 1e-12)
+TABLE_TOLS = (1e-6, 1e-9, 1e-10, 1e-11)
 PAPER_STEPS = (1e-3, 1e-4, 1e-5)
 
 # targets of issues 2 and 4

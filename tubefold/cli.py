@@ -76,8 +76,11 @@ def _parser() -> argparse.ArgumentParser:
     f.add_argument("directory", help="output directory (created if missing)")
 
     b = sub.add_parser("build-fmu", help="build the TubeKink FMU (FMI 2.0 co-simulation)",
-                       description="Build DIR/TubeKink.fmu with pythonfmu (needs the 'fmu' extra).")
+                       description="Build DIR/TubeKink.fmu with pythonfmu (needs the 'fmu' extra), "
+                                   "or with --native DIR/TubeKinkNative.fmu: the same law in C, no "
+                                   "Python at run time (needs a C compiler and fmpy's FMI headers).")
     b.add_argument("--out", default="dist", help="output directory (default %(default)s)")
+    b.add_argument("--native", action="store_true", help="build TubeKinkNative.fmu (C) instead")
     return parser
 
 
@@ -145,10 +148,13 @@ def _figures(args, out) -> None:
 
 def _build_fmu(args, out) -> None:
     try:
-        from .fmu_src.build import build_fmu
-    except ImportError as exc:  # pythonfmu or the FMU sources missing
+        if args.native:
+            from .fmu_src.build_native import build_native_fmu as build
+        else:
+            from .fmu_src.build import build_fmu as build
+    except ImportError as exc:  # pythonfmu, fmpy or the FMU sources missing
         raise CLIError(f"cannot build the FMU: {exc} (install the 'fmu' extra: pip install 'tubefold[fmu]')")
-    out.write(f"{build_fmu(args.out)}\n")
+    out.write(f"{build(args.out)}\n")
 
 
 _COMMANDS = {"kink": _kink, "pinch": _pinch, "figures": _figures, "build-fmu": _build_fmu}

@@ -1,0 +1,308 @@
+"""Per-step cost of TubeKinkNative.fmu, side by side with a trivial native FMU and TubeKink.fmu.
+
+    .venv/bin/python benchmarks/native_step_cost.py [--steps 10000] [--rounds 15]
+        [--native dist/TubeKinkNative.fmu] [--python dist/TubeKink.fmu]
+
+A step is fmi2SetReal(phi) + fmi2DoStep + fmi2GetReal(outputs).  Two hosts:
+
+* fmpy (fmpy.fmi2.FMU2Slave, in this process): TubeKinkNative, a trivial native FMU
+  with the same variables (names, types, causalities, value references, the same
+  modelDescription.xml), whose outputs are constants times phi, built here with the
+  same compiler and flags, and TubeKink.fmu (pythonfmu).  All three are loaded at once
+  and measured in alternating rounds; the tables give the median over the rounds (and,
+  for the ratio, also the ratio of the fastest rounds: the least disturbed by other load).
+  Two scenes: reading M only, and reading all six outputs.  phi sweeps the domain, so no
+  two consecutive steps see the same angle.
+* a plain C host (tests/native_host/host.c, compiled here, no Python in the process):
+  the same steps, ns per step, minimum and median of the rounds.  TubeKink.fmu runs
+  there too when libpython can be preloaded (LD_PRELOAD, PYTHONHOME, PYTHONPATH).
+
+Targets (issue 7): through fmpy at most 1.2 x the trivial native FMU; in the C host
+under 0.2 us (200 ns) per step.  Without --native / --python the FMUs are built first.
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import os
+import statistics
+import subprocess
+import sys
+import sysconfig
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
+HOST_C = ROOT / "tests" / "native_host" / "host.c"
+
+TRIVIAL_C = r"""
+/* A trivial FMI 2.0 co-simulation FMU with TubeKink's variables: outputs = constants x phi. */
+#include <stdlib.h>
+#include "fmi2Functions.h"
+
+typedef struct { double v[12]; int partition; } T;
+static const double K[7] = {0.0, 0.29, 0.9, 0.1, 2.0, 0.5, -0.5};
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+const char *fmi2GetVersion(void) { return fmi2Version; }
+fmi2Component fmi2Instantiate(fmi2String n, fmi2Type t, fmi2String g, fmi2String r,
+                              const fmi2CallbackFunctions *f, fmi2Boolean vis, fmi2Boolean log)
+{
+    T *c = (T *)calloc(1, sizeof *c);
+    (void)n, (void)t, (void)g, (void)r, (void)f, (void)vis, (void)log;
+    if (c) { c->v[7] = 6900.0; c->v[8] = 0.03; c->v[9] = 1.38; c->v[11] = 1e-3; }
+    return c;
+}
+void fmi2FreeInstance(fmi2Component c) { free(c); }
+fmi2Status fmi2SetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real x[])
+{
+    size_t i;
+    for (i = 0; i < n; i++)
+        if (vr[i] < 12) ((T *)c)->v[vr[i]] = x[i];
+    return fmi2OK;
+}
+fmi2Status fmi2GetReal(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real x[])
+{
+    const T *t = (const T *)c;
+    size_t i;
+    for (i = 0; i < n; i++)
+        x[i] = vr[i] >= 1 && vr[i] <= 6 ? K[vr[i]] * t->v[0] : vr[i] < 12 ? t->v[vr[i]] : 0.0;
+    return fmi2OK;
+}
+fmi2Status fmi2SetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer x[])
+{
+    size_t i;
+    for (i = 0; i < n; i++)
+        if (vr[i] == 10) ((T *)c)->partition = x[i];
+    return fmi2OK;
+}
+fmi2Status fmi2GetInteger(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer x[])
+{
+    size_t i;
+    for (i = 0; i < n; i++)
+        x[i] = vr[i] == 10 ? ((T *)c)->partition : 0;
+    return fmi2OK;
+}
+fmi2Status fmi2DoStep(fmi2Component c, fmi2Real t, fmi2Real h, fmi2Boolean b)
+{
+    (void)c, (void)t, (void)h, (void)b;
+    return fmi2OK;
+}
+fmi2Status fmi2SetDebugLogging(fmi2Component c, fmi2Boolean on, size_t n, const fmi2String cat[])
+{ (void)c, (void)on, (void)n, (void)cat; return fmi2OK; }
+fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean a, fmi2Real b, fmi2Real s, fmi2Boolean d, fmi2Real e)
+{ (void)c, (void)a, (void)b, (void)s, (void)d, (void)e; return fmi2OK; }
+fmi2Status fmi2EnterInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2ExitInitializationMode(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2Terminate(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2Reset(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2GetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean x[])
+{ (void)c, (void)vr, (void)n, (void)x; return fmi2Error; }
+fmi2Status fmi2SetBoolean(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean x[])
+{ (void)c, (void)vr, (void)n, (void)x; return fmi2Error; }
+fmi2Status fmi2GetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String x[])
+{ (void)c, (void)vr, (void)n, (void)x; return fmi2Error; }
+fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String x[])
+{ (void)c, (void)vr, (void)n, (void)x; return fmi2Error; }
+fmi2Status fmi2CancelStep(fmi2Component c) { (void)c; return fmi2Error; }
+fmi2Status fmi2GetStatus(fmi2Component c, const fmi2StatusKind s, fmi2Status *v)
+{ (void)c, (void)s, (void)v; return fmi2Discard; }
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *v)
+{ (void)c, (void)s, (void)v; return fmi2Discard; }
+fmi2Status fmi2GetIntegerStatus(fmi2Component c, const fmi2StatusKind s, fmi2Integer *v)
+{ (void)c, (void)s, (void)v; return fmi2Discard; }
+fmi2Status fmi2GetBooleanStatus(fmi2Component c, const fmi2StatusKind s, fmi2Boolean *v)
+{ (void)c, (void)s; *v = fmi2False; return fmi2OK; }
+fmi2Status fmi2GetStringStatus(fmi2Component c, const fmi2StatusKind s, fmi2String *v)
+{ (void)c, (void)s, (void)v; return fmi2Discard; }
+fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)c, (void)s; return fmi2Error; }
+fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate s) { (void)c, (void)s; return fmi2Error; }
+fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate *s) { (void)c, (void)s; return fmi2Error; }
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate s, size_t *n)
+{ (void)c, (void)s, (void)n; return fmi2Error; }
+fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate s, fmi2Byte b[], size_t n)
+{ (void)c, (void)s, (void)b, (void)n; return fmi2Error; }
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte b[], size_t n, fmi2FMUstate *s)
+{ (void)c, (void)s, (void)b, (void)n; return fmi2Error; }
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component c, const fmi2ValueReference u[], size_t nu,
+                                        const fmi2ValueReference k[], size_t nk, const fmi2Real dk[], fmi2Real du[])
+{ (void)c, (void)u, (void)nu, (void)k, (void)nk, (void)dk, (void)du; return fmi2Error; }
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                       const fmi2Integer o[], const fmi2Real x[])
+{ (void)c, (void)vr, (void)n, (void)o, (void)x; return fmi2Error; }
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
+                                        const fmi2Integer o[], fmi2Real x[])
+{ (void)c, (void)vr, (void)n, (void)o, (void)x; return fmi2Error; }
+"""
+
+
+def build_trivial(dest: Path) -> Path:
+    """TubeKinkTrivial.fmu: TRIVIAL_C, compiled as TubeKinkNative is, with its modelDescription."""
+    import uuid
+
+    sys.path.insert(0, str(ROOT))
+    from fmu_src.build_native import compile_shared_library, native_model_description, pack_fmu
+
+    stage = dest / "stage"
+    (stage / "sources").mkdir(parents=True)
+    src = stage / "sources" / "trivial.c"
+    src.write_text(TRIVIAL_C)
+    import fmpy
+
+    compile_shared_library([src], stage / "binaries" / fmpy.platform / ("TubeKinkTrivial" + fmpy.sharedLibraryExtension))
+    guid = str(uuid.uuid4())
+    (stage / "modelDescription.xml").write_bytes(native_model_description(
+        "TubeKinkTrivial", guid, description="Trivial FMU with TubeKink's variables (benchmark reference)",
+        provides_directional_derivative=False))
+    return pack_fmu(stage, dest / "TubeKinkTrivial.fmu")
+
+
+class Loaded:
+    def __init__(self, path: Path, tmp: Path):
+        from fmpy import extract, read_model_description
+        from fmpy.fmi2 import FMU2Slave
+
+        self.path = Path(path)
+        self.md = read_model_description(str(path))
+        self.dir = Path(extract(str(path), unzipdir=str(tmp / self.path.stem)))
+        self.ident = self.md.coSimulation.modelIdentifier
+        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
+        s = FMU2Slave(guid=self.md.guid, unzipDirectory=str(self.dir), modelIdentifier=self.ident,
+                      instanceName=self.ident)
+        s.instantiate()
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        s.exitInitializationMode()
+        self.slave = s
+
+    @property
+    def library(self) -> Path:
+        import fmpy
+
+        return self.dir / "binaries" / fmpy.platform / (self.ident + fmpy.sharedLibraryExtension)
+
+
+def run_steps(slave, vr_phi: int, vr_out: list[int], phis: list[float]) -> float:
+    set_real, do_step, get_real = slave.setReal, slave.doStep, slave.getReal
+    vin = [vr_phi]
+    t = 0.0
+    t0 = time.perf_counter()
+    for phi in phis:
+        set_real(vin, [phi])
+        do_step(t, 1e-3)
+        get_real(vr_out)
+        t += 1e-3
+    return (time.perf_counter() - t0) / len(phis)
+
+
+def compile_host(dest: Path) -> Path:
+    sys.path.insert(0, str(ROOT))
+    from fmu_src.build_native import fmi_include_dir
+
+    exe = dest / "host"
+    subprocess.run(["gcc", "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{fmi_include_dir()}", str(HOST_C),
+                    "-o", str(exe), "-ldl", "-lm"], check=True)
+    return exe
+
+
+def host_ns(exe: Path, ld: Loaded, steps: int, rounds: int, nout: int, python: bool = False):
+    """(min, median) ns per step in the C host, or None if it cannot run."""
+    env = {"PATH": "/usr/bin:/bin"}
+    if python:
+        libdir, lib = sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("LDLIBRARY")
+        libpython = Path(libdir or "") / (lib or "")
+        if not libpython.is_file() or not str(libpython).endswith(".so"):
+            return None
+        site = [p for p in sys.path if p.endswith("site-packages")]
+        env.update(LD_PRELOAD=str(libpython), PYTHONHOME=sys.base_prefix, PYTHONPATH=os.pathsep.join(site),
+                   HOST_ALLOW_LIBPYTHON="1")
+    cmd = [str(exe), str(ld.library), ld.md.guid, (ld.dir / "resources").as_uri(), "bench", str(steps),
+           str(rounds), str(nout)]
+    try:
+        res = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+    except subprocess.TimeoutExpired:
+        return None
+    for line in res.stdout.splitlines():
+        if line.startswith("ns_per_step"):
+            _, lo, med = line.split()
+            return float(lo), float(med)
+    return None
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--native", type=Path, help="TubeKinkNative.fmu (default: build one)")
+    ap.add_argument("--python", type=Path, help="TubeKink.fmu (default: build one)")
+    ap.add_argument("--steps", type=int, default=10000)
+    ap.add_argument("--rounds", type=int, default=15)
+    ap.add_argument("--host-steps", type=int, default=500_000, help="steps per round in the C host")
+    args = ap.parse_args(argv)
+
+    with tempfile.TemporaryDirectory(prefix="native_bench_") as tmpd:
+        tmp = Path(tmpd)
+        sys.path.insert(0, str(ROOT))
+        native, python = args.native, args.python
+        if native is None:
+            from fmu_src.build_native import build_native_fmu
+
+            native = build_native_fmu(tmp / "dist")
+        if python is None:
+            from fmu_src.build import build_fmu
+
+            python = build_fmu(tmp / "dist")
+        trivial = build_trivial(tmp / "trivial")
+        kinds = {"trivial native": Loaded(trivial, tmp), "TubeKinkNative": Loaded(Path(native), tmp),
+                 "TubeKink (pythonfmu)": Loaded(Path(python), tmp)}
+
+        n = args.steps
+        phis = [1.5 * (0.5 + 0.5 * math.sin(0.37 * k)) + 1e-6 * (k % 7) for k in range(n)]  # in (0, 1.5]
+        scenes = {"M only": ("M",), "all six outputs": OUTPUTS}
+        cost = {(label, scene): [] for label in kinds for scene in scenes}
+        for _ in range(args.rounds):
+            for scene, names in scenes.items():
+                for label, ld in kinds.items():
+                    vr_out = [ld.vr[x] for x in names]
+                    cost[(label, scene)].append(run_steps(ld.slave, ld.vr["phi"], vr_out, phis))
+
+        print(f"per-step cost through fmpy (setReal + doStep + getReal), median of {args.rounds} rounds x {n} "
+              f"steps, Python {sys.version.split()[0]}, fmpy {_version('fmpy')}\n")
+        print("| scene | trivial native [us] | TubeKinkNative [us] | ratio to trivial (median / min) "
+              "| TubeKink.fmu [us] | TubeKink / Native |")
+        print("|---|---:|---:|---:|---:|---:|")
+        for scene in scenes:
+            a, b, c = (statistics.median(cost[(label, scene)]) * 1e6 for label in kinds)
+            a0, b0 = (min(cost[(label, scene)]) * 1e6 for label in list(kinds)[:2])
+            print(f"| {scene} | {a:.2f} | {b:.2f} | {b / a:.3f} / {b0 / a0:.3f} | {c:.2f} | {c / b:.1f} |")
+
+        exe = compile_host(tmp)
+        print(f"\nper-step cost in a plain C host (tests/native_host/host.c, gcc -O2), "
+              f"{args.rounds} rounds x {args.host_steps} steps, ns per step (min / median)\n")
+        print("| scene | trivial native | TubeKinkNative | TubeKink.fmu (libpython preloaded) |")
+        print("|---|---:|---:|---:|")
+        for scene, nout in (("M only", 1), ("all six outputs", 6)):
+            cells = []
+            for label, ld in kinds.items():
+                python_fmu = label.startswith("TubeKink (")
+                steps = max(1000, args.host_steps // 100) if python_fmu else args.host_steps
+                r = host_ns(exe, ld, steps, args.rounds, nout, python=python_fmu)
+                cells.append("n/a" if r is None else f"{r[0]:.1f} / {r[1]:.1f}")
+            print(f"| {scene} | " + " | ".join(cells) + " |")
+        for ld in kinds.values():
+            ld.slave.terminate()
+            ld.slave.freeInstance()
+    return 0
+
+
+def _version(dist: str) -> str:
+    try:
+        from importlib.metadata import version
+
+        return version(dist)
+    except Exception:  # pragma: no cover
+        return "?"
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,381 @@
+"""Deploy a z-folded pressurized tube: a planar chain of rigid segments whose folds are
+driven by TubeKink.fmu (one FMU instance per fold, through fmpy), with the checks.
+
+    python examples/zfold_deployment.py [--quick] [--fmu dist/TubeKink.fmu] [--out dist/zfold]
+                                        [--json PATH] [--gif] [--step H] [--segments N] ...
+
+The model, the joint law at phi = 0, the definition of "deployed" and the integrator are
+described in ``tubefold/zfold.py``.  In short: the paper's tube (R0 = 30 mm, 1.38 m,
+6900 Pa) in 6 rigid segments, the first clamped, no gravity, folded nearly flat
+(|phi| = pi/2 - 0.02, alternating); the regularization ramp of the FMU at phi = 0; a
+fold has deployed when its phi first reaches 0, the tube when the last fold has (the
+chain is undamped, so folds swing on through straight); the flat fold |phi| = pi/2 is an
+elastic stop.  The master (second order, events at the law's jumps and kinks) advances
+the segments, sets phi on each fold's FMU, steps it and reads M.  The script prints and
+checks:
+
+* energy: kinetic energy = pressure work p dV summed over both halves of every fold,
+  relative error below 1e-3 at the default step;
+* convergence: halving the communication step changes the deployment time by at most
+  0.5 % (observed order printed);
+* the same deployment with the library law (KinkLaw, method="table") called directly
+  agrees within 1e-6;
+* pressure: the deployment time scales as p^(-1/2) (M ~ p, masses fixed);
+* and that the deployment time does not depend on the regularization width phi_reg
+  (halved, doubled).
+
+Writes zfold_shapes.png (tube shapes at several instants), zfold_histories.png (fold
+angles, moments and energies against time), with --gif zfold_deployment.gif; --json
+PATH a summary of the main run through the FMU: deploy_time_s, energy_rel_error
+(|T - p dV| / p dV at the end), final_phi (rad, each fold, at the deployment time),
+steps (communication steps), fmu_calls (fmi2SetReal + fmi2DoStep + fmi2GetReal calls),
+wall_s (wall time of that run).
+Exit status 0 if every check passes, 1 otherwise.  ``--quick`` (a coarser step, no GIF)
+runs in a few seconds; the tests use it.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+if str(ROOT) not in sys.path:  # a source checkout without an installed tubefold
+    sys.path.insert(0, str(ROOT))
+
+from tubefold import zfold as zf  # noqa: E402
+
+#: communication steps [s]: the default run and --quick
+DEFAULT_STEP = 5e-5
+QUICK_STEP = 1e-4
+#: check thresholds
+ENERGY_TOL = 1e-3
+CONVERGENCE_TOL = 5e-3
+LIBRARY_TOL = 1e-6
+PRESSURE_TOL = 1e-3
+REGULARIZATION_TOL = 5e-3
+
+
+class ProgressBar:
+    """A one-line progress bar on stderr (updated at most 10 times a second)."""
+
+    def __init__(self, label: str, enabled: bool, width: int = 30) -> None:
+        self.label, self.enabled, self.width = label, enabled, width
+        self._last = 0.0
+        self._shown = False
+
+    def __call__(self, fraction: float, t: float) -> None:
+        if not self.enabled:
+            return
+        now = time.perf_counter()
+        if fraction < 1.0 and now - self._last < 0.1:
+            return
+        self._last = now
+        n = int(round(self.width * min(max(fraction, 0.0), 1.0)))
+        sys.stderr.write(f"\r  {self.label:<28s} [{'#' * n}{'.' * (self.width - n)}] "
+                         f"{100 * fraction:5.1f} %  t = {t:.4f} s")
+        sys.stderr.flush()
+        self._shown = True
+        if fraction >= 1.0:
+            sys.stderr.write("\n")
+            self._shown = False
+
+
+def get_fmu(path: str | None, out: Path) -> Path:
+    if path:
+        return Path(path)
+    try:
+        from tubefold.fmu_src.build import build_fmu
+    except ImportError:  # a source checkout: fmu_src/ next to tubefold/
+        from fmu_src.build import build_fmu
+    fmu = build_fmu(out)
+    print(f"built {fmu}")
+    return fmu
+
+
+def study(z: zf.ZFold, fmu_path: Path, step: float, progress: bool = False) -> dict:
+    """The deployment through the FMU and the checks; returns the runs and the numbers."""
+
+    def bar(label):
+        return ProgressBar(label, progress)
+
+    out = {"zfold": z, "step": step}
+    with zf.TubeKinkFMU(fmu_path) as fmu:
+        make = fmu.joint_law
+        main = zf.run(z, make, step, progress=bar(f"FMU, h = {step:.3g} s"))
+        out["main"] = main
+        out["energy"] = main.energy()
+        # convergence: h, h/2, h/4 (h itself is the main run)
+        out["convergence"] = zf.convergence_study(z, make, step, levels=3, base=main,
+                                                  progress_for=lambda hk: bar(f"FMU, h = {hk:.3g} s"))
+        # the same run with the library law called directly
+        lib = zf.run(z, zf.LibraryJointLaw, step, progress=bar("library law"))
+        out["library"] = zf.compare_laws(main, lib)
+        out["library_run"] = lib
+        # pressure scaling, same step
+        out["pressure"] = zf.pressure_scaling(z, make, step, base=main, progress=bar("FMU, 2 p"))
+        # regularization width: phi_reg / 2 and 2 phi_reg
+        out["regularization"] = zf.regularization_study(z, make, step, base=main,
+                                                        progress=bar("FMU, phi_reg x 1/2 and x 2"))
+        # the fixed-step master without events, for comparison (first order at the jumps)
+        plain = [zf.run(z, make, step / 2 ** k, events=False).deploy_time for k in (0, 1)]
+        out["no_events"] = {"deploy_times": plain, "rel_change": abs(plain[1] - plain[0]) / plain[1]}
+    c = out
+    out["checks"] = {
+        "energy": c["energy"]["rel_error"] <= ENERGY_TOL,
+        "convergence": max(c["convergence"]["rel_changes"]) <= CONVERGENCE_TOL,
+        "library": c["library"]["deploy_time_rel_diff"] <= LIBRARY_TOL
+        and c["library"]["max_phi_diff_rad"] <= LIBRARY_TOL,
+        "pressure": c["pressure"]["rel_deviation"] <= PRESSURE_TOL,
+        "regularization": c["regularization"]["max_rel_change"] <= REGULARIZATION_TOL,
+    }
+    return out
+
+
+def report(res: dict) -> None:
+    z, d = res["zfold"], res["main"]
+    ok = {True: "ok", False: "FAILED"}
+    ch = res["checks"]
+    print(f"z-fold: {z.segments} segments of {z.segment_length} m, R0 = {z.radius} m, p = {z.pressure:g} Pa, "
+          f"{z.partition} partition, phi_reg = {z.phi_reg:g} rad")
+    print(f"  segment: m = {z.segment_mass * 1e3:.3f} g (rho_A = {z.areal_density} kg/m^2), "
+          f"J = {z.segment_inertia:.4e} kg m^2; tip mass {z.tip_mass} kg; M_w = {z.wrinkling_moment:.4f} N m; "
+          f"law tube L = L_seg, L/R0 = {z.fold_tube.slenderness:.3f}")
+    print(f"  start: |phi| = {z.phi0:.4f} rad at every fold, alternating, at rest; no gravity")
+    print(f"deployment through TubeKink.fmu (fmpy, {z.folds} instances), communication step h = {res['step']:g} s:")
+    print(f"  deploy time {d.deploy_time:.6f} s (every fold has reached phi = 0; folds reach it at "
+          + ", ".join(f"{x:.4f}" for x in d.zero_times) + " s)")
+    print(f"  final phi [rad]: " + ", ".join(f"{x:+.4f}" for x in d.final_phi)
+          + "  (undamped: the folds that deployed first swing on through straight)")
+    print(f"  {d.steps} communication steps ({d.event_steps} ended at events, {d.impacts} stop impacts at |phi| = pi/2), "
+          f"{d.fmu_calls} FMU calls, {d.wall_s:.2f} s wall")
+    e = res["energy"]
+    print(f"energy: kinetic {e['kinetic_J']:.6f} J, pressure work p dV {e['pressure_work_J']:.6f} J: "
+          f"relative error {e['rel_error']:.2e} (tolerance {ENERGY_TOL:g})  [{ok[ch['energy']]}]")
+    print(f"  against the regularized law's own work {e['law_work_J']:.6f} J: {e['rel_error_law']:.2e} at the end, "
+          f"{e['max_rel_error_law']:.2e} the largest over the run")
+    c = res["convergence"]
+    print("convergence of the deployment time with the communication step:")
+    for hk, T in zip(c["steps"], c["deploy_times"]):
+        print(f"  h = {hk:.4g} s: {T:.8f} s")
+    print(f"  relative change on halving: " + ", ".join(f"{x:.2e}" for x in c["rel_changes"])
+          + f" (tolerance {CONVERGENCE_TOL:g}); observed order {c['orders'][0]:.2f}  [{ok[ch['convergence']]}]")
+    ne = res["no_events"]
+    print(f"  (without events at the law's jumps and kinks: {ne['deploy_times'][0]:.6f} s, "
+          f"{ne['deploy_times'][1]:.6f} s at h/2, change {ne['rel_change']:.2e})")
+    lib = res["library"]
+    print(f"library law (KinkLaw, method='table') instead of the FMU: deploy time differs by "
+          f"{lib['deploy_time_rel_diff']:.1e} (relative), phi by at most {lib['max_phi_diff_rad']:.1e} rad, "
+          f"M by {lib['max_moment_rel_diff']:.1e}  [{ok[ch['library']]}]")
+    p = res["pressure"]
+    print(f"pressure: T({p['pressures'][1]:g} Pa) / T({p['pressures'][0]:g} Pa) = {p['ratio']:.6f}, "
+          f"p^(-1/2) gives {p['expected']:.6f} (deviation {p['rel_deviation']:.1e}, tolerance {PRESSURE_TOL:g}); "
+          f"exponent {p['exponent']:.4f}  [{ok[ch['pressure']]}]")
+    r = res["regularization"]
+    print("regularization width: " + ", ".join(f"phi_reg = {a:g}: {T:.7f} s" for a, T in
+                                                zip(r["phi_reg"], r["deploy_times"]))
+          + f"; largest change {r['max_rel_change']:.1e} (tolerance {REGULARIZATION_TOL:g})  "
+            f"[{ok[ch['regularization']]}]")
+
+
+# ------------------------------------------------------------------------------ plots
+def _pyplot():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def _limits(z: zf.ZFold, d: zf.Deployment):
+    chain = z.chain()
+    pts = np.array([chain.points(p) for p in d.psi[:: max(1, d.psi.shape[0] // 400)]] + [chain.points(d.psi[-1])])
+    pad = 2 * z.radius + 0.03
+    x0, x1 = pts[..., 0].min() - pad, pts[..., 0].max() + pad
+    y0, y1 = pts[..., 1].min() - pad, pts[..., 1].max() + pad
+    return (min(x0, -0.08), x1), (y0, y1)
+
+
+def _draw(ax, z: zf.ZFold, psi: np.ndarray, deployed: np.ndarray, lims, colors) -> None:
+    chain = z.chain()
+    P = chain.points(psi)
+    # base: a clamp at the root of segment 1
+    ax.fill([-0.06, 0.0, 0.0, -0.06], [-0.07, -0.07, 0.07, 0.07], color="0.55", hatch="///", ec="0.3", lw=0.6)
+    for k in range(z.segments):
+        ax.plot(P[k:k + 2, 0], P[k:k + 2, 1], color=colors[k], lw=5, solid_capstyle="round", alpha=0.85)
+    for j in range(z.folds):
+        ax.plot(*P[j + 1], "o", ms=4.5, mfc="white" if not deployed[j] else "tab:green", mec="k", mew=0.7)
+    if z.tip_mass > 0:
+        ax.plot(*P[-1], "s", ms=5, color="k")
+    ax.set_xlim(*lims[0])
+    ax.set_ylim(*lims[1])
+    ax.set_aspect("equal")
+    ax.grid(alpha=0.25)
+
+
+def plot_shapes(z: zf.ZFold, d: zf.Deployment, path: Path, panels: int = 8) -> Path:
+    plt = _pyplot()
+    lims = _limits(z, d)
+    colors = plt.get_cmap("viridis")(np.linspace(0.05, 0.9, z.segments))
+    times = np.linspace(0.0, d.deploy_time, panels)
+    cols = 4
+    rows = int(math.ceil(panels / cols))
+    w = lims[0][1] - lims[0][0]
+    hgt = lims[1][1] - lims[1][0]
+    fig, axes = plt.subplots(rows, cols, figsize=(13, 13 / cols * rows * hgt / w + 0.9), dpi=110,
+                             sharex=True, sharey=True)
+    for ax, t in zip(axes.flat, times):
+        i = int(np.argmin(np.abs(d.t - t)))
+        deployed = d.zero_times <= d.t[i] + 1e-15
+        _draw(ax, z, d.psi[i], deployed, lims, colors)
+        ax.set_title(f"t = {1e3 * d.t[i]:.1f} ms,  {int(deployed.sum())}/{z.folds} folds deployed", fontsize=9)
+    for ax in axes[-1]:
+        ax.set_xlabel("x [m]")
+    for ax in axes[:, 0]:
+        ax.set_ylabel("y [m]")
+    fig.suptitle(f"z-fold deployment through TubeKink.fmu: {z.segments} segments x {z.segment_length} m, "
+                 f"R0 = {1e3 * z.radius:g} mm, p = {z.pressure:g} Pa, {z.partition} partition "
+                 f"(o fold, filled once it has reached phi = 0; segment 1 clamped)", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def plot_histories(z: zf.ZFold, d: zf.Deployment, path: Path) -> Path:
+    plt = _pyplot()
+    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(10, 9.5), dpi=110, sharex=True)
+    t = 1e3 * d.t
+    colors = plt.get_cmap("tab10")(np.arange(z.folds))
+    for j in range(z.folds):
+        a1.plot(t, d.phi[:, j], color=colors[j], lw=1.3, label=f"fold {j + 1}")
+        a2.plot(t, d.moments[:, j], color=colors[j], lw=1.1)
+        a1.plot(1e3 * d.zero_times[j], 0.0, "o", color=colors[j], ms=5)
+    for ax in (a1, a2, a3):
+        for tz in d.zero_times:
+            ax.axvline(1e3 * tz, color="0.6", lw=0.6, ls=":")
+    a1.axhline(0, color="k", lw=0.6)
+    for y in (math.pi / 2, -math.pi / 2):
+        a1.axhline(y, color="0.4", lw=0.6, ls="--")
+    a1.set_ylabel(r"kink angle $\phi$ [rad]  ($\psi = 2\phi$)")
+    a1.legend(fontsize=8, ncol=z.folds, loc="upper center", framealpha=0.9)
+    a1.set_title(f"fold angles (dots: each fold reaches phi = 0; dashed: the stops, folded flat)", fontsize=9)
+    Mw = z.wrinkling_moment
+    a2.set_ylabel("fold moment M [N m]")
+    sec = a2.secondary_yaxis("right", functions=(lambda m: m / Mw, lambda s: s * Mw))
+    sec.set_ylabel(r"$M^* = M/M_w$")
+    a2.axhline(0, color="k", lw=0.6)
+    a2.set_title("moments read from the FMUs (odd in phi, acting to straighten)", fontsize=9)
+    W = d.pressure_work()
+    a3.plot(t, d.kinetic, color="tab:blue", lw=1.6, label="kinetic energy T")
+    a3.plot(t, W, color="tab:red", lw=1.0, ls="--", label=r"pressure work $p\,\Delta V$ (both halves of every fold)")
+    a3.set_ylabel("energy [J]")
+    a3.set_xlabel("t [ms]")
+    a3.legend(fontsize=8, loc="upper left")
+    a3r = a3.twinx()
+    with np.errstate(divide="ignore", invalid="ignore"):
+        rel = np.abs(d.kinetic + d.dissipated - W) / W[-1]
+    a3r.semilogy(t[1:], np.maximum(rel[1:], 1e-12), color="0.45", lw=0.8)
+    a3r.set_ylabel(r"$|T - p\Delta V| / p\Delta V_{end}$", color="0.35")
+    a3.set_title("energy balance", fontsize=9)
+    fig.suptitle(f"z-fold deployment, h = {d.step:g} s, deploy time {d.deploy_time * 1e3:.3f} ms", fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+    return path
+
+
+def write_gif(z: zf.ZFold, d: zf.Deployment, path: Path, frames: int = 90) -> Path:
+    plt = _pyplot()
+    from matplotlib.animation import FuncAnimation, PillowWriter
+
+    lims = _limits(z, d)
+    colors = plt.get_cmap("viridis")(np.linspace(0.05, 0.9, z.segments))
+    w, hgt = lims[0][1] - lims[0][0], lims[1][1] - lims[1][0]
+    fig, ax = plt.subplots(figsize=(5.6, 5.0 * hgt / w + 0.8), dpi=80)
+    fig.subplots_adjust(left=0.12, right=0.97, bottom=0.06, top=0.94)
+    times = np.linspace(0.0, d.deploy_time, frames)
+
+    def frame(k):
+        ax.clear()
+        i = int(np.argmin(np.abs(d.t - times[k])))
+        _draw(ax, z, d.psi[i], d.zero_times <= d.t[i] + 1e-15, lims, colors)
+        ax.set_title(f"z-fold deployment through TubeKink.fmu, t = {1e3 * d.t[i]:6.1f} ms", fontsize=9)
+        return []
+
+    anim = FuncAnimation(fig, frame, frames=frames)
+    anim.save(str(path), writer=PillowWriter(fps=15))
+    plt.close(fig)
+    return path
+
+
+# ------------------------------------------------------------------------------- main
+def build_zfold(args) -> zf.ZFold:
+    return zf.ZFold(segments=args.segments, radius=args.radius, segment_length=args.segment_length,
+                    pressure=args.pressure, areal_density=args.areal_density, tip_mass=args.tip_mass,
+                    partition=args.partition, phi_reg=args.phi_reg, phi0=args.phi0)
+
+
+def parser() -> argparse.ArgumentParser:
+    d = zf.ZFold()
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--quick", action="store_true", help=f"coarser step ({QUICK_STEP:g} s), no GIF: a few seconds")
+    ap.add_argument("--fmu", default=None, help="an existing TubeKink.fmu (default: build one into --out)")
+    ap.add_argument("--out", default="dist/zfold", help="output directory (default %(default)s)")
+    ap.add_argument("--json", default=None, metavar="PATH", help="write a JSON summary to PATH")
+    ap.add_argument("--gif", action="store_true", help="also write an animated GIF")
+    ap.add_argument("--no-plots", action="store_true", help="write no PNG")
+    ap.add_argument("--step", type=float, default=None, help=f"communication step [s] (default {DEFAULT_STEP:g})")
+    ap.add_argument("--segments", type=int, default=d.segments, help="number of segments (default %(default)s)")
+    ap.add_argument("--segment-length", type=float, default=d.segment_length, help="[m] (default %(default)s)")
+    ap.add_argument("--radius", type=float, default=d.radius, help="R0 [m] (default %(default)s)")
+    ap.add_argument("--pressure", type=float, default=d.pressure, help="p [Pa] (default %(default)s)")
+    ap.add_argument("--areal-density", type=float, default=d.areal_density,
+                    help="wall areal density [kg/m^2] (default %(default)s)")
+    ap.add_argument("--tip-mass", type=float, default=0.0, help="point mass at the free end [kg] (default 0)")
+    ap.add_argument("--partition", default=d.partition, choices=("minimum-energy", "straight", "wrinkled"))
+    ap.add_argument("--phi-reg", type=float, default=d.phi_reg, help="regularization width [rad] (default %(default)s)")
+    ap.add_argument("--phi0", type=float, default=d.phi0, help="start angle |phi| of every fold [rad] (default %(default).4f)")
+    prog = ap.add_mutually_exclusive_group()
+    prog.add_argument("--progress", dest="progress", action="store_true", default=None,
+                      help="progress bars on stderr (default: when stderr is a terminal)")
+    prog.add_argument("--no-progress", dest="progress", action="store_false")
+    return ap
+
+
+def main(argv=None) -> int:
+    args = parser().parse_args(argv)
+    t0 = time.perf_counter()
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    step = args.step if args.step is not None else (QUICK_STEP if args.quick else DEFAULT_STEP)
+    progress = sys.stderr.isatty() if args.progress is None else args.progress
+    z = build_zfold(args)
+    fmu = get_fmu(args.fmu, out)
+    res = study(z, fmu, step, progress=progress)
+    report(res)
+    d = res["main"]
+    if not args.no_plots:
+        for p in (plot_shapes(z, d, out / "zfold_shapes.png"), plot_histories(z, d, out / "zfold_histories.png")):
+            print(f"wrote {p}")
+        if args.gif and not args.quick:
+            print(f"wrote {write_gif(z, d, out / 'zfold_deployment.gif')}")
+    if args.json:
+        path = Path(args.json)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps(d.summary(), indent=2) + "\n")
+        print(f"wrote {path}")
+    failed = [k for k, v in res["checks"].items() if not v]
+    print(f"checks: {'all passed' if not failed else 'FAILED: ' + ', '.join(failed)} "
+          f"({time.perf_counter() - t0:.1f} s in all)")
+    return 0 if not failed else 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

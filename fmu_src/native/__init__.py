@@ -1,0 +1,1 @@
+"""C sources of TubeKinkNative.fmu and their generator (see README.md)."""

@@ -1,0 +1,352 @@
+/* The kink joint law of TubeKinkNative.fmu (see tubekink_law.h).
+ *
+ * Mirrors fmu_src/slave.py operation for operation (same polynomials, same local
+ * variable, same Horner order, same expressions), so that the outputs equal those of
+ * TubeKink.fmu.  With x = |phi|, lam = L/R0, M_w = p pi R0^3 / 2:
+ *
+ *     M*      = table M*(x), or M*(phi_reg) x / phi_reg for x < phi_reg (the ramp)
+ *     M       = sign(phi) M_w M*                 dM_dphi = M_w (M*)'(x)
+ *     delta   = R0 (lam sin^2(x/2) + h(x))       h = x g(x), Eq. (49)
+ *     Q       = M_w M* / (R0 slope)              Q* = M* / (2 slope)
+ *     slope   = (lam/2) sin x + h'(x)            (d delta / d phi) / R0, Eq. (50)
+ *
+ * In cases (a) and (c) (x <= 1, and beyond the table's closed_above) h' = 2 (cos x -
+ * x sin x) and slope = sin x (lam/2 - 2x) + 2 cos x, free of cancellation.
+ */
+#include "tubekink_law.h"
+
+#include <math.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+/* ------------------------------------------------------------------ tables */
+
+/* Index j of the interval (b[j], b[j+1]] holding x (b[0] -> 0): Python's
+ * bisect_left(breaks, x) - 1, clamped to the intervals. */
+static int interval(const TkPoly *p, double x)
+{
+    int lo = 0, hi = p->n + 1;
+    while (lo < hi) {
+        int mid = (lo + hi) / 2;
+        if (p->breaks[mid] < x)
+            lo = mid + 1;
+        else
+            hi = mid;
+    }
+    lo -= 1;
+    return lo < 0 ? 0 : (lo > p->n - 1 ? p->n - 1 : lo);
+}
+
+static double horner(const double *c, int nc, double t)
+{
+    double acc = c[0];
+    int k;
+    for (k = 1; k < nc; k++)
+        acc = acc * t + c[k];
+    return acc;
+}
+
+/* p^(order)(x) on a located point. */
+static double poly_at(const TkPoly *p, int order, int j, double t)
+{
+    return horner(p->c[order] + (size_t)j * (size_t)p->nc[order], p->nc[order], t);
+}
+
+typedef struct {
+    double ms, dms, d2ms; /* M* and its derivatives */
+    double h, dh, d2h;    /* h = x g and its derivatives */
+} Local;
+
+/* The table at x in [0, table_max]; second derivatives only if asked. */
+static void table_at(const TkTable *tb, double x, int second, Local *v)
+{
+    int j = interval(&tb->moment, x);
+    double t = (x - tb->moment.mid[j]) * tb->moment.inv_half[j];
+    v->ms = poly_at(&tb->moment, 0, j, t);
+    v->dms = poly_at(&tb->moment, 1, j, t);
+    v->d2ms = second ? poly_at(&tb->moment, 2, j, t) : 0.0;
+    if (tb->shift.breaks != tb->moment.breaks) { /* the generator shares equal break points */
+        j = interval(&tb->shift, x);
+        t = (x - tb->shift.mid[j]) * tb->shift.inv_half[j];
+    }
+    v->h = x * poly_at(&tb->shift, 0, j, t);
+    v->dh = poly_at(&tb->shift, 1, j, t);
+    v->d2h = second ? poly_at(&tb->shift, 2, j, t) : 0.0;
+}
+
+static double m_star(const TkTable *tb, double x)
+{
+    int j = interval(&tb->moment, x);
+    return poly_at(&tb->moment, 0, j, (x - tb->moment.mid[j]) * tb->moment.inv_half[j]);
+}
+
+/* ------------------------------------------------------------------ geometry (straight partition) */
+/* tubefold.kink.geometry's scalar path: straight_beta, straight_kink_length, straight_domain_end. */
+
+static double odd_series(double x, const double *c, int n)
+{
+    double x2 = x * x, acc = c[n - 1];
+    int k;
+    for (k = n - 2; k >= 0; k--)
+        acc = acc * x2 + c[k];
+    return acc * x2 * x;
+}
+
+static double x_minus_sin(double x)
+{
+    const TkGeometry *g = &tk_geometry;
+    return fabs(x) >= g->series_switch ? x - sin(x) : odd_series(x, g->x_minus_sin, g->n_series);
+}
+
+static double sin_minus_x_cos(double x)
+{
+    const TkGeometry *g = &tk_geometry;
+    return fabs(x) >= g->series_switch ? sin(x) - x * cos(x) : odd_series(x, g->sin_minus_x_cos, g->n_series);
+}
+
+/* beta of Eq. (47), sin(beta)/beta = sin(phi), for 1 <= phi < pi/2 (Newton's method). */
+static double straight_beta(double phi)
+{
+    double target = sqrt(2.0) * sin(0.5 * ((TK_HALF_PI - phi) + tk_geometry.half_pi_lo));
+    double beta = sqrt(6.0) * target;
+    int k;
+    for (k = 0; k < tk_geometry.newton_steps; k++) {
+        double g = sqrt(x_minus_sin(beta) / beta);
+        double dq = sin_minus_x_cos(beta) / (beta * beta);
+        beta = beta - (g - target) * 2.0 * g / dq;
+    }
+    return beta;
+}
+
+/* r_b beta, Eq. (48): the kink length of the straight partition (case b). */
+static double straight_kink_length(double phi)
+{
+    double beta = straight_beta(phi), half = 0.5 * beta;
+    double c = (TK_HALF_PI - phi) + tk_geometry.half_pi_lo;
+    double r_b = sin(phi) / (sin(c + half) * sin(half));
+    return r_b * beta;
+}
+
+/* Largest phi whose kink fits in the half tube of L/R0 = s (> 0), bisection to 1 ulp. */
+static double straight_domain_end(double s)
+{
+    double half = 0.5 * s, lo = 1.0, hi = TK_HALF_PI;
+    if (half <= 2.0 * 1.0)
+        return half / 2.0; /* case (a): kink length 2 phi */
+    for (;;) {
+        double mid = 0.5 * (lo + hi);
+        if (mid <= lo || mid >= hi)
+            return lo;
+        if (straight_kink_length(mid) <= half)
+            lo = mid;
+        else
+            hi = mid;
+    }
+}
+
+/* ------------------------------------------------------------------ the law */
+
+/* Cases (a) and (c): r_b = 2, beta = phi, h = 2 x cos x (slave.py's closed form). */
+static int closed_form(const TkTable *tb, double x)
+{
+    return x <= 1.0 || x > tb->closed_above;
+}
+
+int tk_configure(TkLaw *law, const TkParams *par, char *problem, size_t size)
+{
+    const TkTable *tb = &tk_tables[par->partition];
+    double lam = par->L / par->R0, limit;
+    char a[32], b[32], c[32], d[32], e[32], f[32];
+
+    if (tb->straight) {
+        if (!(0.5 * lam > 0.0)) {
+            snprintf(problem, size, "L = %s m rejected: the tube is too short for the kink (L/R0 = %s): "
+                     "slenderness L/R0 must be positive, got %s", tk_repr(par->L, a), tk_repr(lam, b), b);
+            return 0;
+        }
+        limit = straight_domain_end(lam);
+        if (!(limit < tb->table_max))
+            limit = tb->table_max;
+    } else {
+        if (lam < tb->need) {
+            snprintf(problem, size, "L = %s m rejected: the tube is too short for the kink of the %s partition "
+                     "up to phi = %s rad: L/R0 = %s < %s, i.e. L < %s m for R0 = %s m", tk_repr(par->L, a),
+                     tb->name, tk_repr(tb->table_max, b), tk_repr(lam, c), tk_repr(tb->need, d),
+                     tk_repr(tb->need * par->R0, e), tk_repr(par->R0, f));
+            return 0;
+        }
+        limit = tb->table_max;
+    }
+    if (!(par->phi_reg < limit)) {
+        int n = snprintf(problem, size, "phi_reg = %s rad rejected: it must be below the end of the domain, "
+                         "%s rad, of the %s partition", tk_repr(par->phi_reg, a), tk_repr(limit, b), tb->name);
+        if (tb->straight && n >= 0 && (size_t)n < size)
+            snprintf(problem + n, size - (size_t)n, " for L/R0 = %s (L = %s m: the tube is too short for the kink)",
+                     tk_repr(lam, a), tk_repr(par->L, b));
+        return 0;
+    }
+    law->table = tb;
+    law->p = par->p;
+    law->R0 = par->R0;
+    law->L = par->L;
+    law->phi_reg = par->phi_reg;
+    law->Mw = par->p * TK_PI * pow(par->R0, 3.0) / 2.0;
+    law->half_lam = 0.5 * lam;
+    law->reg_slope = m_star(tb, par->phi_reg) / par->phi_reg;
+    {
+        Local v;
+        table_at(tb, par->phi_reg, 0, &v);
+        law->reg_dslope = (v.dms - law->reg_slope) / par->phi_reg;
+    }
+    law->limit = limit;
+    return 1;
+}
+
+void tk_outputs(const TkLaw *law, double phi, double out[TK_NOUT])
+{
+    double x = phi < 0.0 ? -phi : phi, ms, dms, slope, s_half;
+    Local v;
+    table_at(law->table, x, 0, &v);
+    ms = v.ms;
+    dms = v.dms;
+    if (x < law->phi_reg) {
+        ms = law->reg_slope * x;
+        dms = law->reg_slope;
+    }
+    slope = closed_form(law->table, x) ? sin(x) * (law->half_lam - 2.0 * x) + 2.0 * cos(x)
+                                        : law->half_lam * sin(x) + v.dh;
+    out[TK_DMDPHI] = law->Mw * dms;
+    s_half = sin(0.5 * x); /* (lam/2)(1 - cos x) = lam sin^2(x/2): exact at small x */
+    out[TK_DELTA] = law->R0 * (2.0 * law->half_lam * s_half * s_half + v.h);
+    if (slope > 0.0) {
+        out[TK_Q] = ms * law->Mw / (law->R0 * slope);
+        out[TK_QSTAR] = ms / (2.0 * slope);
+    } else { /* only where the kink region fills the tube exactly (shortest L, phi = pi/2) */
+        out[TK_Q] = out[TK_QSTAR] = HUGE_VAL;
+    }
+    if (phi < 0.0)
+        ms = -ms;
+    out[TK_MSTAR] = ms;
+    out[TK_M] = law->Mw * ms;
+}
+
+void tk_partials(const TkLaw *law, double phi, double d[TK_NOUT][TK_NKNOWN])
+{
+    double x = phi < 0.0 ? -phi : phi;
+    double s = phi > 0.0 ? 1.0 : (phi < 0.0 ? -1.0 : 0.0); /* d|phi|/dphi; 0 at the kink of |phi| */
+    double R0 = law->R0, Mw = law->Mw, hl = law->half_lam, a = law->reg_slope;
+    double ms, dms, d2ms, sx = sin(x), cx = cos(x), s_half = sin(0.5 * x), dh, slope, dslope;
+    int ramp = x < law->phi_reg;
+    Local v;
+
+    memset(d, 0, sizeof(double) * TK_NOUT * TK_NKNOWN);
+    table_at(law->table, x, 1, &v);
+    ms = ramp ? a * x : v.ms;
+    dms = ramp ? a : v.dms;
+    d2ms = ramp ? 0.0 : v.d2ms;
+    if (closed_form(law->table, x)) { /* h = 2 x cos x: as tk_outputs */
+        dh = 2.0 * (cx - x * sx);
+        slope = sx * (hl - 2.0 * x) + 2.0 * cx;
+        dslope = cx * (hl - 2.0 * x) - 4.0 * sx;
+    } else {
+        dh = v.dh;
+        slope = hl * sx + v.dh;
+        dslope = hl * cx + v.d2h;
+    }
+
+    /* M = sign M_w M*(x), M* likewise, dM_dphi = M_w M*'(x), delta = R0 ((lam/2)(1 - cos x) + h) */
+    d[TK_M][TK_D_PHI] = Mw * dms;
+    d[TK_MSTAR][TK_D_PHI] = dms;
+    d[TK_DMDPHI][TK_D_PHI] = s * Mw * d2ms;
+    d[TK_DELTA][TK_D_PHI] = s * R0 * slope;
+    d[TK_M][TK_D_P] = s * ms * (Mw / law->p);
+    d[TK_DMDPHI][TK_D_P] = dms * (Mw / law->p);
+    d[TK_M][TK_D_R0] = s * ms * (3.0 * Mw / R0);
+    d[TK_DMDPHI][TK_D_R0] = dms * (3.0 * Mw / R0);
+    d[TK_DELTA][TK_D_R0] = v.h;
+    d[TK_DELTA][TK_D_L] = s_half * s_half;
+    if (ramp) { /* M* = (M*(phi_reg) / phi_reg) x */
+        double da = law->reg_dslope;
+        d[TK_M][TK_D_PHIREG] = s * Mw * x * da;
+        d[TK_MSTAR][TK_D_PHIREG] = s * x * da;
+        d[TK_DMDPHI][TK_D_PHIREG] = Mw * da;
+    }
+    /* Q = M_w M* / (R0 slope), Q* = M* / (2 slope) */
+    if (slope > 0.0) {
+        double Q = ms * Mw / (R0 * slope), Qs = ms / (2.0 * slope);
+        double dq = (dms * slope - ms * dslope) / (slope * slope);
+        d[TK_Q][TK_D_PHI] = s * (Mw / R0) * dq;
+        d[TK_QSTAR][TK_D_PHI] = s * 0.5 * dq;
+        d[TK_Q][TK_D_P] = Q / law->p;
+        d[TK_Q][TK_D_R0] = Q * (3.0 * slope - dh) / (R0 * slope);
+        d[TK_QSTAR][TK_D_R0] = Qs * hl * sx / (R0 * slope);
+        d[TK_Q][TK_D_L] = -Q * sx / (2.0 * R0 * slope);
+        d[TK_QSTAR][TK_D_L] = -Qs * sx / (2.0 * R0 * slope);
+        if (ramp) {
+            d[TK_Q][TK_D_PHIREG] = x * law->reg_dslope * Mw / (R0 * slope);
+            d[TK_QSTAR][TK_D_PHIREG] = x * law->reg_dslope / (2.0 * slope);
+        }
+    } else { /* Q is infinite there */
+        int k;
+        for (k = 0; k < TK_NKNOWN; k++)
+            d[TK_Q][k] = d[TK_QSTAR][k] = HUGE_VAL;
+    }
+}
+
+/* ------------------------------------------------------------------ repr */
+
+const char *tk_repr(double v, char buf[32])
+{
+    char e[40], digits[20];
+    int prec, nd = 0, exp10, decpt, i, n = 0;
+    const char *q;
+
+    if (isnan(v))
+        return strcpy(buf, "nan");
+    if (isinf(v))
+        return strcpy(buf, v > 0 ? "inf" : "-inf");
+    if (v == 0.0)
+        return strcpy(buf, signbit(v) ? "-0.0" : "0.0");
+    for (prec = 1; prec < 17; prec++) { /* the shortest that reads back */
+        snprintf(e, sizeof e, "%.*e", prec - 1, v);
+        if (strtod(e, NULL) == v)
+            break;
+    }
+    snprintf(e, sizeof e, "%.*e", prec - 1, v);
+    for (q = e; *q && *q != 'e' && *q != 'E'; q++)
+        if (*q >= '0' && *q <= '9' && nd < (int)sizeof digits - 1)
+            digits[nd++] = *q;
+    digits[nd] = '\0';
+    exp10 = atoi(q + 1);
+    decpt = exp10 + 1; /* v = 0.d1d2... * 10^decpt */
+    if (v < 0)
+        buf[n++] = '-';
+    if (decpt <= -4 || decpt > 16) { /* Python's 'r' format switches to an exponent there */
+        buf[n++] = digits[0];
+        if (nd > 1) {
+            buf[n++] = '.';
+            for (i = 1; i < nd; i++)
+                buf[n++] = digits[i];
+        }
+        snprintf(buf + n, (size_t)(32 - n), "e%c%02d", exp10 < 0 ? '-' : '+', exp10 < 0 ? -exp10 : exp10);
+    } else if (decpt <= 0) {
+        buf[n++] = '0';
+        buf[n++] = '.';
+        for (i = 0; i < -decpt; i++)
+            buf[n++] = '0';
+        for (i = 0; i < nd; i++)
+            buf[n++] = digits[i];
+        buf[n] = '\0';
+    } else {
+        for (i = 0; i < decpt; i++)
+            buf[n++] = i < nd ? digits[i] : '0';
+        buf[n++] = '.';
+        if (decpt >= nd)
+            buf[n++] = '0';
+        for (i = decpt; i < nd; i++)
+            buf[n++] = digits[i];
+        buf[n] = '\0';
+    }
+    return buf;
+}

@@ -1,0 +1,190 @@
+"""The z-fold deployment: tubefold.zfold driven through TubeKink.fmu (fmpy), and the
+examples zfold_deployment.py and bending_experiment.py on their --quick paths.
+
+The four checks of the deployment: energy (kinetic energy = pressure work p dV over all
+fold halves, 1e-3), convergence in the communication step (0.5 % on halving, second
+order), the library law instead of the FMU (1e-6), and the p^(-1/2) scaling of the
+deployment time; plus the independence of the regularization width phi_reg.
+"""
+from __future__ import annotations
+
+import importlib.util
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tubefold import KinkLaw
+from tubefold import zfold as zf
+
+ROOT = Path(__file__).resolve().parents[1]
+ZF = zf.ZFold()  # the examples' tube: the paper's 1.38 m tube in 6 segments
+STEP = 1e-4  # examples/zfold_deployment.py --quick
+
+
+def _example(name: str):
+    spec = importlib.util.spec_from_file_location(f"_example_{name}", ROOT / "examples" / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+@pytest.fixture(scope="module")
+def fmu(tubekink_fmu):
+    with zf.TubeKinkFMU(tubekink_fmu) as f:
+        yield f
+
+
+@pytest.fixture(scope="module")
+def main_run(fmu):
+    return zf.run(ZF, fmu.joint_law, STEP)
+
+
+# ------------------------------------------------------------------------ the model
+def test_segment_mass_and_inertia():
+    m = 2 * math.pi * 0.03 * 0.23 * 0.30
+    assert ZF.segment_mass == pytest.approx(m, rel=1e-15)
+    assert ZF.segment_inertia == pytest.approx(m * (0.23 ** 2 / 12 + 0.03 ** 2 / 2), rel=1e-15)
+    assert ZF.folds == 5
+    assert list(np.sign(ZF.initial_phi())) == [1, -1, 1, -1, 1]
+    assert ZF.fold_tube.length == ZF.segment_length  # L given to the law = L_seg
+
+
+@pytest.mark.parametrize("bad", [dict(segments=2), dict(segment_length=0.15), dict(phi0=math.pi / 2),
+                                 dict(phi_reg=2.0), dict(partition="straight"), dict(tip_mass=-1.0),
+                                 dict(stop_restitution=1.5)])
+def test_bad_configurations(bad):
+    # L_seg = 0.15 m: L/R0 = 5 < 2 pi, the kink does not fit; the straight partition's
+    # domain ends (1.287 rad for L/R0 = 7.67) below the start angle
+    with pytest.raises(ValueError):
+        zf.ZFold(**bad)
+
+
+def test_joint_moment_is_minus_pressure_d_volume_d_psi(fmu):
+    """M_joint dpsi = -p d(2 V_half): the moment conjugate to psi = 2 phi is M itself."""
+    law = KinkLaw(ZF.fold_tube, ZF.partition, method="table")
+    phis = np.array([0.3, 0.8, 1.1, 1.4])
+    d = 1e-6
+    dV2_dpsi = (2 * law.volume(phis + d) - 2 * law.volume(phis - d)) / (4 * d)  # dpsi = 2 dphi
+    with fmu.joint_law(ZF.replace(segments=5)) as fl:
+        m_fmu = fl.start(phis)
+    np.testing.assert_allclose(m_fmu, -ZF.pressure * dV2_dpsi, rtol=1e-6)
+    with zf.LibraryJointLaw(ZF.replace(segments=5)) as ll:
+        np.testing.assert_allclose(ll.start(-phis), -m_fmu, rtol=1e-12)  # odd
+
+
+def test_chain_kinetic_energy_from_positions():
+    """T = 1/2 dpsi' M(psi) dpsi against the segments' velocities by finite differences."""
+    z = ZF.replace(tip_mass=0.05)
+    chain = z.chain()
+    rng = np.random.default_rng(1)
+    psi, dpsi = rng.uniform(-3, 3, z.folds), rng.uniform(-50, 50, z.folds)
+    eps = 1e-7
+
+    def state(t):
+        P = chain.points(psi + t * dpsi)
+        return 0.5 * (P[:-1] + P[1:]), P[-1], np.concatenate([[0.0], np.cumsum(psi + t * dpsi)])
+
+    (c1, tip1, th1), (c0, tip0, th0) = state(eps), state(-eps)
+    v, vtip, w = (c1 - c0) / (2 * eps), (tip1 - tip0) / (2 * eps), (th1 - th0) / (2 * eps)
+    T = 0.5 * z.segment_mass * np.sum(v ** 2) + 0.5 * z.segment_inertia * np.sum(w ** 2) \
+        + 0.5 * z.tip_mass * np.sum(vtip ** 2)
+    assert chain.kinetic_energy(psi, dpsi) == pytest.approx(T, rel=1e-8)
+    assert np.allclose(chain.mass_matrix(psi), chain.mass_matrix(psi).T)
+
+
+def test_free_chain_conserves_energy():
+    """No joint moments: the centripetal terms must keep T constant (RK4, small steps)."""
+    chain = ZF.chain()
+    rng = np.random.default_rng(2)
+    y = np.concatenate([rng.uniform(-2, 2, ZF.folds), rng.uniform(-20, 20, ZF.folds)])
+    tau = np.zeros(ZF.folds)
+    n = ZF.folds
+
+    def f(y):
+        return np.concatenate([y[n:], chain.accelerations(y[:n], y[n:], tau)])
+
+    T0 = chain.kinetic_energy(y[:n], y[n:])
+    h = 2e-5
+    for _ in range(2000):
+        k1 = f(y)
+        k2 = f(y + 0.5 * h * k1)
+        k3 = f(y + 0.5 * h * k2)
+        k4 = f(y + h * k3)
+        y = y + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    assert chain.kinetic_energy(y[:n], y[n:]) == pytest.approx(T0, rel=1e-9)
+
+
+# --------------------------------------------------------------------- the deployment
+def test_deployed(main_run):
+    d = main_run
+    assert np.all(np.isfinite(d.zero_times))
+    assert d.deploy_time == pytest.approx(float(np.max(d.zero_times)), abs=0)
+    assert d.t[-1] == d.deploy_time
+    last = int(np.argmax(d.zero_times))
+    assert abs(d.final_phi[last]) < 1e-12
+    assert np.all(np.abs(d.phi) <= math.pi / 2 + 1e-12)  # the stops hold
+    assert d.impacts >= 1 and d.dissipated[-1] == pytest.approx(0.0, abs=1e-12)
+    assert 0.1 < d.deploy_time < 0.4
+    assert d.fmu_calls >= 3 * ZF.folds * d.steps
+
+
+def test_energy(main_run):
+    e = main_run.energy()
+    assert e["rel_error"] < 1e-3  # against p dV (both halves of every fold)
+    assert e["rel_error_law"] < 1e-3  # against the regularized law's own work
+    assert e["max_rel_error_law"] < 2e-3
+
+
+def test_convergence(fmu, main_run):
+    c = zf.convergence_study(ZF, fmu.joint_law, STEP, levels=3, base=main_run)
+    assert max(c["rel_changes"]) <= 5e-3
+    assert 1.7 < c["orders"][0] < 3.2  # second order
+
+
+def test_library_law_agrees(main_run):
+    lib = zf.run(ZF, zf.LibraryJointLaw, STEP)
+    cmp = zf.compare_laws(main_run, lib)
+    assert cmp["deploy_time_rel_diff"] <= 1e-6
+    assert cmp["max_phi_diff_rad"] <= 1e-6
+    assert cmp["max_moment_rel_diff"] <= 1e-6
+
+
+def test_pressure_scaling(fmu, main_run):
+    s = zf.pressure_scaling(ZF, fmu.joint_law, STEP, base=main_run)
+    assert s["rel_deviation"] <= 1e-3
+    assert s["exponent"] == pytest.approx(-0.5, abs=2e-3)
+
+
+def test_regularization_width_does_not_matter(fmu, main_run):
+    r = zf.regularization_study(ZF, fmu.joint_law, STEP, base=main_run)
+    assert r["max_rel_change"] <= 5e-3
+
+
+def test_fmu_refuses_beyond_flat(fmu):
+    """The FMU rejects |phi| > pi/2; the master says which fold and when."""
+    with fmu.joint_law(ZF) as law:
+        with pytest.raises(RuntimeError, match="fold 1"):
+            law.advance(0.0, 1e-4, np.full(ZF.folds, 1.6))
+
+
+# ------------------------------------------------------------------------ the examples
+def test_zfold_example_quick(tubekink_fmu, tmp_path):
+    ex = _example("zfold_deployment")
+    js = tmp_path / "summary.json"
+    assert ex.main(["--quick", "--fmu", str(tubekink_fmu), "--out", str(tmp_path), "--json", str(js),
+                    "--no-progress"]) == 0
+    summary = json.loads(js.read_text())
+    assert set(summary) == {"deploy_time_s", "energy_rel_error", "final_phi", "steps", "fmu_calls", "wall_s"}
+    assert len(summary["final_phi"]) == ZF.folds
+    assert summary["energy_rel_error"] < 1e-3
+    for name in ("zfold_shapes.png", "zfold_histories.png"):
+        assert (tmp_path / name).stat().st_size > 10_000
+
+
+def test_bending_example_quick(tubekink_fmu, tmp_path):
+    ex = _example("bending_experiment")
+    assert ex.main(["--quick", "--fmu", str(tubekink_fmu), "--out", str(tmp_path)]) == 0
+    assert (tmp_path / "bending_experiment.png").stat().st_size > 10_000
