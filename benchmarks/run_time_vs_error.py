@@ -473,7 +473,7 @@ def main() -> None:
             f"{verdict(t9['t_scalar_moment'] <= T_TABLE_SCALAR)}; `moment(phi)` + `force(phi)` (two "
             f"calls) {f_us(t9['t_two_calls'])} us — {verdict(t9['t_two_calls'] <= T_TABLE_SCALAR)}; "
             f"`evaluate(phi, (M, Q))` {f_us(t9['t_scalar_eval'])} us — "
-            f"{verdict(t9['t_scalar_eval'] <= T_TABLE_SCALAR)} (evaluate has no pure-Python scalar path)",
+            f"{verdict(t9['t_scalar_eval'] <= T_TABLE_SCALAR)} (one call, one interval search for both)",
             f"- table 1e-9, {f_n(t9['n_array'])} array <= 10 x np.sin: `moment(x)` "
             f"{t9['ratio_moment']:.2f} x — {verdict(t9['ratio_moment'] <= T_TABLE_SIN)}; `evaluate(x)` "
             f"{t9['ratio_eval']:.2f} x — {verdict(t9['ratio_eval'] <= T_TABLE_SIN)} "
