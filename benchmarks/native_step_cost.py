@@ -33,6 +33,9 @@ import tempfile
 import time
 from pathlib import Path
 
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from fmu_step_cost import run_steps  # noqa: E402  (the same step loop as for TubeKink.fmu)
+
 ROOT = Path(__file__).resolve().parents[1]
 OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
 HOST_C = ROOT / "tests" / "native_host" / "host.c"
@@ -182,19 +185,6 @@ class Loaded:
         import fmpy
 
         return self.dir / "binaries" / fmpy.platform / (self.ident + fmpy.sharedLibraryExtension)
-
-
-def run_steps(slave, vr_phi: int, vr_out: list[int], phis: list[float]) -> float:
-    set_real, do_step, get_real = slave.setReal, slave.doStep, slave.getReal
-    vin = [vr_phi]
-    t = 0.0
-    t0 = time.perf_counter()
-    for phi in phis:
-        set_real(vin, [phi])
-        do_step(t, 1e-3)
-        get_real(vr_out)
-        t += 1e-3
-    return (time.perf_counter() - t0) / len(phis)
 
 
 def compile_host(dest: Path) -> Path:
