@@ -7,7 +7,7 @@ can put the library's exact path and tables next to it.  It is written here, not
 tubefold, and imports nothing from tubefold.
 
 Dimensionless (R0 = 1, lam = L/R0), one half of the tube, as in
-/work/shared/docs/theory-notes.md ("Kink under end load: the geometry"):
+the project's theory notes (shared/docs/theory-notes.md) ("Kink under end load: the geometry"):
 
 * parameter t (the paper's theta) from 0 to beta;
 * bottom generator S(t) = r_b (cos(phi-beta) - cos(phi-t), sin(phi-t) - sin(phi-beta)),

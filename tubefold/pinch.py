@@ -7,7 +7,7 @@ load factor is Q* = Q / (p pi R0^2), Q the total force on each blade.
 Three solutions are implemented:
 
 * the large-displacement *volume* solution of Sec. 4.1, Eqs. (15)-(20), read with the
-  correction of /work/shared/docs/theory-notes.md: Eq. (20) is
+  correction of the project's theory notes (shared/docs/theory-notes.md): Eq. (20) is
   ``Q* = 3 delta*^2 F1 + F2 + C* delta* F2^2`` (the F1 is missing in the paper);
 * the small-displacement Hertzian *contact* solution of Sec. 4.2, Eq. (43);
 * the first term of the series of the volume solution, Eq. (23).

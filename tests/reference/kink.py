@@ -1,6 +1,6 @@
 """High-precision mpmath reference for the kink law of Fay & Steele (2000), Sec. 3 and 5.
 
-Written straight from /work/shared/docs/theory-notes.md ("Kink under end load: the
+Written straight from the project's theory notes (shared/docs/theory-notes.md) ("Kink under end load: the
 geometry") and the paper, independently of ``tubefold.kink``.  Slow and simple on
 purpose: every quantity is evaluated literally from its definition, in mpmath, at
 ``DPS`` (>= 40) decimal digits, with tanh-sinh quadrature.
