@@ -525,27 +525,24 @@ class PinchLaw:
 
     # ---- core: the exact solve, or the table (method="table") ----
 
-    def _q_star(self, d: float | np.ndarray, scalar: bool) -> float | np.ndarray:
-        """Q* of the volume solution at validated delta* (float if ``scalar``)."""
+    def _volume_solution(self, d, scalar: bool, part: str):
+        """``part`` ("beta" or "q_star") of the volume solution at validated delta*
+        (float if ``scalar``), from the table (method="table") or the exact solve."""
         table = self._table
         if table is not None:
             if scalar:
-                return table.q_star_scalar(d)  # type: ignore[attr-defined]
-            return _on_flat(table.q_star, d)  # type: ignore[attr-defined]
-        if scalar:
-            return _solve_scalar(d, self.end_stiffness)[1]  # type: ignore[arg-type]
-        return _solve_array(d, self.end_stiffness)[1]  # type: ignore[arg-type]
+                return getattr(table, part + "_scalar")(d)
+            return _on_flat(getattr(table, part), d)
+        solve = _solve_scalar if scalar else _solve_array
+        return solve(d, self.end_stiffness)[0 if part == "beta" else 1]  # (beta, Q*)
+
+    def _q_star(self, d: float | np.ndarray, scalar: bool) -> float | np.ndarray:
+        """Q* of the volume solution at validated delta* (float if ``scalar``)."""
+        return self._volume_solution(d, scalar, "q_star")
 
     def _beta(self, d: float | np.ndarray, scalar: bool) -> float | np.ndarray:
         """beta of the volume solution at validated delta*."""
-        table = self._table
-        if table is not None:
-            if scalar:
-                return table.beta_scalar(d)  # type: ignore[attr-defined]
-            return _on_flat(table.beta, d)  # type: ignore[attr-defined]
-        if scalar:
-            return _solve_scalar(d, self.end_stiffness)[0]  # type: ignore[arg-type]
-        return _solve_array(d, self.end_stiffness)[0]  # type: ignore[arg-type]
+        return self._volume_solution(d, scalar, "beta")
 
     def _shortening(self, d: float | np.ndarray, scalar: bool) -> float | np.ndarray:
         """Delta / R0 = delta* F2(beta) (Eqs. 13-14) at validated delta*, from the table."""
