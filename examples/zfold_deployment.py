@@ -150,7 +150,7 @@ def report(res: dict) -> None:
     print(f"deployment through TubeKink.fmu (fmpy, {z.folds} instances), communication step h = {res['step']:g} s:")
     print(f"  deploy time {d.deploy_time:.6f} s (every fold has reached phi = 0; folds reach it at "
           + ", ".join(f"{x:.4f}" for x in d.zero_times) + " s)")
-    print(f"  final phi [rad]: " + ", ".join(f"{x:+.4f}" for x in d.final_phi)
+    print("  final phi [rad]: " + ", ".join(f"{x:+.4f}" for x in d.final_phi)
           + "  (undamped: the folds that deployed first swing on through straight)")
     print(f"  {d.steps} communication steps ({d.event_steps} ended at events, {d.impacts} stop impacts at |phi| = pi/2), "
           f"{d.fmu_calls} FMU calls, {d.wall_s:.2f} s wall")
@@ -163,7 +163,7 @@ def report(res: dict) -> None:
     print("convergence of the deployment time with the communication step:")
     for hk, T in zip(c["steps"], c["deploy_times"]):
         print(f"  h = {hk:.4g} s: {T:.8f} s")
-    print(f"  relative change on halving: " + ", ".join(f"{x:.2e}" for x in c["rel_changes"])
+    print("  relative change on halving: " + ", ".join(f"{x:.2e}" for x in c["rel_changes"])
           + f" (tolerance {CONVERGENCE_TOL:g}); observed order {c['orders'][0]:.2f}  [{ok[ch['convergence']]}]")
     ne = res["no_events"]
     print(f"  (without events at the law's jumps and kinks: {ne['deploy_times'][0]:.6f} s, "
@@ -265,7 +265,7 @@ def plot_histories(z: zf.ZFold, d: zf.Deployment, path: Path) -> Path:
         a1.axhline(y, color="0.4", lw=0.6, ls="--")
     a1.set_ylabel(r"kink angle $\phi$ [rad]  ($\psi = 2\phi$)")
     a1.legend(fontsize=8, ncol=z.folds, loc="upper center", framealpha=0.9)
-    a1.set_title(f"fold angles (dots: each fold reaches phi = 0; dashed: the stops, folded flat)", fontsize=9)
+    a1.set_title("fold angles (dots: each fold reaches phi = 0; dashed: the stops, folded flat)", fontsize=9)
     Mw = z.wrinkling_moment
     a2.set_ylabel("fold moment M [N m]")
     sec = a2.secondary_yaxis("right", functions=(lambda m: m / Mw, lambda s: s * Mw))

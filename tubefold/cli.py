@@ -153,7 +153,7 @@ def _build_fmu(args, out) -> None:
         else:
             from .fmu_src.build import build_fmu as build
     except ImportError as exc:  # pythonfmu, fmpy or the FMU sources missing
-        raise CLIError(f"cannot build the FMU: {exc} (install the 'fmu' extra: pip install 'tubefold[fmu]')")
+        raise CLIError(f"cannot build the FMU: {exc} (install the 'fmu' extra: pip install 'tubefold[fmu]')") from None
     out.write(f"{build(args.out)}\n")
 
 
