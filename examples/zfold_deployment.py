@@ -2,7 +2,8 @@
 driven by TubeKink.fmu (one FMU instance per fold, through fmpy), with the checks.
 
     python examples/zfold_deployment.py [--quick] [--fmu dist/TubeKink.fmu] [--out dist/zfold]
-                                        [--json PATH] [--gif] [--step H] [--segments N] ...
+                                        [--json PATH] [--gif] [--step H] [--segments N]
+                                        [--damping ZETA] ...
 
 The model, the joint law at phi = 0, the definition of "deployed" and the integrator are
 described in ``tubefold/zfold.py``.  In short: the paper's tube (R0 = 30 mm, 1.38 m,
@@ -24,18 +25,39 @@ checks:
 * and that the deployment time does not depend on the regularization width phi_reg
   (halved, doubled).
 
+``--damping ZETA`` (default 0: undamped, the run and the output above) gives every fold
+a viscous damper, moment -c dpsi/dt with c = 2 zeta sqrt(k J_1), k = M_w / (pi/2) and J_1
+the straight chain's inertia about the first fold (``ZFold.damping_coefficient``).  The
+run then goes on after the deployment until the tube has settled straight: every
+|phi| <= 0.01 rad and the mechanical energy left, kinetic plus the folds' potential,
+below the potential of one fold at 0.01 rad, so that no fold can leave that band again
+(``tubefold.zfold.deploy``); it is capped at 60 time scales sqrt(J_chain / M_w), 24.6 s
+for the default tube, and reports and fails if not settled by then.  The checks become:
+energy (kinetic + the dampers' work = p dV, 1e-3), settled, convergence of the
+deployment time on halving the step (and of the settling time, without --quick), the
+library law (up to the deployment time with --quick), the p^(-1/2) scaling (exact with
+zeta fixed: c ~ sqrt(p)), and phi_reg (without --quick: the deployment time, 0.5 %, and
+settled every time; the settling time's change is printed, not checked: it is a
+threshold on an energy that falls in steps, one per half-swing of the root fold, and the
+ramp shifts that energy by about M(phi_reg) phi_reg a fold, so it moves by up to a
+half-swing, about 1 %).  The pictures end with the settled tube.
+
 Writes zfold_shapes.png (tube shapes at several instants), zfold_histories.png (fold
 angles, moments and energies against time), with --gif zfold_deployment.gif; --json
 PATH a summary of the main run through the FMU: deploy_time_s, energy_rel_error
-(|T - p dV| / p dV at the end), final_phi (rad, each fold, at the deployment time),
-steps (communication steps), fmu_calls (fmi2SetReal + fmi2DoStep + fmi2GetReal calls),
-wall_s (wall time of that run).
+(|T + D - p dV| / p dV at the end, D the energy dissipated: 0 undamped), final_phi
+(rad, each fold, at the end of the run: the deployment time, or the settling time
+when damped), steps (communication steps), fmu_calls (fmi2SetReal + fmi2DoStep +
+fmi2GetReal calls), wall_s (wall time of that run), settle_time_s (the settling time,
+null when undamped or not settled).
 Exit status 0 if every check passes, 1 otherwise.  ``--quick`` (a coarser step, no GIF)
-runs in a few seconds; the tests use it.
+runs in a few seconds (about 13 s with --damping 0.5; a smaller zeta settles later and
+takes longer); the tests use it.
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import json
 import math
 import sys
@@ -137,16 +159,184 @@ def study(z: zf.ZFold, fmu_path: Path, step: float, progress: bool = False) -> d
     return out
 
 
-def report(res: dict) -> None:
-    z, d = res["zfold"], res["main"]
-    ok = {True: "ok", False: "FAILED"}
-    ch = res["checks"]
+def _head(d: zf.Deployment, n: int) -> zf.Deployment:
+    """The first n points of a run (to compare a longer run with one that stopped earlier)."""
+    return dataclasses.replace(d, t=d.t[:n], psi=d.psi[:n], dpsi=d.dpsi[:n], moments=d.moments[:n])
+
+
+def study_damped(z: zf.ZFold, fmu_path: Path, step: float, progress: bool = False, quick: bool = False) -> dict:
+    """The damped deployment through the FMU, run until settled, and its checks.  With
+    ``quick`` the side runs stop at the deployment time and phi_reg is not varied."""
+
+    def bar(label):
+        return ProgressBar(label, progress)
+
+    out = {"zfold": z, "step": step, "quick": quick}
+    side = {"until": "deployed"} if quick else {}
+    with zf.TubeKinkFMU(fmu_path) as fmu:
+        make = fmu.joint_law
+        main = zf.run(z, make, step, progress=bar(f"FMU, h = {step:.3g} s"))
+        out["main"] = main
+        out["energy"] = main.energy()
+        # convergence: the deployment time at h, h/2 (and h/4), the settling time at h and h/2
+        # (--quick: the deployment time at h and h/2 only)
+        hs = [step, step / 2] if quick else [step, step / 2, step / 4]
+        runs = [main]
+        for k, hk in enumerate(hs[1:], start=1):
+            until = "settled" if (k == 1 and not quick) else "deployed"
+            runs.append(zf.run(z, make, hk, until=until, progress=bar(f"FMU, h = {hk:.3g} s")))
+        T = [r.deploy_time for r in runs]
+        diffs = [abs(T[k] - T[k + 1]) for k in range(len(T) - 1)]
+        conv = {"steps": hs, "deploy_times": T, "rel_changes": [x / T[k + 1] for k, x in enumerate(diffs)],
+                "orders": [math.log2(diffs[0] / diffs[1]) if diffs[0] > 0 and diffs[1] > 0 else float("nan")]
+                if len(diffs) > 1 else []}
+        if not quick:
+            conv["settle_times"] = [main.settle_time, runs[1].settle_time]
+            conv["settle_rel_change"] = abs(main.settle_time - runs[1].settle_time) / runs[1].settle_time
+        out["convergence"] = conv
+        # the library law called directly: the whole run, or up to the deployment time
+        lib = zf.run(z, zf.LibraryJointLaw, step, progress=bar("library law"), **side)
+        out["library"] = zf.compare_laws(_head(main, lib.t.size) if quick else main, lib)
+        out["library"]["settle_time_rel_diff"] = (float("nan") if quick else
+                                                  abs(lib.settle_time - main.settle_time) / main.settle_time)
+        out["library_run"] = lib
+        # pressure scaling: the damped chain scales exactly (c ~ sqrt(M_w) ~ sqrt(p) at fixed zeta)
+        d2p = zf.run(z.replace(pressure=2.0 * z.pressure), make, step, progress=bar("FMU, 2 p"), **side)
+        expected = 2.0 ** -0.5
+        pr = {"pressures": [z.pressure, 2.0 * z.pressure], "deploy_times": [main.deploy_time, d2p.deploy_time],
+              "expected": expected}
+        pr["ratio"] = d2p.deploy_time / main.deploy_time
+        pr["rel_deviation"] = abs(pr["ratio"] - expected) / expected
+        if not quick:
+            pr["settle_times"] = [main.settle_time, d2p.settle_time]
+            pr["settle_ratio"] = d2p.settle_time / main.settle_time
+            pr["settle_rel_deviation"] = abs(pr["settle_ratio"] - expected) / expected
+        out["pressure"] = pr
+        # regularization width: phi_reg / 2 and 2 phi_reg (whole runs; not with --quick)
+        if not quick:
+            reg = {"phi_reg": [], "deploy_times": [], "settle_times": [], "settled": []}
+            for f in (0.5, 1.0, 2.0):
+                r = main if f == 1.0 else zf.run(z.replace(phi_reg=z.phi_reg * f), make, step,
+                                                 progress=bar(f"FMU, phi_reg x {f:g}"))
+                reg["phi_reg"].append(z.phi_reg * f)
+                reg["deploy_times"].append(r.deploy_time)
+                reg["settle_times"].append(r.settle_time)
+                reg["settled"].append(r.settled)
+            # the root fold's half-swing at the end: the resolution of the settling time
+            p1 = main.phi[:, 0]
+            zc = main.t[1:][np.sign(p1[1:]) != np.sign(p1[:-1])]
+            reg["half_swing"] = float(zc[-1] - zc[-2]) if zc.size >= 2 else float("nan")
+            reg["max_rel_change"] = max(abs(x - main.deploy_time) / main.deploy_time for x in reg["deploy_times"])
+            reg["settle_max_rel_change"] = max(abs(x - main.settle_time) / main.settle_time
+                                               for x in reg["settle_times"])
+            out["regularization"] = reg
+    c = out
+    checks = {
+        "settled": main.settled,
+        "energy": c["energy"]["rel_error"] <= ENERGY_TOL,
+        "convergence": max(conv["rel_changes"]) <= CONVERGENCE_TOL
+        and (quick or conv["settle_rel_change"] <= CONVERGENCE_TOL),
+        "library": c["library"]["deploy_time_rel_diff"] <= LIBRARY_TOL
+        and c["library"]["max_phi_diff_rad"] <= LIBRARY_TOL
+        and (quick or c["library"]["settle_time_rel_diff"] <= LIBRARY_TOL),
+        "pressure": pr["rel_deviation"] <= PRESSURE_TOL and (quick or pr["settle_rel_deviation"] <= PRESSURE_TOL),
+    }
+    if not quick:  # the deployment time; the settling time only has to be reached (see report_damped)
+        checks["regularization"] = reg["max_rel_change"] <= REGULARIZATION_TOL and all(reg["settled"])
+    out["checks"] = checks
+    return out
+
+
+def _header(z: zf.ZFold) -> None:
     print(f"z-fold: {z.segments} segments of {z.segment_length} m, R0 = {z.radius} m, p = {z.pressure:g} Pa, "
           f"{z.partition} partition, phi_reg = {z.phi_reg:g} rad")
     print(f"  segment: m = {z.segment_mass * 1e3:.3f} g (rho_A = {z.areal_density} kg/m^2), "
           f"J = {z.segment_inertia:.4e} kg m^2; tip mass {z.tip_mass} kg; M_w = {z.wrinkling_moment:.4f} N m; "
           f"law tube L = L_seg, L/R0 = {z.fold_tube.slenderness:.3f}")
     print(f"  start: |phi| = {z.phi0:.4f} rad at every fold, alternating, at rest; no gravity")
+
+
+def report_damped(res: dict) -> None:
+    z, d = res["zfold"], res["main"]
+    ok = {True: "ok", False: "FAILED"}
+    ch = res["checks"]
+    quick = res["quick"]
+    _header(z)
+    J_last = z.segment_inertia + z.segment_mass * (0.5 * z.segment_length) ** 2 \
+        + z.tip_mass * z.segment_length ** 2
+    print(f"  joint damping: moment -c dpsi/dt at every fold, c = 2 zeta sqrt(k J_1) = {z.damping_coefficient:.5g} "
+          f"N m s/rad with zeta = {z.damping:g}, k = M_w/(pi/2) = {z.joint_stiffness:.4f} N m/rad, J_1 = "
+          f"{z.fold_inertia:.4e} kg m^2 (the straight chain about fold 1); the last fold (J = {J_last:.3e}) "
+          f"sees zeta = {z.damping_coefficient / (2 * math.sqrt(z.joint_stiffness * J_last)):.3g}")
+    print(f"deployment through TubeKink.fmu (fmpy, {z.folds} instances), communication step h = {res['step']:g} s:")
+    print(f"  deploy time {d.deploy_time:.6f} s (every fold has reached phi = 0; folds reach it at "
+          + ", ".join(f"{x:.4f}" for x in d.zero_times) + " s)")
+    E = d.mechanical_energy()[-1]
+    phimax = float(np.max(np.abs(d.final_phi)))
+    ratemax = float(np.max(np.abs(0.5 * d.dpsi[-1])))
+    if d.settled:
+        print(f"  settled at {d.settle_time:.6f} s: every |phi| <= {d.settle_tol:g} rad (largest {phimax:.2e}), "
+              f"energy left T + V = {E:.3e} J <= V({d.settle_tol:g} rad) = {d.band_energy:.3e} J (no fold can leave "
+              f"the band again), largest |dphi/dt| {ratemax:.3f} rad/s  [{ok[ch['settled']]}]")
+    else:
+        print(f"  NOT settled by t = {d.t[-1]:.4f} s (the cap): largest |phi| {phimax:.2e} rad, energy left "
+              f"{E:.3e} J > V({d.settle_tol:g} rad) = {d.band_energy:.3e} J  [{ok[ch['settled']]}]")
+    print("  final phi [rad]: " + ", ".join(f"{x:+.5f}" for x in d.final_phi))
+    print(f"  {d.steps} communication steps ({d.event_steps} ended at events, {d.impacts} stop impacts at |phi| = pi/2), "
+          f"{d.fmu_calls} FMU calls, {d.wall_s:.2f} s wall")
+    e = res["energy"]
+    print(f"energy: kinetic {e['kinetic_J']:.6f} J + dissipated by the dampers {e['damping_J']:.6f} J"
+          + (f" + lost in the stops {e['dissipated_J']:.6f} J" if e["dissipated_J"] else "")
+          + f" = {e['kinetic_J'] + e['damping_J'] + e['dissipated_J']:.6f} J, pressure work p dV "
+          f"{e['pressure_work_J']:.6f} J: relative error {e['rel_error']:.2e} (tolerance {ENERGY_TOL:g})  "
+          f"[{ok[ch['energy']]}]")
+    print(f"  against the regularized law's own work {e['law_work_J']:.6f} J: {e['rel_error_law']:.2e} at the end, "
+          f"{e['max_rel_error_law']:.2e} the largest over the run")
+    c = res["convergence"]
+    print("convergence with the communication step:")
+    for k, (hk, T) in enumerate(zip(c["steps"], c["deploy_times"])):
+        extra = f", settle time {c['settle_times'][k]:.8f} s" if "settle_times" in c and k < 2 else ""
+        print(f"  h = {hk:.4g} s: deploy time {T:.8f} s{extra}")
+    line = ("  deploy time, relative change on halving: " + ", ".join(f"{x:.2e}" for x in c["rel_changes"])
+            + (f"; observed order {c['orders'][0]:.2f}" if c["orders"] else ""))
+    if "settle_rel_change" in c:
+        line += f"; settle time {c['settle_rel_change']:.2e}"
+    print(line + f" (tolerance {CONVERGENCE_TOL:g})  [{ok[ch['convergence']]}]")
+    lib = res["library"]
+    span = "up to the deployment time" if quick else "the whole run"
+    print(f"library law (KinkLaw, method='table') instead of the FMU, {span}: deploy time differs by "
+          f"{lib['deploy_time_rel_diff']:.1e} (relative)"
+          + ("" if quick else f", settle time by {lib['settle_time_rel_diff']:.1e}")
+          + f", phi by at most {lib['max_phi_diff_rad']:.1e} rad, M by {lib['max_moment_rel_diff']:.1e}  "
+            f"[{ok[ch['library']]}]")
+    p = res["pressure"]
+    line = (f"pressure (zeta fixed: c ~ sqrt(p), the damped chain scales exactly): deploy time ratio "
+            f"T(2p)/T(p) = {p['ratio']:.6f}")
+    if "settle_ratio" in p:
+        line += f", settle time ratio {p['settle_ratio']:.6f}"
+    print(line + f"; p^(-1/2) gives {p['expected']:.6f} (deviation {p['rel_deviation']:.1e}"
+          + (f" and {p['settle_rel_deviation']:.1e}" if "settle_ratio" in p else "")
+          + f", tolerance {PRESSURE_TOL:g})  [{ok[ch['pressure']]}]")
+    if "regularization" in res:
+        r = res["regularization"]
+        print("regularization width: " + ", ".join(f"phi_reg = {a:g}: {T:.7f} s / {S:.6f} s" for a, T, S in
+                                                    zip(r["phi_reg"], r["deploy_times"], r["settle_times"]))
+              + f" (deploy / settle); deploy time changes by at most {r['max_rel_change']:.1e} (tolerance "
+                f"{REGULARIZATION_TOL:g}), settled every time  [{ok[ch['regularization']]}]")
+        print(f"  the settling time changes by up to {r['settle_max_rel_change']:.1e} "
+              f"({r['settle_max_rel_change'] * d.settle_time * 1e3:.0f} ms; not checked): the energy left falls in "
+              f"steps, one per half-swing of the root fold ({r['half_swing'] * 1e3:.0f} ms at the end), and the ramp "
+              f"moves a fold's energy near straight by about M(phi_reg) phi_reg, a few % of V({d.settle_tol:g} rad), "
+              f"so the crossing moves within a half-swing")
+    else:
+        print("regularization width: not varied with --quick")
+
+
+def report(res: dict) -> None:
+    z, d = res["zfold"], res["main"]
+    ok = {True: "ok", False: "FAILED"}
+    ch = res["checks"]
+    _header(z)
     print(f"deployment through TubeKink.fmu (fmpy, {z.folds} instances), communication step h = {res['step']:g} s:")
     print(f"  deploy time {d.deploy_time:.6f} s (every fold has reached phi = 0; folds reach it at "
           + ", ".join(f"{x:.4f}" for x in d.zero_times) + " s)")
@@ -219,29 +409,55 @@ def _draw(ax, z: zf.ZFold, psi: np.ndarray, deployed: np.ndarray, lims, colors) 
     ax.grid(alpha=0.25)
 
 
+def _snapshot_times(d: zf.Deployment, panels: int) -> np.ndarray:
+    """Undamped: ``panels`` instants from 0 to the deployment time.  A run to the settled
+    state: ``panels`` of them up to the deployment time, then half as many more, evenly,
+    up to the end of the run (the settled tube last)."""
+    if d.until != "settled":
+        return np.linspace(0.0, d.deploy_time, panels)
+    return np.concatenate([np.linspace(0.0, d.deploy_time, panels),
+                           np.linspace(d.deploy_time, d.t[-1], panels // 2 + 1)[1:]])
+
+
 def plot_shapes(z: zf.ZFold, d: zf.Deployment, path: Path, panels: int = 8) -> Path:
     plt = _pyplot()
     lims = _limits(z, d)
     colors = plt.get_cmap("viridis")(np.linspace(0.05, 0.9, z.segments))
-    times = np.linspace(0.0, d.deploy_time, panels)
+    times = _snapshot_times(d, panels)
+    panels = times.size
+    damped = d.until == "settled"
     cols = 4
     rows = int(math.ceil(panels / cols))
     w = lims[0][1] - lims[0][0]
     hgt = lims[1][1] - lims[1][0]
     fig, axes = plt.subplots(rows, cols, figsize=(13, 13 / cols * rows * hgt / w + 0.9), dpi=110,
                              sharex=True, sharey=True)
-    for ax, t in zip(axes.flat, times):
+    for k, (ax, t) in enumerate(zip(axes.flat, times)):
         i = int(np.argmin(np.abs(d.t - t)))
         deployed = d.zero_times <= d.t[i] + 1e-15
         _draw(ax, z, d.psi[i], deployed, lims, colors)
-        ax.set_title(f"t = {1e3 * d.t[i]:.1f} ms,  {int(deployed.sum())}/{z.folds} folds deployed", fontsize=9)
+        title = f"t = {1e3 * d.t[i]:.1f} ms,  {int(deployed.sum())}/{z.folds} folds deployed"
+        if damped and deployed.all():
+            phimax = float(np.max(np.abs(d.phi[i])))
+            title = f"t = {1e3 * d.t[i]:.1f} ms,  max |phi| = {phimax:.3f} rad"
+            if k == panels - 1 and d.settled:
+                title += ": settled"
+        ax.set_title(title, fontsize=9)
     for ax in axes[-1]:
         ax.set_xlabel("x [m]")
     for ax in axes[:, 0]:
         ax.set_ylabel("y [m]")
-    fig.suptitle(f"z-fold deployment through TubeKink.fmu: {z.segments} segments x {z.segment_length} m, "
-                 f"R0 = {1e3 * z.radius:g} mm, p = {z.pressure:g} Pa, {z.partition} partition "
-                 f"(o fold, filled once it has reached phi = 0; segment 1 clamped)", fontsize=10)
+    title = (f"z-fold deployment through TubeKink.fmu: {z.segments} segments x {z.segment_length} m, "
+             f"R0 = {1e3 * z.radius:g} mm, p = {z.pressure:g} Pa, {z.partition} partition "
+             f"(o fold, filled once it has reached phi = 0; segment 1 clamped)")
+    if damped:
+        end = (f"settled (every |phi| <= {d.settle_tol:g} rad for good) at {d.settle_time:.3f} s" if d.settled
+               else f"NOT settled by {d.t[-1]:.3f} s")
+        title += (f"\njoint damping zeta = {z.damping:g} (c = {z.damping_coefficient:.4g} N m s/rad): "
+                  f"deployed at {d.deploy_time:.3f} s, {end}")
+    for ax in axes.flat[panels:]:
+        ax.set_visible(False)
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -250,7 +466,11 @@ def plot_shapes(z: zf.ZFold, d: zf.Deployment, path: Path, panels: int = 8) -> P
 
 def plot_histories(z: zf.ZFold, d: zf.Deployment, path: Path) -> Path:
     plt = _pyplot()
-    fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(10, 9.5), dpi=110, sharex=True)
+    damped = d.until == "settled"
+    if damped:
+        fig, (a1, a2, a3, a4) = plt.subplots(4, 1, figsize=(10, 12), dpi=110, sharex=True)
+    else:
+        fig, (a1, a2, a3) = plt.subplots(3, 1, figsize=(10, 9.5), dpi=110, sharex=True)
     t = 1e3 * d.t
     colors = plt.get_cmap("tab10")(np.arange(z.folds))
     for j in range(z.folds):
@@ -274,17 +494,34 @@ def plot_histories(z: zf.ZFold, d: zf.Deployment, path: Path) -> Path:
     a2.set_title("moments read from the FMUs (odd in phi, acting to straighten)", fontsize=9)
     W = d.pressure_work()
     a3.plot(t, d.kinetic, color="tab:blue", lw=1.6, label="kinetic energy T")
+    if damped:
+        a3.plot(t, d.damping_work, color="tab:green", lw=1.4, label="dissipated by the dampers D")
+        a3.plot(t, d.kinetic + d.damping_work + d.dissipated, color="k", lw=1.0, label="T + D")
     a3.plot(t, W, color="tab:red", lw=1.0, ls="--", label=r"pressure work $p\,\Delta V$ (both halves of every fold)")
     a3.set_ylabel("energy [J]")
-    a3.set_xlabel("t [ms]")
-    a3.legend(fontsize=8, loc="upper left")
+    (a4 if damped else a3).set_xlabel("t [ms]")
+    a3.legend(fontsize=8, loc="upper left" if not damped else "center right")
     a3r = a3.twinx()
     with np.errstate(divide="ignore", invalid="ignore"):
-        rel = np.abs(d.kinetic + d.dissipated - W) / W[-1]
+        rel = np.abs(d.kinetic + d.dissipated + d.damping_work - W) / W[-1]
     a3r.semilogy(t[1:], np.maximum(rel[1:], 1e-12), color="0.45", lw=0.8)
-    a3r.set_ylabel(r"$|T - p\Delta V| / p\Delta V_{end}$", color="0.35")
+    a3r.set_ylabel(r"$|T - p\Delta V| / p\Delta V_{end}$" if not damped
+                   else r"$|T + D - p\Delta V| / p\Delta V_{end}$", color="0.35")
     a3.set_title("energy balance", fontsize=9)
-    fig.suptitle(f"z-fold deployment, h = {d.step:g} s, deploy time {d.deploy_time * 1e3:.3f} ms", fontsize=10)
+    title = f"z-fold deployment, h = {d.step:g} s, deploy time {d.deploy_time * 1e3:.3f} ms"
+    if damped:
+        E = d.mechanical_energy()
+        a4.semilogy(t, np.maximum(E, 1e-12), color="tab:purple", lw=1.3, label="energy left T + V (kinetic + folds)")
+        a4.axhline(d.band_energy, color="k", lw=0.8, ls="--",
+                   label=f"V({d.settle_tol:g} rad): below it no fold can leave |phi| <= {d.settle_tol:g} rad")
+        if d.settled:
+            a4.axvline(1e3 * d.settle_time, color="tab:green", lw=1.0)
+        a4.set_ylabel("energy [J]")
+        a4.legend(fontsize=8, loc="upper right")
+        a4.set_title("settling: the mechanical energy left, dissipated by the dampers", fontsize=9)
+        title += (f", joint damping zeta = {z.damping:g}, "
+                  + (f"settled at {d.settle_time * 1e3:.1f} ms" if d.settled else "NOT settled"))
+    fig.suptitle(title, fontsize=10)
     fig.tight_layout()
     fig.savefig(path)
     plt.close(fig)
@@ -300,7 +537,7 @@ def write_gif(z: zf.ZFold, d: zf.Deployment, path: Path, frames: int = 90) -> Pa
     w, hgt = lims[0][1] - lims[0][0], lims[1][1] - lims[1][0]
     fig, ax = plt.subplots(figsize=(5.6, 5.0 * hgt / w + 0.8), dpi=80)
     fig.subplots_adjust(left=0.12, right=0.97, bottom=0.06, top=0.94)
-    times = np.linspace(0.0, d.deploy_time, frames)
+    times = np.linspace(0.0, d.deploy_time if d.until != "settled" else d.t[-1], frames)
 
     def frame(k):
         ax.clear()
@@ -319,7 +556,15 @@ def write_gif(z: zf.ZFold, d: zf.Deployment, path: Path, frames: int = 90) -> Pa
 def build_zfold(args) -> zf.ZFold:
     return zf.ZFold(segments=args.segments, radius=args.radius, segment_length=args.segment_length,
                     pressure=args.pressure, areal_density=args.areal_density, tip_mass=args.tip_mass,
-                    partition=args.partition, phi_reg=args.phi_reg, phi0=args.phi0)
+                    partition=args.partition, phi_reg=args.phi_reg, phi0=args.phi0, damping=args.damping)
+
+
+def damping_ratio(text: str) -> float:
+    """argparse type of --damping: a finite number >= 0."""
+    try:
+        return zf.check_damping_ratio(float(text))
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"must be a finite number >= 0, got {text!r}") from None
 
 
 def parser() -> argparse.ArgumentParser:
@@ -342,6 +587,10 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--partition", default=d.partition, choices=("minimum-energy", "straight", "wrinkled"))
     ap.add_argument("--phi-reg", type=float, default=d.phi_reg, help="regularization width [rad] (default %(default)s)")
     ap.add_argument("--phi0", type=float, default=d.phi0, help="start angle |phi| of every fold [rad] (default %(default).4f)")
+    ap.add_argument("--damping", type=damping_ratio, default=0.0, metavar="ZETA",
+                    help="damping ratio zeta of the folds' viscous dampers, c = 2 zeta sqrt(k J_1) with "
+                         "k = M_w/(pi/2), J_1 the straight chain's inertia about fold 1; > 0: run until the tube "
+                         "has settled straight (default 0: undamped)")
     prog = ap.add_mutually_exclusive_group()
     prog.add_argument("--progress", dest="progress", action="store_true", default=None,
                       help="progress bars on stderr (default: when stderr is a terminal)")
@@ -358,8 +607,12 @@ def main(argv=None) -> int:
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     z = build_zfold(args)
     fmu = get_fmu(args.fmu, out)
-    res = study(z, fmu, step, progress=progress)
-    report(res)
+    if z.damping > 0.0:
+        res = study_damped(z, fmu, step, progress=progress, quick=args.quick)
+        report_damped(res)
+    else:
+        res = study(z, fmu, step, progress=progress)
+        report(res)
     d = res["main"]
     if not args.no_plots:
         for p in (plot_shapes(z, d, out / "zfold_shapes.png"), plot_histories(z, d, out / "zfold_histories.png")):

@@ -5,6 +5,9 @@ The four checks of the deployment: energy (kinetic energy = pressure work p dV o
 fold halves, 1e-3), convergence in the communication step (0.5 % on halving, second
 order), the library law instead of the FMU (1e-6), and the p^(-1/2) scaling of the
 deployment time; plus the independence of the regularization width phi_reg.
+With joint damping (``damping = zeta``): the chain settles straight, kinetic energy plus
+the dampers' work = p dV (1e-3), zeta = 0 is the undamped run, more damping takes a
+larger share of the work, and bad zeta values are refused.
 """
 from __future__ import annotations
 
@@ -163,6 +166,122 @@ def test_regularization_width_does_not_matter(fmu, main_run):
     assert r["max_rel_change"] <= 5e-3
 
 
+# ------------------------------------------------------------------------ joint damping
+ZETA = 0.5  # the damping of the damped examples
+
+
+@pytest.fixture(scope="module")
+def damped_run():
+    return zf.run(ZF.replace(damping=ZETA), zf.LibraryJointLaw, STEP)
+
+
+@pytest.mark.parametrize("bad", [-0.1, -1e-300, float("nan"), float("inf"), -float("inf"), "0.5", "abc", None,
+                                 True, [0.5]])
+def test_bad_damping(bad):
+    with pytest.raises(ValueError, match="damping"):
+        zf.ZFold(damping=bad)
+    with pytest.raises(ValueError, match="damping"):
+        ZF.replace(damping=bad)
+
+
+def test_damping_coefficient():
+    """c = 2 zeta sqrt(k J_1), k = M_w / (pi/2), J_1 the straight chain about fold 1."""
+    z = ZF.replace(damping=ZETA)
+    m, J, L = z.segment_mass, z.segment_inertia, z.segment_length
+    J1 = sum(J + m * ((k - 0.5) * L) ** 2 for k in range(1, 6))  # segments 2..6 about x = L
+    assert z.fold_inertia == pytest.approx(J1, rel=1e-14)
+    assert z.joint_stiffness == pytest.approx(z.wrinkling_moment / (math.pi / 2), rel=1e-15)
+    assert z.damping_coefficient == pytest.approx(2 * ZETA * math.sqrt(z.joint_stiffness * J1), rel=1e-14)
+    assert ZF.damping_coefficient == 0.0
+    # c ~ sqrt(p) at fixed zeta: the damped chain keeps the p^(-1/2) scaling
+    assert z.replace(pressure=2 * z.pressure).damping_coefficient == pytest.approx(
+        math.sqrt(2) * z.damping_coefficient, rel=1e-12)
+
+
+def test_fold_potential_is_the_laws():
+    """dV/dphi = 2 M (both halves; M is conjugate to psi = 2 phi), V(0) = 0."""
+    law = KinkLaw(ZF.fold_tube, ZF.partition, method="table")
+    phis = np.array([2e-4, 0.3, 0.8, 1.1, 1.4])
+    d = 1e-7
+    dV = (zf.fold_potential(ZF, law, phis + d) - zf.fold_potential(ZF, law, phis - d)) / (2 * d)
+    with zf.LibraryJointLaw(ZF.replace(segments=6)) as ll:
+        np.testing.assert_allclose(dV, 2 * ll.start(phis), rtol=1e-6)
+    assert zf.fold_potential(ZF, law, 0.0) == 0.0
+    np.testing.assert_array_equal(zf.fold_potential(ZF, law, -phis), zf.fold_potential(ZF, law, phis))
+
+
+def test_damped_settles_straight(damped_run):
+    d = damped_run
+    assert d.until == "settled" and d.settled
+    assert np.all(np.isfinite(d.zero_times))
+    assert d.deploy_time < d.settle_time == d.t[-1] < zf.SETTLE_T_MAX * ZF.time_scale()
+    assert np.all(np.abs(d.final_phi) <= zf.SETTLE_TOL)  # straight at the end
+    E = d.mechanical_energy()
+    assert E[-1] <= d.band_energy < E[-2]  # the first point where it holds
+    # the energy left never grows (damping; the stops are elastic): settled for good
+    assert np.all(np.diff(E) <= 1e-8 * E[0])
+    assert np.all(np.abs(d.phi) <= math.pi / 2 + 1e-12)
+    assert d.summary()["settle_time_s"] == d.settle_time
+    assert 0.5 < d.deploy_time < 1.0 and 2.0 < d.settle_time < 3.5
+
+
+def test_damped_energy_balance(damped_run):
+    """Kinetic energy + the dampers' work = p dV, at the end and all along."""
+    d = damped_run
+    e = d.energy()
+    assert e["rel_error"] < 1e-3
+    assert e["rel_error_law"] < 1e-5  # the ramp aside, the balance is the integrator's
+    assert e["max_rel_error_law"] < 1e-5
+    assert e["damping_J"] == float(d.damping_work[-1]) > 0.99 * e["pressure_work_J"]  # nearly all dissipated
+    assert np.all(np.diff(d.damping_work) >= 0.0)
+    W = d.pressure_work()
+    assert np.max(np.abs(d.kinetic + d.damping_work - W)) < 1e-3 * W[-1]
+
+
+def test_zero_damping_is_undamped():
+    und = zf.run(ZF, zf.LibraryJointLaw, STEP)
+    z0 = ZF.replace(damping=0)
+    assert z0 == ZF and z0.damping_coefficient == 0.0
+    d0 = zf.run(z0, zf.LibraryJointLaw, STEP)
+    for name in ("t", "psi", "dpsi", "moments", "kinetic", "dissipated"):
+        np.testing.assert_array_equal(getattr(d0, name), getattr(und, name))
+    assert d0.deploy_time == und.deploy_time and d0.until == "deployed"
+    assert not np.any(d0.damping_work) and math.isnan(d0.settle_time)
+    assert d0.summary() | {"wall_s": 0} == und.summary() | {"wall_s": 0}
+    assert d0.summary()["settle_time_s"] is None
+    # the damped code path tends to the undamped run as zeta -> 0
+    tiny = zf.run(ZF.replace(damping=1e-12), zf.LibraryJointLaw, STEP, until="deployed")
+    assert tiny.steps == und.steps
+    assert tiny.deploy_time == pytest.approx(und.deploy_time, rel=1e-9)
+    assert np.max(np.abs(tiny.phi - und.phi)) < 1e-6
+
+
+def test_more_damping_dissipates_more(damped_run):
+    """While the folds open, a larger zeta has taken a larger share of the pressure's work
+    (the work itself is smaller: stronger damping slows the opening)."""
+    runs = [zf.run(ZF.replace(damping=zeta), zf.LibraryJointLaw, STEP, until="deployed") for zeta in (0.1, 0.3)]
+    runs.append(damped_run)
+    for t in (0.02, 0.05, 0.1):
+        share = [float(d.damping_work[np.searchsorted(d.t, t)] / d.pressure_work()[np.searchsorted(d.t, t)])
+                 for d in runs]
+        assert share[0] < share[1] < share[2] < 1.0
+    assert runs[0].deploy_time < runs[1].deploy_time < damped_run.deploy_time  # and deploys more slowly
+
+
+def test_settling_needs_damping_and_is_capped():
+    with zf.LibraryJointLaw(ZF) as law:
+        with pytest.raises(ValueError, match="damping"):
+            zf.deploy(ZF, law, STEP, until="settled")
+        with pytest.raises(ValueError, match="until"):
+            zf.deploy(ZF, law, STEP, until="straight")
+    # deployed (at 0.74 s) but not settled by t_max: reported, not raised
+    d = zf.run(ZF.replace(damping=ZETA), zf.LibraryJointLaw, 2e-4, t_max=0.8)
+    assert not d.settled and math.isnan(d.settle_time) and d.summary()["settle_time_s"] is None
+    assert np.all(np.isfinite(d.zero_times)) and 0.8 < d.t[-1] < 0.8 + 2e-4 + 1e-12
+    with pytest.raises(RuntimeError, match="not deployed"):
+        zf.run(ZF.replace(damping=ZETA), zf.LibraryJointLaw, 2e-4, t_max=0.5)
+
+
 def test_fmu_refuses_beyond_flat(fmu):
     """The FMU rejects |phi| > pi/2; the master says which fold and when."""
     with fmu.joint_law(ZF) as law:
@@ -177,11 +296,38 @@ def test_zfold_example_quick(tubekink_fmu, tmp_path):
     assert ex.main(["--quick", "--fmu", str(tubekink_fmu), "--out", str(tmp_path), "--json", str(js),
                     "--no-progress"]) == 0
     summary = json.loads(js.read_text())
-    assert set(summary) == {"deploy_time_s", "energy_rel_error", "final_phi", "steps", "fmu_calls", "wall_s"}
+    assert set(summary) == {"deploy_time_s", "energy_rel_error", "final_phi", "steps", "fmu_calls", "wall_s",
+                            "settle_time_s"}
+    assert summary["settle_time_s"] is None  # undamped
     assert len(summary["final_phi"]) == ZF.folds
     assert summary["energy_rel_error"] < 1e-3
     for name in ("zfold_shapes.png", "zfold_histories.png"):
         assert (tmp_path / name).stat().st_size > 10_000
+
+
+def test_zfold_example_quick_damped(tubekink_fmu, tmp_path):
+    """--damping through the FMU: runs until settled, the tube ends straight."""
+    ex = _example("zfold_deployment")
+    js = tmp_path / "summary.json"
+    assert ex.main(["--quick", "--fmu", str(tubekink_fmu), "--out", str(tmp_path), "--json", str(js),
+                    "--no-progress", "--damping", str(ZETA)]) == 0
+    summary = json.loads(js.read_text())
+    assert set(summary) == {"deploy_time_s", "energy_rel_error", "final_phi", "steps", "fmu_calls", "wall_s",
+                            "settle_time_s"}
+    assert summary["deploy_time_s"] < summary["settle_time_s"] < zf.SETTLE_T_MAX * ZF.time_scale()
+    assert max(abs(x) for x in summary["final_phi"]) <= zf.SETTLE_TOL
+    assert summary["energy_rel_error"] < 1e-3
+    for name in ("zfold_shapes.png", "zfold_histories.png"):
+        assert (tmp_path / name).stat().st_size > 10_000
+
+
+@pytest.mark.parametrize("bad", ["-0.1", "nan", "inf", "abc"])
+def test_zfold_example_bad_damping(bad, capsys):
+    ex = _example("zfold_deployment")
+    with pytest.raises(SystemExit) as exc:
+        ex.main(["--damping", bad])
+    assert exc.value.code == 2
+    assert "--damping" in capsys.readouterr().err
 
 
 def test_bending_example_quick(tubekink_fmu, tmp_path):

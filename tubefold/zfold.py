@@ -44,6 +44,24 @@ The model
   pressed onto its stop may chatter).  Other contacts of the stack (between segments
   that are not neighbours, the tube's thickness) are not modelled: the segments are
   lines.
+* Damping (optional, ``damping = zeta``, default 0: undamped): a viscous damper at every
+  fold, the moment ``-c dpsi_j/dt`` on the pair, the same c at every fold (the folds are
+  the same kink of the same wall: what would damp them, the wall's hysteresis as it
+  wrinkles and unwrinkles, the gas pushed through the kink, belongs to the fold, not to
+  what hangs beyond it; the model lumps it into one linear coefficient).  c is given
+  as a damping ratio, ``c = 2 zeta sqrt(k J_1)``, with ``k = M_w / (pi/2)``
+  (:attr:`ZFold.joint_stiffness`) the secant stiffness of a joint that carries 2 M_w
+  over the fold's whole travel psi = pi -> 0 (k pi = 2 M_w; the law's M* tends to 2 as
+  phi -> 0+ and stays between 0.8 and 3.4 on the way), and ``J_1`` the straight
+  chain's inertia about the first fold (:attr:`ZFold.fold_inertia`), the largest a fold
+  swings: zeta is the damping ratio of that slowest motion, the whole tube rocking
+  about its root, which is what is left last.  A fold farther out swings less inertia
+  and sees a larger ratio (the last one ``zeta sqrt(J_1 / J_last)``, 11 zeta for the
+  6-segment tube), so its opening is close to quasi-static already for zeta of order
+  0.5.  At fixed zeta, c scales as sqrt(M_w) ~ sqrt(p), so the damped deployment keeps
+  the exact p^(-1/2) scaling of its times.  Near straight the law acts like a constant
+  moment of about 2 M_w towards phi = 0 (a V-shaped potential), and viscous damping
+  makes such a rocking die out exponentially, at a rate of order c / J_1.
 
 The joint law at phi = 0
 ------------------------
@@ -59,6 +77,21 @@ time is the instant the last fold does (the chain is undamped, so a fold that ha
 deployed swings on through the straight position; no instant has all folds straight
 at once in general).
 
+*Settled* (damped runs, which go on after the deployment until then): every fold has
+deployed, every ``|phi_j| <= settle_tol`` (default 0.01 rad) and the mechanical energy
+left, ``T + sum_j V(phi_j)`` with V the regularized law's potential of a fold above
+straight (:func:`fold_potential`), is at most ``V(settle_tol)``, the potential of one
+fold at the edge of that band.  The energy condition is what makes "every |phi_dot|
+small" precise: the damped chain only loses energy (and an elastic stop keeps it), so
+from that instant on no fold can leave the band again, and every rate is bounded by
+``1/2 dpsi' M(psi) dpsi <= V(settle_tol)``.  The settling time ``settle_time`` is the
+first communication point where it holds; the run stops there.  It is a threshold on an
+energy that falls in steps, one per half-swing of the root fold (about 0.1 s at the end
+for zeta = 0.5), so it is coarser than the deployment time: it converges with the step
+(9e-6 on halving h = 5e-5 s), but halving or doubling phi_reg, which moves a fold's
+regularized energy near straight by about M(phi_reg) phi_reg (5 % of V(0.01 rad) for
+phi_reg = 1e-3), moves it by about 1 % (the deployment time by 1e-4).
+
 Integration (the co-simulation master)
 --------------------------------------
 State: relative angles psi and their rates.  One communication step of size h from t
@@ -72,7 +105,10 @@ State: relative angles psi and their rates.  One communication step of size h fr
    rejects makes the doStep fail, and the phi read back must be the one set;
 3. velocities by the trapezoidal rule, ``dpsi1 = dpsi + h/2 (ddpsi + ddpsi1)``, solved
    by fixed-point iteration for the velocity-dependent (centripetal) terms; no further
-   law calls.
+   law calls.  The dampers' moment ``-c dpsi1``, linear in dpsi1, is taken implicitly in
+   this solve (``(M_psi + h/2 c I) dpsi1 = M_psi (dpsi + h/2 ddpsi) + h/2 (-M1 - S' B
+   w1^2)``), so that stiff damping of the light outer folds costs no stability; its
+   work over the step is the same trapezoidal rule, ``h/2 c (|dpsi|^2 + |dpsi1|^2)``.
 
 Second order, one law evaluation per fold and step.  The law has jumps (at phi = 1 and
 at the crossover angle for the minimum-energy partition, at phi = 1 for the straight
@@ -91,7 +127,9 @@ and shows no clean order.
 Energy: the kinetic energy equals the pressure's work ``p sum_j 2 (V_half(|phi_j|) -
 V_half(|phi0|))`` (:meth:`Deployment.energy`); the law's own work (with the ramp)
 differs from it only while a fold is inside the ramp, by at most ``2 M_w phi_reg`` a
-fold.
+fold.  With damping, kinetic energy + the dampers' work (``Deployment.damping_work``)
+equals it; against the law's own work the balance closes to 1.5e-6 at h = 1e-4 for
+zeta = 0.5 and falls as h^2 (9.2e-6, 1.5e-6, 3.7e-7 at 2e-4, 1e-4, 5e-5).
 """
 from __future__ import annotations
 
@@ -119,6 +157,8 @@ __all__ = [
     "deploy",
     "run",
     "law_breakpoints",
+    "fold_potential",
+    "check_damping_ratio",
     "convergence_study",
     "regularization_study",
     "pressure_scaling",
@@ -132,15 +172,36 @@ HALF_PI = 0.5 * math.pi
 DEFAULT_AREAL_DENSITY = 0.30
 #: One-sided evaluation of the law at an event: phi = breakpoint +- this [rad].
 EVENT_NUDGE = 1e-12
+#: Settled (damped runs): every |phi| within this [rad], see :func:`deploy`.
+SETTLE_TOL = 0.01
+#: The simulated time a damped run may take to settle, in units of ZFold.time_scale().
+SETTLE_T_MAX = 60.0
 
 
 # ----------------------------------------------------------------------------- the tube
+def check_damping_ratio(value: object) -> float:
+    """``value`` as a float if it is a finite real number >= 0 (the joints' damping ratio
+    zeta); ValueError naming ``damping`` otherwise (strings and booleans included)."""
+    msg = f"damping (the joints' damping ratio zeta) must be a finite number >= 0, got {value!r}"
+    if isinstance(value, (str, bytes, bool)):
+        raise ValueError(msg)
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ValueError(msg) from None
+    if not (math.isfinite(x) and x >= 0.0):
+        raise ValueError(msg)
+    return x
+
+
 @dataclass(frozen=True)
 class ZFold:
     """A z-folded tube: geometry, wall, pressure, joint law and start angle (SI units).
 
     The defaults are the paper's tube (R0 = 30 mm, 1.38 m long, p = 6900 Pa) folded
     into 6 segments of 0.23 m (L_seg / R0 = 7.67 >= 2 pi, so the kink fits).
+    ``damping``: the damping ratio zeta of the folds' viscous dampers (0: none; see
+    :attr:`damping_coefficient` and the module docstring).
     """
 
     segments: int = 6
@@ -153,6 +214,7 @@ class ZFold:
     phi_reg: float = 1e-3
     phi0: float = HALF_PI - 0.02
     stop_restitution: float = 1.0
+    damping: float = 0.0
 
     def __post_init__(self) -> None:
         if not isinstance(self.segments, (int, np.integer)) or isinstance(self.segments, bool) \
@@ -168,6 +230,7 @@ class ZFold:
         if not 0.0 <= e <= 1.0:
             raise ValueError(f"stop_restitution must be in [0, 1], got {self.stop_restitution!r}")
         object.__setattr__(self, "stop_restitution", e)
+        object.__setattr__(self, "damping", check_damping_ratio(self.damping))
         if self.partition not in PARTITIONS:
             raise ValueError(f"partition must be one of {', '.join(PARTITIONS)}; got {self.partition!r}")
         if not self.phi_reg < self.phi0:
@@ -225,6 +288,32 @@ class ZFold:
         m, J = self.segment_mass, self.segment_inertia
         inertia = sum(J + m * ((k + 0.5) * L) ** 2 for k in range(1, n)) + self.tip_mass * (n * L) ** 2
         return math.sqrt(inertia / self.wrinkling_moment)
+
+    @property
+    def fold_inertia(self) -> float:
+        """J_1 [kg m^2]: the inertia of the straight chain beyond the first fold (segments
+        2..n and the tip mass) about that fold, the largest inertia a fold swings."""
+        L, n = self.segment_length, self.segments
+        m, J = self.segment_mass, self.segment_inertia
+        return sum(J + m * ((k - 0.5) * L) ** 2 for k in range(1, n)) + self.tip_mass * ((n - 1) * L) ** 2
+
+    @property
+    def joint_stiffness(self) -> float:
+        """k = M_w / (pi/2) [N m/rad]: the reference stiffness of a fold for its damping
+        ratio, the secant of a joint that carries 2 M_w (the law's M* -> 2 as phi -> 0+,
+        M* between 0.8 and 3.4 along the way) over the fold's whole travel psi = pi -> 0."""
+        return self.wrinkling_moment / HALF_PI
+
+    @property
+    def damping_coefficient(self) -> float:
+        """c = 2 zeta sqrt(k J_1) [N m s/rad], the viscous coefficient of every fold (its
+        moment -c dpsi/dt): zeta = ``damping`` is the damping ratio of the oscillator of
+        stiffness k (:attr:`joint_stiffness`) and inertia J_1 (:attr:`fold_inertia`), the
+        first fold swinging the straight chain, the chain's slowest motion.  0 when
+        undamped."""
+        if self.damping == 0.0:
+            return 0.0
+        return 2.0 * self.damping * math.sqrt(self.joint_stiffness * self.fold_inertia)
 
 
 # --------------------------------------------------------------------------- mechanics
@@ -524,7 +613,11 @@ class Deployment:
     moments: np.ndarray  # M of each fold at each point (the approach side at events)
     kinetic: np.ndarray
     dissipated: np.ndarray  # energy lost in the stops' impacts so far (0 for restitution 1)
+    damping_work: np.ndarray  # energy dissipated by the joints' dampers so far (0 undamped)
     deploy_time: float
+    settle_time: float  # first instant the chain is settled (nan: undamped, or not by t_max)
+    settle_tol: float
+    until: str  # "deployed" or "settled": where the run stopped
     zero_times: np.ndarray  # first instant each fold reached phi = 0
     steps: int
     event_steps: int
@@ -568,24 +661,43 @@ class Deployment:
         pot0 = -z.pressure * law.volume(np.abs(z.initial_phi()))
         return 2.0 * np.sum(pot0 - pot, axis=-1)
 
+    @property
+    def settled(self) -> bool:
+        """Whether the run reached the settled state (damped runs only)."""
+        return bool(np.isfinite(self.settle_time))
+
+    def mechanical_energy(self) -> np.ndarray:
+        """T + sum_j V(phi_j) [J] at each point: the kinetic energy plus the folds'
+        potential above straight (:func:`fold_potential`), what is left to dissipate."""
+        return self.kinetic + np.sum(fold_potential(self.zfold, self._volumes(), self.phi), axis=-1)
+
+    @property
+    def band_energy(self) -> float:
+        """V(settle_tol) [J]: settled once :meth:`mechanical_energy` is below it."""
+        return float(fold_potential(self.zfold, self._volumes(), self.settle_tol))
+
     def energy(self) -> dict:
-        """Kinetic energy (plus the energy lost in the stops, 0 for restitution 1) against
-        the pressure's work at the end, and against the regularized law's work."""
-        T = float(self.kinetic[-1] + self.dissipated[-1])
+        """Kinetic energy plus the energy lost in the stops (0 for restitution 1) plus the
+        work dissipated by the joints' dampers (0 undamped), against the pressure's work
+        at the end, and against the regularized law's work."""
+        T = float(self.kinetic[-1] + self.dissipated[-1] + self.damping_work[-1])
         Wp = float(self.pressure_work()[-1])
         Wl = float(self.law_work()[-1])
         W_run = self.law_work()
         return {
             "kinetic_J": float(self.kinetic[-1]),
             "dissipated_J": float(self.dissipated[-1]),
+            "damping_J": float(self.damping_work[-1]),
             "pressure_work_J": Wp,
             "law_work_J": Wl,
             "rel_error": abs(T - Wp) / Wp,
             "rel_error_law": abs(T - Wl) / Wl,
-            "max_rel_error_law": float(np.max(np.abs(self.kinetic + self.dissipated - W_run)) / Wl),
+            "max_rel_error_law": float(np.max(np.abs(self.kinetic + self.dissipated + self.damping_work - W_run))
+                                       / Wl),
         }
 
     def summary(self) -> dict:
+        """The main numbers; ``settle_time_s`` is None when undamped (or not settled)."""
         return {
             "deploy_time_s": float(self.deploy_time),
             "energy_rel_error": float(self.energy()["rel_error"]),
@@ -593,12 +705,25 @@ class Deployment:
             "steps": int(self.steps),
             "fmu_calls": int(self.fmu_calls),
             "wall_s": float(self.wall_s),
+            "settle_time_s": float(self.settle_time) if self.settled else None,
         }
 
     def at(self, times: Sequence[float]) -> np.ndarray:
         """psi at the communication points nearest to ``times``."""
         idx = np.clip(np.searchsorted(self.t, times), 0, self.t.size - 1)
         return self.psi[idx]
+
+
+def fold_potential(zfold: ZFold, law: KinkLaw, phi) -> np.ndarray:
+    """V(phi) = 2 int_0^|phi| M dphi' [J], the regularized law's potential of one fold
+    (both halves) above the straight fold, for each phi (``law``: the fold's KinkLaw).
+    Above phi_reg it is the ramp's m_reg phi_reg / 2 plus p (V_half(phi_reg) - V_half(|phi|))."""
+    x = np.minimum(np.abs(np.asarray(phi, dtype=float)), law.phi_max)
+    r = zfold.phi_reg
+    m_reg = law.moment(r)
+    xv = np.maximum(x, r)
+    above = 0.5 * m_reg * r + zfold.pressure * (law.volume(r) - law.volume(xv))
+    return 2.0 * np.where(x < r, 0.5 * m_reg * x * x / r, above)
 
 
 def _first_crossing(c0: float, c1: float, c2: float, side: float, s_min: float = 1e-12):
@@ -628,17 +753,38 @@ def _first_crossing(c0: float, c1: float, c2: float, side: float, s_min: float =
 
 def deploy(zfold: ZFold, law: JointLaw, step: float, *, events: bool = True,
            t_max: Optional[float] = None, progress: Optional[Callable[[float, float], None]] = None,
-           progress_every: int = 500, iterations: int = 4) -> Deployment:
+           progress_every: int = 500, iterations: int = 4, until: Optional[str] = None,
+           settle_tol: float = SETTLE_TOL) -> Deployment:
     """Deploy the z-fold from rest at ``zfold.initial_phi()`` until every fold has reached
-    phi = 0 (see the module docstring for the scheme); ``step`` is the communication
-    step h [s].  ``events=False``: the law's breakpoints are not located (the stops at
-    |phi| = pi/2 always are).  ``progress(fraction, t)`` is called every
+    phi = 0 (``until="deployed"``, the default when undamped) or, with damping, until the
+    chain has also settled (``until="settled"``, the default when damped); see the
+    module docstring for the scheme and for "settled" (``settle_tol``: the band of phi).
+    ``step`` is the communication step h [s].  ``events=False``: the law's breakpoints
+    are not located (the stops at |phi| = pi/2 always are).  ``t_max`` [s]: a run that
+    has not deployed by then raises RuntimeError; one that has deployed but not settled
+    stops there with ``settle_time`` nan (default 20 ``time_scale()`` to deploy,
+    ``SETTLE_T_MAX`` of them to settle).  ``progress(fraction, t)`` is called every
     ``progress_every`` steps."""
     h = check_positive("step", step)
     chain = zfold.chain()
     nf = zfold.folds
+    c_damp = zfold.damping_coefficient
+    if until is None:
+        until = "settled" if c_damp > 0.0 else "deployed"
+    if until not in ("deployed", "settled"):
+        raise ValueError(f"until must be 'deployed' or 'settled', got {until!r}")
+    if until == "settled" and c_damp == 0.0:
+        raise ValueError("until='settled' needs damping > 0: the undamped chain never settles")
+    tol = check_positive("settle_tol", settle_tol)
+    if not tol < zfold.phi0:
+        raise ValueError(f"settle_tol = {settle_tol!r} rad must be below phi0 = {zfold.phi0!r}")
+    settling = until == "settled"
     if t_max is None:
-        t_max = 20.0 * zfold.time_scale()
+        t_max = (SETTLE_T_MAX if settling else 20.0) * zfold.time_scale()
+    if settling:  # the settled state: T + sum V(phi_j) <= V(settle_tol)
+        pot_law = KinkLaw(zfold.fold_tube, zfold.partition, method="table")
+        e_band = float(fold_potential(zfold, pot_law, tol))
+        e_start = float(np.sum(fold_potential(zfold, pot_law, zfold.initial_phi())))
     # event levels of phi: the law's breakpoints (signed), 0, and the stops at +-pi/2
     law_levels = sorted({0.0, *law.breakpoints, *(-b for b in law.breakpoints)})
     levels = np.array([-HALF_PI, *law_levels, HALF_PI])
@@ -657,13 +803,17 @@ def deploy(zfold: ZFold, law: JointLaw, step: float, *, events: bool = True,
         raise ValueError("phi0 is at a breakpoint of the law; move it")
     side = np.where(0.5 * psi[None, :] > levels[:, None], 1.0, -1.0)
     zero_times = np.full(nf, np.nan)
-    impacts, dissipated = 0, 0.0
+    impacts, dissipated, damped = 0, 0.0, 0.0
+    settle_time = math.nan
+    e_mech = math.inf
 
-    ts, psis, vs, Ms, Ts, Ds = [0.0], [psi.copy()], [v.copy()], [M.copy()], [0.0], [0.0]
+    ts, psis, vs, Ms, Ts, Ds, Cs = [0.0], [psi.copy()], [v.copy()], [M.copy()], [0.0], [0.0], [0.0]
     t, steps, event_steps = 0.0, 0, 0
     wall0 = time.perf_counter()
-    while np.isnan(zero_times).any():
+    while np.isnan(zero_times).any() or (settling and math.isnan(settle_time)):
         if t > t_max:
+            if not np.isnan(zero_times).any():
+                break  # deployed, not settled by t_max: settle_time stays nan
             raise RuntimeError(f"not deployed by t = {t_max!r} s: folds {np.flatnonzero(np.isnan(zero_times)) + 1} "
                                f"have not reached phi = 0 (phi = {0.5 * psi})")
         hh = h
@@ -707,13 +857,29 @@ def deploy(zfold: ZFold, law: JointLaw, step: float, *, events: bool = True,
         Mth, Minv, B = chain._terms(psi1)
         Q = chain._generalized(-M1)
         v1 = v + hh * a
-        for _ in range(iterations):
-            w = np.cumsum(v1)
-            v1_new = v + 0.5 * hh * (a + chain._relative(Minv @ (Q - B @ (w * w))))
-            done = np.max(np.abs(v1_new - v1)) <= 1e-15 * (1.0 + np.max(np.abs(v1_new)))
-            v1 = v1_new
-            if done:
-                break
+        if c_damp == 0.0:
+            for _ in range(iterations):
+                w = np.cumsum(v1)
+                v1_new = v + 0.5 * hh * (a + chain._relative(Minv @ (Q - B @ (w * w))))
+                done = np.max(np.abs(v1_new - v1)) <= 1e-15 * (1.0 + np.max(np.abs(v1_new)))
+                v1 = v1_new
+                if done:
+                    break
+        else:
+            # the dampers' moment -c v1 at the end of the step, implicit (it is linear in
+            # v1): (I + h/2 c Mpsi^-1) v1 = v + h/2 (a + Mpsi^-1 (-M1 - S' B w^2)), where
+            # Mpsi^-1 tau = relative(Minv generalized(tau)); so v1 = (Mpsi + h/2 c I)^-1 Mpsi (...)
+            Mpsi = S.T @ Mth @ S
+            Kinv = np.linalg.solve(Mpsi + (0.5 * hh * c_damp) * np.eye(nf), Mpsi)
+            for _ in range(iterations):
+                w = np.cumsum(v1)
+                v1_new = Kinv @ (v + 0.5 * hh * (a + chain._relative(Minv @ (Q - B @ (w * w)))))
+                done = np.max(np.abs(v1_new - v1)) <= 1e-15 * (1.0 + np.max(np.abs(v1_new)))
+                v1 = v1_new
+                if done:
+                    break
+            # the dampers' work over the step, by the same trapezoidal rule: h/2 c (|v|^2 + |v1|^2)
+            damped += 0.5 * hh * c_damp * (float(v @ v) + float(v1 @ v1))
         t += hh
         if hits:
             event_steps += 1
@@ -736,24 +902,38 @@ def deploy(zfold: ZFold, law: JointLaw, step: float, *, events: bool = True,
         else:
             M_dep = M1
         w = np.cumsum(v1)
-        a1 = chain._relative(Minv @ (chain._generalized(-M_dep) - B @ (w * w)))
+        tau_dep = -M_dep if c_damp == 0.0 else -M_dep - c_damp * v1
+        a1 = chain._relative(Minv @ (chain._generalized(tau_dep) - B @ (w * w)))
         psi, v, a = psi1, v1, a1
         steps += 1
+        T1 = 0.5 * float(w @ Mth @ w)
         ts.append(t)
         psis.append(psi.copy())
         vs.append(v.copy())
         Ms.append(M1.copy())
-        Ts.append(0.5 * float(w @ Mth @ w))
+        Ts.append(T1)
         Ds.append(dissipated)
+        Cs.append(damped)
+        deployed = not np.isnan(zero_times).any()
+        if settling and deployed and math.isnan(settle_time) and T1 <= e_band and np.all(np.abs(psi) <= 2.0 * tol):
+            e_mech = T1 + float(np.sum(fold_potential(zfold, pot_law, 0.5 * psi)))
+            if e_mech <= e_band:
+                settle_time = t
         if progress is not None and steps % progress_every == 0:
             frac = np.where(np.isnan(zero_times), 1.0 - np.minimum(np.abs(0.5 * psi) / zfold.phi0, 1.0), 1.0)
-            progress(float(np.mean(frac)), t)
+            frac = float(np.mean(frac))
+            if settling:  # half for deploying, half for the energy's fall to the band's
+                e_now = T1 + float(np.sum(fold_potential(zfold, pot_law, 0.5 * psi)))
+                fall = math.log(e_start / max(e_now, e_band)) / math.log(e_start / e_band) if deployed else 0.0
+                frac = 0.5 * frac + 0.5 * min(max(fall, 0.0), 1.0)
+            progress(frac, t)
     wall = time.perf_counter() - wall0
     if progress is not None:
         progress(1.0, t)
     return Deployment(zfold=zfold, law_name=law.name, step=h, events=events, t=np.array(ts),
                       psi=np.array(psis), dpsi=np.array(vs), moments=np.array(Ms), kinetic=np.array(Ts),
-                      dissipated=np.array(Ds), deploy_time=float(np.max(zero_times)), zero_times=zero_times,
+                      dissipated=np.array(Ds), damping_work=np.array(Cs), deploy_time=float(np.max(zero_times)),
+                      settle_time=settle_time, settle_tol=tol, until=until, zero_times=zero_times,
                       steps=steps, event_steps=event_steps, impacts=impacts, fmu_calls=int(law.calls),
                       wall_s=wall)
 
