@@ -47,8 +47,9 @@ from .piecewise import TABLE_FORMAT, PiecewisePolynomial, Shift, load_table
 
 __all__ = ["KinkTable", "PinchTable", "adaptive_fit", "DEFAULT_DEGREE", "PINCH_MAX_STIFFNESS"]
 
-#: Polynomial degree per interval (measured: degree 10 meets 1e-9 with the fewest
-#: coefficients; see benchmarks/README.md).
+#: Polynomial degree per interval.  Measured for the minimum-energy table at
+#: tolerance 1e-9 (intervals, coefficients of M*): degree 6: 29, 232; 8: 17, 170;
+#: 10: 12, 144; 12: 11, 154; 14: 11, 176.  Degree 10 needs the fewest coefficients.
 DEFAULT_DEGREE = 10
 _SAFETY = 0.25  # the fit must meet SAFETY * tolerance at its check nodes
 _MIN_WIDTH = 1e-13  # intervals are not split below this width
@@ -298,7 +299,6 @@ def _antiderivative(p: PiecewisePolynomial, scale: float = 1.0,
 
 def _verification_grid(breaks: np.ndarray, regimes_: list, phi_max: float) -> dict[str, np.ndarray]:
     """Angles the fit never saw, grouped by case."""
-    k = DEFAULT_DEGREE
     inner = np.array([-0.913, -0.571, -0.207, 0.111, 0.463, 0.789, 0.977])  # not Chebyshev nodes
     lo, hi = breaks[:-1], breaks[1:]
     pts = (0.5 * (lo + hi))[:, None] + (0.5 * (hi - lo))[:, None] * inner
@@ -310,7 +310,6 @@ def _verification_grid(breaks: np.ndarray, regimes_: list, phi_max: float) -> di
         sel = uniform[(uniform > lo_r) & (uniform <= hi_r)] if lo_r > 0 else uniform[uniform <= hi_r]
         near = np.concatenate([lo_r + edges * (hi_r - lo_r), hi_r - edges * (hi_r - lo_r), [hi_r]])
         grid[case] += [sel, near[(near > lo_r) & (near <= hi_r)]]
-    del k
     return {c: np.unique(np.concatenate(v)) for c, v in grid.items()}
 
 
