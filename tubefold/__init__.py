@@ -11,6 +11,7 @@ __version__ = "0.1.0"
 
 from .tube import Tube
 from .kink.law import KinkLaw, PARTITIONS, crossover_angle
+from .pinch import PinchLaw
 from . import classic
 from .classic import (
     end_displacement_factor,
@@ -22,6 +23,7 @@ from .classic import (
 __all__ = [
     "Tube",
     "KinkLaw",
+    "PinchLaw",
     "PARTITIONS",
     "crossover_angle",
     "classic",
@@ -31,10 +33,3 @@ __all__ = [
     "moment_factor_from_force",
     "__version__",
 ]
-
-try:  # the pinch law is written in its own module
-    from .pinch import PinchLaw  # noqa: F401
-
-    __all__.append("PinchLaw")
-except ImportError:  # pragma: no cover - only while the module does not exist yet
-    pass
