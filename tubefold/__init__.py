@@ -12,6 +12,7 @@ __version__ = "0.1.0"
 from .tube import Tube
 from .kink.law import KinkLaw, PARTITIONS, crossover_angle
 from .pinch import PinchLaw
+from .joint import JointLaw
 from . import classic
 from .classic import (
     end_displacement_factor,
@@ -24,6 +25,7 @@ __all__ = [
     "Tube",
     "KinkLaw",
     "PinchLaw",
+    "JointLaw",
     "PARTITIONS",
     "crossover_angle",
     "classic",

@@ -11,7 +11,7 @@ from typing import Union
 
 import numpy as np
 
-from .tube import check_positive, real_input
+from .validation import check_positive, real_input
 
 __all__ = [
     "lukasiewicz_glockner_force_factor",

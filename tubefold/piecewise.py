@@ -22,10 +22,21 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["PiecewisePolynomial", "Shift", "load_table", "TABLE_FORMAT"]
+__all__ = ["PiecewisePolynomial", "PiecewiseSet", "horner", "save_polynomials", "load_polynomials",
+           "Shift", "load_table", "TABLE_FORMAT"]
 
-#: Version of the .npz layout written by tubefold.tables.KinkTable.save.
+#: Version of the .npz layout written by `save_polynomials`.
 TABLE_FORMAT = 1
+
+
+def horner(coeffs, t):
+    """The polynomial with coefficients ``coeffs`` (highest power first) at ``t``, by
+    Horner's rule.  Floats, or numpy arrays that broadcast with ``t`` (e.g. the columns
+    of a coefficient matrix with t of matching rows)."""
+    acc = 0.0
+    for c in coeffs:
+        acc = acc * t + c
+    return acc
 
 
 class PiecewisePolynomial:
@@ -63,17 +74,8 @@ class PiecewisePolynomial:
 
     def scalar(self, x: float) -> float:
         """Value at one float x (pure Python; x must lie in the domain)."""
-        return self.scalar_at(self.interval(x), x)
-
-    def scalar_at(self, j: int, x: float) -> float:
-        """Value at x in interval j (from `interval`; polynomials that share break
-        points share the search)."""
-        mid, inv_half, row = self._rows[j]
-        t = (x - mid) * inv_half
-        acc = 0.0
-        for c in row:
-            acc = acc * t + c
-        return acc
+        mid, inv_half, row = self._rows[self.interval(x)]
+        return horner(row, (x - mid) * inv_half)
 
     def locate(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Interval indices j and local variables t of the points x (any shape)."""
@@ -86,8 +88,10 @@ class PiecewisePolynomial:
         return j, t
 
     def at(self, j: np.ndarray, t: np.ndarray) -> np.ndarray:
-        """Values at located points (j, t) from `locate` (Horner's rule, in place).
-        (mode="clip": j is in range already, and take(out=) does not buffer then.)"""
+        """Values at located points (j, t) from `locate`: Horner's rule with each
+        interval's coefficients gathered column by column, in place (the array form of
+        `horner`; mode="clip": j is in range already, and take(out=) does not buffer
+        then)."""
         acc = np.take(self._cols[0], j, mode="clip")
         buf = np.empty_like(acc)
         for col in self._cols[1:]:
@@ -106,6 +110,28 @@ class PiecewisePolynomial:
             return PiecewisePolynomial(self.breaks, np.zeros((self.coeffs.shape[0], 1)))
         powers = np.arange(k, 0, -1, dtype=float)
         return PiecewisePolynomial(self.breaks, self.coeffs[:, :-1] * powers * self._inv_half[:, None])
+
+    def antiderivative(self, scale: float = 1.0,
+                       restarts: dict[int, float] | None = None) -> "PiecewisePolynomial":
+        """``scale`` times the antiderivative, one degree higher, on the same break points.
+
+        It is 0 at x_0 and continuous, except at the intervals named in ``restarts``
+        ({interval index: value at its left end}), where it starts afresh (a function
+        with jumps, such as the kink law's moment at phi = 1 and at the crossover)."""
+        c = self.coeffs
+        k = c.shape[1] - 1
+        half = 0.5 * np.diff(self.breaks)
+        powers = np.arange(k + 1, 0, -1, dtype=float)
+        integ = np.concatenate([c / powers, np.zeros((c.shape[0], 1))], axis=1) * (half * scale)[:, None]
+        at_left = horner(integ.T, -1.0)
+        at_right = integ.sum(axis=1)
+        restarts = restarts or {}
+        value = 0.0
+        for j in range(c.shape[0]):
+            value = restarts.get(j, value)
+            integ[j, -1] += value - at_left[j]
+            value += at_right[j] - at_left[j]
+        return PiecewisePolynomial(self.breaks, integ)
 
     def refined(self, breaks: np.ndarray) -> "PiecewisePolynomial":
         """The same function on finer break points (which must include the current
@@ -144,6 +170,74 @@ class PiecewisePolynomial:
     @classmethod
     def from_arrays(cls, arrays, prefix: str) -> "PiecewisePolynomial":
         return cls(np.asarray(arrays[f"{prefix}_breaks"]), np.asarray(arrays[f"{prefix}_coeffs"]))
+
+
+class PiecewiseSet:
+    """Piecewise polynomials on the same break points, evaluated together: one interval
+    search and one local variable for all of them (the fused evaluation of a table).
+
+    ``scalar(x)`` (one float, pure Python) and ``__call__(x)`` (an array) return the
+    list of the members' values, in order."""
+
+    __slots__ = ("members", "_blist", "_rows", "_last")
+
+    def __init__(self, members) -> None:
+        members = tuple(members)
+        if not members or not all(isinstance(p, PiecewisePolynomial) for p in members):
+            raise ValueError("PiecewiseSet: need one or more PiecewisePolynomial members")
+        first = members[0]
+        if not all(np.array_equal(p.breaks, first.breaks) for p in members[1:]):
+            raise ValueError("PiecewiseSet: the members must share their break points")
+        self.members = members
+        self._blist = first._blist
+        self._rows = [(mid, inv_half, tuple(p._rows[j][2] for p in members))
+                      for j, (mid, inv_half, _) in enumerate(first._rows)]
+        self._last = len(self._rows) - 1
+
+    @property
+    def breaks(self) -> np.ndarray:
+        return self.members[0].breaks
+
+    def scalar(self, x: float) -> list[float]:
+        """The members' values at one float x in the domain (pure Python)."""
+        j = bisect.bisect_left(self._blist, x) - 1
+        if j < 0:
+            j = 0
+        elif j > self._last:
+            j = self._last
+        mid, inv_half, rows = self._rows[j]
+        t = (x - mid) * inv_half
+        return [horner(row, t) for row in rows]
+
+    def __call__(self, x: np.ndarray) -> list[np.ndarray]:
+        """The members' values at an array x (any shape, in the domain)."""
+        j, t = self.members[0].locate(x)
+        return [p.at(j, t) for p in self.members]
+
+
+def save_polynomials(path: str | Path, meta: dict, polynomials: dict) -> Path:
+    """Write the piecewise polynomials ``polynomials`` ({name: PiecewisePolynomial}) and
+    the JSON-able ``meta`` (which should carry ``"format": TABLE_FORMAT`` and a
+    ``"kind"``) to an .npz file (no pickles); returns the path written."""
+    path = Path(path)
+    arrays = {}
+    for name, poly in polynomials.items():
+        arrays.update(poly.to_arrays(name))
+    np.savez(path, meta=np.array(json.dumps(meta)), **arrays)
+    return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
+
+
+def load_polynomials(path: str | Path, names, kind: str | None = None) -> tuple[dict, dict]:
+    """(meta, {name: PiecewisePolynomial}) of the polynomials ``names`` in a file written
+    by `save_polynomials`; ValueError if its format is not TABLE_FORMAT or (when given)
+    its meta's kind is not ``kind``."""
+    with np.load(Path(path), allow_pickle=False) as data:
+        meta = json.loads(str(data["meta"]))
+        if meta.get("format") != TABLE_FORMAT:
+            raise ValueError(f"{path}: table format {meta.get('format')!r}, expected {TABLE_FORMAT}")
+        if kind is not None and meta.get("kind") != kind:
+            raise ValueError(f"{path}: not a {kind} table (kind {meta.get('kind')!r})")
+        return meta, {name: PiecewisePolynomial.from_arrays(data, name) for name in names}
 
 
 class Shift:

@@ -55,7 +55,8 @@ from typing import Union
 import numpy as np
 import numpy.typing as npt
 
-from tubefold.tube import Tube, check_positive
+from .tube import Tube
+from .validation import check_positive
 
 __all__ = [
     "PinchLaw",

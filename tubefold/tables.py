@@ -43,7 +43,7 @@ import numpy as np
 from . import __version__
 from .kink import geometry, volume
 from .kink.law import PARTITIONS, _case_law, crossover_angle
-from .piecewise import TABLE_FORMAT, PiecewisePolynomial, Shift, load_table
+from .piecewise import TABLE_FORMAT, PiecewisePolynomial, PiecewiseSet, Shift, load_table
 
 __all__ = ["KinkTable", "PinchTable", "adaptive_fit", "DEFAULT_DEGREE", "PINCH_MAX_STIFFNESS"]
 
@@ -185,8 +185,9 @@ class KinkTable:
         self._shift_slope = self.ratio.times_x().derivative()
         # M* and Q* in one pass share the interval search when the break points agree
         self._shared = np.array_equal(self.moment.breaks, self.ratio.breaks)
+        self._m_dh = PiecewiseSet((self.moment, self._shift_slope)) if self._shared else None
         self._part_map = None
-        self._volume = _antiderivative(self.moment, -0.5 * math.pi)
+        self._volume = self.moment.antiderivative(-0.5 * math.pi)
 
     partition = property(lambda self: self.meta["partition"])
     phi_max = property(lambda self: self.meta["phi_max"])
@@ -249,8 +250,8 @@ class KinkTable:
         """The same for one float (pure Python, no numpy call)."""
         parts = self._parts()
         if self._shared and "m" in needs and "dh" in needs:
-            j = self.moment.interval(phi)
-            out = {"m": self.moment.scalar_at(j, phi), "dh": self._shift_slope.scalar_at(j, phi)}
+            m, dh = self._m_dh.scalar(phi)
+            out = {"m": m, "dh": dh}
             for k in needs:
                 if k not in out:
                     out[k] = parts[k].scalar(phi)
@@ -272,29 +273,6 @@ class KinkTable:
         """Read a table written by `save` (checks the format version)."""
         data = load_table(path)
         return cls(data["moment"], data["shift"].g, data["meta"])
-
-
-def _antiderivative(p: PiecewisePolynomial, scale: float = 1.0,
-                    restarts: dict[int, float] | None = None) -> PiecewisePolynomial:
-    """scale * int p, as a piecewise polynomial one degree higher.
-
-    The result is 0 at x_0 and continuous, except at the intervals named in
-    ``restarts`` ({interval index: value at its left end}), where it starts afresh
-    (the kink law's moment jumps at phi = 1 and at the crossover)."""
-    c = p.coeffs
-    k = c.shape[1] - 1
-    half = 0.5 * np.diff(p.breaks)
-    powers = np.arange(k + 1, 0, -1, dtype=float)
-    integ = np.concatenate([c / powers, np.zeros((c.shape[0], 1))], axis=1) * (half * scale)[:, None]
-    at_left = _horner(integ, np.full((c.shape[0], 1), -1.0))[:, 0]
-    at_right = integ.sum(axis=1)
-    restarts = restarts or {}
-    value = 0.0
-    for j in range(c.shape[0]):
-        value = restarts.get(j, value)
-        integ[j, -1] += value - at_left[j]
-        value += at_right[j] - at_left[j]
-    return PiecewisePolynomial(p.breaks, integ)
 
 
 def _verification_grid(breaks: np.ndarray, regimes_: list, phi_max: float) -> dict[str, np.ndarray]:
@@ -355,7 +333,7 @@ def _fit_moment(regimes_, degree: int, target: float) -> tuple[PiecewisePolynomi
     for j, case in enumerate(regimes_of):
         if j == 0 or case != regimes_of[j - 1]:
             restarts[j] = float(_exact(np.array([breaks[j]]), case)["m"][0])
-    return _antiderivative(slope, 1.0, restarts), regimes_of
+    return slope.antiderivative(1.0, restarts), regimes_of
 
 
 def _fit_ratio(intervals, degree: int, target: float, lam_v: float) -> PiecewisePolynomial:

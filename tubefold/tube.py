@@ -1,4 +1,4 @@
-"""The pressurized tube: SI parameters, their validation, and the load scales.
+"""The pressurized tube: SI parameters and the load scales.
 
 Inside tubefold every length is divided by the radius R0 (R0 = 1); this module
 holds the conversions between that dimensionless world and SI units.
@@ -8,42 +8,9 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-import numpy as np
+from .validation import check_positive
 
-__all__ = ["Tube", "check_positive", "real_input"]
-
-
-def check_positive(name: str, value: object) -> float:
-    """Return ``value`` as a float, or raise ValueError naming ``name`` and ``value``
-    unless it is a finite real number greater than zero."""
-    try:
-        x = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be a finite positive number, got {value!r}") from None
-    if isinstance(value, bool) or not math.isfinite(x) or x <= 0.0:
-        raise ValueError(f"{name} must be a finite positive number, got {value!r}")
-    return x
-
-
-def real_input(name: str, value, lo: float, hi: float, unit: str, context: str = ""):
-    """``value`` (a real scalar or array-like) as a float64 ndarray, and whether it was a
-    scalar; ValueError naming ``name`` and the first bad value (and its index) unless
-    every element is a real number in [lo, hi].  Strings, booleans and complex numbers
-    are refused, not converted."""
-    scalar = not isinstance(value, np.ndarray) and np.ndim(value) == 0
-    kind = np.asarray(value).dtype.kind if not isinstance(value, (str, bytes)) else "U"
-    if kind not in "iuf":
-        raise ValueError(f"{name} must be a real number or an array of real numbers [{unit}], "
-                         f"got {value!r}")
-    arr = np.asarray(value, dtype=float)
-    flat = arr.reshape(-1)
-    inside = (flat >= lo) & (flat <= hi)  # False for NaN as well
-    if not inside.all():
-        i = int(np.argmax(~inside))
-        index = tuple(int(k) for k in np.unravel_index(i, arr.shape))
-        where = "" if scalar or arr.ndim == 0 else f" (at index {index[0] if len(index) == 1 else index})"
-        raise ValueError(f"{name} must be in [{lo:.17g}, {hi!r}] {unit}{context}, got {float(flat[i])!r}{where}")
-    return arr, scalar
+__all__ = ["Tube"]
 
 
 @dataclass(frozen=True)

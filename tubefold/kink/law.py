@@ -21,7 +21,8 @@ from typing import Union
 
 import numpy as np
 
-from ..tube import Tube, real_input
+from ..tube import Tube
+from ..validation import real_input
 from . import geometry, volume
 
 __all__ = ["KinkLaw", "PARTITIONS", "crossover_angle", "ArrayLike"]
@@ -238,6 +239,11 @@ class KinkLaw:
             partition == "minimum-energy" and phi_max > crossover_angle())
         self._closed_slope = self._table is None or (
             has_c and lam < self._table.meta["verified_at_slenderness"])
+
+    @property
+    def table(self):
+        """The verified KinkTable that ``method="table"`` evaluates (None for "exact")."""
+        return self._table
 
     @staticmethod
     def required_slenderness(partition: str, phi_max: float) -> float:

@@ -1,0 +1,147 @@
+"""tubefold.joint.JointLaw: the signed, regularized law of one fold joint.
+
+Checked against the mpmath reference (tests/data/kink_reference.csv, R0 = 1, p = 1) on
+[phi_reg, phi_max] and, for its symmetry, ramp and break points, against the exact
+path KinkLaw(method="exact").
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from support import read_reference, rel_error
+from tubefold import JointLaw, KinkLaw, PARTITIONS, Tube, crossover_angle
+from tubefold.kink.geometry import straight_domain_end
+
+TOL = 1e-9  # the table's verified tolerance
+REG = 1e-3
+
+
+def _joint(partition: str, lam: float, phi_reg: float = REG) -> JointLaw:
+    return JointLaw.from_tube(Tube(radius=1.0, length=lam, pressure=1.0), partition, phi_reg)
+
+
+@pytest.mark.parametrize("partition", PARTITIONS)
+@pytest.mark.parametrize("lam", (7.0, 20.0, 46.0, 1000.0))
+def test_matches_reference_outside_the_ramp(partition, lam):
+    law = _joint(partition, lam)
+    rows = [r for r in read_reference("kink_reference.csv", partition=partition, lam=lam)
+            if float(r["phi"]) >= REG]
+    assert rows
+    for row in rows:
+        phi = float(row["phi"])
+        for sign in (1.0, -1.0):  # M* odd, Q* and delta even
+            v = law.evaluate(sign * phi)
+            assert rel_error(sign * v.moment_factor, row["m_star"]) <= TOL, (phi, sign)
+            assert rel_error(v.force_factor, row["q_star"]) <= TOL, (phi, sign)
+            assert rel_error(v.delta, row["delta"]) <= TOL, (phi, sign)
+    phis = np.array([float(r["phi"]) for r in rows])
+    arr = law.evaluate(-phis)  # the array path
+    assert np.max(rel_error(-arr.moment_factor, [float(r["m_star"]) for r in rows])) <= TOL
+    assert np.max(rel_error(arr.force_factor, [float(r["q_star"]) for r in rows])) <= TOL
+
+
+@pytest.mark.parametrize("partition", PARTITIONS)
+def test_odd_and_even_against_the_exact_law(partition):
+    tube = Tube(radius=0.03, length=1.38, pressure=6900.0)
+    law = JointLaw.from_tube(tube, partition, REG)
+    exact = KinkLaw(tube, partition, method="exact")
+    rng = np.random.default_rng(11)
+    phi = np.concatenate([rng.uniform(REG, law.phi_max, 200), [law.phi_max, 1.0]])
+    want = exact.evaluate(phi, ("moment", "force", "end_displacement", "stiffness"))
+    for sign in (1.0, -1.0):
+        got = law.evaluate(sign * phi)
+        assert np.max(rel_error(sign * got.moment, want["moment"])) <= TOL
+        assert np.max(rel_error(got.end_force, want["force"])) <= TOL
+        assert np.max(rel_error(got.delta, want["end_displacement"])) <= TOL
+        # dM/dphi is the derivative of the fit: absolute to M_w, as the table verifies it
+        assert np.max(np.abs(got.stiffness - want["stiffness"])) <= 1e-6 * law.wrinkling_moment
+    scal = [law.moment(float(-p)) for p in phi]
+    assert scal == [-law.moment(float(p)) for p in phi]  # exactly odd
+    assert [law.end_force(float(-p)) for p in phi] == [law.end_force(float(p)) for p in phi]
+    assert np.array_equal(law.moment(-phi), scal)  # the array path: the same arithmetic for M
+
+
+@pytest.mark.parametrize("partition", PARTITIONS)
+def test_ramp(partition):
+    tube = Tube(radius=0.03, length=1.38, pressure=6900.0)
+    reg = 2e-3
+    law = JointLaw.from_tube(tube, partition, reg)
+    m_reg = KinkLaw(tube, partition, method="exact").moment(reg)
+    for phi in (0.0, 1e-9, 1e-5, 0.5 * reg, math.nextafter(reg, 0.0)):
+        for sign in (1.0, -1.0):
+            v = law.evaluate(sign * phi)
+            if phi == 0.0:
+                assert v.moment == 0.0
+            else:
+                assert rel_error(v.moment, sign * m_reg * phi / reg) <= TOL
+            assert rel_error(v.stiffness, m_reg / reg) <= TOL
+    assert rel_error(law.moment(reg), m_reg) <= TOL  # the table's value from phi_reg on
+    assert law.moment(0.0) == 0.0 and law.end_force(0.0) == 0.0
+
+
+def test_breakpoints():
+    tube = Tube(radius=0.03, length=1.38, pressure=6900.0)
+    x = crossover_angle()
+    assert JointLaw.from_tube(tube, "minimum-energy", REG).breakpoints == (-x, -1.0, -REG, REG, 1.0, x)
+    assert JointLaw.from_tube(tube, "wrinkled", REG).breakpoints == (-1.0, -REG, REG, 1.0)
+    straight = JointLaw.from_tube(tube, "straight", REG)
+    assert straight.breakpoints == (-1.0, -REG, REG, 1.0)
+    assert straight.phi_max == straight_domain_end(tube.slenderness)
+    short = JointLaw.from_tube(Tube(radius=1.0, length=3.0, pressure=1.0), "straight", REG)
+    assert short.phi_max == 0.75 and short.breakpoints == (-REG, REG)  # phi = 1 lies outside
+
+
+def test_from_file_equals_from_tube(tmp_path):
+    tube = Tube(radius=0.03, length=1.38, pressure=6900.0)
+    law = JointLaw.from_tube(tube, "minimum-energy", REG)
+    path = KinkLaw(tube, "minimum-energy", method="table").table.save(tmp_path / "table.npz")
+    again = JointLaw.from_file(path, pressure=6900.0, radius=0.03, length=1.38, phi_reg=REG)
+    phi = np.linspace(-law.phi_max, law.phi_max, 301)
+    assert again.phi_max == law.phi_max and again.breakpoints == law.breakpoints
+    for a, b in zip(again.evaluate(phi), law.evaluate(phi)):
+        assert np.array_equal(a, b)
+    assert again.evaluate(0.3) == law.evaluate(0.3)
+
+
+def test_scalars_and_arrays():
+    law = _joint("minimum-energy", 46.0)
+    assert type(law.moment(0.5)) is float and type(law.moment(np.float64(0.5))) is float
+    assert type(law.moment(1)) is float
+    assert law.moment(np.float32(0.5)) == law.moment(float(np.float32(0.5)))
+    assert law.delta(np.zeros((2, 3))).shape == (2, 3)
+    assert law.end_force(np.array(0.5)).shape == ()
+    assert law.evaluate([0.1, -0.2]).moment.shape == (2,)
+
+
+def test_bad_input():
+    law = _joint("minimum-energy", 46.0)
+    top = law.phi_max
+    for bad in (math.nextafter(top, 2.0), -2.0, math.nan, math.inf):
+        with pytest.raises(ValueError, match=r"phi must be in \[-1.57.*rad for the minimum-energy partition"):
+            law.moment(bad)
+        with pytest.raises(ValueError, match="phi must be in"):
+            law.evaluate(bad)
+    with pytest.raises(ValueError, match=r"phi must be in .* \(at index 1\)"):
+        law.delta([0.1, 3.0])
+    for bad in ("0.1", True, 1j):
+        with pytest.raises(ValueError, match="phi must be a real number"):
+            law.end_force(bad)
+    tube = Tube(radius=1.0, length=46.0, pressure=1.0)
+    for reg in (0.0, -1e-3, math.nan, 2.0):
+        with pytest.raises(ValueError, match="phi_reg"):
+            JointLaw.from_tube(tube, "wrinkled", reg)
+    with pytest.raises(ValueError, match=r"length L = 5.0 m is too short .* L/R0 = 5.0 < 6.28"):
+        table = KinkLaw(tube, "wrinkled", method="table").table
+        JointLaw(table.moment, table.ratio, table.meta, pressure=1.0, radius=1.0, length=5.0)
+    with pytest.raises(ValueError, match="straight partition's domain depends on L/R0"):
+        table = KinkLaw(tube, "straight", method="table").table
+        JointLaw(table.moment, table.ratio, table.meta, pressure=1.0, radius=1.0, length=46.0)
+    for name, kw in (("pressure", {"pressure": 0.0}), ("radius", {"radius": -1.0}),
+                     ("length", {"length": math.inf})):
+        with pytest.raises(ValueError, match=name):
+            table = KinkLaw(tube, "wrinkled", method="table").table
+            JointLaw(table.moment, table.ratio, table.meta, **{"pressure": 1.0, "radius": 1.0,
+                                                               "length": 46.0, **kw})
