@@ -46,6 +46,7 @@ KINK_TABLE_POLYNOMIALS = ("moment", "ratio")
 #: Default half width of the regularization ramp [rad] (docs/theory.md §9).
 DEFAULT_PHI_REG = 1.0e-3
 _HALF_PI = math.pi / 2.0
+_new_tuple = tuple.__new__  # JointValues without its keyword-parsing __new__ (per FMU step)
 _CONTACT = 1.0  # phi = 1: the kink's contact region starts (case a ends), Sec. 3
 
 
@@ -230,7 +231,7 @@ class JointLaw:
             q = qs = math.inf
         if phi < 0.0:
             ms = -ms
-        return JointValues(Mw * ms, Mw * dms, q, delta, ms, qs)
+        return _new_tuple(JointValues, (Mw * ms, Mw * dms, q, delta, ms, qs))
 
     def _angles(self, phi) -> tuple[np.ndarray, bool]:
         return real_input("phi", phi, -self.phi_max, self.phi_max, "rad", f" for the {self.partition} partition")

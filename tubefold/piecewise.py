@@ -27,6 +27,7 @@ __all__ = ["PiecewisePolynomial", "PiecewiseSet", "horner", "save_polynomials", 
 
 #: Version of the .npz layout written by `save_polynomials`.
 TABLE_FORMAT = 1
+_LANES = 4  # polynomials per step of PiecewiseSet's scalar Horner loop
 
 
 def horner(coeffs, t):
@@ -176,10 +177,12 @@ class PiecewiseSet:
     """Piecewise polynomials on the same break points, evaluated together: one interval
     search and one local variable for all of them (the fused evaluation of a table).
 
-    ``scalar(x)`` (one float, pure Python) and ``__call__(x)`` (an array) return the
-    list of the members' values, in order."""
+    ``scalar(x)`` (one float, pure Python) returns a tuple and ``__call__(x)`` (an
+    array) a list of the members' values, in order.  The scalar path runs Horner's rule
+    for four members at once (the members zero-padded to one degree and to a multiple of
+    four: leading zero coefficients leave every value bit for bit unchanged)."""
 
-    __slots__ = ("members", "_blist", "_rows", "_last")
+    __slots__ = ("members", "_blist", "_rows", "_last", "_n", "_trim")
 
     def __init__(self, members) -> None:
         members = tuple(members)
@@ -189,8 +192,17 @@ class PiecewiseSet:
         if not all(np.array_equal(p.breaks, first.breaks) for p in members[1:]):
             raise ValueError("PiecewiseSet: the members must share their break points")
         self.members = members
+        self._n = len(members)
+        self._trim = self._n % _LANES != 0
+        width = max(p.coeffs.shape[1] for p in members)
+        lanes = -(-self._n // _LANES) * _LANES
+        padded = np.zeros((lanes, first.coeffs.shape[0], width))
+        for i, p in enumerate(members):
+            padded[i, :, width - p.coeffs.shape[1]:] = p.coeffs
         self._blist = first._blist
-        self._rows = [(mid, inv_half, tuple(p._rows[j][2] for p in members))
+        # per interval: (mid, 1/half, groups of four members, each as coefficient columns)
+        self._rows = [(mid, inv_half, tuple(tuple(zip(*padded[g:g + _LANES, j].tolist()))
+                                            for g in range(0, lanes, _LANES)))
                       for j, (mid, inv_half, _) in enumerate(first._rows)]
         self._last = len(self._rows) - 1
 
@@ -198,16 +210,25 @@ class PiecewiseSet:
     def breaks(self) -> np.ndarray:
         return self.members[0].breaks
 
-    def scalar(self, x: float) -> list[float]:
+    def scalar(self, x: float) -> tuple[float, ...]:
         """The members' values at one float x in the domain (pure Python)."""
         j = bisect.bisect_left(self._blist, x) - 1
         if j < 0:
             j = 0
         elif j > self._last:
             j = self._last
-        mid, inv_half, rows = self._rows[j]
+        mid, inv_half, groups = self._rows[j]
         t = (x - mid) * inv_half
-        return [horner(row, t) for row in rows]
+        out = ()
+        for cols in groups:  # Horner's rule, four polynomials a step
+            a = b = c = d = 0.0
+            for ca, cb, cc, cd in cols:
+                a = a * t + ca
+                b = b * t + cb
+                c = c * t + cc
+                d = d * t + cd
+            out += (a, b, c, d)
+        return out[:self._n] if self._trim else out
 
     def __call__(self, x: np.ndarray) -> list[np.ndarray]:
         """The members' values at an array x (any shape, in the domain)."""
