@@ -46,7 +46,7 @@ sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 import paper_procedure as paper  # noqa: E402
-from tubefold import tables  # noqa: E402
+from tubefold import KinkTable  # noqa: E402
 from tubefold.kink.law import PARTITIONS, KinkLaw, crossover_angle  # noqa: E402
 from tubefold.tube import Tube  # noqa: E402
 
@@ -374,7 +374,7 @@ def main() -> None:
     for tol in TABLE_TOLS:
         laws, failed = {}, None
         for p in PARTITIONS:
-            tables._build_cached.cache_clear()
+            KinkTable.clear_cache()
             t0 = time.perf_counter()
             try:
                 law = KinkLaw(TUBE, p, method="table", tolerance=tol)
@@ -386,7 +386,7 @@ def main() -> None:
                 continue
             dt = time.perf_counter() - t0
             laws[p] = law
-            builds.append((p, tol, dt, law._table.verified_error, law._table.meta["intervals"], None))
+            builds.append((p, tol, dt, law.table.verified_error, law.table.meta["intervals"], None))
         row = {"name": f"table, tolerance = {tol:g}", "short": f"tol={tol:g}", "kind": "table"}
         if failed:
             row["failed"] = f"{failed} ({', '.join(p for p in PARTITIONS if p not in laws)})"

@@ -2,7 +2,7 @@
 
 ``build_fmu(out_dir)`` (behind ``tubefold build-fmu [--out DIR]``):
 
-1. builds the kink table of each partition with ``tubefold.tables.KinkTable``;
+1. builds the kink table of each partition with ``tubefold.kink.table.KinkTable``;
 2. stages the entry script ``tubekink_slave.py`` next to a private package
    ``_tubekink_rt`` holding the slave (``slave.py``), copies of tubefold's
    self-contained modules ``piecewise.py`` and ``kink/geometry.py``, and the tables
@@ -59,7 +59,7 @@ def build_fmu(out_dir: str | Path = "dist", *, tolerance: float = 1e-9) -> Path:
     """
     import tubefold
     from tubefold.kink.geometry import straight_domain_end
-    from tubefold.tables import KinkTable
+    from tubefold.kink.table import KinkTable
 
     package = Path(tubefold.__file__).resolve().parent
     runtime = {"piecewise.py": package / "piecewise.py", "geometry.py": package / "kink" / "geometry.py"}

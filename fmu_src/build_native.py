@@ -68,7 +68,7 @@ _STARTS = {"phi": "0.0", "p": "6900.0", "R0": "0.03", "L": "1.38", "partition": 
 def build_tables(tolerance: float = 1e-9) -> dict:
     """The three verified tables, as fmu_src.build makes them (partition name -> KinkTable)."""
     from tubefold.kink.geometry import straight_domain_end
-    from tubefold.tables import KinkTable
+    from tubefold.kink.table import KinkTable
 
     tables = {}
     for name in PARTITIONS:

@@ -20,7 +20,7 @@ from tubefold import (
     moment_factor_from_force,
 )
 from tubefold.kink import geometry
-from tubefold.tables import KinkTable
+from tubefold import KinkTable
 
 PARTITIONS = ("minimum-energy", "straight", "wrinkled")
 UNIT = Tube(radius=1.0, length=46.0, pressure=1.0)  # the experiment's L/R0, dimensionless
@@ -272,7 +272,7 @@ def test_value_error_outside_the_domain(partition, phi):
 def test_table_matches_exact(partition):
     exact = KinkLaw(EXPERIMENT, partition)
     table = KinkLaw(EXPERIMENT, partition, method="table", tolerance=1e-9)
-    assert table._table.verified_error <= 1e-9
+    assert table.table.verified_error <= 1e-9
     phi = np.concatenate([np.linspace(0.0, exact.phi_max, 777), [1.0, 1.0 + 1e-12],
                           [crossover_angle(), np.nextafter(crossover_angle(), 2)]])
     phi = phi[phi <= exact.phi_max]

@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from mpmath import mp, mpf
 
-from tubefold import pinch
+from tubefold.pinch import solve
 from tubefold.pinch import (
     ESTIMATE_WINDOW,
     HERTZ_CONSTANT,
@@ -157,8 +157,8 @@ def test_reference_itself_solves_eq19() -> None:
 )
 def test_shape_functions_against_mpmath(beta: float) -> None:
     """F1, F2 and first derivatives: series below the switch, closed forms above."""
-    sf = pinch._shape_functions(beta)
-    tol = 1e-15 if beta <= pinch._BETA_SWITCH else 3e-15
+    sf = solve.shape_functions(beta)
+    tol = 1e-15 if beta <= solve.BETA_SWITCH else 3e-15
     with mp.workdps(ref.DPS):
         b = mpf(beta)
         assert _rel(float(sf["F1"]), ref.f1(b)) <= tol
@@ -171,15 +171,15 @@ def test_shape_functions_against_mpmath(beta: float) -> None:
 
 def test_scaled_series_limits() -> None:
     """beta F1 -> 2/5, beta^2 F1' -> -2/5, beta^3 F1'' -> 4/5, F2/beta, F2' -> 1/3, F2''/beta -> 1/15."""
-    got = pinch._scaled_series(0.0)
+    got = solve.scaled_series(0.0)
     for g, e in zip(got, (0.4, -0.4, 0.8, 1 / 3, 1 / 3, 1 / 15)):
         assert g == pytest.approx(e, rel=1e-16)
 
 
 def test_series_and_closed_forms_agree_at_switch() -> None:
-    b = np.array([pinch._BETA_SWITCH])
-    ser = pinch._scaled_series(b * b)
-    clo = pinch._scaled_closed(b)
+    b = np.array([solve.BETA_SWITCH])
+    ser = solve.scaled_series(b * b)
+    clo = solve.scaled_closed(b)
     for s, c in zip(ser, clo):
         assert abs(float(s[0]) / float(c[0]) - 1) < 1e-14
 
@@ -187,8 +187,8 @@ def test_series_and_closed_forms_agree_at_switch() -> None:
 def test_closed_forms_cancel_for_small_beta() -> None:
     """Why the series are needed: the closed form of F1 is useless at small beta."""
     b = np.array([1e-3])
-    closed_f1 = pinch._scaled_closed(b)[0][0] / b[0]
-    series_f1 = float(pinch._shape_functions(b)["F1"][0])
+    closed_f1 = solve.scaled_closed(b)[0][0] / b[0]
+    series_f1 = float(solve.shape_functions(b)["F1"][0])
     assert abs(closed_f1 / series_f1 - 1) > 1e-6
 
 
@@ -262,7 +262,7 @@ def test_angle_at_full_pinch_bounded_for_all_end_stiffness() -> None:
     """beta(delta* = 1) falls with C*, so the solve never leaves beta <= 1.2018."""
     betas = [law_for(c).angle(1.0) for c in [0.0, 1e-6, 0.1, 1.0, 10.0, 1e3, 1e6, 1e12]]
     assert all(b2 < b1 for b1, b2 in zip(betas, betas[1:]))
-    assert betas[0] < pinch._BETA_CAP <= pinch._BETA_SWITCH
+    assert betas[0] < solve.BETA_CAP <= solve.BETA_SWITCH
 
 
 def test_zero_displacement_is_exactly_zero() -> None:
@@ -280,7 +280,7 @@ def test_eq19_residual_at_solution() -> None:
     for c in C_STARS:
         law = law_for(c)
         d = np.linspace(0.01, 1.0, 50)
-        sf = pinch._shape_functions(law.angle(d))
+        sf = solve.shape_functions(law.angle(d))
         terms = np.abs([d**2 * sf["F1p"], c * d * sf["F2"] * sf["F2p"], sf["F2p"]])
         residual = d**2 * sf["F1p"] + c * d * sf["F2"] * sf["F2p"] + sf["F2p"]
         assert np.all(np.abs(residual) <= 1e-14 * terms.max(axis=0))
@@ -288,7 +288,7 @@ def test_eq19_residual_at_solution() -> None:
 
 def test_quadratic_has_one_positive_root() -> None:
     """F1' < 0 < F2' on the physical range: the product of the roots of Eq. (19)/delta* is < 0."""
-    sf = pinch._shape_functions(np.linspace(1e-6, 1.25, 2000))
+    sf = solve.shape_functions(np.linspace(1e-6, 1.25, 2000))
     assert np.all(sf["F1p"] < 0.0) and np.all(sf["F2p"] > 0.0)
 
 

@@ -1,6 +1,6 @@
 """PinchLaw(method="table"): the verified table of the volume solution (issue 4).
 
-tubefold.tables.PinchTable fits Q*/delta*, beta/delta* and F2(beta)/delta* of the
+tubefold.pinch.table.PinchTable fits Q*/delta*, beta/delta* and F2(beta)/delta* of the
 volume solution (Sec. 4.1, Eqs. 15-20 with the F1 restored in Eq. 20) on [0, 1] for one
 C*, and verifies the fit against the exact path on points it never saw.  Here: the
 table against the independent mpmath reference (tests/data/pinch_reference.csv), its
@@ -20,9 +20,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tubefold import tables
+from tubefold.fitting import DEFAULT_DEGREE
 from tubefold.pinch import SERIES_ANGLE_SLOPE, SERIES_SLOPE, PinchLaw
-from tubefold.tables import PINCH_KIND, PINCH_MAX_STIFFNESS, KinkTable, PinchTable
+from tubefold import KinkTable, PinchTable
+from tubefold.pinch.table import PINCH_KIND, PINCH_MAX_STIFFNESS
 from tubefold.tube import Tube
 
 DATA = Path(__file__).parent / "data" / "pinch_reference.csv"
@@ -106,7 +107,7 @@ def test_table_error_vs_reference_is_what_the_build_verified(c_star: float) -> N
     law = table_law(c_star)
     d, ref = _rows(c_star)
     err = _rel(law.force_factor(d), ref["q_star"])
-    assert err <= 2.0 * law._table.errors["force_factor"] + 1e-14
+    assert err <= 2.0 * law.table.errors["force_factor"] + 1e-14
 
 
 # --------------------------------------------------------------------------------------
@@ -169,8 +170,8 @@ def test_monotone(c_star: float) -> None:
 @pytest.mark.parametrize("c_star", C_STARS)
 def test_array_path_is_bit_identical_to_scalar_path(c_star: float) -> None:
     law = table_law(c_star, radius=0.03)
-    d = np.concatenate([np.linspace(0.0, 1.0, 257), law._table.q_ratio.breaks,
-                        np.nextafter(law._table.q_ratio.breaks, 2.0)])
+    d = np.concatenate([np.linspace(0.0, 1.0, 257), law.table.q_ratio.breaks,
+                        np.nextafter(law.table.q_ratio.breaks, 2.0)])
     d = d[d <= 1.0]
     np.testing.assert_array_equal(law.force_factor(d), [law.force_factor(float(x)) for x in d])
     delta = d * 0.03
@@ -232,11 +233,11 @@ def test_verified_error_within_tolerance(c_star: float, tolerance: float) -> Non
 def test_build_is_cached_and_law_uses_it() -> None:
     a = PinchTable.build(120.0, 1e-9)
     assert PinchTable.build(120, 1e-9) is a
-    assert table_law(120.0)._table is a
+    assert table_law(120.0).table is a
 
 
 def test_build_time() -> None:
-    tables._build_pinch_cached.cache_clear()
+    PinchTable.clear_cache()
     worst = 0.0
     for c in C_STARS:
         t0 = time.perf_counter()
@@ -254,7 +255,7 @@ def test_save_load_round_trip(tmp_path: Path) -> None:
     assert meta == table.meta
     assert meta["kind"] == PINCH_KIND and meta["end_stiffness"] == 720.0
     assert meta["tolerance"] == 1e-9 and meta["verified_error"] <= 1e-9
-    assert meta["version"] and meta["degree"] == tables.DEFAULT_DEGREE
+    assert meta["version"] and meta["degree"] == DEFAULT_DEGREE
     assert meta["intervals"] == loaded.q_ratio.breaks.size - 1
     assert loaded.verified_error == table.verified_error
     d = np.linspace(0.0, 1.0, 1001)
@@ -317,7 +318,7 @@ def test_law_equality_repr_and_fixed_ends() -> None:
     with pytest.raises(AttributeError):
         a.method = "exact"  # type: ignore[misc]
     fixed = PinchLaw.fixed_ends(tube, 3.0e9, 0.25e-3, method="table")
-    assert fixed.method == "table" and fixed._table is not None
+    assert fixed.method == "table" and fixed.table is not None
     exact = PinchLaw.fixed_ends(tube, 3.0e9, 0.25e-3)
     assert fixed.end_stiffness == exact.end_stiffness
     assert _rel(fixed.force_factor(np.linspace(1e-6, 1.0, 101)), exact.force_factor(np.linspace(1e-6, 1.0, 101))) <= TOL

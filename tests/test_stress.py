@@ -304,7 +304,7 @@ def test_continuity_away_from_boundaries(partition: str, method: str) -> None:
         # at the table's break points: M*, delta, V are continuous (M* is the
         # integral of the fitted slope, h = phi g of a fit through the shared end
         # points); h', hence Q*, only to the tolerance
-        b = law._table.moment.breaks
+        b = law.table.moment.breaks
         b = b[(b > 0.0) & (b < law.phi_max) & (b != 1.0) & (b != PHI_X)]
         for q, tol in (("moment_factor", CONT), ("end_displacement", CONT), ("volume", CONT),
                        ("force_factor", TOL)):
@@ -363,7 +363,7 @@ STRAIGHT_SHORT = [1e-3, 1.0, 4.0, up(4.0), 4.0 + 1e-9, 4.0001, 4.1, 5.0, 7.0, 4.
 def test_short_straight_tubes(lam: float) -> None:
     """The straight partition's default domain [0, straight_domain_end(L/R0)] for short
     tubes: inside case (a) for L/R0 <= 4, just past phi = 1 for L/R0 slightly above 4.
-    Defect found and fixed (tubefold.kink.law._table_extent): method="table" raised
+    Defect found and fixed (tubefold.kink.table.table_extent): method="table" raised
     RuntimeError for 4 < L/R0 < ~4.1 (a case-(b) regime too narrow to fit)."""
     exact = KinkLaw(Tube(1.0, lam, 1.0), "straight")
     table = KinkLaw(Tube(1.0, lam, 1.0), "straight", method="table")

@@ -3,16 +3,15 @@
 A `PiecewisePolynomial` holds, for each interval [x_j, x_{j+1}] of its break
 points, the coefficients of a polynomial in the local variable
 t = (x - mid_j) / half_j in [-1, 1], monomial basis, highest power first (ready
-for Horner's rule).  The fits are made in the Chebyshev basis (tubefold.tables) and
-converted; on [-1, 1] and at the degrees used (<= 12) the conversion costs less than
-1e-13 relative.
+for Horner's rule, `horner`).  The fits are made in the Chebyshev basis
+(tubefold.fitting) and converted.
 
 Intervals are closed on the right: x in (x_j, x_{j+1}] belongs to interval j (and
 x = x_0 to interval 0), so that at a break point where the law jumps (phi = 1, the
 crossover angle) the value of the lower regime is returned, as the exact law does.
 
-This module is self-contained (math, bisect and numpy only): the FMU build copies
-it into the FMU's resources, where tubefold is not installed.
+This module is self-contained (math, bisect, json and numpy only): the FMU build
+copies it into the FMU's resources, where tubefold is not installed.
 """
 from __future__ import annotations
 
@@ -248,16 +247,20 @@ def save_polynomials(path: str | Path, meta: dict, polynomials: dict) -> Path:
     return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
 
 
-def load_polynomials(path: str | Path, names, kind: str | None = None) -> tuple[dict, dict]:
+def load_polynomials(path: str | Path, names, kind: str | None = None,
+                     label: str | None = None) -> tuple[dict, dict]:
     """(meta, {name: PiecewisePolynomial}) of the polynomials ``names`` in a file written
-    by `save_polynomials`; ValueError if its format is not TABLE_FORMAT or (when given)
-    its meta's kind is not ``kind``."""
+    by `save_polynomials`.  ValueError if its format is not TABLE_FORMAT, if (when given)
+    its meta's kind is not ``kind`` ("not a <label> table"), or if a polynomial is missing."""
     with np.load(Path(path), allow_pickle=False) as data:
         meta = json.loads(str(data["meta"]))
         if meta.get("format") != TABLE_FORMAT:
             raise ValueError(f"{path}: table format {meta.get('format')!r}, expected {TABLE_FORMAT}")
         if kind is not None and meta.get("kind") != kind:
-            raise ValueError(f"{path}: not a {kind} table (kind {meta.get('kind')!r})")
+            raise ValueError(f"{path}: not a {label or kind} table (kind {meta.get('kind')!r})")
+        missing = [n for n in names if f"{n}_breaks" not in data.files or f"{n}_coeffs" not in data.files]
+        if missing:
+            raise ValueError(f"{path}: no piecewise polynomial {', '.join(missing)} in the file")
         return meta, {name: PiecewisePolynomial.from_arrays(data, name) for name in names}
 
 
@@ -280,20 +283,12 @@ class Shift:
 
 
 def load_table(path: str | Path) -> dict:
-    """Read a kink table written by ``tubefold.tables.KinkTable.save``.
-
-    Returns {"moment": M*(phi), "moment_slope": dM*/dphi (derivative of the same
-    fit), "shift": h(phi), "shift_slope": h'(phi), "meta": dict}, each entry with
-    ``.scalar(x)`` and ``__call__(array)``, where h is the L-free part of the end
-    displacement, Eq. (49): delta/R0 = (L/2R0)(1 - cos phi) + h(phi).  The table
-    stores g = h/phi; h = phi g (evaluated as a product, for full relative accuracy as
-    phi -> 0) and h' = (phi g)' (expanded exactly) are functions of that one fit.
-    """
-    with np.load(Path(path), allow_pickle=False) as data:
-        meta = json.loads(str(data["meta"]))
-        if meta.get("format") != TABLE_FORMAT:
-            raise ValueError(f"{path}: table format {meta.get('format')!r}, expected {TABLE_FORMAT}")
-        moment = PiecewisePolynomial.from_arrays(data, "moment")
-        ratio = PiecewisePolynomial.from_arrays(data, "ratio")
+    """A kink table file (tubefold.kink.table.KinkTable.save) in the layout that
+    fmu_src/slave.py evaluates: {"moment": M*(phi), "moment_slope": dM*/dphi, "shift":
+    h(phi) = phi g(phi), "shift_slope": h'(phi), "meta": dict}, where h is the L-free
+    part of the end displacement, Eq. (49).  (tubefold.joint.JointLaw reads the same
+    file with `load_polynomials`.)"""
+    meta, polys = load_polynomials(path, ("moment", "ratio"))
+    moment, ratio = polys["moment"], polys["ratio"]
     return {"moment": moment, "moment_slope": moment.derivative(), "shift": Shift(ratio),
             "shift_slope": ratio.times_x().derivative(), "meta": meta}

@@ -6,10 +6,11 @@ Self-contained (math and numpy only): TubeKink.fmu ships a copy of this module w
 from __future__ import annotations
 
 import math
+import numbers
 
 import numpy as np
 
-__all__ = ["check_positive", "real_input"]
+__all__ = ["check_positive", "check_nonnegative", "real_input"]
 
 
 def check_positive(name: str, value: object) -> float:
@@ -43,3 +44,14 @@ def real_input(name: str, value, lo: float, hi: float, unit: str, context: str =
         where = "" if scalar or arr.ndim == 0 else f" (at index {index[0] if len(index) == 1 else index})"
         raise ValueError(f"{name} must be in [{lo:.17g}, {hi!r}] {unit}{context}, got {float(flat[i])!r}{where}")
     return arr, scalar
+
+
+def check_nonnegative(name: str, value: object) -> float:
+    """``value`` as a float, or ValueError unless it is a finite real number >= 0
+    (bool, strings and other non-real objects are rejected)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a finite real number >= 0, got {value!r}")
+    x = float(value)
+    if not math.isfinite(x) or x < 0.0:
+        raise ValueError(f"{name} must be a finite real number >= 0, got {value!r}")
+    return x

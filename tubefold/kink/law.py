@@ -1,6 +1,6 @@
 """KinkLaw: moment, end force and end displacement of a kinked pressurized tube.
 
-Sec. 5 of Fay & Steele (2000), read as in ``docs/theory-notes.md``.  For one half of
+Sec. 5 of Fay & Steele (2000), read as in docs/theory.md §4 and §5.  For one half of
 the tube (R0 = 1 inside, SI at the edges):
 
     M = -p dV_half/dphi                              Eq. (51)
@@ -24,130 +24,16 @@ import numpy as np
 from ..tube import Tube
 from ..validation import real_input
 from . import geometry, volume
+from .exact import PARTITIONS, case_of, cases, check_partition, crossover_angle, dimensionless_law, \
+    required_slenderness
+from .table import KinkTable, table_extent
 
-__all__ = ["KinkLaw", "PARTITIONS", "crossover_angle", "ArrayLike"]
+__all__ = ["KinkLaw", "PARTITIONS", "METHODS", "crossover_angle", "ArrayLike"]
 
 ArrayLike = Union[float, np.ndarray]
 
-#: The partition models of the fold beyond phi = 1 (Fig. 8b, 8c, and their minimum).
-PARTITIONS = ("minimum-energy", "straight", "wrinkled")
+#: How the law is evaluated: integrating the volume at each call, or a verified table.
 METHODS = ("exact", "table")
-
-_CS_STEP = 1e-30  # complex-step size for the stiffness d2V/dphi2
-_CHUNK = 2048  # angles per pass of the exact path
-
-#: Narrowest last regime of a table (rad); see _table_extent.
-_TABLE_MIN_REGIME = 0.1
-
-
-def crossover_angle() -> float:
-    """The kink angle [rad] where the straight (b) and wrinkled (c) partitions keep the
-    same volume; below it (b) keeps more, above it (c).  Independent of p, R0 and L."""
-    return volume.crossover_angle(volume.DEFAULT_NODES)
-
-
-def _case_of(phi: float, partition: str) -> str:
-    """The case of Fig. 8 that handles one angle: (a) for phi <= 1; beyond, (b) for
-    the straight partition, (c) for the wrinkled one, and for the minimum-energy
-    partition (b) on (1, phi_x] and (c) beyond the crossover angle phi_x."""
-    if phi <= geometry.KINK_CONTACT_ANGLE:
-        return "a"
-    if partition == "straight" or (partition == "minimum-energy" and phi <= crossover_angle()):
-        return "b"
-    return "c"
-
-
-def _cases(phi: np.ndarray, partition: str) -> dict[str, np.ndarray]:
-    """Masks of the angles that each case handles (see _case_of)."""
-    a = phi <= geometry.KINK_CONTACT_ANGLE
-    if partition == "straight":
-        return {"a": a, "b": ~a}
-    if partition == "wrinkled":
-        return {"a": a, "c": ~a}
-    b = ~a & (phi <= crossover_angle())
-    return {"a": a, "b": b, "c": ~a & ~b}
-
-
-def _table_extent(partition: str, phi_max: float) -> float:
-    """Upper end of the table that serves a law on [0, phi_max]: phi_max, unless the
-    last regime of the table, (1, phi_max] or (crossover, phi_max], would be narrower
-    than _TABLE_MIN_REGIME; then the table reaches _TABLE_MIN_REGIME beyond its start
-    (the law still refuses angles above its own phi_max).
-
-    Why: the table gets h' by differentiating its fit of h/phi, which amplifies the
-    rounding of the fitted values by ~degree^2 / (interval width); on a narrow regime
-    bisection only makes that worse.  Measured (tubefold 0.1.0, tolerance 1e-9): the
-    straight partition's default phi_max = straight_domain_end(L/R0) is just above 1
-    for 4 < L/R0 < ~4.1, and KinkTable.build then failed (RuntimeError: more than
-    2000 intervals at L/R0 = 4.0001 or 4 + 1e-9; "verified error 1.34" at
-    nextafter(4, 5)); regimes of width 1e-3 failed for the wrinkled partition,
-    width 1e-2 and more passed for all three partitions.
-    """
-    starts = [geometry.KINK_CONTACT_ANGLE]
-    if partition == "minimum-energy":
-        starts.append(crossover_angle())
-    for lo in starts:
-        if lo < phi_max < lo + _TABLE_MIN_REGIME:
-            return lo + _TABLE_MIN_REGIME  # < 1.31 < pi/2, inside every partition's domain
-    return phi_max
-
-
-def _case_law(x: np.ndarray, case: str, nodes: int, want_volume: bool, want_stiffness: bool):
-    """The dimensionless law of one case at angles x: (m, h, dh, v or None, dm or None)."""
-    geom = geometry.straight_geometry(x) if case == "b" else None
-    v = dm = None
-    v, dv = volume.half_volume(x, case, nodes, geom, with_volume=want_volume)
-    if want_stiffness and case == "b":
-        # complex step: Im dV(phi + i s)/s = d2V/dphi2 to rounding (s = 1e-30); the
-        # plain Gauss rule of case (b) has no phi-dependent node grading to spoil it
-        dvz = volume.half_volume(x + 1j * _CS_STEP, case, nodes, with_volume=False)[1]
-        dm = -2.0 / math.pi * dvz.imag / _CS_STEP
-    elif want_stiffness:
-        dm = -2.0 / math.pi * volume.second_derivative_ac(x, case)
-    m = -2.0 / math.pi * dv  # Eq. (51) divided by M_w = p pi R0^3 / 2
-    if geom is not None and x.size == 1:  # the scalar path, in floats
-        h, dh = geometry.shift(float(x[0]), *(float(g[0]) for g in (geom[1], geom[0], geom[3], geom[2])),
-                               sin=math.sin, cos=math.cos)
-        h, dh = np.full(x.shape, h), np.full(x.shape, dh)
-    elif geom is not None:
-        beta, r_b, dbeta, dr_b = geom
-        h, dh = geometry.shift(x, r_b, beta, dr_b, dbeta)  # Eq. (49)
-    else:  # r_b = 2, beta = phi: h = 2 phi cos(phi), Eq. (1)
-        h = 2.0 * x * np.cos(x)
-        dh = 2.0 * (np.cos(x) - x * np.sin(x))
-    return m, h, dh, (v if want_volume else None), dm
-
-
-def dimensionless_law(phi: np.ndarray, partition: str, nodes: int = volume.DEFAULT_NODES,
-                      want_volume: bool = False, want_stiffness: bool = False) -> dict[str, np.ndarray]:
-    """The dimensionless kink law at angles ``phi`` (1-d float array, in the domain).
-
-    Returns a dict with ``m`` (M*), ``h`` and ``dh`` (Eq. (49): delta/R0 =
-    (L/2R0)(1 - cos phi) + h), and on request ``v`` (V_half/R0^3 - pi L/(2 R0)) and
-    ``dm`` (dM*/dphi, by complex-step differentiation of the exact dV/dphi).
-    """
-    keys = ("m", "h", "dh", "v", "dm")
-    if phi.size > _CHUNK:
-        # the (angles x nodes) temporaries stay in cache: measured for 10^4 angles,
-        # 29 ms in one pass, 16 ms in passes of 2048 (and 7x per angle at 10^6)
-        parts = [dimensionless_law(phi[i:i + _CHUNK], partition, nodes, want_volume, want_stiffness)
-                 for i in range(0, phi.size, _CHUNK)]
-        return {k: np.concatenate([p[k] for p in parts]) for k in parts[0]}
-    if phi.size == 1:  # the scalar path: no masks
-        parts = _case_law(phi, _case_of(float(phi[0]), partition), nodes, want_volume, want_stiffness)
-        return {k: p for k, p in zip(keys, parts) if p is not None}
-    out = {k: np.empty_like(phi) for k in keys[:3]}
-    if want_volume:
-        out["v"] = np.empty_like(phi)
-    if want_stiffness:
-        out["dm"] = np.empty_like(phi)
-    for case, mask in _cases(phi, partition).items():
-        if mask.any():
-            parts = _case_law(phi[mask], case, nodes, want_volume, want_stiffness)
-            for k, p in zip(keys, parts):
-                if p is not None:
-                    out[k][mask] = p
-    return out
 
 
 class KinkLaw:
@@ -183,8 +69,7 @@ class KinkLaw:
                  nodes: int = volume.DEFAULT_NODES) -> None:
         if not isinstance(tube, Tube):
             raise TypeError(f"tube must be a tubefold.Tube, got {type(tube).__name__}")
-        if partition not in PARTITIONS:
-            raise ValueError(f"partition must be one of {', '.join(PARTITIONS)}; got {partition!r}")
+        check_partition(partition)
         if method not in METHODS:
             raise ValueError(f"method must be one of {', '.join(METHODS)}; got {method!r}")
         if not (isinstance(nodes, (int, np.integer)) and 2 <= nodes <= 512):
@@ -224,10 +109,8 @@ class KinkLaw:
         self.phi_max = phi_max
         self._table = None
         if method == "table":
-            from ..tables import KinkTable  # deferred: the exact path needs no table code
-
             self._table = KinkTable.build(partition, tolerance=tolerance,
-                                          phi_max=_table_extent(partition, phi_max))
+                                          phi_max=table_extent(partition, phi_max))
         self.tolerance = float(tolerance)
         # d delta/dphi from the closed form in cases (a), (c) (see _slope): always on the
         # exact path.  On the table path only where it matters: a case-(c) regime (where
@@ -249,7 +132,7 @@ class KinkLaw:
     def required_slenderness(partition: str, phi_max: float) -> float:
         """Shortest L/R0 in which the kink region up to ``phi_max`` fits in the half tube:
         the kink length (2 phi in cases (a), (c); r_b beta in case (b)) <= L/(2 R0)."""
-        return geometry.min_slenderness(partition, phi_max, crossover_angle())
+        return required_slenderness(partition, phi_max)
 
     def __repr__(self) -> str:
         return (f"KinkLaw({self.tube!r}, partition={self.partition!r}, method={self.method!r}, "
@@ -298,26 +181,23 @@ class KinkLaw:
 
         In cases (a) and (c), h' = 2 (cos phi - phi sin phi) (Eq. 1), and the sum is
         evaluated as  sin(phi) (L/2R0 - 2 phi) + 2 cos(phi):  both terms are >= 0
-        (L/R0 >= 4 phi_max), so nothing cancels.  The plain sum cancels where
-        d delta/dphi -> 0, which happens at phi -> pi/2 in the shortest tube the
-        kink fits in (L/R0 = 2 pi for phi_max = pi/2: the kink region then reaches
-        the tube end, and Q* has a pole).  Measured against mpmath at L/R0 = 4*(pi/2)
-        (tests/test_stress.py): the plain sum gave Q* with relative error 3e-9 at
-        pi/2 - 1e-8, 14 % at nextafter(pi/2, 0), and a division by zero (inf and a
-        RuntimeWarning) at pi/2; the table's fitted h' (verified only for L/R0 >= 2x
-        the shortest) gave a negative Q* there.  Case (b) keeps the plain sum: its
-        d delta/dphi stays close to (L/2R0) sin(phi) up to the end of its domain.
+        (L/R0 >= 4 phi_max), so nothing cancels where d delta/dphi -> 0, at phi -> pi/2
+        in the shortest tube the kink fits in (L/R0 = 2 pi for phi_max = pi/2: the kink
+        region then reaches the tube end, and Q* has a pole; docs/theory.md §4).  The
+        plain sum loses all digits there (tests/test_stress.py).  Case (b) keeps the
+        plain sum: its d delta/dphi stays close to (L/2R0) sin(phi) up to the end of
+        its domain.
         """
         lam = self.tube.slenderness
         if not self._closed_slope:
             return 0.5 * lam * sin(phi) + law["dh"]  # the table, verified for this L/R0
         if sin is math.sin:  # one Python float (the table's scalar path)
-            if _case_of(phi, self.partition) == "b":
+            if case_of(phi, self.partition) == "b":
                 return 0.5 * lam * math.sin(phi) + law["dh"]
             return math.sin(phi) * (0.5 * lam - 2.0 * phi) + 2.0 * math.cos(phi)
         s = np.sin(phi)
         closed = s * (0.5 * lam - 2.0 * phi) + 2.0 * np.cos(phi)
-        in_b = _cases(phi, self.partition).get("b")
+        in_b = cases(phi, self.partition).get("b")
         return closed if in_b is None else np.where(in_b, 0.5 * lam * s + law["dh"], closed)
 
     def _one(self, phi, name: str) -> ArrayLike:
