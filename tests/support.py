@@ -1,7 +1,7 @@
 """Helpers shared by the test modules (no test module imports another).
 
-* `read_reference(name)`: the rows of a reference CSV in tests/data (written by the
-  scripts in tests/reference from the mpmath references), as dicts of strings;
+* `read_reference(file, **where)`: the rows of a reference CSV in tests/data (written
+  by the scripts in tests/reference from the mpmath references), as dicts of strings;
 * `rel_error(got, want)`: the relative error of a result against a reference value.
 """
 from __future__ import annotations
@@ -11,10 +11,14 @@ from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
+from mpmath import mp, mpf
 
 DATA = Path(__file__).resolve().parent / "data"
 
 __all__ = ["DATA", "read_reference", "rel_error"]
+
+#: Digits of the mpmath arithmetic that compares a result with a reference string.
+_COMPARE_DPS = 40
 
 
 @lru_cache(maxsize=None)
@@ -23,11 +27,11 @@ def _rows(path: Path) -> tuple[dict[str, str], ...]:
         return tuple(csv.DictReader(line for line in fh if line.strip() and not line.startswith("#")))
 
 
-def read_reference(name: str, **where) -> list[dict[str, str]]:
-    """The rows of tests/data/``name`` (comment lines start with '#'), optionally only
+def read_reference(file: str, **where) -> list[dict[str, str]]:
+    """The rows of tests/data/``file`` (comment lines start with '#'), optionally only
     those whose columns equal ``where`` (compared as floats: ``lam=46.0``, or as strings
     for string values: ``partition="straight"``)."""
-    rows = _rows(DATA / name)
+    rows = _rows(DATA / file)
     for key, value in where.items():
         if isinstance(value, str):
             rows = tuple(r for r in rows if r[key] == value)
@@ -36,13 +40,25 @@ def read_reference(name: str, **where) -> list[dict[str, str]]:
     return [dict(r) for r in rows]
 
 
+def _is_mp(value) -> bool:
+    return isinstance(value, (str, mpf))
+
+
 def rel_error(got, want):
-    """|got - want| / |want|, elementwise (0 where got == want, also for 0 == 0; inf where
-    only want is 0).  A float for scalars, an ndarray for arrays.  ``want`` may be the
-    reference's decimal string (rounded to float64: 1e-16 relative, far below every
-    tolerance tested)."""
-    if isinstance(want, str):
-        want = float(want)
+    """|got - want| / |want|: 0 where got == want (also 0 == 0), inf where only want is 0.
+
+    With floats or arrays: in float64, elementwise (a float for scalars, an ndarray
+    for arrays).  With a reference string (the tables' 25 digits) or an mpf on either
+    side, or sequences of them: in mpmath (at least 40 digits), as floats."""
+    if _is_mp(want) or _is_mp(got):
+        with mp.workdps(max(mp.dps, _COMPARE_DPS)):
+            a = got if isinstance(got, mpf) else mpf(got if isinstance(got, str) else float(got))
+            b = want if isinstance(want, mpf) else mpf(want if isinstance(want, str) else float(want))
+            if a == b:
+                return 0.0
+            return float(abs(a - b) / abs(b)) if b != 0 else float("inf")
+    if not isinstance(want, np.ndarray) and np.ndim(want) and _is_mp(np.ravel(np.asarray(want, dtype=object))[0]):
+        return np.array([rel_error(g, w) for g, w in zip(np.ravel(got), np.ravel(np.asarray(want, dtype=object)))])
     a, b = np.asarray(got, dtype=float), np.asarray(want, dtype=float)
     same = a == b
     with np.errstate(divide="ignore", invalid="ignore"):

@@ -1,7 +1,7 @@
 """tubefold.joint.JointLaw: the signed, regularized law of one fold joint.
 
-Checked against the mpmath reference (tests/data/kink_reference.csv, R0 = 1, p = 1) on
-[phi_reg, phi_max] and, for its symmetry, ramp and break points, against the exact
+Its values against the mpmath reference are checked in test_reference_data.py; here
+its symmetry, ramp, break points, constructors and input checks, against the exact
 path KinkLaw(method="exact").
 """
 from __future__ import annotations
@@ -11,7 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from support import read_reference, rel_error
+from support import rel_error
 from tubefold import JointLaw, KinkLaw, PARTITIONS, Tube, crossover_angle
 from tubefold.kink.geometry import straight_domain_end
 
@@ -21,26 +21,6 @@ REG = 1e-3
 
 def _joint(partition: str, lam: float, phi_reg: float = REG) -> JointLaw:
     return JointLaw.from_tube(Tube(radius=1.0, length=lam, pressure=1.0), partition, phi_reg)
-
-
-@pytest.mark.parametrize("partition", PARTITIONS)
-@pytest.mark.parametrize("lam", (7.0, 20.0, 46.0, 1000.0))
-def test_matches_reference_outside_the_ramp(partition, lam):
-    law = _joint(partition, lam)
-    rows = [r for r in read_reference("kink_reference.csv", partition=partition, lam=lam)
-            if float(r["phi"]) >= REG]
-    assert rows
-    for row in rows:
-        phi = float(row["phi"])
-        for sign in (1.0, -1.0):  # M* odd, Q* and delta even
-            v = law.evaluate(sign * phi)
-            assert rel_error(sign * v.moment_factor, row["m_star"]) <= TOL, (phi, sign)
-            assert rel_error(v.force_factor, row["q_star"]) <= TOL, (phi, sign)
-            assert rel_error(v.delta, row["delta"]) <= TOL, (phi, sign)
-    phis = np.array([float(r["phi"]) for r in rows])
-    arr = law.evaluate(-phis)  # the array path
-    assert np.max(rel_error(-arr.moment_factor, [float(r["m_star"]) for r in rows])) <= TOL
-    assert np.max(rel_error(arr.force_factor, [float(r["q_star"]) for r in rows])) <= TOL
 
 
 @pytest.mark.parametrize("partition", PARTITIONS)

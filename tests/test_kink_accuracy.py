@@ -1,30 +1,27 @@
-"""Accuracy of the fast kink law (tubefold.kink) against the mpmath reference table.
+"""The kink reference data against the mpmath reference code, and the kink law's constants.
 
 tests/data/kink_reference.csv is written by tests/reference/make_kink_table.py from the
-independent mpmath reference tests/reference/kink.py (25 significant digits).  The
-fast code must reproduce M*, Q*, delta and V_half to RTOL relative error, for scalar
-and for array input.  The table itself is checked against the reference code (a few
-rows here, every row in the slow test), so it cannot silently go stale.
+independent mpmath reference tests/reference/kink.py (25 significant digits); the fast
+code is checked against it in test_reference_data.py.  Here the data itself is checked
+against the reference code (a few rows here, every row in the slow test), so it cannot
+silently go stale, and the crossover angle and the straight partition's domain end
+against tests/data/kink_constants.csv.
 """
 from __future__ import annotations
 
-import csv
 import math
 from functools import lru_cache
-from pathlib import Path
 
-import numpy as np
 import pytest
 from mpmath import mp, mpf
+
+from support import read_reference, rel_error
+from tubefold import KinkLaw, Tube, crossover_angle
 
 try:
     from reference import kink as ref
 except ImportError:  # tests/ is a package
     from tests.reference import kink as ref
-
-DATA = Path(__file__).parent / "data"
-REFERENCE_CSV = DATA / "kink_reference.csv"
-CONSTANTS_CSV = DATA / "kink_constants.csv"
 
 RTOL = 1e-10  # fast code vs reference
 RTOL_TABLE = 1e-23  # table (25 significant digits) vs reference code
@@ -39,14 +36,8 @@ QUANTITIES = {
 }
 
 
-def _read_csv(path: Path) -> list[dict[str, str]]:
-    with open(path, encoding="ascii") as fh:
-        lines = [line for line in fh if line.strip() and not line.startswith("#")]
-    return list(csv.DictReader(lines))
-
-
-ROWS = _read_csv(REFERENCE_CSV)
-CONSTANTS = _read_csv(CONSTANTS_CSV)
+ROWS = read_reference("kink_reference.csv")
+CONSTANTS = read_reference("kink_constants.csv")
 
 
 def _row_id(row: dict[str, str]) -> str:
@@ -67,57 +58,16 @@ def _constant(name: str, lam: float | None = None) -> float:
     raise LookupError(f"no constant {name} (lam={lam!r})")
 
 
-def _rel(got: float, want: float) -> float:
-    return abs(got - want) / abs(want)
-
-
 # ------------------------------------------------------------- the fast code
 @lru_cache(maxsize=None)
 def _law(lam: float, partition: str):
-    from tubefold import KinkLaw, Tube
-
     return KinkLaw(Tube(radius=1.0, length=lam, pressure=1.0), partition=partition)
 
 
-@pytest.mark.parametrize("row", ROWS, ids=[_row_id(r) for r in ROWS])
-def test_scalar_matches_reference(row):
-    law = _law(float(row["lam"]), row["partition"])
-    phi = float(row["phi"])
-    errors = {}
-    for column, method in QUANTITIES.items():
-        got = getattr(law, method)(phi)
-        assert isinstance(got, float), f"{method}({phi!r}) returned {type(got).__name__}, not float"
-        errors[column] = (_rel(got, float(row[column])), got, row[column])
-    worst = max(errors, key=lambda c: errors[c][0])
-    err, got, want = errors[worst]
-    detail = ", ".join(f"{c} {e[0]:.2e}" for c, e in errors.items())
-    assert err <= RTOL, (f"worst relative error {err:.3e} in {worst}: got {got!r}, reference {want}"
-                         f" ({detail})")
-
-
-@pytest.mark.parametrize("partition", ref.PARTITIONS)
-def test_array_matches_reference(partition):
-    rows = [r for r in ROWS if r["partition"] == partition and float(r["lam"]) == LAM_MAIN]
-    assert len(rows) > 40
-    law = _law(LAM_MAIN, partition)
-    phi = np.array([float(r["phi"]) for r in rows])
-    for column, method in QUANTITIES.items():
-        got = getattr(law, method)(phi)
-        assert isinstance(got, np.ndarray) and got.shape == phi.shape, (
-            f"{method}(ndarray) returned {type(got).__name__} of shape {np.shape(got)}")
-        want = np.array([float(r[column]) for r in rows])
-        err = np.abs(got - want) / np.abs(want)
-        i = int(np.argmax(err))
-        assert err[i] <= RTOL, (f"{method}: worst relative error {err[i]:.3e} at phi={float(phi[i])!r}:"
-                                f" got {float(got[i])!r}, reference {rows[i][column]}")
-
-
 def test_crossover_angle_matches_reference():
-    from tubefold.kink.law import crossover_angle
-
-    got = crossover_angle() if callable(crossover_angle) else crossover_angle
+    got = crossover_angle()
     want = _constant("crossover_angle")
-    assert _rel(float(got), want) <= RTOL, f"crossover angle {got!r}, reference {want!r}"
+    assert rel_error(float(got), want) <= RTOL, f"crossover angle {got!r}, reference {want!r}"
 
 
 @pytest.mark.parametrize("lam", sorted({float(r["lam"]) for r in CONSTANTS if r["lam"]}),
@@ -125,7 +75,7 @@ def test_crossover_angle_matches_reference():
 def test_straight_domain_end_matches_reference(lam):
     got = _law(lam, "straight").phi_max
     want = _constant("straight_domain_end", lam)
-    assert _rel(float(got), want) <= RTOL, f"straight phi_max {got!r}, reference {want!r}"
+    assert rel_error(float(got), want) <= RTOL, f"straight phi_max {got!r}, reference {want!r}"
 
 
 # ------------------------------------------------ the table vs the reference code

@@ -21,6 +21,7 @@ from tubefold import (
 )
 from tubefold.kink import geometry
 from tubefold import KinkTable
+from tubefold.fitting import DEFAULT_DEGREE
 
 PARTITIONS = ("minimum-energy", "straight", "wrinkled")
 UNIT = Tube(radius=1.0, length=46.0, pressure=1.0)  # the experiment's L/R0, dimensionless
@@ -295,6 +296,15 @@ def test_table_save_load_provenance(tmp_path):
     phi = np.linspace(0, math.pi / 2, 101)
     for k in ("m", "h", "dh", "dm", "v"):
         assert np.array_equal(again.evaluate(phi, {k})[k], table.evaluate(phi, {k})[k])
+
+
+def test_default_degree_needs_the_fewest_coefficients():
+    """fitting.DEFAULT_DEGREE = 10: of the degrees around it, the one whose minimum-energy
+    table at tolerance 1e-9 holds the fewest coefficients of M*.  Measured (tubefold
+    0.1.0; intervals, coefficients): degree 6: 29, 232; 8: 17, 170; 10: 12, 144;
+    12: 11, 154; 14: 11, 176."""
+    sizes = {d: KinkTable.build("minimum-energy", 1e-9, degree=d).moment.coeffs.size for d in (8, 10, 12)}
+    assert DEFAULT_DEGREE == 10 and min(sizes, key=sizes.get) == DEFAULT_DEGREE, sizes
 
 
 def test_table_rejects_bad_arguments():

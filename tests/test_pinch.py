@@ -1,9 +1,7 @@
 """Tests of tubefold.pinch: the symmetric blade pinch of Fay & Steele (2000), Sec. 4."""
 from __future__ import annotations
 
-import csv
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -12,6 +10,7 @@ from hypothesis import strategies as st
 from hypothesis.extra import numpy as hnp
 from mpmath import mp, mpf
 
+from support import read_reference, rel_error
 from tubefold.pinch import solve
 from tubefold.pinch import (
     ESTIMATE_WINDOW,
@@ -28,35 +27,17 @@ try:  # tests/ on sys.path (pytest's default rootdir-relative import)
 except ImportError:  # pragma: no cover - repository root on sys.path instead
     from tests.reference import pinch as ref
 
-DATA = Path(__file__).parent / "data" / "pinch_reference.csv"
 C_STARS = (0.0, 1.0, 120.0, 720.0)
 
 # The experiment (Sec. 2): R0 = 30 mm, L = 1.380 m, t = 0.25 mm, B/R0 = 0.067 (Eq. 44).
 R0_EXP, L_EXP, T_EXP, B_RATIO_EXP = 0.030, 1.380, 0.25e-3, 0.067
 
 
-def _read_table() -> list[dict[str, str]]:
-    with DATA.open(encoding="utf-8") as fh:
-        return list(csv.DictReader(line for line in fh if not line.startswith("#")))
-
-
-TABLE = _read_table()
+TABLE = read_reference("pinch_reference.csv")
 
 
 def _rows(c_star: float) -> list[dict[str, str]]:
-    return [r for r in TABLE if float(r["end_stiffness"]) == c_star]
-
-
-def _rel(x: float, exact: str | mpf) -> float:
-    """|x/exact - 1| evaluated at the reference precision."""
-    with mp.workdps(ref.DPS):
-        e = mpf(exact)
-        return float(abs((mpf(float(x)) - e) / e))
-
-
-def _rel_mp(a: mpf, b: str | mpf) -> float:
-    with mp.workdps(ref.DPS):
-        return float(abs(mpf(a) / mpf(b) - 1))
+    return read_reference("pinch_reference.csv", end_stiffness=c_star)
 
 
 @pytest.fixture
@@ -81,35 +62,6 @@ def test_table_covers_the_required_grid() -> None:
         assert all(0.0 < x <= 1.0 for x in d)
 
 
-@pytest.mark.parametrize("c_star", C_STARS)
-def test_force_factor_matches_reference_scalar(c_star: float) -> None:
-    law = law_for(c_star)
-    errs = [_rel(law.force_factor(float(r["delta_ratio"])), r["q_star"]) for r in _rows(c_star)]
-    assert max(errs) <= 1e-10
-    assert max(errs) <= 2e-15  # what the implementation actually achieves (a few ulp)
-
-
-@pytest.mark.parametrize("c_star", C_STARS)
-def test_force_factor_matches_reference_array(c_star: float) -> None:
-    law = law_for(c_star)
-    rows = _rows(c_star)
-    q = law.force_factor(np.array([float(r["delta_ratio"]) for r in rows]))
-    errs = [_rel(x, r["q_star"]) for x, r in zip(q, rows)]
-    assert max(errs) <= 1e-10
-    assert max(errs) <= 2e-15
-
-
-@pytest.mark.parametrize("c_star", C_STARS)
-def test_angle_and_shortening_match_reference(c_star: float) -> None:
-    law = law_for(c_star, radius=0.03)
-    rows = _rows(c_star)
-    d = np.array([float(r["delta_ratio"]) for r in rows]) * 0.03
-    beta = law.angle(d)
-    shortening = law.axial_shortening(d) / 0.03
-    assert max(_rel(b, r["beta"]) for b, r in zip(beta, rows)) <= 4e-15
-    assert max(_rel(s, r["shortening_ratio"]) for s, r in zip(shortening, rows)) <= 4e-15
-
-
 # rows chosen to span small/large delta* and every C*; recomputed in < 10 s
 FAST_ROWS = [(0.0, 1e-8), (0.0, 1.0), (1.0, 0.2), (120.0, 0.03), (720.0, 1.0), (720.0, 0.5)]
 
@@ -120,8 +72,8 @@ def test_table_rows_recomputed_with_mpmath(c_star: float, delta_ratio: float) ->
     (row,) = [r for r in _rows(c_star) if float(r["delta_ratio"]) == delta_ratio]
     point = ref.pinch_point(delta_ratio, c_star)
     for key in ("beta", "q_star", "shortening_ratio"):
-        assert _rel_mp(point[key], row[key]) < 1e-23
-    assert _rel(law_for(c_star).force_factor(delta_ratio), point["q_star"]) <= 1e-10
+        assert rel_error(point[key], row[key]) < 1e-23
+    assert rel_error(law_for(c_star).force_factor(delta_ratio), point["q_star"]) <= 1e-10
 
 
 @pytest.mark.slow
@@ -130,7 +82,7 @@ def test_full_table_recomputed_with_mpmath() -> None:
     for row in TABLE:
         point = ref.pinch_point(float(row["delta_ratio"]), float(row["end_stiffness"]))
         for key in ("beta", "q_star", "shortening_ratio"):
-            assert _rel_mp(point[key], row[key]) < 1e-23, (row, key)
+            assert rel_error(point[key], row[key]) < 1e-23, (row, key)
 
 
 @settings(max_examples=8, deadline=None)
@@ -139,7 +91,7 @@ def test_full_table_recomputed_with_mpmath() -> None:
     delta_ratio=st.floats(1e-8, 1.0),
 )
 def test_random_points_against_mpmath(c_star: float, delta_ratio: float) -> None:
-    assert _rel(law_for(c_star).force_factor(delta_ratio), ref.q_star(delta_ratio, c_star)) <= 1e-10
+    assert rel_error(law_for(c_star).force_factor(delta_ratio), ref.q_star(delta_ratio, c_star)) <= 1e-10
 
 
 def test_reference_itself_solves_eq19() -> None:
@@ -161,12 +113,12 @@ def test_shape_functions_against_mpmath(beta: float) -> None:
     tol = 1e-15 if beta <= solve.BETA_SWITCH else 3e-15
     with mp.workdps(ref.DPS):
         b = mpf(beta)
-        assert _rel(float(sf["F1"]), ref.f1(b)) <= tol
-        assert _rel(float(sf["F2"]), ref.f2(b)) <= tol
-        assert _rel(float(sf["F1p"]), ref.f1_prime(b)) <= tol
-        assert _rel(float(sf["F2p"]), ref.f2_prime(b)) <= tol
-        assert _rel(float(sf["F1pp"]), mp.diff(ref.f1_prime, b)) <= 1e-13
-        assert _rel(float(sf["F2pp"]), mp.diff(ref.f2_prime, b)) <= 1e-13
+        assert rel_error(float(sf["F1"]), ref.f1(b)) <= tol
+        assert rel_error(float(sf["F2"]), ref.f2(b)) <= tol
+        assert rel_error(float(sf["F1p"]), ref.f1_prime(b)) <= tol
+        assert rel_error(float(sf["F2p"]), ref.f2_prime(b)) <= tol
+        assert rel_error(float(sf["F1pp"]), mp.diff(ref.f1_prime, b)) <= 1e-13
+        assert rel_error(float(sf["F2pp"]), mp.diff(ref.f2_prime, b)) <= 1e-13
 
 
 def test_scaled_series_limits() -> None:
@@ -255,7 +207,7 @@ def test_angle_at_full_pinch(c_star: float) -> None:
     law = law_for(c_star, radius=0.05)
     assert law.angle(0.05) == pytest.approx(BETA_AT_ONE[c_star], rel=1e-15)
     (row,) = [r for r in _rows(c_star) if float(r["delta_ratio"]) == 1.0]
-    assert _rel(law.angle(0.05), row["beta"]) < 1e-15
+    assert rel_error(law.angle(0.05), row["beta"]) < 1e-15
 
 
 def test_angle_at_full_pinch_bounded_for_all_end_stiffness() -> None:

@@ -10,7 +10,6 @@ its arguments, and the speed targets (build <= 1 s, scalar <= 3 us, 10^6-element
 """
 from __future__ import annotations
 
-import csv
 import json
 import math
 import time
@@ -22,33 +21,24 @@ import pytest
 
 from tubefold.fitting import DEFAULT_DEGREE
 from tubefold.pinch import SERIES_ANGLE_SLOPE, SERIES_SLOPE, PinchLaw
+from support import read_reference, rel_error
 from tubefold import KinkTable, PinchTable
 from tubefold.pinch.table import PINCH_KIND, PINCH_MAX_STIFFNESS
 from tubefold.tube import Tube
 
-DATA = Path(__file__).parent / "data" / "pinch_reference.csv"
 C_STARS = (0.0, 1.0, 120.0, 720.0)
 TOL = 1e-9
 
 
-def _read() -> list[dict[str, str]]:
-    with DATA.open(encoding="utf-8") as fh:
-        return list(csv.DictReader(line for line in fh if not line.startswith("#")))
-
-
-ROWS = _read()
-
-
 def _rows(c_star: float) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    sub = [r for r in ROWS if float(r["end_stiffness"]) == c_star]
+    sub = read_reference("pinch_reference.csv", end_stiffness=c_star)
     d = np.array([float(r["delta_ratio"]) for r in sub])
     # the reference's 25 digits, rounded to float64: far below the 1e-9 asked for
     return d, {k: np.array([float(r[k]) for r in sub]) for k in ("beta", "q_star", "shortening_ratio")}
 
 
 def _rel(a, b) -> float:
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    return float(np.max(np.abs(a / b - 1.0)))
+    return float(np.max(rel_error(a, b)))
 
 
 def table_law(c_star: float, radius: float = 1.0, tolerance: float = TOL) -> PinchLaw:
@@ -67,38 +57,14 @@ def test_reference_rows_cover_every_c_star(c_star: float) -> None:
 
 
 @pytest.mark.parametrize("c_star", C_STARS)
-def test_force_factor_against_reference_scalar(c_star: float) -> None:
+def test_two_dimensional_and_transposed_input(c_star: float) -> None:
+    """A 2-d, transposed (non-contiguous) array gives the values of the 1-d one
+    (against the reference in test_reference_data.py)."""
     law = table_law(c_star)
-    d, ref = _rows(c_star)
-    got = [law.force_factor(float(x)) for x in d]
-    assert all(type(q) is float for q in got)
-    assert _rel(got, ref["q_star"]) <= TOL
-
-
-@pytest.mark.parametrize("c_star", C_STARS)
-def test_force_factor_against_reference_array(c_star: float) -> None:
-    law = table_law(c_star)
-    d, ref = _rows(c_star)
+    d, _ = _rows(c_star)
     got = law.force_factor(d)
-    assert isinstance(got, np.ndarray) and got.dtype == np.float64 and got.shape == d.shape
-    assert _rel(got, ref["q_star"]) <= TOL
-    # 2-d, transposed (non-contiguous) input: same values
     grid = np.stack([d, d[::-1]]).T
     np.testing.assert_array_equal(law.force_factor(grid), np.stack([got, got[::-1]]).T)
-
-
-@pytest.mark.parametrize("c_star", C_STARS)
-def test_angle_shortening_force_against_reference(c_star: float) -> None:
-    r0 = 0.03
-    law = table_law(c_star, radius=r0)
-    d, ref = _rows(c_star)
-    delta = d * r0
-    assert _rel(law.angle(delta), ref["beta"]) <= TOL
-    assert _rel(law.axial_shortening(delta) / r0, ref["shortening_ratio"]) <= TOL
-    assert _rel(law.force(delta) / law.tube.pressure_force, ref["q_star"]) <= TOL
-    for x, b, s in zip(delta, ref["beta"], ref["shortening_ratio"]):
-        assert _rel(law.angle(float(x)), b) <= TOL
-        assert _rel(law.axial_shortening(float(x)) / r0, s) <= TOL
 
 
 @pytest.mark.parametrize("c_star", C_STARS)

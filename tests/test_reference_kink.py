@@ -1,6 +1,6 @@
 """Sanity tests of the mpmath kink reference itself (tests/reference/kink.py).
 
-These check the reference against what the theory notes say comes out, against
+These check the reference against what docs/theory.md says comes out, against
 closed forms, and against itself (a second derivative method, a second precision and
 subdivision), so that the reference table can be trusted to test the fast code.
 """
@@ -10,6 +10,8 @@ import math
 
 import pytest
 from mpmath import mp, mpf
+
+from support import rel_error
 
 try:
     from reference import kink as ref
@@ -25,14 +27,13 @@ def _mp_precision():
         yield
 
 
-def rel(a, b):
-    return abs(a - b) / abs(b)
+rel = rel_error
 
 
 # ------------------------------------------------------------ "What comes out"
 @pytest.mark.parametrize("partition", ref.PARTITIONS)
 def test_collapse_moment_and_slope_at_zero(partition):
-    """M*(0+) = 2 (Stein-Hedgepeth 2 M_w) with slope -2, Q*(0+) = 1/2 (theory notes)."""
+    """M*(0+) = 2 (Stein-Hedgepeth 2 M_w) with slope -2, Q*(0+) = 1/2 (docs/theory.md §4)."""
     m8 = ref.moment_factor(mpf("1e-8"), partition, LAM)
     m6 = ref.moment_factor(mpf("1e-6"), partition, LAM)
     assert abs(m8 - 2) < 3e-8
@@ -43,7 +44,7 @@ def test_collapse_moment_and_slope_at_zero(partition):
 
 @pytest.mark.parametrize("partition", ref.PARTITIONS)
 def test_values_at_half_radian_from_the_notes(partition):
-    """M*(0.5) = 1.305145579886, Q*(0.5) = 0.05304380078767 (L/R0 = 46), theory notes.
+    """M*(0.5) = 1.305145579886, Q*(0.5) = 0.05304380078767 (L/R0 = 46), docs/theory.md §4.
 
     Checked to 12 significant digits, +- 1 unit in the 12th: the reference gives
     M* = 1.3051455798909..., Q* = 0.0530438007877366...  The 13th digits quoted in the
@@ -57,7 +58,7 @@ def test_values_at_half_radian_from_the_notes(partition):
 
 
 def test_straight_partition_drop_at_one():
-    """Straight M* about 1.607 just below phi = 1, about 0.83 just above (theory notes)."""
+    """Straight M* about 1.607 just below phi = 1, about 0.83 just above (docs/theory.md §5)."""
     below = ref.kink_values(mpf(1) - mpf("1e-6"), "straight", LAM)
     at = ref.kink_values(mpf(1), "straight", LAM)  # phi <= 1 is case (a)
     above = ref.kink_values(mpf(1) + mpf("1e-9"), "straight", LAM)
@@ -76,7 +77,7 @@ def test_wrinkled_partition_continues_smoothly_at_one():
 
 
 def test_wrinkled_moment_at_half_pi():
-    """A z-folded tube lying flat: (c) reaches M* of about 2.80 at pi/2 (theory notes)."""
+    """A z-folded tube lying flat: (c) reaches M* of about 2.80 at pi/2 (docs/theory.md §5)."""
     m = ref.moment_factor(mpf(math.pi / 2), "wrinkled", LAM)
     assert abs(m - mpf("2.80")) < 0.01
 
@@ -120,7 +121,7 @@ def test_end_displacement_case_a_is_eq1(phi):
 @pytest.mark.parametrize("phi", ["0.99", "1.1", "1.4", "1.5707"])
 def test_case_b_geometry(phi):
     """Eqs. (47)-(48): the top generator starts on y = 0 and the straight partition ends
-    at the origin, x0 = r_b beta (theory notes); beta' matches a numerical derivative."""
+    at the origin, x0 = r_b beta (docs/theory.md §2); beta' matches a numerical derivative."""
     phi = mpf(phi)
     beta, rb, x0 = ref.geometry(phi, "b")
     assert abs(mp.sin(beta) / beta - mp.sin(phi)) < 1e-45  # Eq. (47)

@@ -10,7 +10,7 @@ points, and otherwise against what must hold:
 * continuity: a quantity at phi and at nextafter(phi) agrees to 1e-12 away from the
   regime boundaries (phi = 1, the crossover angle), and the one-sided values at the
   boundaries agree with their neighbours on the same side;
-* limits: M*(phi -> 0) = 2 - 2 phi + O(phi^2), Q*(0) = 1/2 (theory notes); for the
+* limits: M*(phi -> 0) = 2 - 2 phi + O(phi^2), Q*(0) = 1/2 (docs/theory.md §4); for the
   pinch Q* ~ (4/3) sqrt(6/5) delta*, beta ~ sqrt(6/5) delta* (Eqs. 22-23);
 * the table agrees with the exact path to its tolerance at every stress point;
 * SI scaling is exact to rounding, and the dimensionless results do not depend on
@@ -22,15 +22,14 @@ gives a float64 ndarray of the input's shape (a 0-d array gives a 0-d ndarray).
 """
 from __future__ import annotations
 
-import csv
 import math
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 import pytest
 from mpmath import mp, mpf
 
+from support import read_reference, rel_error
 from tubefold import KinkLaw, Tube, crossover_angle
 from tubefold.kink import geometry
 from tubefold.pinch import SERIES_ANGLE_SLOPE, SERIES_SLOPE, PinchLaw
@@ -40,7 +39,6 @@ try:
 except ImportError:  # tests/ is a package
     from tests.reference import kink as kref
 
-DATA = Path(__file__).parent / "data"
 PARTITIONS = ("straight", "wrinkled", "minimum-energy")
 METHODS = ("exact", "table")
 TOL = 1e-9  # the tables' default tolerance
@@ -66,21 +64,12 @@ def down(x: float, n: int = 1) -> float:
     return x
 
 
-def rel(a, b) -> np.ndarray:
-    """|a - b| / |b| (0 where a == b, also for a == b == 0)."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    same = a == b
-    return np.where(same, 0.0, np.abs(a - b) / np.where(same, 1.0, np.abs(b)))
+rel = rel_error
 
 
-def _read_csv(path: Path) -> list[dict[str, str]]:
-    with open(path, encoding="utf-8") as fh:
-        return list(csv.DictReader(line for line in fh if line.strip() and not line.startswith("#")))
-
-
-KINK_REF = {(r["partition"], float(r["lam"]), float(r["phi"])): r for r in _read_csv(DATA / "kink_reference.csv")}
+KINK_REF = {(r["partition"], float(r["lam"]), float(r["phi"])): r for r in read_reference("kink_reference.csv")}
 PINCH_REF = {(float(r["end_stiffness"]), float(r["delta_ratio"])): r
-             for r in _read_csv(DATA / "pinch_reference.csv")}
+             for r in read_reference("pinch_reference.csv")}
 KINK_COLUMNS = {"m_star": "moment_factor", "q_star": "force_factor", "delta": "end_displacement",
                 "half_volume": "volume"}
 
@@ -143,7 +132,7 @@ def test_near_zero(partition: str, method: str, lam: float) -> None:
     law = kink(partition, lam, method)
     out = check_kink_points(law, SMALL, lam)
     m = out["moment_factor"]
-    # M*(phi) = 2 - 2 phi + O(phi^2): the collapse moment and its slope (theory notes)
+    # M*(phi) = 2 - 2 phi + O(phi^2): the collapse moment and its slope (docs/theory.md §4)
     extra = 1e-15 if method == "exact" else 2 * TOL
     assert np.all(np.abs(m - (2.0 - 2.0 * SMALL)) <= 2.0 * SMALL**2 + extra)
     q0 = law.force_factor(0.0)
@@ -177,8 +166,8 @@ def test_near_one(partition: str, method: str) -> None:
     m1, m1p = below["moment_factor"][-1], above["moment_factor"][0]
     assert m1 == pytest.approx(1.607243197345737, rel=1e-12)  # case (a) at 1 (reference table)
     if partition == "wrinkled":
-        assert rel(m1p, m1) <= 1e-12  # (c) continues (a) smoothly (theory notes)
-    else:  # (b): the drop from ~1.607 to ~0.83 (theory notes)
+        assert rel(m1p, m1) <= 1e-12  # (c) continues (a) smoothly (docs/theory.md §5)
+    else:  # (b): the drop from ~1.607 to ~0.83 (docs/theory.md §5)
         assert m1p == pytest.approx(0.8276064113250141, rel=1e-12)
     # volume and end displacement are continuous across phi = 1 in every partition
     assert rel(above["volume"][0], below["volume"][-1]) <= CONT
@@ -221,9 +210,8 @@ def test_crossover_is_where_the_volumes_meet() -> None:
     mpmath value 1.2052621624180402 (tests/data/kink_constants.csv); in between, the
     two partitions' volumes agree to rounding, so which one "keeps more" is decided
     by rounding there: the jump of M* is placed to 3e-15 rad."""
-    with open(DATA / "kink_constants.csv", encoding="utf-8") as fh:
-        ref = float(next(r["value"] for r in csv.DictReader(line for line in fh if not line.startswith("#"))
-                         if r["name"] == "crossover_angle"))
+    (row,) = read_reference("kink_constants.csv", name="crossover_angle")
+    ref = float(row["value"])
     assert rel(PHI_X, ref) <= 5e-15
     straight, wrinkled = kink("straight"), kink("wrinkled")
     for x in (PHI_X, ref, up(PHI_X), (PHI_X + ref) / 2.0):

@@ -144,8 +144,7 @@ from typing import Callable, Optional, Sequence
 import numpy as np
 
 from .kink.law import PARTITIONS, KinkLaw, crossover_angle
-from .tube import Tube
-from .validation import check_positive
+from .tube import Tube, check_positive
 
 __all__ = [
     "ZFold",
