@@ -114,15 +114,15 @@ def table_source(tables: Mapping[str, object], guid: str) -> str:
         out.append("\n")
     out.append("const TkTable tk_tables[3] = {\n" + ",\n".join(entries) + "\n};\n\n")
 
-    xms, smxc = list(geometry._XMS), list(geometry._SMXC)  # the exact doubles tubefold uses
+    xms, smxc = list(geometry.SERIES_X_MINUS_SIN), list(geometry.SERIES_SIN_MINUS_X_COS)  # the exact doubles tubefold uses
     if len(xms) != len(smxc):
         raise ValueError("geometry series of different lengths")
     out.append("/* tubefold.kink.geometry: series of x - sin x and sin x - x cos x, Newton steps */\n")
     out.append(_array("geo_xms", np.array(xms), 4))
     out.append(_array("geo_smxc", np.array(smxc), 4))
     out.append(f"const TkGeometry tk_geometry = {{{len(xms)}, geo_xms, geo_smxc, "
-               f"{_num(geometry._SERIES_SWITCH)}, {int(geometry._NEWTON_STEPS)}, "
-               f"{_num(geometry._HALF_PI_LO)}}};\n\n")
+               f"{_num(geometry.SERIES_SWITCH)}, {int(geometry.NEWTON_STEPS)}, "
+               f"{_num(geometry.HALF_PI_LO)}}};\n\n")
     out.append(f'const char tk_guid[] = "{guid}";\n')
     return "".join(out)
 

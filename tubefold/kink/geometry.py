@@ -20,6 +20,11 @@ import numpy as np
 
 __all__ = [
     "HALF_PI",
+    "HALF_PI_LO",
+    "SERIES_X_MINUS_SIN",
+    "SERIES_SIN_MINUS_X_COS",
+    "SERIES_SWITCH",
+    "NEWTON_STEPS",
     "KINK_CONTACT_ANGLE",
     "straight_beta",
     "straight_geometry",
@@ -32,7 +37,7 @@ __all__ = [
 
 #: pi/2 split in two floats, so that pi/2 - phi is exact for phi near pi/2.
 HALF_PI = math.pi / 2.0
-_HALF_PI_LO = 6.123233995736766e-17  # pi/2 - float(pi/2)
+HALF_PI_LO = 6.123233995736766e-17  # pi/2 - float(pi/2)
 
 #: The kink angle at which the partition reaches the bottom generator (Sec. 3.2):
 #: the partition has length r_b * phi = 2 phi and the tube diameter is 2.
@@ -40,10 +45,10 @@ KINK_CONTACT_ANGLE = 1.0
 
 # Taylor coefficients for small x (|x| <= 0.6: the neglected term is below 1 ulp):
 # x - sin x = sum_{k>=1} (-1)^(k+1) x^(2k+1) / (2k+1)!
-_XMS = [(-1.0) ** (k + 1) / math.factorial(2 * k + 1) for k in range(1, 11)]
+SERIES_X_MINUS_SIN = [(-1.0) ** (k + 1) / math.factorial(2 * k + 1) for k in range(1, 11)]
 # sin x - x cos x = sum_{k>=1} (-1)^(k+1) 2k x^(2k+1) / (2k+1)!
-_SMXC = [(-1.0) ** (k + 1) * 2 * k / math.factorial(2 * k + 1) for k in range(1, 11)]
-_SERIES_SWITCH = 0.6
+SERIES_SIN_MINUS_X_COS = [(-1.0) ** (k + 1) * 2 * k / math.factorial(2 * k + 1) for k in range(1, 11)]
+SERIES_SWITCH = 0.6
 
 
 def _as_array(phi) -> np.ndarray:
@@ -63,40 +68,40 @@ def _odd_series(x: np.ndarray, coeffs: list[float]) -> np.ndarray:
 
 def _x_minus_sin(x: np.ndarray) -> np.ndarray:
     """x - sin(x) without cancellation for small x."""
-    return np.where(np.abs(x) < _SERIES_SWITCH, _odd_series(x, _XMS), x - np.sin(x))
+    return np.where(np.abs(x) < SERIES_SWITCH, _odd_series(x, SERIES_X_MINUS_SIN), x - np.sin(x))
 
 
 def _sin_minus_x_cos(x: np.ndarray) -> np.ndarray:
     """sin(x) - x cos(x) without cancellation for small x."""
-    return np.where(np.abs(x) < _SERIES_SWITCH, _odd_series(x, _SMXC), np.sin(x) - x * np.cos(x))
+    return np.where(np.abs(x) < SERIES_SWITCH, _odd_series(x, SERIES_SIN_MINUS_X_COS), np.sin(x) - x * np.cos(x))
 
 
 def cos_complement(phi: np.ndarray) -> np.ndarray:
     """pi/2 - phi, exact to rounding also for phi close to pi/2."""
-    return (HALF_PI - phi) + _HALF_PI_LO
+    return (HALF_PI - phi) + HALF_PI_LO
 
 
 def _x_minus_sin_scalar(x: float) -> float:
-    if abs(x) >= _SERIES_SWITCH:
+    if abs(x) >= SERIES_SWITCH:
         return x - math.sin(x)
     x2 = x * x
-    acc = _XMS[-1]
-    for c in reversed(_XMS[:-1]):
+    acc = SERIES_X_MINUS_SIN[-1]
+    for c in reversed(SERIES_X_MINUS_SIN[:-1]):
         acc = acc * x2 + c
     return acc * x2 * x
 
 
 def _sin_minus_x_cos_scalar(x: float) -> float:
-    if abs(x) >= _SERIES_SWITCH:
+    if abs(x) >= SERIES_SWITCH:
         return math.sin(x) - x * math.cos(x)
     x2 = x * x
-    acc = _SMXC[-1]
-    for c in reversed(_SMXC[:-1]):
+    acc = SERIES_SIN_MINUS_X_COS[-1]
+    for c in reversed(SERIES_SIN_MINUS_X_COS[:-1]):
         acc = acc * x2 + c
     return acc * x2 * x
 
 
-_NEWTON_STEPS = 4  # from sqrt(6)*target the error is <3 %; 3 steps reach 1 ulp (mpmath check)
+NEWTON_STEPS = 4  # from sqrt(6)*target the error is <3 %; 3 steps reach 1 ulp (mpmath check)
 
 
 def straight_beta(phi: np.ndarray) -> np.ndarray:
@@ -114,7 +119,7 @@ def straight_beta(phi: np.ndarray) -> np.ndarray:
     c = cos_complement(phi)
     target = np.sqrt(2.0) * np.sin(0.5 * c)  # sqrt(1 - sin(phi))
     beta = np.sqrt(6.0) * target  # small-beta limit: sqrt(beta^2 / 6) = target
-    for _ in range(_NEWTON_STEPS):
+    for _ in range(NEWTON_STEPS):
         g = np.sqrt(_x_minus_sin(beta) / beta)  # sqrt(1 - sin(beta)/beta)
         dq = _sin_minus_x_cos(beta) / (beta * beta)  # d/d beta of g^2
         beta = beta - (g - target) * 2.0 * g / dq
@@ -123,9 +128,9 @@ def straight_beta(phi: np.ndarray) -> np.ndarray:
 
 def _straight_beta_scalar(phi: float) -> float:
     """straight_beta for one float (the scalar path of the exact law)."""
-    target = math.sqrt(2.0) * math.sin(0.5 * ((HALF_PI - phi) + _HALF_PI_LO))
+    target = math.sqrt(2.0) * math.sin(0.5 * ((HALF_PI - phi) + HALF_PI_LO))
     beta = math.sqrt(6.0) * target
-    for _ in range(_NEWTON_STEPS):
+    for _ in range(NEWTON_STEPS):
         g = math.sqrt(_x_minus_sin_scalar(beta) / beta)
         dq = _sin_minus_x_cos_scalar(beta) / (beta * beta)
         beta = beta - (g - target) * 2.0 * g / dq
