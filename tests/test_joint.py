@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 
 from support import rel_error
-from tubefold import JointLaw, KinkLaw, PARTITIONS, Tube, crossover_angle
+from tubefold import JointLaw, KinkLaw, PARTITIONS, PinchTable, Tube, crossover_angle
 from tubefold.kink.geometry import straight_domain_end
 
 TOL = 1e-9  # the table's verified tolerance
@@ -125,3 +125,19 @@ def test_bad_input():
             table = KinkLaw(tube, "wrinkled", method="table").table
             JointLaw(table.moment, table.ratio, table.meta, **{"pressure": 1.0, "radius": 1.0,
                                                                "length": 46.0, **kw})
+
+
+def test_reads_the_kink_tables_file_format(tmp_path):
+    """joint.py cannot import tubefold.kink (TubeKink.fmu ships it alone): the file
+    layout it reads is the one KinkTable writes."""
+    from tubefold.joint import KINK_TABLE_KIND, KINK_TABLE_POLYNOMIALS
+    from tubefold.kink import table
+
+    assert KINK_TABLE_KIND == table.KIND
+    saved = KinkLaw(Tube(1.0, 46.0, 1.0), "wrinkled", method="table").table.save(tmp_path / "t.npz")
+    with np.load(saved) as data:
+        assert sorted(data.files) == sorted(["meta"] + [f"{n}_{part}" for n in KINK_TABLE_POLYNOMIALS
+                                                         for part in ("breaks", "coeffs")])
+    other = PinchTable.build(1.0).save(tmp_path / "pinch.npz")
+    with pytest.raises(ValueError, match="not a tubefold kink law"):
+        JointLaw.from_file(other, pressure=1.0, radius=1.0, length=46.0)

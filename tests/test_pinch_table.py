@@ -188,6 +188,9 @@ def test_input_not_modified_and_domain_checked() -> None:
 @pytest.mark.parametrize("c_star", C_STARS + (1e8, PINCH_MAX_STIFFNESS))
 @pytest.mark.parametrize("tolerance", [1e-2, 1e-6, 1e-9, 1e-13])
 def test_verified_error_within_tolerance(c_star: float, tolerance: float) -> None:
+    # PINCH_MAX_STIFFNESS = 1e20: measured (tubefold 0.1.0), 66 intervals at tolerance 1e-9
+    # and 135 at 1e-13 (0.2 s); the volume solution's scale delta* ~ 1.7 / sqrt(C*) must be
+    # resolved by intervals no narrower than fitting.MIN_WIDTH
     table = PinchTable.build(c_star, tolerance=tolerance)
     assert 0.0 < table.verified_error <= tolerance
     assert set(table.errors) == {"force_factor", "angle", "axial_shortening"}

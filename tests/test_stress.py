@@ -150,18 +150,26 @@ ONE_BELOW = [1.0 - 10.0**-k for k in (6, 7, 8, 9, 10, 11, 12)] + [down(1.0, 2), 
 ONE_ABOVE = [up(1.0), up(1.0, 2)] + [1.0 + 10.0**-k for k in (12, 11, 10, 9, 8, 7, 6)]
 
 
+def one_sided(partition: str, method: str, below_pts, above_pts, quantities):
+    """The law at angles approaching a regime boundary from below and from above (L/R0 =
+    46); the boundary belongs to the lower regime and agrees with its neighbours below,
+    the next float above agrees with its neighbours above."""
+    law = kink(partition, 46.0, method)
+    below = check_kink_points(law, np.array(below_pts), 46.0)
+    above = check_kink_points(law, np.array(above_pts), 46.0)
+    for q in quantities:
+        assert np.max(rel(below[q][-3:], below[q][-1])) <= CONT, q
+        assert np.max(rel(above[q][:2], above[q][0])) <= CONT, q
+    return below, above
+
+
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("partition", PARTITIONS)
 def test_near_one(partition: str, method: str) -> None:
-    law = kink(partition, 46.0, method)
-    below = check_kink_points(law, np.array(ONE_BELOW), 46.0)
-    above = check_kink_points(law, np.array(ONE_ABOVE), 46.0)
-    for q in ("moment_factor", "force_factor", "end_displacement", "volume"):
-        # one-sided values: phi = 1 belongs to case (a) (the lower regime) and agrees
-        # with its neighbours below; nextafter(1) agrees with its neighbours above
-        assert np.max(rel(below[q][-3:], below[q][-1])) <= CONT, q
-        assert np.max(rel(above[q][:2], above[q][0])) <= CONT, q
-        # and the same side further out (|phi - 1| <= 1e-12), to the slope's reach
+    quantities = ("moment_factor", "force_factor", "end_displacement", "volume")
+    below, above = one_sided(partition, method, ONE_BELOW, ONE_ABOVE, quantities)
+    for q in quantities:
+        # the same side further out (|phi - 1| <= 1e-12), to the slope's reach
         assert rel(below[q][6], below[q][-1]) <= 1e-10 and rel(above[q][2], above[q][0]) <= 1e-10, q
     m1, m1p = below["moment_factor"][-1], above["moment_factor"][0]
     assert m1 == pytest.approx(1.607243197345737, rel=1e-12)  # case (a) at 1 (reference table)
@@ -186,12 +194,7 @@ X_ABOVE = [up(PHI_X), up(PHI_X, 2), PHI_X + 1e-12, PHI_X + 1e-9, PHI_X + 1e-4] +
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("partition", PARTITIONS)
 def test_around_the_crossover(partition: str, method: str) -> None:
-    law = kink(partition, 46.0, method)
-    below = check_kink_points(law, np.array(X_BELOW), 46.0)
-    above = check_kink_points(law, np.array(X_ABOVE), 46.0)
-    for q in ("moment_factor", "force_factor", "volume"):
-        assert np.max(rel(below[q][-3:], below[q][-1])) <= CONT, q
-        assert np.max(rel(above[q][:2], above[q][0])) <= CONT, q
+    below, above = one_sided(partition, method, X_BELOW, X_ABOVE, ("moment_factor", "force_factor", "volume"))
     if partition == "minimum-energy":
         straight, wrinkled = kink("straight", 46.0, method), kink("wrinkled", 46.0, method)
         # phi_x itself belongs to (b), the next float to (c)

@@ -26,7 +26,6 @@ __all__ = ["PiecewisePolynomial", "PiecewiseSet", "horner", "save_polynomials", 
 
 #: Version of the .npz layout written by `save_polynomials`.
 TABLE_FORMAT = 1
-_LANES = 4  # polynomials per step of PiecewiseSet's scalar Horner loop
 
 
 def horner(coeffs, t):
@@ -178,10 +177,11 @@ class PiecewiseSet:
 
     ``scalar(x)`` (one float, pure Python) returns a tuple and ``__call__(x)`` (an
     array) a list of the members' values, in order.  The scalar path runs Horner's rule
-    for four members at once (the members zero-padded to one degree and to a multiple of
-    four: leading zero coefficients leave every value bit for bit unchanged)."""
+    for two members (one or two in the set) or four at once (the members zero-padded to
+    one degree and to a multiple of the lanes: leading zero coefficients leave every
+    value bit for bit unchanged)."""
 
-    __slots__ = ("members", "_blist", "_rows", "_last", "_n", "_trim")
+    __slots__ = ("members", "_blist", "_rows", "_last", "_n", "_lanes", "_trim")
 
     def __init__(self, members) -> None:
         members = tuple(members)
@@ -192,16 +192,17 @@ class PiecewiseSet:
             raise ValueError("PiecewiseSet: the members must share their break points")
         self.members = members
         self._n = len(members)
-        self._trim = self._n % _LANES != 0
+        self._lanes = 2 if self._n <= 2 else 4
+        self._trim = self._n % self._lanes != 0
         width = max(p.coeffs.shape[1] for p in members)
-        lanes = -(-self._n // _LANES) * _LANES
+        lanes = -(-self._n // self._lanes) * self._lanes
         padded = np.zeros((lanes, first.coeffs.shape[0], width))
         for i, p in enumerate(members):
             padded[i, :, width - p.coeffs.shape[1]:] = p.coeffs
         self._blist = first._blist
-        # per interval: (mid, 1/half, groups of four members, each as coefficient columns)
-        self._rows = [(mid, inv_half, tuple(tuple(zip(*padded[g:g + _LANES, j].tolist()))
-                                            for g in range(0, lanes, _LANES)))
+        # per interval: (mid, 1/half, groups of 2 or 4 members, each as coefficient columns)
+        k = self._lanes
+        self._rows = [(mid, inv_half, tuple(tuple(zip(*padded[g:g + k, j].tolist())) for g in range(0, lanes, k)))
                       for j, (mid, inv_half, _) in enumerate(first._rows)]
         self._last = len(self._rows) - 1
 
@@ -218,6 +219,12 @@ class PiecewiseSet:
             j = self._last
         mid, inv_half, groups = self._rows[j]
         t = (x - mid) * inv_half
+        if self._lanes == 2:  # Horner's rule, two polynomials a step
+            a = b = 0.0
+            for ca, cb in groups[0]:
+                a = a * t + ca
+                b = b * t + cb
+            return (a,) if self._trim else (a, b)
         out = ()
         for cols in groups:  # Horner's rule, four polynomials a step
             a = b = c = d = 0.0

@@ -96,12 +96,14 @@ class KinkTable:
     ratio: PiecewisePolynomial
     meta: dict
     _fused: PiecewiseSet = field(init=False, repr=False)
+    _m_dh: PiecewiseSet = field(init=False, repr=False)
     _volume: PiecewisePolynomial = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
         # M*, dM*/dphi, g and h' = (phi g)': one interval search for all of them
-        self._fused = PiecewiseSet((self.moment, self.moment.derivative(), self.ratio,
-                                    self.ratio.times_x().derivative()))
+        shift_slope = self.ratio.times_x().derivative()
+        self._fused = PiecewiseSet((self.moment, self.moment.derivative(), self.ratio, shift_slope))
+        self._m_dh = PiecewiseSet((self.moment, shift_slope))  # M* and Q*: two polynomials
         self._volume = self.moment.antiderivative(-0.5 * math.pi)
 
     partition = property(lambda self: self.meta["partition"])
@@ -164,6 +166,9 @@ class KinkTable:
             return {"m": self.moment.scalar(phi)}
         if needs == _V_ONLY:
             return {"v": self._volume.scalar(phi)}
+        if needs <= _M_DH:
+            m, dh = self._m_dh.scalar(phi)
+            return {"m": m, "dh": dh}
         m, dm, g, dh = self._fused.scalar(phi)
         out = {"m": m, "dm": dm, "h": phi * g, "dh": dh}
         if "v" in needs:
@@ -182,7 +187,7 @@ class KinkTable:
         return cls(polys["moment"], polys["ratio"], meta)
 
 
-_M_ONLY, _V_ONLY = frozenset({"m"}), frozenset({"v"})
+_M_ONLY, _V_ONLY, _M_DH = frozenset({"m"}), frozenset({"v"}), frozenset({"m", "dh"})
 
 
 def _fit_moment(regimes_, degree: int, target: float) -> tuple[PiecewisePolynomial, list]:

@@ -63,9 +63,9 @@ __all__ = [
     "crossover_angle",
 ]
 
-#: Gauss-Legendre nodes per integral of the exact path.  Measured against a 160-node
-#: rule (benchmarks/convergence.py): 32 nodes leave at most 3e-14 relative error in
-#: dV/dphi at every angle, 24 nodes 3e-11 (at |eps| = 1e-6), 16 nodes 2e-7.
+#: Gauss-Legendre nodes per integral of the exact path: 32 leave at most 3e-14 relative
+#: error in dV/dphi at every angle (24 nodes 3e-11, 16 nodes 2e-7), against a 160-node
+#: rule in benchmarks/convergence.py (docs/theory.md §3).
 DEFAULT_NODES = 32
 
 _HALF_PI = math.pi / 2.0
