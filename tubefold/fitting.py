@@ -10,8 +10,6 @@ solutions with it and verify the result on `unseen_points`.
 """
 from __future__ import annotations
 
-import math
-
 import numpy as np
 
 from .piecewise import horner
