@@ -10,6 +10,8 @@ solutions with it and verify the result on `unseen_points`.
 """
 from __future__ import annotations
 
+from typing import Callable, Sequence
+
 import numpy as np
 
 from .piecewise import horner
@@ -84,7 +86,8 @@ def rows_at(coeffs: np.ndarray, t: np.ndarray) -> np.ndarray:
     return horner(coeffs.T[:, :, None], t)
 
 
-def adaptive_fit(evaluate, intervals, names, accept, degree: int = DEFAULT_DEGREE):
+def adaptive_fit(evaluate: Callable, intervals: Sequence[tuple[float, float, str]], names: Sequence[str],
+                 accept: Callable, degree: int = DEFAULT_DEGREE) -> tuple[np.ndarray, dict, list]:
     """Fit piecewise polynomials of ``degree`` to the functions ``names`` by bisection.
 
     ``intervals``: list of (lo, hi, regime); ``evaluate(x, regime)`` returns a dict

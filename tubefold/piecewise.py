@@ -18,6 +18,7 @@ from __future__ import annotations
 import bisect
 import json
 from pathlib import Path
+from typing import Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -28,7 +29,7 @@ __all__ = ["PiecewisePolynomial", "PiecewiseSet", "horner", "save_polynomials", 
 TABLE_FORMAT = 1
 
 
-def horner(coeffs, t):
+def horner(coeffs: Iterable, t):
     """The polynomial with coefficients ``coeffs`` (highest power first) at ``t``, by
     Horner's rule.  Floats, or numpy arrays that broadcast with ``t`` (e.g. the columns
     of a coefficient matrix with t of matching rows)."""
@@ -183,7 +184,7 @@ class PiecewiseSet:
 
     __slots__ = ("members", "_blist", "_rows", "_last", "_n", "_lanes", "_trim")
 
-    def __init__(self, members) -> None:
+    def __init__(self, members: Iterable["PiecewisePolynomial"]) -> None:
         members = tuple(members)
         if not members or not all(isinstance(p, PiecewisePolynomial) for p in members):
             raise ValueError("PiecewiseSet: need one or more PiecewisePolynomial members")
@@ -242,7 +243,7 @@ class PiecewiseSet:
         return [p.at(j, t) for p in self.members]
 
 
-def save_polynomials(path: str | Path, meta: dict, polynomials: dict) -> Path:
+def save_polynomials(path: str | Path, meta: dict, polynomials: Mapping[str, "PiecewisePolynomial"]) -> Path:
     """Write the piecewise polynomials ``polynomials`` ({name: PiecewisePolynomial}) and
     the JSON-able ``meta`` (which should carry ``"format": TABLE_FORMAT`` and a
     ``"kind"``) to an .npz file (no pickles); returns the path written."""
@@ -254,7 +255,7 @@ def save_polynomials(path: str | Path, meta: dict, polynomials: dict) -> Path:
     return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
 
 
-def load_polynomials(path: str | Path, names, kind: str | None = None,
+def load_polynomials(path: str | Path, names: Sequence[str], kind: str | None = None,
                      label: str | None = None) -> tuple[dict, dict]:
     """(meta, {name: PiecewisePolynomial}) of the polynomials ``names`` in a file written
     by `save_polynomials`.  ValueError if its format is not TABLE_FORMAT, if (when given)
