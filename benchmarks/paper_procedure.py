@@ -7,7 +7,7 @@ can put the library's exact path and tables next to it.  It is written here, not
 tubefold, and imports nothing from tubefold.
 
 Dimensionless (R0 = 1, lam = L/R0), one half of the tube, as in
-the project's theory notes (shared/docs/theory-notes.md) ("Kink under end load: the geometry"):
+docs/theory.md §2-§3:
 
 * parameter t (the paper's theta) from 0 to beta;
 * bottom generator S(t) = r_b (cos(phi-beta) - cos(phi-t), sin(phi-t) - sin(phi-beta)),
@@ -84,7 +84,7 @@ def straight_beta(phi: np.ndarray) -> np.ndarray:
 
 
 def _geometry(phi: np.ndarray, case: str):
-    """(beta, r_b, x0) of the case (theory notes)."""
+    """(beta, r_b, x0) of the case (docs/theory.md §2)."""
     if case in ("a", "c"):
         return phi, np.full_like(phi, 2.0), np.full_like(phi, 2.0)
     beta = straight_beta(phi)
@@ -123,7 +123,7 @@ def _integrand(t: np.ndarray, phi: np.ndarray, case: str, beta, r_b, x0, side=No
     with np.errstate(invalid="ignore", divide="ignore"):
         cn = np.abs(cy * dx - cx * dy) / h
     area = math.pi * (1.0 - (1.0 - 0.5 * h) ** 2)
-    return np.where(h > 0.0, cn * area, 0.0)  # zero where H = 0 (theory notes)
+    return np.where(h > 0.0, cn * area, 0.0)  # zero where H = 0 (docs/theory.md §3)
 
 
 def _trapezoid(phi: np.ndarray, case: str, n: int, lo, hi, geom, side=None) -> np.ndarray:

@@ -189,7 +189,7 @@ def main(argv=None) -> int:
         r = res["results"][(name, 6900.0)]
         i = int(np.flatnonzero(r["phi"] == 0.5)[0])
         print(f"  {name}, phi = 0.5: Q* = {r['Q_star_measured'][i]:.12f}, M* = {r['M_star'][i]:.12f} "
-              f"(docs/theory-notes.md: 0.05304380078767, 1.305145579886); M* by Eq. (2) from Q: "
+              f"(docs/theory.md §4: 0.0530438007877366, 1.30514557989090); M* by Eq. (2) from Q: "
               f"{r['M_star_eq2'][i]:.6f}")
     if not args.no_plots:
         print(f"wrote {plot(res, out / 'bending_experiment.png')}")

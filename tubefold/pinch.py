@@ -7,7 +7,7 @@ load factor is Q* = Q / (p pi R0^2), Q the total force on each blade.
 Three solutions are implemented:
 
 * the large-displacement *volume* solution of Sec. 4.1, Eqs. (15)-(20), read with the
-  correction of the project's theory notes (shared/docs/theory-notes.md): Eq. (20) is
+  correction argued in the project's docs/theory.md §6: Eq. (20) is
   ``Q* = 3 delta*^2 F1 + F2 + C* delta* F2^2`` (the F1 is missing in the paper);
 * the small-displacement Hertzian *contact* solution of Sec. 4.2, Eq. (43);
 * the first term of the series of the volume solution, Eq. (23).
@@ -185,7 +185,7 @@ def _scaled_closed(beta: np.ndarray) -> tuple[np.ndarray, ...]:
       F2   = (b - sin b) / D                               Eq. (17)
       F2'  = 1 - k F2                                       (d/db of Eq. 17)
       F2'' = -k F2' + F2 / D                                (d k / db = -1/D)
-      I    = 2 sin b - b - sin b cos b - sin^3 b / 3        (theory notes, Sec. 4)
+      I    = 2 sin b - b - sin b cos b - sin^3 b / 3        (docs/theory.md §7)
       F1   = I / D^3                                        Eq. (16)
       F1'  = cos b / D - 3 k F1                             (I' = D^2 cos b)
       F1'' = -sin b / D^2 - 3 k F1' + 3 F1 / D

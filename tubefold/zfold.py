@@ -1,6 +1,5 @@
 """Deployment of a z-folded pressurized tube: a planar chain of rigid segments whose
-folds are joints with the kink law of Fay & Steele (2000) (``docs/theory-notes.md``,
-"Joint law for a multibody model").
+folds are joints with the kink law of Fay & Steele (2000) (``docs/theory.md §10``).
 
 The model
 ---------

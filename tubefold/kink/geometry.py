@@ -1,7 +1,7 @@
 """Geometry of the kinked half tube: cases (a), (b), (c) of Fig. 8.
 
 Dimensionless (R0 = 1).  Everything here is for ONE HALF of the tube (one side of
-the plane of symmetry of the kink), as in ``docs/theory-notes.md``.
+the plane of symmetry of the kink), as in ``docs/theory.md §1``.
 
 Case (a), phi <= 1, and case (c), phi > 1 with a wrinkled partition:
     r_b = 2, beta = phi                                   (Sec. 3.2, Fig. 8a/c)

@@ -1,6 +1,6 @@
 """KinkLaw: moment, end force and end displacement of a kinked pressurized tube.
 
-Sec. 5 of Fay & Steele (2000), read as in ``docs/theory-notes.md``.  For one half of
+Sec. 5 of Fay & Steele (2000), read as in ``docs/theory.md §4``.  For one half of
 the tube (R0 = 1 inside, SI at the edges):
 
     M = -p dV_half/dphi                              Eq. (51)
