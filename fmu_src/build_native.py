@@ -32,12 +32,11 @@ import tempfile
 import uuid
 import xml.etree.ElementTree as ET
 import zipfile
-from datetime import datetime, timezone
 from pathlib import Path
 from typing import Sequence
 
 from .build import PARTITIONS, STRAIGHT_TABLE_SLENDERNESS
-from .model_description import VARIABLES, rewrite_model_description
+from .model_description import model_description
 
 __all__ = ["build_native_fmu", "build_tables", "compile_shared_library", "native_model_description",
            "FMU_NAME", "MODEL_IDENTIFIER", "C_SOURCES", "CFLAGS"]
@@ -62,7 +61,6 @@ LOG_CATEGORIES = {
     "logStatusFatal": "Log messages with fmi2Fatal status.",
     "logAll": "Log all messages.",
 }
-_STARTS = {"phi": "0.0", "p": "6900.0", "R0": "0.03", "L": "1.38", "partition": "0", "phi_reg": "0.001"}
 
 
 def build_tables(tolerance: float = 1e-9) -> dict:
@@ -170,34 +168,13 @@ def native_model_description(model_identifier: str, guid: str, *, version: str |
                              generation_tool: str | None = None, description: str = DESCRIPTION,
                              source_files: Sequence[str] = (),
                              provides_directional_derivative: bool = True) -> bytes:
-    """modelDescription.xml of a native FMU with TubeKink's variables: the XML
-    rewrite of fmu_src.model_description (units, ranges, structure), fed with the
-    variables of model_description.VARIABLES, then the native flags."""
-    root = ET.Element("fmiModelDescription", {
-        "fmiVersion": "2.0", "modelName": model_identifier, "guid": guid, "description": description,
-        "author": "tubefold developers", "version": version or "0.1.0", "license": "MIT",
-        "generationTool": generation_tool or "tubefold build-fmu --native",
-        "generationDateAndTime": datetime.now(timezone.utc).replace(microsecond=0).isoformat()})
-    ET.SubElement(root, "CoSimulation", {"modelIdentifier": model_identifier})
-    cats = ET.SubElement(root, "LogCategories")
-    for name, text in LOG_CATEGORIES.items():
-        ET.SubElement(cats, "Category", {"name": name, "description": text})
-    mv = ET.SubElement(root, "ModelVariables")
-    for vr, var in enumerate(VARIABLES):
-        sv = ET.SubElement(mv, "ScalarVariable", {"name": var.name, "valueReference": str(vr),
-                                                  "causality": var.causality, "variability": var.variability})
-        ET.SubElement(sv, var.type, {"start": _STARTS[var.name]} if var.name in _STARTS else {})
-    xml = rewrite_model_description(ET.tostring(root), generation_tool=generation_tool, version=version)
-
-    md = ET.fromstring(xml)
-    cs = md.find("CoSimulation")
-    cs.set("providesDirectionalDerivative", "true" if provides_directional_derivative else "false")
-    if source_files:
-        files = ET.SubElement(cs, "SourceFiles")
-        for name in source_files:
-            ET.SubElement(files, "File", {"name": name})
-    ET.indent(md, space="  ")
-    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(md, encoding="utf-8") + b"\n"
+    """modelDescription.xml of a native FMU with TubeKink's variables
+    (:func:`.model_description.model_description`, co-simulation)."""
+    return model_description(
+        model_identifier, interfaces=("CoSimulation",), guid=guid, description=description,
+        version=version or "0.1.0", generation_tool=generation_tool or "tubefold build-fmu --native",
+        co_simulation_flags={"providesDirectionalDerivative": "true" if provides_directional_derivative else "false"},
+        source_files=source_files, log_categories=LOG_CATEGORIES)
 
 
 def build_description(model_identifier: str, source_files: Sequence[str]) -> bytes:

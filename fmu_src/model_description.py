@@ -1,104 +1,35 @@
-"""Rewrite pythonfmu's modelDescription.xml for TubeKink into a unit-complete FMI 2.0 one.
+"""FMI 2.0 modelDescription.xml of the kink joint FMUs, written from :mod:`fmu_src.variables`.
 
-pythonfmu 0.7.0 can declare neither units nor min/max, writes no InitialUnknowns and no
-output dependencies, and its Real start values carry 16 significant digits.  The
-rewrite keeps what identifies the build (guid, modelName, modelIdentifier, generation
-date, log categories, value references, start values) and adds, from the tables below:
-UnitDefinitions (base-unit exponents), a unit on every Real, descriptions, min/max where
-they hold, a DefaultExperiment, ModelStructure/Outputs with their dependency on phi and
-ModelStructure/InitialUnknowns with their dependencies on phi and the parameters, and
-the co-simulation capability flags (needsExecutionTool="false").
+:func:`model_description` writes the whole file from the one table of variables: the
+interfaces (``<ModelExchange>`` and/or ``<CoSimulation>`` with their capability flags
+and source files), UnitDefinitions (base-unit exponents, display units), LogCategories,
+DefaultExperiment, ModelVariables (unit, display unit, quantity, inclusive min/max,
+start, description) and ModelStructure (Outputs depend on the inputs; InitialUnknowns on
+the inputs and parameters each output uses).  No generation date is written and the
+GUID is a hash of the content (:func:`content_guid`), so identical builds give
+byte-identical files.
+
+:func:`rewrite_model_description` turns pythonfmu's modelDescription.xml of TubeKink
+into the same file (co-simulation only), keeping pythonfmu's GUID and model identifier;
+it refuses a slave whose variables differ from the table.
 """
 from __future__ import annotations
 
-import math
+import hashlib
+import uuid
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass, field
+from typing import Iterable, Mapping, Sequence
 
-__all__ = ["VARIABLES", "UNITS", "rewrite_model_description"]
+from .variables import UNITS, VARIABLES, Variable
 
-#: Units: name -> (base-unit exponents, display units {name: factor}).
-UNITS: dict[str, tuple[dict[str, int], dict[str, float]]] = {
-    "1": ({}, {}),
-    "m": ({"m": 1}, {"mm": 1000.0}),
-    "rad": ({"rad": 1}, {"deg": 180.0 / math.pi}),
-    "N": ({"kg": 1, "m": 1, "s": -2}, {}),
-    "N.m": ({"kg": 1, "m": 2, "s": -2}, {}),
-    "N.m/rad": ({"kg": 1, "m": 2, "s": -2, "rad": -1}, {}),
-    "Pa": ({"kg": 1, "m": -1, "s": -2}, {"kPa": 1.0e-3}),
-}
+__all__ = ["model_description", "rewrite_model_description", "content_guid", "CO_SIMULATION_FLAGS",
+           "MODEL_EXCHANGE_FLAGS", "DEFAULT_EXPERIMENT", "LOG_CATEGORIES", "INTERFACES"]
 
-_HALF_PI = math.pi / 2.0
-
-
-@dataclass(frozen=True)
-class Var:
-    name: str
-    type: str  # "Real" | "Integer"
-    causality: str
-    variability: str
-    initial: str | None
-    description: str
-    unit: str | None = None
-    quantity: str | None = None
-    min: float | int | None = None
-    max: float | int | None = None
-    #: InitialUnknowns dependencies (names); outputs depend on phi in step mode.
-    depends_on: tuple[str, ...] = field(default=())
-
-
-_PHI_REG_TEXT = (
-    "for |phi| < phi_reg the law is regularized: M = M(phi_reg) phi / phi_reg "
-    "(continuous and odd; the exact law jumps from 0 to 2 M_w at phi = 0)"
-)
-
-#: The variables, in value-reference order (the slave registers them in this order).
-VARIABLES: tuple[Var, ...] = (
-    Var("phi", "Real", "input", "continuous", None,
-        "Kink angle: rotation of one half of the tube at the fold, signed (the joint's relative "
-        "rotation is 2 phi); |phi| <= pi/2 for the minimum-energy and wrinkled partitions, smaller "
-        "for the straight partition (the kink must fit in the tube)",
-        unit="rad", quantity="Angle", min=-_HALF_PI, max=_HALF_PI),
-    Var("M", "Real", "output", "continuous", "calculated",
-        "Kink moment M = M_w M*, M_w = p pi R0^3 / 2; odd in phi, it acts to straighten the tube; "
-        + _PHI_REG_TEXT,
-        unit="N.m", quantity="Torque", depends_on=("phi", "p", "R0", "partition", "phi_reg")),
-    Var("Q", "Real", "output", "continuous", "calculated",
-        "Axial force at the tube ends, Q = M / (d delta / d phi) (Eq. 50 as corrected); even in phi",
-        unit="N", quantity="Force", min=0.0, depends_on=("phi", "p", "R0", "L", "partition", "phi_reg")),
-    Var("delta", "Real", "output", "continuous", "calculated",
-        "Axial displacement of one tube end, delta = R0 ((L/(2 R0))(1 - cos phi) + h(phi)) (Eq. 49); "
-        "even in phi",
-        unit="m", quantity="Length", min=0.0, depends_on=("phi", "R0", "L", "partition")),
-    Var("M_star", "Real", "output", "continuous", "calculated",
-        "Moment factor M* = M / M_w (Eq. 2); 2 at phi = 0+; odd in phi",
-        unit="1", depends_on=("phi", "partition", "phi_reg")),
-    Var("Q_star", "Real", "output", "continuous", "calculated",
-        "Force factor Q* = Q / (p pi R0^2); 1/2 at phi = 0+; even in phi",
-        unit="1", min=0.0, depends_on=("phi", "R0", "L", "partition", "phi_reg")),
-    Var("dM_dphi", "Real", "output", "continuous", "calculated",
-        "Tangent stiffness of the joint law, dM/dphi = M_w dM*/dphi; even in phi; "
-        "M(phi_reg) / phi_reg on the regularization ramp",
-        unit="N.m/rad", depends_on=("phi", "p", "R0", "partition", "phi_reg")),
-    Var("p", "Real", "parameter", "fixed", "exact",
-        "Internal (gauge) pressure, finite and > 0", unit="Pa", quantity="Pressure", min=0.0),
-    Var("R0", "Real", "parameter", "fixed", "exact",
-        "Tube radius, finite and > 0", unit="m", quantity="Length", min=0.0),
-    Var("L", "Real", "parameter", "fixed", "exact",
-        "Total tube length, finite and > 0; the kink must fit in it (L/R0 >= about 4 phi_max)",
-        unit="m", quantity="Length", min=0.0),
-    Var("partition", "Integer", "parameter", "fixed", "exact",
-        "Shape of the partition (fold) at the plane of symmetry: 0 minimum potential energy "
-        "(straight up to the crossover near phi = 1.205, wrinkled beyond), 1 straight, 2 wrinkled",
-        min=0, max=2),
-    Var("phi_reg", "Real", "parameter", "fixed", "exact",
-        "Half-width of the regularization ramp at phi = 0, finite, > 0 and below the end of the "
-        "domain; " + _PHI_REG_TEXT,
-        unit="rad", quantity="Angle", min=0.0, max=_HALF_PI),
-)
+INTERFACES = ("ModelExchange", "CoSimulation")
 
 DEFAULT_EXPERIMENT = {"startTime": "0.0", "stopTime": "1.0", "stepSize": "0.001"}
 
+#: Defaults of the <CoSimulation> attributes (FMI 2.0, section 4.3.1).
 CO_SIMULATION_FLAGS = {
     "needsExecutionTool": "false",
     "canHandleVariableCommunicationStepSize": "true",
@@ -111,99 +42,169 @@ CO_SIMULATION_FLAGS = {
     "providesDirectionalDerivative": "false",
 }
 
+#: Defaults of the <ModelExchange> attributes (FMI 2.0, section 3.3.1).
+MODEL_EXCHANGE_FLAGS = {
+    "needsExecutionTool": "false",
+    "completedIntegratorStepNotNeeded": "true",
+    "canBeInstantiatedOnlyOncePerProcess": "false",
+    "canNotUseMemoryManagementFunctions": "true",
+    "canGetAndSetFMUstate": "true",
+    "canSerializeFMUstate": "true",
+    "providesDirectionalDerivative": "false",
+}
+
+LOG_CATEGORIES = {
+    "logStatusWarning": "Log messages with fmi2Warning status.",
+    "logStatusDiscard": "Log messages with fmi2Discard status.",
+    "logStatusError": "Log messages with fmi2Error status.",
+    "logStatusFatal": "Log messages with fmi2Fatal status.",
+    "logEvents": "Log events: branch changes in fmi2NewDiscreteStates.",
+    "logAll": "Log all messages.",
+}
+
+_GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
+
+
+def content_guid(*parts: bytes) -> str:
+    """A GUID (``{...}``) that names ``parts``: UUID 5 of their SHA-256, stable across builds."""
+    digest = hashlib.sha256()
+    for part in parts:
+        digest.update(len(part).to_bytes(8, "little") + part)
+    return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "tubefold:" + digest.hexdigest())) + "}"
+
 
 def _num(x: float | int) -> str:
     """Shortest text that reads back as the same number."""
     return str(int(x)) if isinstance(x, int) else repr(float(x))
 
 
+def _variable(parent: ET.Element, v: Variable) -> None:
+    a = {"name": v.name, "valueReference": str(v.value_reference), "description": v.description,
+         "causality": v.causality, "variability": v.variability}
+    if v.initial is not None:
+        a["initial"] = v.initial
+    node = ET.SubElement(parent, "ScalarVariable", a)
+    t: dict[str, str] = {}
+    if v.quantity:
+        t["quantity"] = v.quantity
+    if v.unit:
+        t["unit"] = v.unit
+    if v.display_unit:
+        t["displayUnit"] = v.display_unit
+    if v.min is not None:
+        t["min"] = _num(v.min)
+    if v.max is not None:
+        t["max"] = _num(v.max)
+    if v.start is not None:
+        t["start"] = _num(v.start)
+    ET.SubElement(node, v.type, t)
+
+
+def _structure(root: ET.Element, variables: Sequence[Variable]) -> None:
+    index = {v.name: i + 1 for i, v in enumerate(variables)}
+    inputs = [index[v.name] for v in variables if v.causality == "input"]
+    ms = ET.SubElement(root, "ModelStructure")
+    outs = ET.SubElement(ms, "Outputs")
+    inits = ET.SubElement(ms, "InitialUnknowns")
+    for v in variables:
+        if v.causality != "output":
+            continue
+        ET.SubElement(outs, "Unknown", {"index": str(index[v.name]), "dependencies": " ".join(map(str, inputs)),
+                                        "dependenciesKind": " ".join("dependent" for _ in inputs)})
+        ET.SubElement(inits, "Unknown", {"index": str(index[v.name]),
+                                         "dependencies": " ".join(map(str, sorted(index[d] for d in v.depends_on)))})
+
+
+def model_description(model_identifier: str, *, interfaces: Iterable[str] = INTERFACES, guid: str | None = None,
+                      guid_content: Sequence[bytes] = (), description: str = "", version: str = "",
+                      generation_tool: str = "tubefold", generation_date: str | None = None,
+                      model_exchange_flags: Mapping[str, str] | None = None,
+                      co_simulation_flags: Mapping[str, str] | None = None,
+                      number_of_event_indicators: int = 0, source_files: Sequence[str] = (),
+                      log_categories: Mapping[str, str] = LOG_CATEGORIES,
+                      variables: Sequence[Variable] = VARIABLES) -> bytes:
+    """modelDescription.xml (UTF-8 bytes) of an FMU with ``variables`` and ``interfaces``
+    (a subset of ``("ModelExchange", "CoSimulation")``), all with ``model_identifier``.
+
+    ``guid``: None -> :func:`content_guid` of this file (written with a placeholder GUID)
+    and of ``guid_content`` (e.g. the sources of the binary).  ``*_flags`` override the
+    capability attributes of :data:`MODEL_EXCHANGE_FLAGS` / :data:`CO_SIMULATION_FLAGS`.
+    ``generation_date``: written only if given (an ISO 8601 time), so that the default
+    output depends on the content alone.  Raises ValueError for an unknown interface.
+    """
+    kinds = list(interfaces)
+    unknown = [k for k in kinds if k not in INTERFACES]
+    if unknown or not kinds:
+        raise ValueError(f"interfaces must be a non-empty subset of {INTERFACES}, got {kinds}")
+    attrib = {"fmiVersion": "2.0", "modelName": model_identifier, "guid": guid or _GUID_PLACEHOLDER,
+              "description": description, "author": "tubefold developers", "version": version, "license": "MIT",
+              "generationTool": generation_tool, "generationDateAndTime": generation_date,
+              "variableNamingConvention": "structured", "numberOfEventIndicators": str(number_of_event_indicators)}
+    root = ET.Element("fmiModelDescription", {k: v for k, v in attrib.items() if v})
+    defaults = {"ModelExchange": (MODEL_EXCHANGE_FLAGS, model_exchange_flags),
+                "CoSimulation": (CO_SIMULATION_FLAGS, co_simulation_flags)}
+    for kind in INTERFACES:
+        if kind not in kinds:
+            continue
+        base, override = defaults[kind]
+        node = ET.SubElement(root, kind, {"modelIdentifier": model_identifier, **base, **(override or {})})
+        if source_files:
+            files = ET.SubElement(node, "SourceFiles")
+            for name in source_files:
+                ET.SubElement(files, "File", {"name": name})
+
+    units = ET.SubElement(root, "UnitDefinitions")
+    for unit in UNITS:
+        u = ET.SubElement(units, "Unit", {"name": unit.name})
+        ET.SubElement(u, "BaseUnit", {k: str(e) for k, e in unit.base})
+        for name, factor in unit.display:
+            ET.SubElement(u, "DisplayUnit", {"name": name, "factor": repr(factor)})
+    cats = ET.SubElement(root, "LogCategories")
+    for name, text in log_categories.items():
+        ET.SubElement(cats, "Category", {"name": name, "description": text})
+    ET.SubElement(root, "DefaultExperiment", DEFAULT_EXPERIMENT)
+    mv = ET.SubElement(root, "ModelVariables")
+    for v in variables:
+        _variable(mv, v)
+    _structure(root, variables)
+
+    ET.indent(root, space="  ")
+    text = b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8") + b"\n"
+    if guid is None:
+        text = text.replace(_GUID_PLACEHOLDER.encode(), content_guid(text, *guid_content).encode(), 1)
+    return text
+
+
 def rewrite_model_description(xml: bytes | str, generation_tool: str | None = None,
                               version: str | None = None) -> bytes:
-    """Return the rewritten modelDescription.xml (UTF-8 bytes) for pythonfmu's ``xml``
-    (``generation_tool``, ``version``: override those attributes).
+    """:func:`model_description` (co-simulation) for pythonfmu's modelDescription.xml
+    ``xml`` of TubeKink, keeping its GUID, modelIdentifier, generation date and version
+    (``generation_tool``, ``version``: override those).
 
     Raises ValueError if pythonfmu's variables do not match :data:`VARIABLES`
-    (names, order, types, causality), i.e. if the slave and this table drifted apart.
+    (names, order, value references, types, causality): the slave and the table drifted apart.
     """
     src = ET.fromstring(xml.encode("utf-8") if isinstance(xml, str) else xml)
     cs_src = src.find("CoSimulation")
     if src.tag != "fmiModelDescription" or cs_src is None:
         raise ValueError("not an FMI 2.0 co-simulation modelDescription.xml")
-    src_vars = list(src.find("ModelVariables"))
-    _check_variables(src_vars)
-
-    attrib = {k: src.get(k) for k in ("fmiVersion", "modelName", "guid", "description", "author",
-                                       "version", "copyright", "license")
-              if src.get(k) is not None}
-    if version:
-        attrib["version"] = version
-    attrib["generationTool"] = generation_tool or src.get("generationTool", "pythonfmu")
-    attrib["generationDateAndTime"] = src.get("generationDateAndTime")
-    attrib["variableNamingConvention"] = "structured"
-    attrib["numberOfEventIndicators"] = "0"
-    root = ET.Element("fmiModelDescription", {k: v for k, v in attrib.items() if v is not None})
-
-    ET.SubElement(root, "CoSimulation", {"modelIdentifier": cs_src.get("modelIdentifier"),
-                                         **CO_SIMULATION_FLAGS})
-
-    units = ET.SubElement(root, "UnitDefinitions")
-    for name, (base, display) in UNITS.items():
-        u = ET.SubElement(units, "Unit", {"name": name})
-        ET.SubElement(u, "BaseUnit", {k: str(v) for k, v in base.items()})
-        for dname, factor in display.items():
-            ET.SubElement(u, "DisplayUnit", {"name": dname, "factor": repr(factor)})
-
-    cats = src.find("LogCategories")
-    if cats is not None:
-        root.append(cats)
-    ET.SubElement(root, "DefaultExperiment", DEFAULT_EXPERIMENT)
-
-    mv = ET.SubElement(root, "ModelVariables")
-    for spec, sv in zip(VARIABLES, src_vars):
-        a = {"name": spec.name, "valueReference": sv.get("valueReference"), "description": spec.description,
-             "causality": spec.causality, "variability": spec.variability}
-        if spec.initial is not None:
-            a["initial"] = spec.initial
-        node = ET.SubElement(mv, "ScalarVariable", a)
-        t = {}
-        if spec.quantity:
-            t["quantity"] = spec.quantity
-        if spec.unit:
-            t["unit"] = spec.unit
-        if spec.min is not None:
-            t["min"] = _num(spec.min)
-        if spec.max is not None:
-            t["max"] = _num(spec.max)
-        start = sv[0].get("start")
-        if spec.initial != "calculated" and start is not None:
-            t["start"] = _num(int(start) if spec.type == "Integer" else float(start))
-        ET.SubElement(node, spec.type, t)
-
-    index = {v.name: i + 1 for i, v in enumerate(VARIABLES)}
-    ms = ET.SubElement(root, "ModelStructure")
-    outs = ET.SubElement(ms, "Outputs")
-    inits = ET.SubElement(ms, "InitialUnknowns")
-    inputs = [index[v.name] for v in VARIABLES if v.causality == "input"]
-    for v in VARIABLES:
-        if v.causality != "output":
-            continue
-        ET.SubElement(outs, "Unknown", {"index": str(index[v.name]),
-                                        "dependencies": " ".join(map(str, inputs)),
-                                        "dependenciesKind": " ".join("dependent" for _ in inputs)})
-        deps = sorted(index[d] for d in v.depends_on)
-        ET.SubElement(inits, "Unknown", {"index": str(index[v.name]),
-                                         "dependencies": " ".join(map(str, deps))})
-
-    ET.indent(root, space="  ")
-    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8") + b"\n"
+    _check_variables(list(src.find("ModelVariables")))
+    return model_description(
+        cs_src.get("modelIdentifier"), interfaces=("CoSimulation",), guid=src.get("guid"),
+        description=src.get("description", ""), version=version or src.get("version", ""),
+        generation_tool=generation_tool or src.get("generationTool", "pythonfmu"),
+        generation_date=src.get("generationDateAndTime"),
+        log_categories={c.get("name"): c.get("description", "") for c in src.findall("LogCategories/Category")})
 
 
-def _check_variables(src_vars) -> None:
+def _check_variables(src_vars: list) -> None:
     names = [sv.get("name") for sv in src_vars]
     expected = [v.name for v in VARIABLES]
     if names != expected:
-        raise ValueError(f"slave variables {names} do not match model_description.VARIABLES {expected}")
+        raise ValueError(f"slave variables {names} do not match fmu_src.variables.VARIABLES {expected}")
     for spec, sv in zip(VARIABLES, src_vars):
-        if sv[0].tag != spec.type or sv.get("causality") != spec.causality:
-            raise ValueError(f"variable {spec.name}: slave declares {sv[0].tag}/{sv.get('causality')}, "
-                             f"model_description expects {spec.type}/{spec.causality}")
+        if (sv[0].tag, sv.get("causality"), sv.get("valueReference")) != (spec.type, spec.causality,
+                                                                           str(spec.value_reference)):
+            raise ValueError(f"variable {spec.name}: slave declares {sv[0].tag}/{sv.get('causality')}/vr "
+                             f"{sv.get('valueReference')}, fmu_src.variables expects {spec.type}/{spec.causality}"
+                             f"/vr {spec.value_reference}")

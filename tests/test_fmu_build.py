@@ -107,7 +107,11 @@ def test_causality_variability_start_min_max(variables):
         assert float(sv[0].get("start")) == start, name
     part = variables["partition"][0]
     assert (part.get("min"), part.get("max")) == ("0", "2")
-    assert float(variables["phi_reg"][0].get("min")) == 0.0
+    from fmu_src.variables import by_name  # the declared bounds are the table's
+
+    for name in ("p", "R0", "L", "phi_reg"):
+        assert (float(variables[name][0].get("min")), float(variables[name][0].get("max"))) == (
+            by_name(name).min, by_name(name).max), name
 
 
 def test_model_structure(md_xml, variables):
