@@ -26,7 +26,7 @@ import math
 from dataclasses import dataclass
 from typing import Union
 
-__all__ = ["Variable", "Unit", "VARIABLES", "UNITS", "PARTITIONS", "partition_code", "partition_name",
+__all__ = ["Variable", "Unit", "VARIABLES", "UNITS", "PARTITIONS", "EVENT_INDICATORS", "partition_code", "partition_name",
            "by_name", "readme_table", "HALF_PI", "PHI_REG_MAX"]
 
 HALF_PI = math.pi / 2.0
@@ -37,6 +37,11 @@ PHI_REG_MAX = math.nextafter(HALF_PI, 0.0)
 PARTITIONS: tuple[str, ...] = ("minimum-energy", "straight", "wrinkled")
 
 Number = Union[float, int]
+
+#: Event indicators of the model-exchange interface (TubeKinkNative.fmu): for each of the
+#: at most three break points b of |phi| where the law or its slope jumps (phi_reg, 1,
+#: the crossover angle; fmu_src/native/README.md) one for +b and one for -b.
+EVENT_INDICATORS = 6
 
 
 def partition_code(name: str) -> int:
