@@ -1,66 +1,66 @@
-"""Build TubeKinkNative.fmu: the kink joint law as a native FMI 2.0 co-simulation FMU.
+"""Build TubeKinkNative.fmu: the kink joint law as a native FMI 2.0 FMU (model exchange
+and co-simulation in one binary, linux64 and win64).
 
 ``build_native_fmu(out_dir)`` (behind ``tubefold build-fmu --native [--out DIR]``):
 
 1. builds the kink table of each partition with ``tubefold.tables.KinkTable`` (the
    settings of :mod:`.build`: tolerance 1e-9, the straight table up to
    ``straight_domain_end(STRAIGHT_TABLE_SLENDERNESS)``);
-2. generates ``tubekink_tables.c`` from them (:mod:`.native.generate`) next to the
-   hand-written ``tubekink_law.[ch]`` and ``tubekink_fmi2.c`` (``fmu_src/native/``);
-3. compiles them with the machine's C compiler (``cc -O2 -Wall -Wextra -Werror -std=c99
-   -fPIC -shared ... -lm``) against the FMI 2.0 headers fmpy ships (not copied into the
-   FMU: an importing tool brings its own);
-4. writes modelDescription.xml (:func:`.model_description.rewrite_model_description`:
-   the same variables, units and structure as TubeKink.fmu; here with
-   ``providesDirectionalDerivative="true"`` and the list of source files),
-   ``sources/buildDescription.xml``, packs the FMU and validates it with fmpy.
+2. checks that ``config.h`` and ``model_variables.c`` are the generator's rendering of
+   :mod:`.variables`, and generates ``kink_tables.c`` from the tables
+   (:mod:`.native.generate`) next to the hand-written C of ``fmu_src/native/``;
+3. compiles them with the machine's C compiler (CFLAGS, ``-lm``) against the FMI 2.0
+   headers fmpy ships (not copied into the FMU: an importing tool brings its own) into
+   ``binaries/linux64/TubeKinkNative.so``, and with mingw-w64
+   (``x86_64-w64-mingw32-gcc``, where installed) into ``binaries/win64/TubeKinkNative.dll``;
+4. writes modelDescription.xml (:func:`.model_description.model_description`: both
+   interfaces, 6 event indicators, directional derivatives, the list of source files;
+   the GUID a hash of the content), ``sources/buildDescription.xml``, packs the FMU and
+   validates it with fmpy.
 
-The FMU holds ``binaries/<platform>/TubeKinkNative.so`` and ``sources/`` (all C files,
-so that any platform can compile it: ``fmpy compile``, or the command in
-``fmu_src/native/README.md``).  It needs no Python at run time.
+It needs no Python at run time; ``sources/`` compiles on any platform (README).
 """
 from __future__ import annotations
 
 import argparse
-import hashlib
 import html
 import os
 import shutil
 import subprocess
 import sys
 import tempfile
-import uuid
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 from typing import Sequence
 
 from .build import PARTITIONS, STRAIGHT_TABLE_SLENDERNESS
-from .model_description import model_description
+from .model_description import LOG_CATEGORIES, content_guid, model_description
+from .variables import EVENT_INDICATORS
 
 __all__ = ["build_native_fmu", "build_tables", "compile_shared_library", "native_model_description",
-           "FMU_NAME", "MODEL_IDENTIFIER", "C_SOURCES", "CFLAGS"]
+           "build_description", "pack_fmu", "validate", "fmi_include_dir", "mingw_compiler",
+           "FMU_NAME", "MODEL_IDENTIFIER", "C_SOURCES", "HEADERS", "CFLAGS", "WIN64_CFLAGS", "MINGW"]
 
 HERE = Path(__file__).resolve().parent
 NATIVE = HERE / "native"
 MODEL_IDENTIFIER = "TubeKinkNative"
 FMU_NAME = MODEL_IDENTIFIER + ".fmu"
-#: Hand-written C (fmu_src/native/) and the generated tables, in compile order.
-HAND_WRITTEN = ("tubekink_law.h", "tubekink_law.c", "tubekink_fmi2.c")
-C_SOURCES = ("tubekink_fmi2.c", "tubekink_law.c", "tubekink_tables.c")
+HEADERS = ("config.h", "model.h", "repr.h", "kink_law.h")
+#: The C files, in compile order: the FMI 2.0 layer, the model, the law, the generated tables.
+C_SOURCES = ("fmi2.c", "model.c", "kink_law.c", "repr.c", "model_variables.c", "kink_tables.c")
+GENERATED = "kink_tables.c"
 CFLAGS = ("-O2", "-Wall", "-Wextra", "-Werror", "-std=c99", "-fPIC", "-shared", "-fvisibility=hidden")
+#: mingw-w64: no -fPIC (PE), libgcc linked in (the DLL needs no MinGW runtime DLL).
+WIN64_CFLAGS = ("-O2", "-Wall", "-Wextra", "-Werror", "-std=c99", "-shared", "-static-libgcc")
+MINGW = "x86_64-w64-mingw32-gcc"
 README = NATIVE / "README.md"
 DESCRIPTION = (
     "Kink joint law of a pressurized inextensional tube (Fay & Steele 2000): moment M, axial force Q and "
-    "end displacement delta as functions of the kink angle phi; native C, tables compiled in"
+    "end displacement delta as functions of the kink angle phi; native C, tables compiled in; model exchange "
+    "(event indicators at the law's break points) and co-simulation"
 )
-LOG_CATEGORIES = {
-    "logStatusWarning": "Log messages with fmi2Warning status.",
-    "logStatusDiscard": "Log messages with fmi2Discard status.",
-    "logStatusError": "Log messages with fmi2Error status.",
-    "logStatusFatal": "Log messages with fmi2Fatal status.",
-    "logAll": "Log all messages.",
-}
+_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
 
 
 def build_tables(tolerance: float = 1e-9) -> dict:
@@ -75,40 +75,63 @@ def build_tables(tolerance: float = 1e-9) -> dict:
     return tables
 
 
-def build_native_fmu(out_dir: str | Path = "dist", *, tolerance: float = 1e-9, cc: str | None = None) -> Path:
+def mingw_compiler() -> str | None:
+    """The mingw-w64 cross compiler's path, or None if it is not installed."""
+    return shutil.which(os.environ.get("MINGW_CC") or MINGW)
+
+
+def build_native_fmu(out_dir: str | Path = "dist", *, tolerance: float = 1e-9, cc: str | None = None,
+                     win64: bool | None = None) -> Path:
     """Build ``out_dir/TubeKinkNative.fmu`` and return its path.
 
-    Raises RuntimeError if the compiler fails or warns, or if ``fmpy validate`` (or the
-    buildDescription.xml schema) reports a problem.  ``cc``: the C compiler (default:
-    $CC, else gcc)."""
+    ``cc``: the C compiler for linux64 (default: $CC, else gcc).  ``win64``: True needs
+    the win64 DLL (RuntimeError without mingw-w64), False leaves it out, None (default)
+    adds it where mingw-w64 is installed and says on stderr when it is not.  Raises
+    RuntimeError if a compiler fails or warns, if config.h / model_variables.c are not
+    the rendering of fmu_src/variables.py, or if ``fmpy validate`` (or the
+    buildDescription.xml schema) reports a problem."""
     import tubefold
 
-    from .native.generate import write_tables
+    from .native.generate import config_header, variables_source, write_tables
 
+    for name, text in (("config.h", config_header()), ("model_variables.c", variables_source())):
+        if (NATIVE / name).read_text(encoding="utf-8") != text:
+            raise RuntimeError(f"fmu_src/native/{name} is not the rendering of fmu_src/variables.py: "
+                               "run python -m fmu_src.native.generate --config")
+    mingw = mingw_compiler()
+    if win64 and not mingw:
+        raise RuntimeError(f"the win64 binary needs the mingw-w64 cross compiler {MINGW} (Debian: gcc-mingw-w64-x86-64)")
+    if win64 is None and not mingw:
+        print(f"build_native_fmu: {MINGW} not found: {FMU_NAME} gets no win64 binary", file=sys.stderr)
     out_dir = Path(out_dir)
     tables = build_tables(tolerance)
     with tempfile.TemporaryDirectory(prefix="tubekink_native_") as tmp:
         stage = Path(tmp) / "fmu"
         sources = stage / "sources"
         sources.mkdir(parents=True)
-        for name in HAND_WRITTEN:
-            shutil.copy2(NATIVE / name, sources / name)
-        # the GUID names this build: the hand-written C and the tables
-        placeholder = "00000000-0000-0000-0000-000000000000"
-        write_tables(tables, sources / "tubekink_tables.c", placeholder)
-        digest = hashlib.sha256()
-        for name in sorted(HAND_WRITTEN) + ["tubekink_tables.c"]:
-            digest.update(name.encode() + b"\0" + (sources / name).read_bytes())
-        guid = str(uuid.uuid5(uuid.NAMESPACE_URL, "tubefold:TubeKinkNative:" + digest.hexdigest()))
-        write_tables(tables, sources / "tubekink_tables.c", guid)
+        for name in HEADERS + C_SOURCES:
+            if name != GENERATED:
+                shutil.copy2(NATIVE / name, sources / name)
+        tool = f"tubefold {tubefold.__version__} build-fmu --native ({_compiler_version(cc)})"
+
+        def describe(guid: str) -> bytes:
+            return native_model_description(MODEL_IDENTIFIER, guid, version=tubefold.__version__,
+                                            generation_tool=tool, source_files=C_SOURCES)
+
+        # the GUID names this build: the modelDescription and every source file
+        write_tables(tables, sources / GENERATED, _PLACEHOLDER)
+        guid = content_guid(describe(_PLACEHOLDER), *(n.encode() + b"\0" + (sources / n).read_bytes()
+                                                      for n in HEADERS + C_SOURCES))
+        write_tables(tables, sources / GENERATED, guid)
         (sources / "buildDescription.xml").write_bytes(build_description(MODEL_IDENTIFIER, C_SOURCES))
 
-        binary = stage / "binaries" / _platform() / (MODEL_IDENTIFIER + _shared_library_suffix())
-        compile_shared_library([sources / f for f in C_SOURCES], binary, include_dirs=[sources], cc=cc)
-
-        tool = f"tubefold {tubefold.__version__} build-fmu --native ({_compiler_version(cc)})"
-        (stage / "modelDescription.xml").write_bytes(native_model_description(
-            MODEL_IDENTIFIER, guid, version=tubefold.__version__, generation_tool=tool, source_files=C_SOURCES))
+        c_files = [sources / f for f in C_SOURCES]
+        compile_shared_library(c_files, stage / "binaries" / _platform() / (MODEL_IDENTIFIER + _shared_library_suffix()),
+                               include_dirs=[sources], cc=cc)
+        if mingw and win64 is not False:
+            compile_shared_library(c_files, stage / "binaries" / "win64" / (MODEL_IDENTIFIER + ".dll"),
+                                   include_dirs=[sources], cc=mingw, flags=WIN64_CFLAGS)
+        (stage / "modelDescription.xml").write_bytes(describe(guid))
         if README.is_file():
             text = README.read_text(encoding="utf-8")
             doc = stage / "documentation"
@@ -145,14 +168,15 @@ def fmi_include_dir() -> Path:
 
 
 def compile_shared_library(sources: Sequence[Path], output: Path, *, include_dirs: Sequence[Path] = (),
-                           cc: str | None = None, extra_flags: Sequence[str] = ()) -> Path:
-    """Compile ``sources`` into the shared library ``output`` with CFLAGS and -lm,
-    against fmpy's FMI headers.  Raises RuntimeError if the compiler fails or prints
+                           cc: str | None = None, extra_flags: Sequence[str] = (),
+                           flags: Sequence[str] = CFLAGS) -> Path:
+    """Compile ``sources`` into the shared library ``output`` with ``flags`` (CFLAGS) and
+    -lm, against fmpy's FMI headers.  Raises RuntimeError if the compiler fails or prints
     anything (a warning is a failure even without -Werror)."""
     output = Path(output)
     output.parent.mkdir(parents=True, exist_ok=True)
     cc = cc or os.environ.get("CC") or "gcc"
-    cmd = [cc, *CFLAGS, *extra_flags, *(f"-I{d}" for d in [*include_dirs, fmi_include_dir()]),
+    cmd = [cc, *flags, *extra_flags, *(f"-I{d}" for d in [*include_dirs, fmi_include_dir()]),
            *map(str, sources), "-o", str(output), "-lm"]
     try:
         res = subprocess.run(cmd, capture_output=True, text=True)
@@ -166,14 +190,18 @@ def compile_shared_library(sources: Sequence[Path], output: Path, *, include_dir
 
 def native_model_description(model_identifier: str, guid: str, *, version: str | None = None,
                              generation_tool: str | None = None, description: str = DESCRIPTION,
-                             source_files: Sequence[str] = (),
+                             source_files: Sequence[str] = (), interfaces: Sequence[str] = ("ModelExchange", "CoSimulation"),
                              provides_directional_derivative: bool = True) -> bytes:
     """modelDescription.xml of a native FMU with TubeKink's variables
-    (:func:`.model_description.model_description`, co-simulation)."""
+    (:func:`.model_description.model_description`): ``interfaces``, EVENT_INDICATORS event
+    indicators, fmi2CompletedIntegratorStep needed (it asks for an event when the input
+    has left the active branch), directional derivatives."""
+    flag = {"providesDirectionalDerivative": "true" if provides_directional_derivative else "false"}
     return model_description(
-        model_identifier, interfaces=("CoSimulation",), guid=guid, description=description,
+        model_identifier, interfaces=interfaces, guid=guid, description=description,
         version=version or "0.1.0", generation_tool=generation_tool or "tubefold build-fmu --native",
-        co_simulation_flags={"providesDirectionalDerivative": "true" if provides_directional_derivative else "false"},
+        model_exchange_flags={**flag, "completedIntegratorStepNotNeeded": "false"}, co_simulation_flags=flag,
+        number_of_event_indicators=EVENT_INDICATORS if "ModelExchange" in interfaces else 0,
         source_files=source_files, log_categories=LOG_CATEGORIES)
 
 
@@ -189,7 +217,7 @@ def build_description(model_identifier: str, source_files: Sequence[str]) -> byt
     for name in source_files:
         ET.SubElement(sfs, "SourceFile", {"name": name})
     ET.SubElement(bc, "Library", {"name": "m", "external": "true",
-                                  "description": "the C math library (libm): sin, cos, sqrt, pow"})
+                                  "description": "the C math library (libm): sin, cos, sqrt, pow, fmin, nextafter"})
     ET.indent(root, space="  ")
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8") + b"\n"
 

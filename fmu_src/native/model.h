@@ -23,6 +23,7 @@
 #include <stddef.h>
 
 #include "config.h" /* MODEL_IDENTIFIER, N_VARIABLES, N_EVENT_INDICATORS, the value references */
+#include "repr.h"   /* model_repr(): Python's repr() of a double, for messages */
 
 /* Symbols shared between the FMU's C files, not exported from the shared library. */
 #if defined(__GNUC__) && !defined(_WIN32) && !defined(__CYGWIN__)
@@ -98,10 +99,13 @@ MODEL_INTERNAL Status model_check_domain(Model *m, const ModelLog *log);
 
 /* Event indicators (N_EVENT_INDICATORS of them), configured model. */
 MODEL_INTERNAL Status model_event_indicators(Model *m, double z[], size_t nz, const ModelLog *log);
-/* Event mode: the active branch becomes the input's; returns 1 if it changed. */
+/* Event mode: the active branch becomes the input's (at a break point exactly, the one
+ * the input moves into since the last accepted point); returns 1 if it changed. */
 MODEL_INTERNAL int model_update_discrete_states(Model *m, const ModelLog *log);
-/* 1 if the input has left the active branch (an event must be handled). */
-MODEL_INTERNAL int model_event_pending(const Model *m);
+/* The current input is an accepted point (the solver completed a step there, or
+ * continuous-time mode starts there).  Returns 1 if the input has left the active
+ * branch: an event must be handled. */
+MODEL_INTERNAL int model_step_completed(Model *m);
 
 /* d unknown / d known (Real outputs w.r.t. Real inputs or parameters) at the current
  * values; STATUS_ERROR with a message for a pair that is not one. */
@@ -113,9 +117,5 @@ MODEL_INTERNAL size_t model_state_size(void);
 MODEL_INTERNAL void model_state_save(const Model *m, unsigned char *bytes);
 /* STATUS_ERROR (model unchanged) if the bytes are not a state of this model. */
 MODEL_INTERNAL Status model_state_restore(Model *m, const unsigned char *bytes, const ModelLog *log);
-
-/* Python's repr() of a double: the shortest text that reads back as the same number
- * (messages of the model and the layers). */
-MODEL_INTERNAL const char *model_repr(double v, char buf[32]);
 
 #endif

@@ -1,24 +1,36 @@
-/* A plain C co-simulation master for TubeKinkNative.fmu (tests/test_fmu_native.py,
- * benchmarks/native_step_cost.py): no Python in this process.
+/* A plain C master for TubeKinkNative.fmu (tests/test_fmu_native*.py,
+ * benchmarks/native_step_cost.py): no Python in this process.  POSIX (dlopen) and
+ * Windows (LoadLibrary; cross-compiled with mingw-w64 and run under Wine).
  *
- *   host LIB GUID RESOURCE_URI sweep PARTITION P R0 L PHI_REG PHI...
- *       instantiate, setupExperiment, enter/exit initialization (parameters set in
+ *   host LIB GUID sweep PARTITION P R0 L PHI_REG PHI...
+ *       co-simulation: instantiate, setupExperiment, initialization (parameters set in
  *       initialization mode), then per PHI: setReal(phi), doStep, getReal(6 outputs),
- *       getDirectionalDerivative(6 outputs, d phi = 1); prints one line per PHI:
- *       "out PHI M Q delta M_star Q_star dM_dphi dM dQ ddelta dM_star dQ_star ddM_dphi"
- *       then a bad input (phi = NaN: fmi2DoStep must discard, with a logged message) and
- *       the recovery, terminate, freeInstance;
- *   host LIB GUID RESOURCE_URI bench STEPS ROUNDS NOUT
- *       STEPS x (setReal(phi) + doStep + getReal(NOUT outputs)), ROUNDS times; prints
- *       "ns_per_step MIN MEDIAN".
+ *       getDirectionalDerivative(6 outputs, d phi = 1); one line per PHI:
+ *       "out STATUS PHI M Q delta M_star Q_star dM_dphi dM dQ ddelta dM_star dQ_star ddM_dphi";
+ *   host LIB GUID me PARTITION PHI...
+ *       model exchange: initialization, event iteration, continuous-time mode, then per
+ *       PHI: setReal(phi), getReal(6 outputs), getEventIndicators, completedIntegratorStep
+ *       (and if it asks: enterEventMode, newDiscreteStates, enterContinuousTimeMode, the
+ *       outputs again); "me STATUS PHI EVENT M ... dM_dphi z0 ... z5";
+ *   host LIB GUID cases
+ *       the bad-input and wrong-state cases, each on a fresh instance: "case NAME STATUS";
+ *   host LIB GUID bench STEPS ROUNDS NOUT          (co-simulation)
+ *   host LIB GUID benchme STEPS ROUNDS             (model exchange: setReal(phi) + getReal(M))
+ *       prints "ns_per_step MIN MEDIAN".
  *
- * Always prints "libpython: absent" or "libpython: present" (from /proc/self/maps, at
- * the end) and exits with 3 if libpython was loaded (unless HOST_ALLOW_LIBPYTHON is set).
- * Log messages print as "log STATUS CATEGORY MESSAGE".
+ * Numbers print with %.17g (they read back exactly).  Log messages print as
+ * "log STATUS CATEGORY MESSAGE".  On Linux it ends with "libpython: absent" or
+ * "libpython: present" (from /proc/self/maps) and exits with 3 if libpython was loaded
+ * (unless HOST_ALLOW_LIBPYTHON is set).
  */
+#if defined(_WIN32)
+#define __USE_MINGW_ANSI_STDIO 1
+#include <windows.h>
+#else
 #define _POSIX_C_SOURCE 200809L
-
 #include <dlfcn.h>
+#endif
+
 #include <math.h>
 #include <stdarg.h>
 #include <stdio.h>
@@ -28,12 +40,16 @@
 
 #include "fmi2FunctionTypes.h" /* types only: the functions come from the library */
 
+static int quiet; /* no log lines (bench) */
+
 static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
                    fmi2String message, ...)
 {
     va_list ap;
     (void)env;
     (void)name;
+    if (quiet)
+        return;
     printf("log %d %s ", (int)status, category ? category : "-");
     va_start(ap, message);
     vprintf(message, ap); /* the message is a format (the FMU escapes its '%') */
@@ -41,8 +57,19 @@ static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status sta
     printf("\n");
 }
 
+#if defined(_WIN32)
+static HMODULE lib;
+static void *sym(const char *name)
+{
+    void *f = (void *)GetProcAddress(lib, name);
+    if (!f) {
+        fprintf(stderr, "host: %s not found\n", name);
+        exit(2);
+    }
+    return f;
+}
+#else
 static void *lib;
-
 static void *sym(const char *name)
 {
     void *f = dlsym(lib, name);
@@ -52,150 +79,401 @@ static void *sym(const char *name)
     }
     return f;
 }
+#endif
 
 /* the library's functions: fmi2X is called as X */
 #define FN(name) static fmi2##name##TYPE *name
 FN(Instantiate); FN(FreeInstance); FN(SetupExperiment); FN(EnterInitializationMode); FN(ExitInitializationMode);
-FN(Terminate); FN(SetReal); FN(GetReal); FN(SetInteger); FN(DoStep); FN(GetDirectionalDerivative);
-#define LOAD(name) name = (fmi2##name##TYPE *)sym("fmi2" #name)
+FN(Terminate); FN(Reset); FN(SetReal); FN(GetReal); FN(SetInteger); FN(GetInteger); FN(DoStep);
+FN(GetDirectionalDerivative); FN(EnterEventMode); FN(NewDiscreteStates); FN(EnterContinuousTimeMode);
+FN(CompletedIntegratorStep); FN(GetEventIndicators); FN(SetTime); FN(GetRealStatus); FN(GetBooleanStatus);
+FN(GetFMUstate); FN(SetFMUstate); FN(FreeFMUstate); FN(DeSerializeFMUstate); FN(SetBoolean);
+#define LOAD(name) *(void **)(&name) = sym("fmi2" #name)
 
-static int python_loaded(void)
-{
-    char line[4096];
-    int found = 0;
-    FILE *f = fopen("/proc/self/maps", "r");
-    if (!f)
-        return -1;
-    while (fgets(line, sizeof line, f))
-        if (strstr(line, "libpython"))
-            found = 1;
-    fclose(f);
-    return found;
-}
+static const fmi2ValueReference OUTS[6] = {1, 2, 3, 4, 5, 6};
+static const fmi2ValueReference VR_PHI = 0, VR_P = 7, VR_R0 = 8, VR_L = 9, VR_PARTITION = 10, VR_PHI_REG = 11;
+static fmi2CallbackFunctions cb;
+static const char *guid;
 
 static double now_ns(void)
 {
+#if defined(_WIN32)
+    LARGE_INTEGER f, c;
+    QueryPerformanceFrequency(&f);
+    QueryPerformanceCounter(&c);
+    return 1e9 * (double)c.QuadPart / (double)f.QuadPart;
+#else
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
-    return ts.tv_sec * 1e9 + ts.tv_nsec;
+    return 1e9 * (double)ts.tv_sec + (double)ts.tv_nsec;
+#endif
 }
 
-static int cmp_double(const void *a, const void *b)
+static int cmp(const void *a, const void *b)
 {
     double x = *(const double *)a, y = *(const double *)b;
     return (x > y) - (x < y);
 }
 
-#define CHECK(call)                                                                     \
-    do {                                                                                \
-        fmi2Status st_ = (call);                                                        \
-        if (st_ != fmi2OK) {                                                            \
-            fprintf(stderr, "host: %s returned %d (line %d)\n", #call, (int)st_, __LINE__); \
-            exit(4);                                                                    \
-        }                                                                               \
-    } while (0)
+static fmi2Component make(fmi2Type type)
+{
+    fmi2Component c = Instantiate("host", type, guid, "", &cb, fmi2False, fmi2True);
+    if (!c) {
+        fprintf(stderr, "host: fmi2Instantiate failed\n");
+        exit(2);
+    }
+    return c;
+}
+
+/* instantiate and initialize with the parameters; 1 if all returned fmi2OK */
+static fmi2Component start(fmi2Type type, int partition, const double par[4], double phi)
+{
+    fmi2Component c = make(type);
+    fmi2ValueReference vr[5] = {VR_P, VR_R0, VR_L, VR_PHI_REG, VR_PHI};
+    double v[5];
+    fmi2Integer part = partition;
+    memcpy(v, par, 4 * sizeof(double));
+    v[4] = phi;
+    if (SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0) != fmi2OK || EnterInitializationMode(c) != fmi2OK
+        || SetReal(c, vr, 5, v) != fmi2OK || SetInteger(c, &VR_PARTITION, 1, &part) != fmi2OK
+        || ExitInitializationMode(c) != fmi2OK) {
+        fprintf(stderr, "host: initialization failed\n");
+        exit(2);
+    }
+    return c;
+}
+
+static void event_iteration(fmi2Component c)
+{
+    fmi2EventInfo info;
+    do {
+        NewDiscreteStates(c, &info);
+    } while (info.newDiscreteStatesNeeded);
+    EnterContinuousTimeMode(c);
+}
+
+static void print_values(const double *v, int n)
+{
+    int k;
+    for (k = 0; k < n; k++)
+        printf(" %.17g", v[k]);
+}
+
+static int sweep(int argc, char **argv)
+{
+    double par[4], out[6], d[6], one = 1.0;
+    int k, partition = atoi(argv[4]);
+    fmi2Component c;
+    for (k = 0; k < 4; k++)
+        par[k] = strtod(argv[5 + k], NULL);
+    c = start(fmi2CoSimulation, partition, par, 0.0);
+    for (k = 9; k < argc; k++) {
+        double phi = strtod(argv[k], NULL);
+        int s = (int)SetReal(c, &VR_PHI, 1, &phi);
+        if (s == 0)
+            s = (int)DoStep(c, 0.001 * k, 0.001, fmi2True);
+        if (s != 0) { /* discarded: the state machine needs a reset */
+            printf("out %d %.17g\n", s, phi);
+            Reset(c);
+            Terminate(c);
+            FreeInstance(c);
+            c = start(fmi2CoSimulation, partition, par, 0.0);
+            continue;
+        }
+        GetReal(c, OUTS, 6, out);
+        GetDirectionalDerivative(c, OUTS, 6, &VR_PHI, 1, &one, d);
+        printf("out %d %.17g", s, phi);
+        print_values(out, 6);
+        print_values(d, 6);
+        printf("\n");
+    }
+    Terminate(c);
+    FreeInstance(c);
+    return 0;
+}
+
+static int me(int argc, char **argv)
+{
+    const double par[4] = {6900.0, 0.03, 1.38, 1e-3};
+    double out[6], z[6];
+    int k, partition = atoi(argv[4]);
+    fmi2Component c = start(fmi2ModelExchange, partition, par, strtod(argv[5], NULL));
+    event_iteration(c);
+    for (k = 5; k < argc; k++) {
+        double phi = strtod(argv[k], NULL);
+        fmi2Boolean ev = fmi2False, term = fmi2False;
+        int s;
+        SetTime(c, 0.001 * k);
+        SetReal(c, &VR_PHI, 1, &phi);
+        s = (int)GetReal(c, OUTS, 6, out);
+        GetEventIndicators(c, z, 6);
+        CompletedIntegratorStep(c, fmi2True, &ev, &term);
+        printf("me %d %.17g %d", s, phi, (int)ev);
+        print_values(out, 6);
+        print_values(z, 6);
+        printf("\n");
+        if (ev) {
+            EnterEventMode(c);
+            event_iteration(c);
+            s = (int)GetReal(c, OUTS, 6, out);
+            printf("me %d %.17g 2", s, phi);
+            print_values(out, 6);
+            print_values(z, 6);
+            printf("\n");
+        }
+    }
+    Terminate(c);
+    FreeInstance(c);
+    return 0;
+}
+
+/* ------------------------------------------------------------------ the cases */
+
+static const double DEF[4] = {6900.0, 0.03, 1.38, 1e-3};
+
+static void report(const char *name, fmi2Status s)
+{
+    printf("case %s %d\n", name, (int)s);
+}
+
+/* instantiated, then in initialization mode (nothing set) */
+static fmi2Component init_mode(fmi2Type type)
+{
+    fmi2Component c = make(type);
+    SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0);
+    EnterInitializationMode(c);
+    return c;
+}
+
+static fmi2Status set1(fmi2Component c, fmi2ValueReference vr, double v)
+{
+    return SetReal(c, &vr, 1, &v);
+}
+
+static void done(fmi2Component c)
+{
+    FreeInstance(c);
+}
+
+static int cases(void)
+{
+    fmi2Component c;
+    fmi2Status s;
+    double v, out[6], z[6];
+    fmi2Integer iv;
+    fmi2Boolean b, ev, term;
+    fmi2FMUstate st = NULL;
+    fmi2EventInfo info;
+    static const struct { const char *name; fmi2ValueReference vr; double v; } bad_real[] = {
+        {"L_0.1_at_exit", 9, 0.1}, {"p_negative", 7, -1.0}, {"p_zero", 7, 0.0}, {"p_nan", 7, NAN},
+        {"R0_inf", 8, INFINITY}, {"R0_zero", 8, 0.0}, {"L_zero", 9, 0.0}, {"phi_reg_zero", 11, 0.0},
+        {"phi_reg_half_pi", 11, 1.5707963267948966}, {"phi_reg_below_pi_2", 11, 1.5707963267948963},
+        {"p_at_min", 7, 1e-6}, {"p_at_max", 7, 1e12}, {"p_above_max", 7, 1.0000000000000002e12},
+        {"phi_nan", 0, NAN}, {"phi_inf", 0, -INFINITY}};
+    size_t k;
+
+    for (k = 0; k < sizeof bad_real / sizeof bad_real[0]; k++) {
+        c = init_mode(fmi2CoSimulation);
+        s = set1(c, bad_real[k].vr, bad_real[k].v);
+        if (s == fmi2OK)
+            s = ExitInitializationMode(c); /* what the setter accepts must fit together */
+        report(bad_real[k].name, s);
+        done(c);
+    }
+    /* partition */
+    c = init_mode(fmi2CoSimulation);
+    iv = 7;
+    report("partition_7", SetInteger(c, &VR_PARTITION, 1, &iv));
+    iv = -1;
+    report("partition_-1", SetInteger(c, &VR_PARTITION, 1, &iv));
+    iv = 1;
+    report("partition_1", SetInteger(c, &VR_PARTITION, 1, &iv));
+    set1(c, VR_L, 0.1); /* straight: L/R0 = 3.3, the domain ends at 0.83 > phi_reg: fits */
+    report("straight_short_tube_exit", ExitInitializationMode(c));
+    done(c);
+    c = init_mode(fmi2CoSimulation);
+    iv = 1;
+    SetInteger(c, &VR_PARTITION, 1, &iv);
+    set1(c, VR_PHI_REG, 1.55); /* beyond the straight domain's end for L/R0 = 46, 1.524 */
+    report("straight_phi_reg_beyond_domain_at_exit", ExitInitializationMode(c));
+    report("straight_phi_reg_fixed_then_exit", set1(c, VR_PHI_REG, 1.5) == fmi2OK ? ExitInitializationMode(c)
+                                                                                   : fmi2Error);
+    done(c);
+    /* wrong state */
+    c = make(fmi2CoSimulation);
+    report("exit_without_enter", ExitInitializationMode(c));
+    report("dostep_before_init", DoStep(c, 0.0, 0.001, fmi2True));
+    report("get_outputs_instantiated", GetReal(c, OUTS, 6, out));
+    done(c);
+    c = start(fmi2CoSimulation, 0, DEF, 0.3);
+    GetFMUstate(c, &st); /* at the start: last successful time 0 */
+    report("enter_init_twice", EnterInitializationMode(c));
+    report("setup_after_init", SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0));
+    report("set_fixed_p_after_init", set1(c, VR_P, 7000.0));
+    iv = 1;
+    report("set_fixed_partition_after_init", SetInteger(c, &VR_PARTITION, 1, &iv));
+    report("set_output_M", set1(c, 1, 1.0));
+    report("set_unknown_vr_99", set1(c, 99, 1.0));
+    report("set_real_on_integer_vr", set1(c, VR_PARTITION, 1.0));
+    iv = 0;
+    report("get_integer_on_real_vr", GetInteger(c, &VR_PHI, 1, &iv));
+    report("get_unknown_vr_12", GetReal(c, (const fmi2ValueReference[]){12}, 1, out));
+    b = fmi2True;
+    report("set_boolean", SetBoolean(c, &VR_PHI, 1, &b));
+    report("dostep_zero", DoStep(c, 0.0, 0.0, fmi2True));
+    report("dostep_negative", DoStep(c, 0.0, -0.001, fmi2True));
+    report("dostep_nan", DoStep(c, 0.0, NAN, fmi2True));
+    report("dostep_inf", DoStep(c, 0.0, INFINITY, fmi2True));
+    report("dostep_ok", DoStep(c, 0.0, 0.001, fmi2True));
+    report("me_function_in_cs", EnterEventMode(c));
+    report("set_phi_beyond_pi_2_ok", set1(c, VR_PHI, 1.6));
+    report("dostep_phi_outside_domain", DoStep(c, 0.001, 0.001, fmi2True));
+    GetRealStatus(c, fmi2LastSuccessfulTime, &v);
+    printf("value last_successful_time_after_discard %.17g\n", v);
+    GetBooleanStatus(c, fmi2Terminated, &b);
+    printf("value terminated_after_discard %d\n", (int)b);
+    report("get_outputs_step_failed", GetReal(c, OUTS, 6, out));
+    report("dostep_in_step_failed", DoStep(c, 0.001, 0.001, fmi2True));
+    report("set_phi_in_step_failed", set1(c, VR_PHI, 0.3));
+    report("set_fmu_state", SetFMUstate(c, st));
+    GetRealStatus(c, fmi2LastSuccessfulTime, &v);
+    printf("value last_successful_time_after_set_fmu_state %.17g\n", v);
+    report("dostep_after_set_fmu_state", DoStep(c, 0.0, 0.001, fmi2True));
+    report("set_fmu_state_garbage", DeSerializeFMUstate(c, (const fmi2Byte *)"garbage", 7, &st));
+    FreeFMUstate(c, &st);
+    report("terminate", Terminate(c));
+    report("dostep_after_terminate", DoStep(c, 0.002, 0.001, fmi2True));
+    report("terminate_twice", Terminate(c));
+    report("get_outputs_terminated", GetReal(c, OUTS, 6, out));
+    report("reset", Reset(c));
+    GetRealStatus(c, fmi2LastSuccessfulTime, &v); /* not allowed in Instantiated */
+    report("set_p_after_reset", set1(c, VR_P, 7000.0));
+    report("enter_init_after_reset", EnterInitializationMode(c));
+    report("exit_init_after_reset", ExitInitializationMode(c));
+    GetRealStatus(c, fmi2LastSuccessfulTime, &v);
+    printf("value last_successful_time_after_reset %.17g\n", v);
+    done(c);
+    /* model exchange */
+    c = start(fmi2ModelExchange, 1, DEF, 0.3);
+    report("me_set_fixed_p_in_event_mode", set1(c, VR_P, 7000.0));
+    report("me_continuous_before_new_discrete_states", EnterContinuousTimeMode(c) == fmi2OK
+                                                           ? EnterEventMode(c) : fmi2Error);
+    report("me_new_discrete_states", NewDiscreteStates(c, &info));
+    report("me_completed_step_in_event_mode", CompletedIntegratorStep(c, fmi2True, &ev, &term));
+    report("me_enter_continuous", EnterContinuousTimeMode(c));
+    report("me_new_discrete_states_in_continuous", NewDiscreteStates(c, &info));
+    iv = 2;
+    report("me_set_integer_in_continuous", SetInteger(c, &VR_PARTITION, 1, &iv));
+    report("me_set_phi_in_continuous", set1(c, VR_PHI, 0.9));
+    report("me_dostep", DoStep(c, 0.0, 0.001, fmi2True));
+    report("me_event_indicators_wrong_count", GetEventIndicators(c, z, 5));
+    report("me_event_indicators", GetEventIndicators(c, z, 6));
+    report("me_phi_outside_straight_domain_ok", set1(c, VR_PHI, 1.56));
+    report("me_get_outputs_outside_domain", GetReal(c, OUTS, 6, out));
+    v = 1.0;
+    report("me_derivative_outside_domain", GetDirectionalDerivative(c, OUTS, 1, &VR_PHI, 1, &v, out));
+    set1(c, VR_PHI, 0.3);
+    report("me_get_outputs_back_in_domain", GetReal(c, OUTS, 6, out));
+    report("me_terminate", Terminate(c));
+    report("me_reset", Reset(c));
+    done(c);
+    report("instantiate_wrong_guid", Instantiate("x", fmi2CoSimulation, "{not-this-one}", "", &cb, fmi2False,
+                                                 fmi2True) ? fmi2OK : fmi2Error);
+    report("instantiate_bad_type", Instantiate("x", (fmi2Type)7, guid, "", &cb, fmi2False, fmi2True)
+                                        ? fmi2OK : fmi2Error);
+    return 0;
+}
+
+/* ------------------------------------------------------------------ benchmarks */
+
+static int bench(int argc, char **argv, int model_exchange)
+{
+    long steps = atol(argv[4]), k;
+    int rounds = atoi(argv[5]), nout = argc > 6 ? atoi(argv[6]) : 1, r;
+    double *ns = (double *)malloc(sizeof(double) * (size_t)rounds), out[6];
+    fmi2Component c;
+    if (!ns || steps < 1 || rounds < 1 || nout < 1 || nout > 6)
+        return 2;
+    quiet = 1;
+    c = start(model_exchange ? fmi2ModelExchange : fmi2CoSimulation, 0, DEF, 0.0);
+    if (model_exchange)
+        event_iteration(c);
+    for (r = 0; r < rounds; r++) {
+        double t0 = now_ns();
+        for (k = 0; k < steps; k++) {
+            double phi = 1.5 * ((double)(k % 2000) / 1000.0 - 1.0) + 1e-7 * (double)r;
+            SetReal(c, &VR_PHI, 1, &phi);
+            if (!model_exchange)
+                DoStep(c, 1e-3 * (double)k, 1e-3, fmi2True);
+            GetReal(c, OUTS, (size_t)nout, out);
+        }
+        ns[r] = (now_ns() - t0) / (double)steps;
+    }
+    qsort(ns, (size_t)rounds, sizeof *ns, cmp);
+    printf("ns_per_step %.3f %.3f\n", ns[0], ns[rounds / 2]);
+    Terminate(c);
+    FreeInstance(c);
+    free(ns);
+    return 0;
+}
+
+static int libpython_loaded(void)
+{
+#if defined(_WIN32)
+    return 0;
+#else
+    char line[4096];
+    int found = 0;
+    FILE *maps = fopen("/proc/self/maps", "r");
+    if (!maps)
+        return 0;
+    while (fgets(line, sizeof line, maps))
+        if (strstr(line, "libpython"))
+            found = 1;
+    fclose(maps);
+    printf("libpython: %s\n", found ? "present" : "absent");
+    return found;
+#endif
+}
 
 int main(int argc, char **argv)
 {
-    static const fmi2ValueReference out_vr[6] = {1, 2, 3, 4, 5, 6}, phi_vr = 0, part_vr = 10;
-    static const fmi2ValueReference par_vr[4] = {7, 8, 9, 11};
-    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
-    fmi2Component c;
-    int py;
-
-    if (argc < 5) {
-        fprintf(stderr, "usage: host LIB GUID RESOURCE_URI sweep|bench ...\n");
-        return 1;
+    int rc = 2;
+    if (argc < 4) {
+        fprintf(stderr, "usage: host LIB GUID sweep|me|cases|bench|benchme ...\n");
+        return 2;
     }
+#if defined(_WIN32)
+    lib = LoadLibraryA(argv[1]);
+#else
     lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
+#endif
     if (!lib) {
-        fprintf(stderr, "host: cannot load %s: %s\n", argv[1], dlerror());
+        fprintf(stderr, "host: cannot load %s\n", argv[1]);
         return 2;
     }
+    guid = argv[2];
     LOAD(Instantiate); LOAD(FreeInstance); LOAD(SetupExperiment); LOAD(EnterInitializationMode);
-    LOAD(ExitInitializationMode); LOAD(Terminate); LOAD(SetReal); LOAD(GetReal); LOAD(SetInteger); LOAD(DoStep);
-
-    c = Instantiate("host", fmi2CoSimulation, argv[2], argv[3], &cb, fmi2False, fmi2True);
-    if (!c) {
-        fprintf(stderr, "host: fmi2Instantiate failed\n");
-        return 2;
-    }
-    CHECK(SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0));
-    CHECK(EnterInitializationMode(c));
-
-    if (strcmp(argv[4], "sweep") == 0 && argc >= 10) {
-        fmi2Integer partition = atoi(argv[5]);
-        fmi2Real par[4], out[6], dout[6], one = 1.0, t = 0.0, nan = strtod("nan", NULL);
-        int k, i;
-        LOAD(GetDirectionalDerivative);
-        for (k = 0; k < 4; k++)
-            par[k] = strtod(argv[6 + k], NULL);
-        CHECK(SetInteger(c, &part_vr, 1, &partition));
-        CHECK(SetReal(c, par_vr, 4, par));
-        CHECK(ExitInitializationMode(c));
-        for (k = 10; k < argc; k++, t += 1e-3) {
-            fmi2Real phi = strtod(argv[k], NULL);
-            CHECK(SetReal(c, &phi_vr, 1, &phi));
-            CHECK(DoStep(c, t, 1e-3, fmi2True));
-            CHECK(GetReal(c, out_vr, 6, out));
-            CHECK(GetDirectionalDerivative(c, out_vr, 6, &phi_vr, 1, &one, dout));
-            printf("out %.17g", phi);
-            for (i = 0; i < 6; i++)
-                printf(" %.17g", out[i]);
-            for (i = 0; i < 6; i++)
-                printf(" %.17g", dout[i]);
-            printf("\n");
-        }
-        /* a bad input: rejected (logged), the step discarded, the outputs unchanged */
-        CHECK(SetReal(c, &phi_vr, 1, &nan));
-        printf("bad doStep %d\n", (int)DoStep(c, t, 1e-3, fmi2True));
-        CHECK(GetReal(c, out_vr, 6, out));
-        printf("bad finite %d\n", isfinite(out[0]) && isfinite(out[1]) && isfinite(out[2]));
-        {
-            fmi2Real good = 0.25;
-            CHECK(SetReal(c, &phi_vr, 1, &good));
-            printf("recovered doStep %d\n", (int)DoStep(c, t, 1e-3, fmi2True));
-        }
-    } else if (strcmp(argv[4], "bench") == 0 && argc >= 8) {
-        long steps = atol(argv[5]), s;
-        int rounds = atoi(argv[6]), nout = atoi(argv[7]), r;
-        double *ns = (double *)calloc((size_t)rounds, sizeof(double)), sink = 0.0, *phis;
-        fmi2Real out[6];
-        if (!ns || steps < 1 || rounds < 1 || nout < 1 || nout > 6)
-            return 1;
-        phis = (double *)malloc((size_t)steps * sizeof(double));
-        if (!phis)
-            return 1;
-        for (s = 0; s < steps; s++) /* in (0, 1.5]: no two consecutive steps see the same angle */
-            phis[s] = 1.5 * (0.5 + 0.5 * sin(0.37 * (double)s)) + 1e-6 * (double)(s % 7);
-        CHECK(ExitInitializationMode(c));
-        for (r = 0; r < rounds; r++) {
-            double t0 = now_ns(), t = 0.0;
-            for (s = 0; s < steps; s++, t += 1e-3) {
-                SetReal(c, &phi_vr, 1, &phis[s]);
-                DoStep(c, t, 1e-3, fmi2True);
-                GetReal(c, out_vr, (size_t)nout, out);
-                sink += out[0];
-            }
-            ns[r] = (now_ns() - t0) / (double)steps;
-        }
-        qsort(ns, (size_t)rounds, sizeof(double), cmp_double);
-        printf("ns_per_step %.2f %.2f\n", ns[0], ns[rounds / 2]);
-        if (sink != sink)
-            printf("sink nan\n");
-        free(phis);
-        free(ns);
-    } else {
+    LOAD(ExitInitializationMode); LOAD(Terminate); LOAD(Reset); LOAD(SetReal); LOAD(GetReal); LOAD(SetInteger);
+    LOAD(GetInteger); LOAD(DoStep); LOAD(GetDirectionalDerivative); LOAD(EnterEventMode); LOAD(NewDiscreteStates);
+    LOAD(EnterContinuousTimeMode); LOAD(CompletedIntegratorStep); LOAD(GetEventIndicators); LOAD(SetTime);
+    LOAD(GetRealStatus); LOAD(GetBooleanStatus); LOAD(GetFMUstate); LOAD(SetFMUstate); LOAD(FreeFMUstate);
+    LOAD(DeSerializeFMUstate); LOAD(SetBoolean);
+    cb.logger = logger;
+    if (strcmp(argv[3], "sweep") == 0 && argc >= 9)
+        rc = sweep(argc, argv);
+    else if (strcmp(argv[3], "me") == 0 && argc >= 6)
+        rc = me(argc, argv);
+    else if (strcmp(argv[3], "cases") == 0)
+        rc = cases();
+    else if (strcmp(argv[3], "bench") == 0 && argc >= 7)
+        rc = bench(argc, argv, 0);
+    else if (strcmp(argv[3], "benchme") == 0 && argc >= 6)
+        rc = bench(argc, argv, 1);
+    else
         fprintf(stderr, "host: bad arguments\n");
-        return 1;
-    }
-    CHECK(Terminate(c));
-    FreeInstance(c);
-    py = python_loaded();
-    printf("libpython: %s\n", py ? "present" : "absent");
     fflush(stdout);
-    if (py && !getenv("HOST_ALLOW_LIBPYTHON"))
+    if (libpython_loaded() && !getenv("HOST_ALLOW_LIBPYTHON"))
         return 3;
-    /* dlclose is left out on purpose: a Python FMU cannot always be unloaded cleanly */
-    return 0;
+    return rc;
 }

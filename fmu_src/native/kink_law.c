@@ -1,4 +1,4 @@
-/* The kink joint law of TubeKinkNative.fmu (see tubekink_law.h).
+/* The kink joint law of TubeKinkNative.fmu (see kink_law.h).
  *
  * Mirrors fmu_src/slave.py operation for operation (same polynomials, same local
  * variable, same Horner order, same expressions), so that the outputs equal those of
@@ -13,10 +13,17 @@
  * In cases (a) and (c) (x <= 1, and beyond the table's closed_above) h' = 2 (cos x -
  * x sin x) and slope = sin x (lam/2 - 2x) + 2 cos x, free of cancellation.
  */
-#include "tubekink_law.h"
+#include "kink_law.h"
+#include "repr.h"
 
 #include <math.h>
 #include <stdio.h>
+
+/* glibc 2.29 gave pow a new symbol version; bind the one every glibc since 2.2.5 has
+ * (the same function), so that the binary loads on glibc 2.17 (RHEL 7, 8). */
+#if defined(__linux__) && defined(__x86_64__) && defined(__GLIBC__)
+__asm__(".symver pow,pow@GLIBC_2.2.5");
+#endif
 #include <stdlib.h>
 #include <string.h>
 
@@ -58,16 +65,26 @@ typedef struct {
     double h, dh, d2h;    /* h = x g and its derivatives */
 } Local;
 
-/* The table at x in [0, table_max]; second derivatives only if asked. */
-static void table_at(const TkTable *tb, double x, int second, Local *v)
+static int clamp(int j, int lo, int hi)
 {
-    int j = interval(&tb->moment, x);
+    return j < lo ? lo : (j > hi ? hi : j);
+}
+
+/* What an evaluation uses: the intervals it may take, the ramp, the closed form. */
+typedef struct {
+    int jm_lo, jm_hi, js_lo, js_hi, ramp, closed;
+} Pick;
+
+/* The table at x in [0, table_max] on the pieces pk allows; second derivatives only if asked. */
+static void table_at(const TkTable *tb, double x, int second, const Pick *pk, Local *v)
+{
+    int j = clamp(interval(&tb->moment, x), pk->jm_lo, pk->jm_hi);
     double t = (x - tb->moment.mid[j]) * tb->moment.inv_half[j];
     v->ms = poly_at(&tb->moment, 0, j, t);
     v->dms = poly_at(&tb->moment, 1, j, t);
     v->d2ms = second ? poly_at(&tb->moment, 2, j, t) : 0.0;
-    if (tb->shift.breaks != tb->moment.breaks) { /* the generator shares equal break points */
-        j = interval(&tb->shift, x);
+    if (tb->shift.breaks != tb->moment.breaks || pk->js_lo != pk->jm_lo || pk->js_hi != pk->jm_hi) {
+        j = clamp(interval(&tb->shift, x), pk->js_lo, pk->js_hi); /* the generator shares equal break points */
         t = (x - tb->shift.mid[j]) * tb->shift.inv_half[j];
     }
     v->h = x * poly_at(&tb->shift, 0, j, t);
@@ -153,6 +170,88 @@ static int closed_form(const TkTable *tb, double x)
     return x <= 1.0 || x > tb->closed_above;
 }
 
+/* The law itself at x: every interval, the ramp below phi_reg, the closed form by regime. */
+static void follow(const TkLaw *law, double x, Pick *pk)
+{
+    pk->jm_lo = pk->js_lo = 0;
+    pk->jm_hi = law->table->moment.n - 1;
+    pk->js_hi = law->table->shift.n - 1;
+    pk->ramp = x < law->phi_reg;
+    pk->closed = closed_form(law->table, x);
+}
+
+static void pick_branch(const TkBranch *br, Pick *pk)
+{
+    pk->jm_lo = br->jm_lo;
+    pk->jm_hi = br->jm_hi;
+    pk->js_lo = br->js_lo;
+    pk->js_hi = br->js_hi;
+    pk->ramp = br->ramp;
+    pk->closed = br->closed;
+}
+
+/* First interval of p holding points just above lo (lo = 0: the first). */
+static int first_interval(const TkPoly *p, double lo)
+{
+    return lo > 0.0 ? interval(p, nextafter(lo, 2.0 * lo)) : 0;
+}
+
+/* Break points inside (0, limit) (JointLaw.breakpoints: phi_reg, 1, the crossover) and
+ * the branches between them; each is continued past an end by at most TK_CONTINUATION
+ * and half the width of either branch that meets there. */
+static void make_branches(TkLaw *law)
+{
+    const TkTable *tb = law->table;
+    double cand[TK_MAX_BREAKS], width[TK_MAX_BREAKS + 1];
+    int n = 0, k, i, nc = 0;
+    cand[nc++] = law->phi_reg;
+    cand[nc++] = 1.0;
+    if (tb->crossover > 0.0)
+        cand[nc++] = tb->crossover;
+    for (i = 0; i < nc; i++) { /* insertion, sorted, unique, inside the domain */
+        double b = cand[i];
+        int j;
+        if (!(b > 0.0 && b < law->limit))
+            continue;
+        for (j = 0; j < n && law->breaks[j] < b; j++)
+            ;
+        if (j < n && law->breaks[j] == b)
+            continue;
+        memmove(law->breaks + j + 1, law->breaks + j, sizeof(double) * (size_t)(n - j));
+        law->breaks[j] = b;
+        n++;
+    }
+    law->n_breaks = n;
+    for (k = 0; k <= n; k++) {
+        TkBranch *br = &law->branch[k];
+        double mid;
+        br->lo = k == 0 ? 0.0 : law->breaks[k - 1];
+        br->hi = k == n ? law->limit : law->breaks[k];
+        width[k] = br->hi - br->lo;
+        mid = 0.5 * (br->lo + br->hi);
+        br->jm_lo = first_interval(&tb->moment, br->lo);
+        br->jm_hi = interval(&tb->moment, br->hi);
+        br->js_lo = first_interval(&tb->shift, br->lo);
+        br->js_hi = interval(&tb->shift, br->hi);
+        br->ramp = br->hi <= law->phi_reg;
+        br->closed = closed_form(tb, mid);
+    }
+    for (k = 0; k <= n; k++) {
+        TkBranch *br = &law->branch[k];
+        double own = 0.5 * width[k];
+        br->lo_reach = k == 0 ? 0.0 : fmin(TK_CONTINUATION, fmin(own, 0.5 * width[k - 1]));
+        br->hi_reach = k == n ? 0.0 : fmin(TK_CONTINUATION, fmin(own, 0.5 * width[k + 1]));
+    }
+}
+
+int tk_branch_of(const TkLaw *law, double x)
+{
+    int k = 0;
+    while (k < law->n_breaks && law->breaks[k] < x)
+        k++;
+    return k;
+}
+
 int tk_configure(TkLaw *law, const TkParams *par, char *problem, size_t size)
 {
     const TkTable *tb = &tk_tables[par->partition];
@@ -162,7 +261,7 @@ int tk_configure(TkLaw *law, const TkParams *par, char *problem, size_t size)
     if (tb->straight) {
         if (!(0.5 * lam > 0.0)) {
             snprintf(problem, size, "L = %s m rejected: the tube is too short for the kink (L/R0 = %s): "
-                     "slenderness L/R0 must be positive, got %s", tk_repr(par->L, a), tk_repr(lam, b), b);
+                     "slenderness L/R0 must be positive, got %s", model_repr(par->L, a), model_repr(lam, b), b);
             return 0;
         }
         limit = straight_domain_end(lam);
@@ -171,19 +270,19 @@ int tk_configure(TkLaw *law, const TkParams *par, char *problem, size_t size)
     } else {
         if (lam < tb->need) {
             snprintf(problem, size, "L = %s m rejected: the tube is too short for the kink of the %s partition "
-                     "up to phi = %s rad: L/R0 = %s < %s, i.e. L < %s m for R0 = %s m", tk_repr(par->L, a),
-                     tb->name, tk_repr(tb->table_max, b), tk_repr(lam, c), tk_repr(tb->need, d),
-                     tk_repr(tb->need * par->R0, e), tk_repr(par->R0, f));
+                     "up to phi = %s rad: L/R0 = %s < %s, i.e. L < %s m for R0 = %s m", model_repr(par->L, a),
+                     tb->name, model_repr(tb->table_max, b), model_repr(lam, c), model_repr(tb->need, d),
+                     model_repr(tb->need * par->R0, e), model_repr(par->R0, f));
             return 0;
         }
         limit = tb->table_max;
     }
     if (!(par->phi_reg < limit)) {
         int n = snprintf(problem, size, "phi_reg = %s rad rejected: it must be below the end of the domain, "
-                         "%s rad, of the %s partition", tk_repr(par->phi_reg, a), tk_repr(limit, b), tb->name);
+                         "%s rad, of the %s partition", model_repr(par->phi_reg, a), model_repr(limit, b), tb->name);
         if (tb->straight && n >= 0 && (size_t)n < size)
             snprintf(problem + n, size - (size_t)n, " for L/R0 = %s (L = %s m: the tube is too short for the kink)",
-                     tk_repr(lam, a), tk_repr(par->L, b));
+                     model_repr(lam, a), model_repr(par->L, b));
         return 0;
     }
     law->table = tb;
@@ -194,28 +293,35 @@ int tk_configure(TkLaw *law, const TkParams *par, char *problem, size_t size)
     law->Mw = par->p * TK_PI * pow(par->R0, 3.0) / 2.0;
     law->half_lam = 0.5 * lam;
     law->reg_slope = m_star(tb, par->phi_reg) / par->phi_reg;
+    law->limit = limit;
     {
         Local v;
-        table_at(tb, par->phi_reg, 0, &v);
+        Pick all;
+        follow(law, par->phi_reg, &all);
+        table_at(tb, par->phi_reg, 0, &all, &v);
         law->reg_dslope = (v.dms - law->reg_slope) / par->phi_reg;
     }
-    law->limit = limit;
+    make_branches(law);
     return 1;
 }
 
-void tk_outputs(const TkLaw *law, double phi, double out[TK_NOUT])
+void tk_outputs(const TkLaw *law, double phi, const TkBranch *br, double out[TK_NOUT])
 {
     double x = phi < 0.0 ? -phi : phi, ms, dms, slope, s_half;
     Local v;
-    table_at(law->table, x, 0, &v);
+    Pick pk;
+    if (br)
+        pick_branch(br, &pk);
+    else
+        follow(law, x, &pk);
+    table_at(law->table, x, 0, &pk, &v);
     ms = v.ms;
     dms = v.dms;
-    if (x < law->phi_reg) {
+    if (pk.ramp) {
         ms = law->reg_slope * x;
         dms = law->reg_slope;
     }
-    slope = closed_form(law->table, x) ? sin(x) * (law->half_lam - 2.0 * x) + 2.0 * cos(x)
-                                        : law->half_lam * sin(x) + v.dh;
+    slope = pk.closed ? sin(x) * (law->half_lam - 2.0 * x) + 2.0 * cos(x) : law->half_lam * sin(x) + v.dh;
     out[TK_DMDPHI] = law->Mw * dms;
     s_half = sin(0.5 * x); /* (lam/2)(1 - cos x) = lam sin^2(x/2): exact at small x */
     out[TK_DELTA] = law->R0 * (2.0 * law->half_lam * s_half * s_half + v.h);
@@ -231,21 +337,27 @@ void tk_outputs(const TkLaw *law, double phi, double out[TK_NOUT])
     out[TK_M] = law->Mw * ms;
 }
 
-void tk_partials(const TkLaw *law, double phi, double d[TK_NOUT][TK_NKNOWN])
+void tk_partials(const TkLaw *law, double phi, const TkBranch *br, double d[TK_NOUT][TK_NKNOWN])
 {
     double x = phi < 0.0 ? -phi : phi;
     double s = phi > 0.0 ? 1.0 : (phi < 0.0 ? -1.0 : 0.0); /* d|phi|/dphi; 0 at the kink of |phi| */
     double R0 = law->R0, Mw = law->Mw, hl = law->half_lam, a = law->reg_slope;
     double ms, dms, d2ms, sx = sin(x), cx = cos(x), s_half = sin(0.5 * x), dh, slope, dslope;
-    int ramp = x < law->phi_reg;
+    int ramp;
     Local v;
+    Pick pk;
 
+    if (br)
+        pick_branch(br, &pk);
+    else
+        follow(law, x, &pk);
+    ramp = pk.ramp;
     memset(d, 0, sizeof(double) * TK_NOUT * TK_NKNOWN);
-    table_at(law->table, x, 1, &v);
+    table_at(law->table, x, 1, &pk, &v);
     ms = ramp ? a * x : v.ms;
     dms = ramp ? a : v.dms;
     d2ms = ramp ? 0.0 : v.d2ms;
-    if (closed_form(law->table, x)) { /* h = 2 x cos x: as tk_outputs */
+    if (pk.closed) { /* h = 2 x cos x: as tk_outputs */
         dh = 2.0 * (cx - x * sx);
         slope = sx * (hl - 2.0 * x) + 2.0 * cx;
         dslope = cx * (hl - 2.0 * x) - 4.0 * sx;
@@ -292,61 +404,4 @@ void tk_partials(const TkLaw *law, double phi, double d[TK_NOUT][TK_NKNOWN])
         for (k = 0; k < TK_NKNOWN; k++)
             d[TK_Q][k] = d[TK_QSTAR][k] = HUGE_VAL;
     }
-}
-
-/* ------------------------------------------------------------------ repr */
-
-const char *tk_repr(double v, char buf[32])
-{
-    char e[40], digits[20];
-    int prec, nd = 0, exp10, decpt, i, n = 0;
-    const char *q;
-
-    if (isnan(v))
-        return strcpy(buf, "nan");
-    if (isinf(v))
-        return strcpy(buf, v > 0 ? "inf" : "-inf");
-    if (v == 0.0)
-        return strcpy(buf, signbit(v) ? "-0.0" : "0.0");
-    for (prec = 1; prec < 17; prec++) { /* the shortest that reads back */
-        snprintf(e, sizeof e, "%.*e", prec - 1, v);
-        if (strtod(e, NULL) == v)
-            break;
-    }
-    snprintf(e, sizeof e, "%.*e", prec - 1, v);
-    for (q = e; *q && *q != 'e' && *q != 'E'; q++)
-        if (*q >= '0' && *q <= '9' && nd < (int)sizeof digits - 1)
-            digits[nd++] = *q;
-    digits[nd] = '\0';
-    exp10 = atoi(q + 1);
-    decpt = exp10 + 1; /* v = 0.d1d2... * 10^decpt */
-    if (v < 0)
-        buf[n++] = '-';
-    if (decpt <= -4 || decpt > 16) { /* Python's 'r' format switches to an exponent there */
-        buf[n++] = digits[0];
-        if (nd > 1) {
-            buf[n++] = '.';
-            for (i = 1; i < nd; i++)
-                buf[n++] = digits[i];
-        }
-        snprintf(buf + n, (size_t)(32 - n), "e%c%02d", exp10 < 0 ? '-' : '+', exp10 < 0 ? -exp10 : exp10);
-    } else if (decpt <= 0) {
-        buf[n++] = '0';
-        buf[n++] = '.';
-        for (i = 0; i < -decpt; i++)
-            buf[n++] = '0';
-        for (i = 0; i < nd; i++)
-            buf[n++] = digits[i];
-        buf[n] = '\0';
-    } else {
-        for (i = 0; i < decpt; i++)
-            buf[n++] = i < nd ? digits[i] : '0';
-        buf[n++] = '.';
-        if (decpt >= nd)
-            buf[n++] = '0';
-        for (i = decpt; i < nd; i++)
-            buf[n++] = digits[i];
-        buf[n] = '\0';
-    }
-    return buf;
 }

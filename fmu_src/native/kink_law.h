@@ -1,12 +1,20 @@
-/* The kink joint law of TubeKinkNative.fmu: tables, domain, outputs and their derivatives.
+/* The kink joint law of TubeKinkNative.fmu: tables, domain, branches, outputs and their
+ * derivatives.
  *
- * Plain C99, no FMI types: tubekink_fmi2.c wraps it.  The tables (tubekink_tables.c)
+ * Plain C99, no FMI types: model.c wraps it.  The tables (kink_tables.c)
  * are generated at build time by fmu_src/native/generate.py from tubefold's verified
  * KinkTable of each partition; this file only declares their layout.
  *
  * A piecewise polynomial holds, for each interval j of its break points, the
  * coefficients of a polynomial in t = (x - mid[j]) * inv_half[j], highest power first.
  * Intervals are closed on the right: x in (b[j], b[j+1]] -> j, x = b[0] -> 0.
+ *
+ * Branches: the break points of x = |phi| where the law or its slope jumps (phi_reg, 1
+ * and, for the minimum-energy partition, the crossover angle; those inside the domain)
+ * cut [0, limit] into branches, closed on the right: branch 0 = [0, b0], branch k =
+ * (b[k-1], b[k]].  Evaluated on a given branch, the law uses that branch's pieces only
+ * (interval search clamped to them, its ramp and closed-form choice), so that for x a
+ * little outside the branch it continues the branch's polynomials.
  */
 #ifndef TUBEKINK_LAW_H
 #define TUBEKINK_LAW_H
@@ -40,6 +48,7 @@ typedef struct {
     double table_max;   /* min(phi_max of the table, pi/2) */
     double need;        /* least L/R0 (not straight): geometry.min_slenderness */
     double closed_above;/* for x <= 1 and x > this, cases (a)/(c): d delta/dphi in closed form */
+    double crossover;   /* minimum-energy: the crossover angle (M* jumps there); others 0 */
     TkPoly moment;      /* M* and its first and second derivative */
     TkPoly shift;       /* g = h/phi, h' = (x g)', h'' = (x g)'' */
 } TkTable;
@@ -56,7 +65,19 @@ typedef struct {
 
 extern TK_INTERNAL const TkTable tk_tables[3];
 extern TK_INTERNAL const TkGeometry tk_geometry;
-extern TK_INTERNAL const char tk_guid[];
+
+#define TK_MAX_BREAKS 3           /* phi_reg, 1, the crossover */
+#define TK_CONTINUATION 1.0e-2    /* rad: the farthest a branch is continued past its ends */
+
+/* One branch of x = |phi|: (lo, hi] (branch 0: [0, hi]) and what evaluating on it uses. */
+typedef struct {
+    double lo, hi;           /* its ends */
+    double lo_reach, hi_reach; /* how far past each end it is continued */
+    int jm_lo, jm_hi;        /* its intervals of the moment table */
+    int js_lo, js_hi;        /* and of the shift table */
+    int ramp;                /* M* on the regularization ramp */
+    int closed;              /* d delta/dphi in closed form (cases a, c) */
+} TkBranch;
 
 /* Parameters of the FMU (the values it holds, always good ones). */
 typedef struct {
@@ -73,6 +94,9 @@ typedef struct {
     double reg_slope; /* M*(phi_reg) / phi_reg */
     double reg_dslope;/* d reg_slope / d phi_reg */
     double limit;     /* largest |phi| */
+    int n_breaks;     /* break points inside (0, limit), sorted */
+    double breaks[TK_MAX_BREAKS];
+    TkBranch branch[TK_MAX_BREAKS + 1];
 } TkLaw;
 
 /* Outputs, in value-reference order 1..6. */
@@ -80,17 +104,18 @@ enum { TK_M, TK_Q, TK_DELTA, TK_MSTAR, TK_QSTAR, TK_DMDPHI, TK_NOUT };
 /* Knowns of the partial derivatives. */
 enum { TK_D_PHI, TK_D_P, TK_D_R0, TK_D_L, TK_D_PHIREG, TK_NKNOWN };
 
-/* Check the parameters together and derive the law.  Returns 1, or 0 with the reason
- * (naming the variable and the value) in problem. */
+/* Check the parameters together and derive the law and its branches.  Returns 1, or 0
+ * with the reason (naming the variables and the values) in problem. */
 TK_INTERNAL int tk_configure(TkLaw *law, const TkParams *par, char *problem, size_t size);
 
-/* The six outputs at phi (|phi| <= law->limit). */
-TK_INTERNAL void tk_outputs(const TkLaw *law, double phi, double out[TK_NOUT]);
+/* The branch holding x = |phi| >= 0: the number of break points below x. */
+TK_INTERNAL int tk_branch_of(const TkLaw *law, double x);
 
-/* d out[i] / d known[k] at phi, exact derivatives of the same polynomials. */
-TK_INTERNAL void tk_partials(const TkLaw *law, double phi, double d[TK_NOUT][TK_NKNOWN]);
+/* The six outputs at phi; br: evaluate on this branch (NULL: on the branch holding
+ * |phi|, the law itself).  |phi| <= law->limit. */
+TK_INTERNAL void tk_outputs(const TkLaw *law, double phi, const TkBranch *br, double out[TK_NOUT]);
 
-/* Python's repr() of a float (shortest text that reads back as the same number). */
-TK_INTERNAL const char *tk_repr(double v, char buf[32]);
+/* d out[i] / d known[k] at phi, exact derivatives of the same polynomials; br as above. */
+TK_INTERNAL void tk_partials(const TkLaw *law, double phi, const TkBranch *br, double d[TK_NOUT][TK_NKNOWN]);
 
 #endif

@@ -1,0 +1,891 @@
+/* fmi2.c: a generic FMI 2.0 layer (model exchange and co-simulation) over model.h.
+ *
+ * It knows no kink: the variables come from model_variables[] and config.h, the values
+ * and their meaning from the model.  It owns
+ *
+ *  - the state machine of FMI 2.0 (sections 3.2.3 and 4.2.4): every function checks the
+ *    state it is called in and otherwise returns fmi2Error with the message "illegal call
+ *    sequence" (the state does not change);
+ *  - the checks the variable table decides: unknown value reference, wrong type,
+ *    setting an output, a fixed parameter after initialization, a non-finite value, a
+ *    parameter outside its declared min/max: fmi2Error, the value is not stored;
+ *  - statuses: the model's (fmi2Discard for an input outside its domain, fmi2Error for
+ *    parameters that do not fit together at fmi2ExitInitializationMode), a step size
+ *    <= 0 or not finite (fmi2Error), a co-simulation step over an input outside the
+ *    domain (fmi2Discard, then StepFailed as the standard's state machine has it);
+ *  - variadic logging: messages with status fmi2Discard, fmi2Error, fmi2Fatal always
+ *    reach the logger (a master that does not log still gets them); others only with
+ *    loggingOn; fmi2SetDebugLogging with categories lets only those through;
+ *  - FMU states: the layer's state (mode, time, last successful time) and the model's
+ *    bytes, restored together by fmi2SetFMUstate; fmi2Reset restores the start.
+ *
+ * Model exchange: no continuous states; N_EVENT_INDICATORS event indicators; in
+ * continuous-time mode the outputs are evaluated EVALUATE_ACTIVE (the model's discrete
+ * state), elsewhere EVALUATE_FOLLOW; fmi2CompletedIntegratorStep asks for an event when
+ * the input has left the active branch (model_step_completed).
+ */
+#include <math.h>
+#include <stdarg.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fmi2Functions.h"
+#include "model.h"
+
+/* ------------------------------------------------------------------ states */
+
+typedef enum {
+    S_INSTANTIATED = 1 << 0,
+    S_INITIALIZATION = 1 << 1,
+    S_EVENT = 1 << 2,          /* ME */
+    S_CONTINUOUS = 1 << 3,     /* ME */
+    S_STEP_COMPLETE = 1 << 4,  /* CS */
+    S_STEP_FAILED = 1 << 5,    /* CS */
+    S_TERMINATED = 1 << 6
+} LayerState;
+
+static const char *state_name(int s)
+{
+    switch (s) {
+    case S_INSTANTIATED: return "Instantiated";
+    case S_INITIALIZATION: return "InitializationMode";
+    case S_EVENT: return "EventMode";
+    case S_CONTINUOUS: return "ContinuousTimeMode";
+    case S_STEP_COMPLETE: return "StepComplete";
+    case S_STEP_FAILED: return "StepFailed";
+    case S_TERMINATED: return "Terminated";
+    default: return "?";
+    }
+}
+
+#define ANY_STATE (S_INSTANTIATED | S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_STEP_COMPLETE | S_STEP_FAILED \
+                   | S_TERMINATED)
+#define READABLE (S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED)
+#define SET_REAL (S_INSTANTIATED | S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_STEP_COMPLETE)
+#define SET_OTHER (S_INSTANTIATED | S_INITIALIZATION | S_EVENT | S_STEP_COMPLETE)
+#define BEFORE_INIT_END (S_INSTANTIATED | S_INITIALIZATION)
+#define CS_STATUS (S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED)
+
+/* log categories of the modelDescription; a message's category follows its status */
+static const char *const CATEGORY[] = {"logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal",
+                                       "logEvents", "logAll"};
+enum { CAT_WARNING, CAT_DISCARD, CAT_ERROR, CAT_FATAL, CAT_EVENTS, CAT_ALL, N_CAT };
+
+typedef struct {
+    fmi2Type type;
+    int state;
+    char *name;
+    fmi2CallbackLogger logger;
+    fmi2ComponentEnvironment env;
+    int logging_on, filter; /* filter: only the categories in `categories` */
+    unsigned categories;
+    const char *fn;         /* the FMI function being served (message prefix) */
+    Model *model;
+    ModelLog log;
+    double time, start_time, last_successful_time;
+    int step_discarded;     /* CS: fmi2Terminated status */
+} Instance;
+
+#define LAYER_MAGIC 0x544b4632u /* "TKF2" */
+
+typedef struct {
+    uint32_t magic, size;
+    int32_t type, state, step_discarded, reserved;
+    double time, start_time, last_successful_time;
+} SavedLayer;
+
+/* ------------------------------------------------------------------ logging */
+
+static int category_index(const char *category, Status status)
+{
+    int k;
+    if (category)
+        for (k = 0; k < N_CAT; k++)
+            if (strcmp(category, CATEGORY[k]) == 0)
+                return k;
+    switch (status) {
+    case STATUS_WARNING: return CAT_WARNING;
+    case STATUS_DISCARD: return CAT_DISCARD;
+    case STATUS_ERROR: return CAT_ERROR;
+    case STATUS_FATAL: return CAT_FATAL;
+    default: return CAT_ALL;
+    }
+}
+
+static void vlog(Instance *c, Status status, const char *category, const char *format, va_list ap)
+{
+    char msg[1024], esc[2100];
+    size_t i, n = 0;
+    int cat = category_index(category, status), pre;
+    if (!c->logger)
+        return;
+    if (c->filter ? !(c->categories & ((1u << cat) | (1u << CAT_ALL))) : !(c->logging_on || status >= STATUS_DISCARD))
+        return;
+    pre = snprintf(msg, sizeof msg, "%s: ", c->fn ? c->fn : MODEL_NAME);
+    if (pre < 0 || (size_t)pre >= sizeof msg)
+        pre = 0;
+    vsnprintf(msg + pre, sizeof msg - (size_t)pre, format, ap);
+    for (i = 0; msg[i] && n + 2 < sizeof esc; i++) { /* the logger reads the message as a format */
+        if (msg[i] == '%')
+            esc[n++] = '%';
+        esc[n++] = msg[i];
+    }
+    esc[n] = '\0';
+    c->logger(c->env, c->name, (fmi2Status)status, CATEGORY[cat], esc);
+}
+
+static void log_message(Instance *c, Status status, const char *category, const char *format, ...)
+{
+    va_list ap;
+    va_start(ap, format);
+    vlog(c, status, category, format, ap);
+    va_end(ap);
+}
+
+/* The model's logger (ModelLog): env is the instance. */
+static void model_logger(void *env, Status status, const char *category, const char *format, ...)
+{
+    va_list ap;
+    va_start(ap, format);
+    vlog((Instance *)env, status, category, format, ap);
+    va_end(ap);
+}
+
+/* Enter an FMI function: NULL instance -> 0; a state outside `allowed` -> 0 and the message. */
+static int enter(Instance *c, const char *fn, int allowed)
+{
+    if (!c)
+        return 0;
+    c->fn = fn;
+    if (!(c->state & allowed)) {
+        log_message(c, STATUS_ERROR, NULL, "illegal call sequence: not allowed in %s", state_name(c->state));
+        return 0;
+    }
+    return 1;
+}
+
+static int null_argument(Instance *c, const char *what, const void *p, size_t n)
+{
+    if (n > 0 && !p) {
+        log_message(c, STATUS_ERROR, NULL, "argument %s is NULL", what);
+        return 1;
+    }
+    return 0;
+}
+
+static Evaluation evaluation(const Instance *c)
+{
+    return c->state == S_CONTINUOUS ? EVALUATE_ACTIVE : EVALUATE_FOLLOW;
+}
+
+/* ------------------------------------------------------------------ life cycle */
+
+const char *fmi2GetTypesPlatform(void) { return fmi2TypesPlatform; }
+
+const char *fmi2GetVersion(void) { return fmi2Version; }
+
+fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2String fmuGUID,
+                              fmi2String fmuResourceLocation, const fmi2CallbackFunctions *functions,
+                              fmi2Boolean visible, fmi2Boolean loggingOn)
+{
+    Instance *c;
+    const char *name = instanceName ? instanceName : "";
+    fmi2CallbackLogger logger = functions ? functions->logger : NULL;
+    fmi2ComponentEnvironment env = functions ? functions->componentEnvironment : NULL;
+    (void)fmuResourceLocation; /* everything is compiled in */
+    (void)visible;
+    if (fmuType != fmi2ModelExchange && fmuType != fmi2CoSimulation) {
+        if (logger)
+            logger(env, name, fmi2Error, "logStatusError", "fmi2Instantiate: fmuType %d is neither "
+                   "fmi2ModelExchange nor fmi2CoSimulation", (int)fmuType);
+        return NULL;
+    }
+    if (!fmuGUID || strcmp(fmuGUID, model_instantiation_token) != 0) {
+        if (logger)
+            logger(env, name, fmi2Error, "logStatusError", "fmi2Instantiate: the GUID does not match this "
+                   MODEL_NAME " binary's");
+        return NULL;
+    }
+    c = (Instance *)calloc(1, sizeof *c);
+    if (!c)
+        return NULL;
+    c->name = (char *)malloc(strlen(name) + 1);
+    c->model = model_create();
+    if (!c->name || !c->model) {
+        free(c->name);
+        model_free(c->model);
+        free(c);
+        return NULL;
+    }
+    strcpy(c->name, name);
+    c->type = fmuType;
+    c->state = S_INSTANTIATED;
+    c->logger = logger;
+    c->env = env;
+    c->logging_on = loggingOn == fmi2True;
+    c->log.log = model_logger;
+    c->log.env = c;
+    return c;
+}
+
+void fmi2FreeInstance(fmi2Component comp)
+{
+    Instance *c = (Instance *)comp;
+    if (!c)
+        return;
+    model_free(c->model);
+    free(c->name);
+    free(c);
+}
+
+fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean loggingOn, size_t nCategories,
+                               const fmi2String categories[])
+{
+    Instance *c = (Instance *)comp;
+    size_t i;
+    if (!enter(c, "fmi2SetDebugLogging", ANY_STATE) || null_argument(c, "categories", categories, nCategories))
+        return fmi2Error;
+    for (i = 0; i < nCategories; i++)
+        if (!categories[i] || category_index(categories[i], STATUS_OK) == CAT_ALL) {
+            if (categories[i] && strcmp(categories[i], "logAll") == 0)
+                continue;
+            log_message(c, STATUS_ERROR, NULL, "unknown log category \"%s\"", categories[i] ? categories[i] : "NULL");
+            return fmi2Error;
+        }
+    c->logging_on = loggingOn == fmi2True;
+    c->filter = nCategories > 0;
+    c->categories = 0;
+    for (i = 0; i < nCategories; i++)
+        c->categories |= 1u << category_index(categories[i], STATUS_OK);
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined, fmi2Real tolerance,
+                               fmi2Real startTime, fmi2Boolean stopTimeDefined, fmi2Real stopTime)
+{
+    Instance *c = (Instance *)comp;
+    char a[32];
+    (void)toleranceDefined;
+    (void)tolerance;
+    (void)stopTimeDefined;
+    (void)stopTime;
+    if (!enter(c, "fmi2SetupExperiment", S_INSTANTIATED))
+        return fmi2Error;
+    if (!isfinite(startTime)) {
+        log_message(c, STATUS_ERROR, NULL, "startTime = %s s is not finite", model_repr(startTime, a));
+        return fmi2Error;
+    }
+    c->time = c->start_time = c->last_successful_time = startTime;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterInitializationMode(fmi2Component comp)
+{
+    Instance *c = (Instance *)comp;
+    if (!enter(c, "fmi2EnterInitializationMode", S_INSTANTIATED))
+        return fmi2Error;
+    c->state = S_INITIALIZATION;
+    return fmi2OK;
+}
+
+fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
+{
+    Instance *c = (Instance *)comp;
+    if (!enter(c, "fmi2ExitInitializationMode", S_INITIALIZATION))
+        return fmi2Error;
+    if (model_configure(c->model, &c->log) != STATUS_OK)
+        return fmi2Error; /* stays in initialization mode: the parameters can be corrected */
+    c->state = c->type == fmi2ModelExchange ? S_EVENT : S_STEP_COMPLETE;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Terminate(fmi2Component comp)
+{
+    Instance *c = (Instance *)comp;
+    if (!enter(c, "fmi2Terminate", S_EVENT | S_CONTINUOUS | S_STEP_COMPLETE | S_STEP_FAILED))
+        return fmi2Error;
+    c->state = S_TERMINATED;
+    return fmi2OK;
+}
+
+fmi2Status fmi2Reset(fmi2Component comp)
+{
+    Instance *c = (Instance *)comp;
+    if (!enter(c, "fmi2Reset", ANY_STATE))
+        return fmi2Error;
+    model_reset(c->model);
+    c->state = S_INSTANTIATED;
+    c->time = c->start_time = c->last_successful_time = 0.0;
+    c->step_discarded = 0;
+    return fmi2OK;
+}
+
+/* ------------------------------------------------------------------ get and set */
+
+/* The table's checks of one value reference for a setter of `type`; 1 if it may be set. */
+static int settable(Instance *c, fmi2ValueReference vr, VariableType type, const char *type_name)
+{
+    const VariableInfo *v;
+    if (vr >= N_VARIABLES) {
+        log_message(c, STATUS_ERROR, NULL, "no variable with valueReference %u", vr);
+        return 0;
+    }
+    v = &model_variables[vr];
+    if (v->type != type) {
+        log_message(c, STATUS_ERROR, NULL, "%s (valueReference %u) is not a%s variable", v->name, vr, type_name);
+        return 0;
+    }
+    if (v->causality == CAUSALITY_OUTPUT) {
+        log_message(c, STATUS_ERROR, NULL, "%s is an output; it cannot be set", v->name);
+        return 0;
+    }
+    if (v->causality == CAUSALITY_PARAMETER && v->variability == VARIABILITY_FIXED
+        && !(c->state & BEFORE_INIT_END)) {
+        log_message(c, STATUS_ERROR, NULL, "illegal call sequence: %s is a fixed parameter; it cannot change after "
+                    "initialization (in %s)", v->name, state_name(c->state));
+        return 0;
+    }
+    if (c->state == S_CONTINUOUS && !(v->causality == CAUSALITY_INPUT && v->variability == VARIABILITY_CONTINUOUS)) {
+        log_message(c, STATUS_ERROR, NULL, "illegal call sequence: only continuous inputs can be set in %s, not %s",
+                    state_name(c->state), v->name);
+        return 0;
+    }
+    return 1;
+}
+
+static int in_declared_range(Instance *c, fmi2ValueReference vr, double value)
+{
+    const VariableInfo *v = &model_variables[vr];
+    char a[32], b[32], d[32];
+    const char *unit = v->unit[0] ? v->unit : "";
+    if (!isfinite(value)) {
+        log_message(c, STATUS_ERROR, NULL, "%s = %s %s rejected: not a finite number (%s unchanged)", v->name,
+                    model_repr(value, a), unit, v->name);
+        return 0;
+    }
+    if (v->causality == CAUSALITY_PARAMETER && v->bounded && !(v->min <= value && value <= v->max)) {
+        log_message(c, STATUS_ERROR, NULL, "%s = %s %s rejected: outside its range [%s, %s] %s (%s unchanged)", v->name,
+                    model_repr(value, a), unit, model_repr(v->min, b), model_repr(v->max, d), unit, v->name);
+        return 0;
+    }
+    return 1;
+}
+
+fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
+{
+    Instance *c = (Instance *)comp;
+    size_t i;
+    if (!enter(c, "fmi2SetReal", SET_REAL) || null_argument(c, "vr", vr, nvr) || null_argument(c, "value", value, nvr))
+        return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        if (!settable(c, vr[i], TYPE_REAL, " Real") || !in_declared_range(c, vr[i], value[i]))
+            return fmi2Error;
+        if (model_set_real(c->model, vr[i], value[i], &c->log) != STATUS_OK)
+            return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Integer value[])
+{
+    Instance *c = (Instance *)comp;
+    size_t i;
+    if (!enter(c, "fmi2SetInteger", SET_OTHER) || null_argument(c, "vr", vr, nvr)
+        || null_argument(c, "value", value, nvr))
+        return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        const VariableInfo *v;
+        if (!settable(c, vr[i], TYPE_INTEGER, "n Integer"))
+            return fmi2Error;
+        v = &model_variables[vr[i]];
+        if (v->bounded && !(v->min <= value[i] && value[i] <= v->max)) {
+            log_message(c, STATUS_ERROR, NULL, "%s = %d rejected: outside its range [%d, %d] (%s unchanged)", v->name,
+                        (int)value[i], (int)v->min, (int)v->max, v->name);
+            return fmi2Error;
+        }
+        if (model_set_integer(c->model, vr[i], value[i], &c->log) != STATUS_OK)
+            return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+static int readable(Instance *c, fmi2ValueReference vr, VariableType type, const char *type_name)
+{
+    if (vr >= N_VARIABLES) {
+        log_message(c, STATUS_ERROR, NULL, "no variable with valueReference %u", vr);
+        return 0;
+    }
+    if (model_variables[vr].type != type) {
+        log_message(c, STATUS_ERROR, NULL, "%s (valueReference %u) is not a%s variable", model_variables[vr].name, vr,
+                    type_name);
+        return 0;
+    }
+    return 1;
+}
+
+fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
+{
+    Instance *c = (Instance *)comp;
+    size_t i;
+    Status worst = STATUS_OK;
+    Evaluation how;
+    if (!enter(c, "fmi2GetReal", READABLE) || null_argument(c, "vr", vr, nvr) || null_argument(c, "value", value, nvr))
+        return fmi2Error;
+    how = evaluation(c);
+    for (i = 0; i < nvr; i++) {
+        Status s;
+        if (!readable(c, vr[i], TYPE_REAL, " Real"))
+            return fmi2Error;
+        s = model_get_real(c->model, vr[i], how, &value[i], &c->log);
+        if (s >= STATUS_ERROR)
+            return (fmi2Status)s;
+        if (s > worst)
+            worst = s;
+    }
+    return (fmi2Status)worst;
+}
+
+fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
+{
+    Instance *c = (Instance *)comp;
+    size_t i;
+    if (!enter(c, "fmi2GetInteger", READABLE) || null_argument(c, "vr", vr, nvr)
+        || null_argument(c, "value", value, nvr))
+        return fmi2Error;
+    for (i = 0; i < nvr; i++) {
+        int v;
+        if (!readable(c, vr[i], TYPE_INTEGER, "n Integer") || model_get_integer(c->model, vr[i], &v, &c->log) != STATUS_OK)
+            return fmi2Error;
+        value[i] = v;
+    }
+    return fmi2OK;
+}
+
+/* Boolean and String: this layer's models have none; any value reference is unknown. */
+static fmi2Status no_variables(Instance *c, const char *fn, int allowed, const fmi2ValueReference vr[], size_t nvr,
+                               const char *type_name)
+{
+    if (!enter(c, fn, allowed) || null_argument(c, "vr", vr, nvr))
+        return fmi2Error;
+    if (nvr > 0) {
+        log_message(c, STATUS_ERROR, NULL, "no %s variable with valueReference %u (" MODEL_NAME " has none)",
+                    type_name, vr[0]);
+        return fmi2Error;
+    }
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
+{
+    (void)value;
+    return no_variables((Instance *)comp, "fmi2SetBoolean", SET_OTHER, vr, nvr, "Boolean");
+}
+
+fmi2Status fmi2GetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Boolean value[])
+{
+    (void)value;
+    return no_variables((Instance *)comp, "fmi2GetBoolean", READABLE, vr, nvr, "Boolean");
+}
+
+fmi2Status fmi2SetString(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2String value[])
+{
+    (void)value;
+    return no_variables((Instance *)comp, "fmi2SetString", SET_OTHER, vr, nvr, "String");
+}
+
+fmi2Status fmi2GetString(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2String value[])
+{
+    (void)value;
+    return no_variables((Instance *)comp, "fmi2GetString", READABLE, vr, nvr, "String");
+}
+
+/* ------------------------------------------------------------------ directional derivatives */
+
+fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueReference vUnknown_ref[], size_t nUnknown,
+                                        const fmi2ValueReference vKnown_ref[], size_t nKnown,
+                                        const fmi2Real dvKnown[], fmi2Real dvUnknown[])
+{
+    Instance *c = (Instance *)comp;
+    size_t i, j;
+    Status worst = STATUS_OK;
+    Evaluation how;
+    if (!enter(c, "fmi2GetDirectionalDerivative", READABLE) || null_argument(c, "vUnknown_ref", vUnknown_ref, nUnknown)
+        || null_argument(c, "dvUnknown", dvUnknown, nUnknown) || null_argument(c, "vKnown_ref", vKnown_ref, nKnown)
+        || null_argument(c, "dvKnown", dvKnown, nKnown))
+        return fmi2Error;
+    how = evaluation(c);
+    for (i = 0; i < nUnknown; i++) {
+        double sum = 0.0;
+        for (j = 0; j < nKnown; j++) {
+            double d;
+            Status s = model_partial_derivative(c->model, vUnknown_ref[i], vKnown_ref[j], how, &d, &c->log);
+            if (s >= STATUS_ERROR)
+                return (fmi2Status)s;
+            if (s > worst)
+                worst = s;
+            if (dvKnown[j] != 0.0)
+                sum += d * dvKnown[j];
+        }
+        dvUnknown[i] = sum;
+    }
+    return (fmi2Status)worst;
+}
+
+/* ------------------------------------------------------------------ model exchange */
+
+fmi2Status fmi2EnterEventMode(fmi2Component comp)
+{
+    Instance *c = (Instance *)comp;
+    if (!enter(c, "fmi2EnterEventMode", S_EVENT | S_CONTINUOUS))
+        return fmi2Error;
+    c->state = S_EVENT;
+    return fmi2OK;
+}
+
+fmi2Status fmi2NewDiscreteStates(fmi2Component comp, fmi2EventInfo *info)
+{
+    Instance *c = (Instance *)comp;
+    if (!enter(c, "fmi2NewDiscreteStates", S_EVENT) || null_argument(c, "fmi2EventInfo", info, 1))
+        return fmi2Error;
+    model_update_discrete_states(c->model, &c->log);
+    info->newDiscreteStatesNeeded = fmi2False;
+    info->terminateSimulation = fmi2False;
+    info->nominalsOfContinuousStatesChanged = fmi2False;
+    info->valuesOfContinuousStatesChanged = fmi2False;
+    info->nextEventTimeDefined = fmi2False;
+    info->nextEventTime = 0.0;
+    return fmi2OK;
+}
+
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component comp)
+{
+    Instance *c = (Instance *)comp;
+    if (!enter(c, "fmi2EnterContinuousTimeMode", S_EVENT))
+        return fmi2Error;
+    model_step_completed(c->model); /* the first accepted point */
+    c->state = S_CONTINUOUS;
+    return fmi2OK;
+}
+
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component comp, fmi2Boolean noSetFMUStatePriorToCurrentPoint,
+                                       fmi2Boolean *enterEventMode, fmi2Boolean *terminateSimulation)
+{
+    Instance *c = (Instance *)comp;
+    (void)noSetFMUStatePriorToCurrentPoint;
+    if (!enter(c, "fmi2CompletedIntegratorStep", S_CONTINUOUS) || null_argument(c, "enterEventMode", enterEventMode, 1)
+        || null_argument(c, "terminateSimulation", terminateSimulation, 1))
+        return fmi2Error;
+    *enterEventMode = model_step_completed(c->model) ? fmi2True : fmi2False;
+    *terminateSimulation = fmi2False;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetTime(fmi2Component comp, fmi2Real time)
+{
+    Instance *c = (Instance *)comp;
+    char a[32];
+    if (!enter(c, "fmi2SetTime", S_EVENT | S_CONTINUOUS))
+        return fmi2Error;
+    if (!isfinite(time)) {
+        log_message(c, STATUS_ERROR, NULL, "time = %s s is not finite", model_repr(time, a));
+        return fmi2Error;
+    }
+    c->time = time;
+    return fmi2OK;
+}
+
+static int no_states(Instance *c, size_t nx)
+{
+    if (nx != N_CONTINUOUS_STATES) {
+        log_message(c, STATUS_ERROR, NULL, "nx = %u, but " MODEL_NAME " has %d continuous states", (unsigned)nx,
+                    N_CONTINUOUS_STATES);
+        return 0;
+    }
+    return 1;
+}
+
+fmi2Status fmi2SetContinuousStates(fmi2Component comp, const fmi2Real x[], size_t nx)
+{
+    (void)x;
+    return enter((Instance *)comp, "fmi2SetContinuousStates", S_CONTINUOUS) && no_states((Instance *)comp, nx)
+         ? fmi2OK : fmi2Error;
+}
+
+fmi2Status fmi2GetContinuousStates(fmi2Component comp, fmi2Real x[], size_t nx)
+{
+    (void)x;
+    return enter((Instance *)comp, "fmi2GetContinuousStates", S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_TERMINATED)
+        && no_states((Instance *)comp, nx) ? fmi2OK : fmi2Error;
+}
+
+fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real derivatives[], size_t nx)
+{
+    (void)derivatives;
+    return enter((Instance *)comp, "fmi2GetDerivatives", S_EVENT | S_CONTINUOUS | S_TERMINATED)
+        && no_states((Instance *)comp, nx) ? fmi2OK : fmi2Error;
+}
+
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component comp, fmi2Real x_nominal[], size_t nx)
+{
+    (void)x_nominal;
+    return enter((Instance *)comp, "fmi2GetNominalsOfContinuousStates",
+                 S_INSTANTIATED | S_EVENT | S_CONTINUOUS | S_TERMINATED) && no_states((Instance *)comp, nx)
+         ? fmi2OK : fmi2Error;
+}
+
+fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real eventIndicators[], size_t ni)
+{
+    Instance *c = (Instance *)comp;
+    if (!enter(c, "fmi2GetEventIndicators", S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_TERMINATED)
+        || null_argument(c, "eventIndicators", eventIndicators, ni))
+        return fmi2Error;
+    if (ni != N_EVENT_INDICATORS) {
+        log_message(c, STATUS_ERROR, NULL, "ni = %u, but " MODEL_NAME " has %d event indicators", (unsigned)ni,
+                    N_EVENT_INDICATORS);
+        return fmi2Error;
+    }
+    return (fmi2Status)model_event_indicators(c->model, eventIndicators, ni, &c->log);
+}
+
+/* ------------------------------------------------------------------ co-simulation */
+
+fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fmi2Real communicationStepSize,
+                      fmi2Boolean noSetFMUStatePriorToCurrentCommunicationPoint)
+{
+    Instance *c = (Instance *)comp;
+    char a[32], b[32];
+    Status s;
+    (void)noSetFMUStatePriorToCurrentCommunicationPoint;
+    if (!enter(c, "fmi2DoStep", S_STEP_COMPLETE))
+        return fmi2Error;
+    if (!(isfinite(communicationStepSize) && communicationStepSize > 0.0) || !isfinite(currentCommunicationPoint)) {
+        log_message(c, STATUS_ERROR, NULL, "communicationStepSize = %s s at currentCommunicationPoint = %s s: the step "
+                    "must be finite and > 0 and the point finite", model_repr(communicationStepSize, a),
+                    model_repr(currentCommunicationPoint, b));
+        return fmi2Error;
+    }
+    s = model_check_domain(c->model, &c->log);
+    if (s != STATUS_OK) {
+        c->last_successful_time = currentCommunicationPoint;
+        c->step_discarded = 1;
+        c->state = S_STEP_FAILED;
+        return s == STATUS_DISCARD ? fmi2Discard : (fmi2Status)s;
+    }
+    c->time = currentCommunicationPoint + communicationStepSize;
+    c->last_successful_time = c->time;
+    c->step_discarded = 0;
+    return fmi2OK;
+}
+
+static fmi2Status unsupported(Instance *c, const char *fn, int allowed, const char *why)
+{
+    if (enter(c, fn, allowed))
+        log_message(c, STATUS_ERROR, NULL, "not supported (%s)", why);
+    return fmi2Error;
+}
+
+fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
+                                       const fmi2Integer order[], const fmi2Real value[])
+{
+    (void)vr, (void)nvr, (void)order, (void)value;
+    return unsupported((Instance *)comp, "fmi2SetRealInputDerivatives", S_INSTANTIATED | S_INITIALIZATION
+                       | S_STEP_COMPLETE, "canInterpolateInputs=\"false\"");
+}
+
+fmi2Status fmi2GetRealOutputDerivatives(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
+                                        const fmi2Integer order[], fmi2Real value[])
+{
+    (void)vr, (void)nvr, (void)order, (void)value;
+    return unsupported((Instance *)comp, "fmi2GetRealOutputDerivatives", CS_STATUS,
+                       "maxOutputDerivativeOrder=\"0\"");
+}
+
+fmi2Status fmi2CancelStep(fmi2Component comp)
+{
+    Instance *c = (Instance *)comp;
+    enter(c, "fmi2CancelStep", 0); /* fmi2DoStep never returns fmi2Pending: never a step in progress */
+    return fmi2Error;
+}
+
+static fmi2Status status_not_available(Instance *c, const char *fn, fmi2StatusKind s, const void *value)
+{
+    if (!enter(c, fn, CS_STATUS) || null_argument(c, "value", value, 1))
+        return fmi2Error;
+    log_message(c, STATUS_DISCARD, NULL, "status kind %d is not available", (int)s);
+    return fmi2Discard;
+}
+
+fmi2Status fmi2GetStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Status *value)
+{
+    return status_not_available((Instance *)comp, "fmi2GetStatus", s, value);
+}
+
+fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Real *value)
+{
+    Instance *c = (Instance *)comp;
+    if (s != fmi2LastSuccessfulTime)
+        return status_not_available(c, "fmi2GetRealStatus", s, value);
+    if (!enter(c, "fmi2GetRealStatus", CS_STATUS) || null_argument(c, "value", value, 1))
+        return fmi2Error;
+    *value = c->last_successful_time;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetIntegerStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Integer *value)
+{
+    return status_not_available((Instance *)comp, "fmi2GetIntegerStatus", s, value);
+}
+
+fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Boolean *value)
+{
+    Instance *c = (Instance *)comp;
+    if (s != fmi2Terminated)
+        return status_not_available(c, "fmi2GetBooleanStatus", s, value);
+    if (!enter(c, "fmi2GetBooleanStatus", CS_STATUS) || null_argument(c, "value", value, 1))
+        return fmi2Error;
+    *value = c->step_discarded ? fmi2True : fmi2False;
+    return fmi2OK;
+}
+
+fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s, fmi2String *value)
+{
+    return status_not_available((Instance *)comp, "fmi2GetStringStatus", s, value);
+}
+
+/* ------------------------------------------------------------------ FMU states */
+
+static size_t blob_size(void)
+{
+    return sizeof(SavedLayer) + model_state_size();
+}
+
+static void save(const Instance *c, unsigned char *blob)
+{
+    SavedLayer h;
+    memset(&h, 0, sizeof h);
+    h.magic = LAYER_MAGIC;
+    h.size = (uint32_t)blob_size();
+    h.type = (int32_t)c->type;
+    h.state = c->state;
+    h.step_discarded = c->step_discarded;
+    h.time = c->time;
+    h.start_time = c->start_time;
+    h.last_successful_time = c->last_successful_time;
+    memcpy(blob, &h, sizeof h);
+    model_state_save(c->model, blob + sizeof h);
+}
+
+/* Restore a blob (checked); STATUS_ERROR and nothing changed if it is not one of ours. */
+static Status restore(Instance *c, const unsigned char *blob)
+{
+    SavedLayer h;
+    int me = c->type == fmi2ModelExchange;
+    int states = S_INSTANTIATED | S_INITIALIZATION | S_TERMINATED
+               | (me ? S_EVENT | S_CONTINUOUS : S_STEP_COMPLETE | S_STEP_FAILED);
+    memcpy(&h, blob, sizeof h);
+    if (h.magic != LAYER_MAGIC || h.size != blob_size() || h.type != (int32_t)c->type || !(h.state & states)
+        || (h.state & (h.state - 1)) != 0 || !isfinite(h.time) || !isfinite(h.start_time)
+        || !isfinite(h.last_successful_time) || (h.step_discarded != 0 && h.step_discarded != 1)) {
+        log_message(c, STATUS_ERROR, NULL, "not an FMU state of this " MODEL_NAME " %s instance; state unchanged",
+                    me ? "model-exchange" : "co-simulation");
+        return STATUS_ERROR;
+    }
+    if (model_state_restore(c->model, blob + sizeof h, &c->log) != STATUS_OK)
+        return STATUS_ERROR;
+    c->state = h.state;
+    c->step_discarded = h.step_discarded;
+    c->time = h.time;
+    c->start_time = h.start_time;
+    c->last_successful_time = h.last_successful_time;
+    return STATUS_OK;
+}
+
+fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
+{
+    Instance *c = (Instance *)comp;
+    unsigned char *blob;
+    if (!enter(c, "fmi2GetFMUstate", ANY_STATE) || null_argument(c, "FMUstate", FMUstate, 1))
+        return fmi2Error;
+    blob = *FMUstate ? (unsigned char *)*FMUstate : (unsigned char *)malloc(blob_size());
+    if (!blob) {
+        log_message(c, STATUS_ERROR, NULL, "out of memory");
+        return fmi2Error;
+    }
+    save(c, blob);
+    *FMUstate = blob;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstate)
+{
+    Instance *c = (Instance *)comp;
+    if (!enter(c, "fmi2SetFMUstate", ANY_STATE) || null_argument(c, "FMUstate", FMUstate, 1))
+        return fmi2Error;
+    return restore(c, (const unsigned char *)FMUstate) == STATUS_OK ? fmi2OK : fmi2Error;
+}
+
+fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
+{
+    Instance *c = (Instance *)comp;
+    if (!enter(c, "fmi2FreeFMUstate", ANY_STATE) || null_argument(c, "FMUstate", FMUstate, 1))
+        return fmi2Error;
+    free(*FMUstate);
+    *FMUstate = NULL;
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate FMUstate, size_t *size)
+{
+    Instance *c = (Instance *)comp;
+    if (!enter(c, "fmi2SerializedFMUstateSize", ANY_STATE) || null_argument(c, "FMUstate", FMUstate, 1)
+        || null_argument(c, "size", size, 1))
+        return fmi2Error;
+    *size = blob_size();
+    return fmi2OK;
+}
+
+fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size)
+{
+    Instance *c = (Instance *)comp;
+    if (!enter(c, "fmi2SerializeFMUstate", ANY_STATE) || null_argument(c, "FMUstate", FMUstate, 1)
+        || null_argument(c, "serializedState", serializedState, 1))
+        return fmi2Error;
+    if (size < blob_size()) {
+        log_message(c, STATUS_ERROR, NULL, "size = %u is below fmi2SerializedFMUstateSize's %u", (unsigned)size,
+                    (unsigned)blob_size());
+        return fmi2Error;
+    }
+    memcpy(serializedState, FMUstate, blob_size());
+    return fmi2OK;
+}
+
+fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serializedState[], size_t size,
+                                   fmi2FMUstate *FMUstate)
+{
+    Instance *c = (Instance *)comp;
+    unsigned char *blob;
+    SavedLayer h;
+    if (!enter(c, "fmi2DeSerializeFMUstate", ANY_STATE) || null_argument(c, "serializedState", serializedState, 1)
+        || null_argument(c, "FMUstate", FMUstate, 1))
+        return fmi2Error;
+    if (size != blob_size()) {
+        log_message(c, STATUS_ERROR, NULL, "%u bytes are not an FMU state of " MODEL_NAME " (%u bytes)",
+                    (unsigned)size, (unsigned)blob_size());
+        return fmi2Error;
+    }
+    memcpy(&h, serializedState, sizeof h);
+    if (h.magic != LAYER_MAGIC || h.size != blob_size()) {
+        log_message(c, STATUS_ERROR, NULL, "the bytes are not an FMU state of " MODEL_NAME);
+        return fmi2Error;
+    }
+    blob = *FMUstate ? (unsigned char *)*FMUstate : (unsigned char *)malloc(blob_size());
+    if (!blob) {
+        log_message(c, STATUS_ERROR, NULL, "out of memory");
+        return fmi2Error;
+    }
+    memcpy(blob, serializedState, blob_size());
+    *FMUstate = blob;
+    return fmi2OK;
+}
