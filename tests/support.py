@@ -2,7 +2,11 @@
 
 * `read_reference(name)`: the rows of a reference CSV in tests/data (written by the
   scripts in tests/reference from the mpmath references), as dicts of strings;
-* `rel_error(got, want)`: the relative error of a result against a reference value.
+* `rel_error(got, want)`: the relative error of a result against a reference value;
+* TubeKinkNative.fmu: `NATIVE_VR` (value references), `native_joint_law` (the library's
+  law for the FMU's parameters), `compile_native_host` / `run_native_host` (the C
+  master tests/native_host/host.c, natively or with mingw-w64 for Wine),
+  `native_guid`.
 """
 from __future__ import annotations
 
@@ -14,7 +18,8 @@ import numpy as np
 
 DATA = Path(__file__).resolve().parent / "data"
 
-__all__ = ["DATA", "read_reference", "rel_error"]
+__all__ = ["DATA", "read_reference", "rel_error", "NATIVE_VR", "NATIVE_OUTPUTS", "native_joint_law",
+           "compile_native_host", "run_native_host", "native_guid", "HOST_C"]
 
 
 @lru_cache(maxsize=None)
@@ -48,3 +53,66 @@ def rel_error(got, want):
     with np.errstate(divide="ignore", invalid="ignore"):
         out = np.where(same, 0.0, np.abs(a - b) / np.where(same, 1.0, np.abs(b)))
     return float(out) if out.ndim == 0 else out
+
+
+# ---------------------------------------------------------------------------- TubeKinkNative.fmu
+ROOT = Path(__file__).resolve().parents[1]
+HOST_C = ROOT / "tests" / "native_host" / "host.c"
+NATIVE_VR = {"phi": 0, "M": 1, "Q": 2, "delta": 3, "M_star": 4, "Q_star": 5, "dM_dphi": 6,
+             "p": 7, "R0": 8, "L": 9, "partition": 10, "phi_reg": 11}
+NATIVE_OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
+_PARTITIONS = ("minimum-energy", "straight", "wrinkled")  # the FMU's codes 0, 1, 2
+
+
+@lru_cache(maxsize=None)
+def _native_tables():
+    from fmu_src.build_native import build_tables
+
+    return build_tables()
+
+
+def native_joint_law(partition: int, p: float = 6900.0, R0: float = 0.03, L: float = 1.38,
+                     phi_reg: float = 1e-3):
+    """tubefold.joint.JointLaw of the FMU's parameters on the FMU's tables (those of
+    fmu_src.build_native.build_tables): the reference of its outputs."""
+    from tubefold.joint import JointLaw
+    from tubefold.kink.geometry import straight_domain_end
+
+    table = _native_tables()[_PARTITIONS[partition]]
+    phi_max = straight_domain_end(L / R0) if partition == 1 else None
+    return JointLaw(table.moment, table.ratio, table.meta, pressure=p, radius=R0, length=L, phi_reg=phi_reg,
+                    phi_max=phi_max)
+
+
+def native_guid(unzipped: Path) -> str:
+    import xml.etree.ElementTree as ET
+
+    return ET.parse(Path(unzipped) / "modelDescription.xml").getroot().get("guid")
+
+
+def compile_native_host(dest: Path, cc: str = "gcc", flags: tuple[str, ...] = ()) -> Path:
+    """tests/native_host/host.c compiled with ``cc`` (gcc, or x86_64-w64-mingw32-gcc:
+    host.exe) into ``dest``; AssertionError with the compiler's output on failure."""
+    import subprocess
+
+    from fmpy import __file__ as fmpy_file
+
+    include = Path(fmpy_file).resolve().parent / "c-code"
+    windows = "mingw" in cc
+    exe = Path(dest) / ("host.exe" if windows else "host")
+    cmd = [cc, "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", *flags, f"-I{include}", str(HOST_C), "-o", str(exe)]
+    cmd += [] if windows else ["-ldl", "-lm"]
+    res = subprocess.run(cmd, capture_output=True, text=True)
+    assert res.returncode == 0 and not res.stderr, " ".join(cmd) + "\n" + res.stderr
+    return exe
+
+
+def run_native_host(cmd: list, *args, env: dict | None = None, timeout: float = 300) -> list[str]:
+    """Run the host (``cmd``: its command, e.g. [exe, lib, guid] or ["wine", exe, lib, guid])
+    with ``args``; its stdout lines.  AssertionError if it fails."""
+    import subprocess
+
+    res = subprocess.run([*map(str, cmd), *map(str, args)], capture_output=True, text=True, env=env,
+                         timeout=timeout)
+    assert res.returncode == 0, f"{res.returncode}: {res.stdout[-3000:]}{res.stderr[-3000:]}"
+    return res.stdout.splitlines()

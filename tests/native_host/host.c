@@ -428,7 +428,7 @@ static int libpython_loaded(void)
     if (!maps)
         return 0;
     while (fgets(line, sizeof line, maps))
-        if (strstr(line, "libpython"))
+        if (strstr(line, "/libpython"))
             found = 1;
     fclose(maps);
     printf("libpython: %s\n", found ? "present" : "absent");
