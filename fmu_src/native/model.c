@@ -40,7 +40,7 @@ struct Model {
     TkParams par;      /* the parameters, as set (each inside its bounds) */
     int branch;        /* the active branch, signed */
     double accepted;   /* the input at the last accepted point */
-    int outwards;      /* |phi| grew in the last move between accepted points */
+    int last_move;     /* sign of the last change of phi between accepted points */
     int configured;    /* law is derived from par */
     TkLaw law;
     int fresh;         /* out[] holds the outputs at phi for cached_br */
@@ -154,7 +154,7 @@ Status model_configure(Model *m, const ModelLog *log)
     m->configured = 1;
     m->branch = natural_branch(m);
     m->accepted = m->phi;
-    m->outwards = 0;
+    m->last_move = 0;
     return STATUS_OK;
 }
 
@@ -163,7 +163,7 @@ int model_configured(const Model *m)
     return m->configured;
 }
 
-/* The branch across the break point |phi| sits on exactly, on phi's side (-1: none). */
+/* The branch across the break point |phi| sits on exactly, on phi's side (0: none). */
 static int beyond_break(const Model *m)
 {
     double x = fabs(m->phi);
@@ -171,17 +171,22 @@ static int beyond_break(const Model *m)
     for (k = 0; k < m->law.n_breaks; k++)
         if (x == m->law.breaks[k])
             return m->phi < 0.0 ? -(k + 1) : k + 1;
-    return -1;
+    return 0;
+}
+
+static int sign(double x)
+{
+    return (x > 0.0) - (x < 0.0);
 }
 
 /* The branch the input belongs to: its own, except with |phi| exactly on a break point
- * and moving outwards (since the last accepted point, or in the last move): the one
- * beyond, which it is entering. */
+ * and moving away from 0 (since the last accepted point, or in the last move between
+ * accepted points): the one beyond, which it is entering. */
 static int desired_branch(const Model *m)
 {
     int beyond = beyond_break(m);
-    double now = fabs(m->phi), before = fabs(m->accepted);
-    if (beyond != -1 && (now != before ? before < now : m->outwards))
+    int move = m->phi != m->accepted ? sign(m->phi - m->accepted) : m->last_move;
+    if (beyond != 0 && move * sign(m->phi) > 0)
         return beyond;
     return natural_branch(m);
 }
@@ -208,8 +213,8 @@ int model_step_completed(Model *m)
 {
     if (!m->configured)
         return 0;
-    if (fabs(m->phi) != fabs(m->accepted))
-        m->outwards = fabs(m->phi) > fabs(m->accepted);
+    if (m->phi != m->accepted)
+        m->last_move = sign(m->phi - m->accepted);
     m->accepted = m->phi;
     return desired_branch(m) != m->branch;
 }
