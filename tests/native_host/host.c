@@ -346,7 +346,7 @@ static int cases(void)
     report("terminate_twice", Terminate(c));
     report("get_outputs_terminated", GetReal(c, OUTS, 6, out));
     report("reset", Reset(c));
-    GetRealStatus(c, fmi2LastSuccessfulTime, &v); /* not allowed in Instantiated */
+    report("status_in_instantiated", GetRealStatus(c, fmi2LastSuccessfulTime, &v));
     report("set_p_after_reset", set1(c, VR_P, 7000.0));
     report("enter_init_after_reset", EnterInitializationMode(c));
     report("exit_init_after_reset", ExitInitializationMode(c));
