@@ -1,35 +1,37 @@
-"""Per-step cost of TubeKinkNative.fmu, side by side with a trivial native FMU and TubeKink.fmu.
+"""Per-call cost of TubeKinkNative.fmu, side by side with a trivial native FMU: a
+co-simulation step and a model-exchange evaluation.
 
     .venv/bin/python benchmarks/native_step_cost.py [--steps 10000] [--rounds 15]
-        [--native dist/TubeKinkNative.fmu] [--python dist/TubeKink.fmu]
+        [--native dist/TubeKinkNative.fmu] [--host-steps 500000]
 
-A step is fmi2SetReal(phi) + fmi2DoStep + fmi2GetReal(outputs).  Two hosts:
+* Co-simulation step: fmi2SetReal(phi) + fmi2DoStep + fmi2GetReal(outputs).
+* Model-exchange evaluation (continuous-time mode): fmi2SetReal(phi) + fmi2GetReal(outputs).
 
-* fmpy (fmpy.fmi2.FMU2Slave, in this process): TubeKinkNative, a trivial native FMU
-  with the same variables (names, types, causalities, value references, the same
-  modelDescription.xml), whose outputs are constants times phi, built here with the
-  same compiler and flags, and TubeKink.fmu (pythonfmu).  All three are loaded at once
-  and measured in alternating rounds; the tables give the median over the rounds (and,
-  for the ratio, also the ratio of the fastest rounds: the least disturbed by other load).
-  Two scenes: reading M only, and reading all six outputs.  phi sweeps the domain, so no
-  two consecutive steps see the same angle.
+The trivial FMU has the same variables and modelDescription (both interfaces), outputs
+= constants times phi, every other function a one-liner, and is built here with the same
+compiler and flags.  Two hosts:
+
+* fmpy (FMU2Slave and FMU2Model, in this process): both FMUs loaded at once, measured in
+  alternating rounds; the tables give the median over the rounds and, for the ratio,
+  also the ratio of the fastest rounds (the least disturbed by other load).  Two scenes:
+  reading M only, and reading all six outputs.  phi sweeps the domain (0, 1.5], so no
+  two consecutive calls see the same angle, and in model exchange the FMU stays on its
+  branch's continuation or follows phi (no event handling is timed).
 * a plain C host (tests/native_host/host.c, compiled here, no Python in the process):
-  the same steps, ns per step, minimum and median of the rounds.  TubeKink.fmu runs
-  there too when libpython can be preloaded (LD_PRELOAD, PYTHONHOME, PYTHONPATH).
+  the same calls, ns per call, minimum and median of the rounds.
 
-Targets (issue 7): through fmpy at most 1.2 x the trivial native FMU; in the C host
-under 0.2 us (200 ns) per step.  Without --native / --python the FMUs are built first.
+Targets (issue 10): through fmpy at most 1.2 x the trivial native FMU, for both.
+Without --native the FMU is built first.
 """
 from __future__ import annotations
 
 import argparse
 import math
-import os
 import statistics
 import subprocess
 import sys
-import sysconfig
 import tempfile
+import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -40,7 +42,8 @@ OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
 HOST_C = ROOT / "tests" / "native_host" / "host.c"
 
 TRIVIAL_C = r"""
-/* A trivial FMI 2.0 co-simulation FMU with TubeKink's variables: outputs = constants x phi. */
+/* A trivial FMI 2.0 FMU (model exchange and co-simulation) with TubeKink's variables:
+ * outputs = constants x phi. */
 #include <stdlib.h>
 #include "fmi2Functions.h"
 
@@ -137,12 +140,37 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component c, const fmi2ValueReference
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component c, const fmi2ValueReference vr[], size_t n,
                                         const fmi2Integer o[], fmi2Real x[])
 { (void)c, (void)vr, (void)n, (void)o, (void)x; return fmi2Error; }
+fmi2Status fmi2EnterEventMode(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2NewDiscreteStates(fmi2Component c, fmi2EventInfo *e)
+{
+    (void)c;
+    e->newDiscreteStatesNeeded = e->terminateSimulation = e->nominalsOfContinuousStatesChanged = fmi2False;
+    e->valuesOfContinuousStatesChanged = e->nextEventTimeDefined = fmi2False;
+    e->nextEventTime = 0.0;
+    return fmi2OK;
+}
+fmi2Status fmi2EnterContinuousTimeMode(fmi2Component c) { (void)c; return fmi2OK; }
+fmi2Status fmi2CompletedIntegratorStep(fmi2Component c, fmi2Boolean a, fmi2Boolean *e, fmi2Boolean *t)
+{ (void)c, (void)a; *e = *t = fmi2False; return fmi2OK; }
+fmi2Status fmi2SetTime(fmi2Component c, fmi2Real t) { (void)c, (void)t; return fmi2OK; }
+fmi2Status fmi2SetContinuousStates(fmi2Component c, const fmi2Real x[], size_t n)
+{ (void)c, (void)x; return n ? fmi2Error : fmi2OK; }
+fmi2Status fmi2GetContinuousStates(fmi2Component c, fmi2Real x[], size_t n)
+{ (void)c, (void)x; return n ? fmi2Error : fmi2OK; }
+fmi2Status fmi2GetDerivatives(fmi2Component c, fmi2Real x[], size_t n)
+{ (void)c, (void)x; return n ? fmi2Error : fmi2OK; }
+fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component c, fmi2Real x[], size_t n)
+{ (void)c, (void)x; return n ? fmi2Error : fmi2OK; }
+fmi2Status fmi2GetEventIndicators(fmi2Component c, fmi2Real z[], size_t n)
+{ size_t i; (void)c; for (i = 0; i < n; i++) z[i] = 1.0; return fmi2OK; }
 """
 
 
 def build_trivial(dest: Path) -> Path:
     """TubeKinkTrivial.fmu: TRIVIAL_C, compiled as TubeKinkNative is, with its modelDescription."""
     import uuid
+
+    import fmpy
 
     sys.path.insert(0, str(ROOT))
     from fmu_src.build_native import compile_shared_library, native_model_description, pack_fmu
@@ -151,39 +179,62 @@ def build_trivial(dest: Path) -> Path:
     (stage / "sources").mkdir(parents=True)
     src = stage / "sources" / "trivial.c"
     src.write_text(TRIVIAL_C)
-    import fmpy
-
     compile_shared_library([src], stage / "binaries" / fmpy.platform / ("TubeKinkTrivial" + fmpy.sharedLibraryExtension))
-    guid = str(uuid.uuid4())
     (stage / "modelDescription.xml").write_bytes(native_model_description(
-        "TubeKinkTrivial", guid, description="Trivial FMU with TubeKink's variables (benchmark reference)",
-        provides_directional_derivative=False))
+        "TubeKinkTrivial", "{" + str(uuid.uuid4()) + "}",
+        description="Trivial FMU with TubeKink's variables (benchmark reference)", provides_directional_derivative=False))
     return pack_fmu(stage, dest / "TubeKinkTrivial.fmu")
 
 
 class Loaded:
+    """One FMU, unzipped, with a co-simulation and a model-exchange instance (in
+    continuous-time mode)."""
+
     def __init__(self, path: Path, tmp: Path):
         from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
+        from fmpy.fmi2 import FMU2Model, FMU2Slave
 
         self.path = Path(path)
         self.md = read_model_description(str(path))
         self.dir = Path(extract(str(path), unzipdir=str(tmp / self.path.stem)))
         self.ident = self.md.coSimulation.modelIdentifier
         self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        s = FMU2Slave(guid=self.md.guid, unzipDirectory=str(self.dir), modelIdentifier=self.ident,
-                      instanceName=self.ident)
+        kw = dict(guid=self.md.guid, unzipDirectory=str(self.dir), modelIdentifier=self.ident)
+        self.slave = s = FMU2Slave(instanceName=self.ident + "_cs", **kw)
         s.instantiate()
         s.setupExperiment(startTime=0.0)
         s.enterInitializationMode()
         s.exitInitializationMode()
-        self.slave = s
+        self.model = m = FMU2Model(instanceName=self.ident + "_me", **kw)
+        m.instantiate()
+        m.setupExperiment(startTime=0.0)
+        m.enterInitializationMode()
+        m.exitInitializationMode()
+        while m.newDiscreteStates()[0]:
+            pass
+        m.enterContinuousTimeMode()
 
     @property
     def library(self) -> Path:
         import fmpy
 
         return self.dir / "binaries" / fmpy.platform / (self.ident + fmpy.sharedLibraryExtension)
+
+    def close(self) -> None:
+        for inst in (self.slave, self.model):
+            inst.terminate()
+            inst.freeInstance()
+
+
+def run_evaluations(model, vr_phi: int, vr_out: list[int], phis: list[float]) -> float:
+    """Seconds per model-exchange evaluation: setReal(phi) + getReal(vr_out)."""
+    set_real, get_real = model.setReal, model.getReal
+    vin = [vr_phi]
+    t0 = time.perf_counter()
+    for phi in phis:
+        set_real(vin, [phi])
+        get_real(vr_out)
+    return (time.perf_counter() - t0) / len(phis)
 
 
 def compile_host(dest: Path) -> Path:
@@ -196,21 +247,12 @@ def compile_host(dest: Path) -> Path:
     return exe
 
 
-def host_ns(exe: Path, ld: Loaded, steps: int, rounds: int, nout: int, python: bool = False):
-    """(min, median) ns per step in the C host, or None if it cannot run."""
-    env = {"PATH": "/usr/bin:/bin"}
-    if python:
-        libdir, lib = sysconfig.get_config_var("LIBDIR"), sysconfig.get_config_var("LDLIBRARY")
-        libpython = Path(libdir or "") / (lib or "")
-        if not libpython.is_file() or not str(libpython).endswith(".so"):
-            return None
-        site = [p for p in sys.path if p.endswith("site-packages")]
-        env.update(LD_PRELOAD=str(libpython), PYTHONHOME=sys.base_prefix, PYTHONPATH=os.pathsep.join(site),
-                   HOST_ALLOW_LIBPYTHON="1")
-    cmd = [str(exe), str(ld.library), ld.md.guid, (ld.dir / "resources").as_uri(), "bench", str(steps),
-           str(rounds), str(nout)]
+def host_ns(exe: Path, ld: Loaded, mode: str, steps: int, rounds: int, nout: int):
+    """(min, median) ns per call in the C host (mode "bench": CS step, "benchme": ME
+    evaluation), or None if it cannot run."""
+    cmd = [str(exe), str(ld.library), ld.md.guid, mode, str(steps), str(rounds), str(nout)]
     try:
-        res = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
+        res = subprocess.run(cmd, capture_output=True, text=True, env={"PATH": "/usr/bin:/bin"}, timeout=600)
     except subprocess.TimeoutExpired:
         return None
     for line in res.stdout.splitlines():
@@ -223,64 +265,58 @@ def host_ns(exe: Path, ld: Loaded, steps: int, rounds: int, nout: int, python: b
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--native", type=Path, help="TubeKinkNative.fmu (default: build one)")
-    ap.add_argument("--python", type=Path, help="TubeKink.fmu (default: build one)")
     ap.add_argument("--steps", type=int, default=10000)
     ap.add_argument("--rounds", type=int, default=15)
-    ap.add_argument("--host-steps", type=int, default=500_000, help="steps per round in the C host")
+    ap.add_argument("--host-steps", type=int, default=500_000, help="calls per round in the C host")
     args = ap.parse_args(argv)
 
     with tempfile.TemporaryDirectory(prefix="native_bench_") as tmpd:
         tmp = Path(tmpd)
         sys.path.insert(0, str(ROOT))
-        native, python = args.native, args.python
+        native = args.native
         if native is None:
             from fmu_src.build_native import build_native_fmu
 
-            native = build_native_fmu(tmp / "dist")
-        if python is None:
-            from fmu_src.build import build_fmu
-
-            python = build_fmu(tmp / "dist")
-        trivial = build_trivial(tmp / "trivial")
-        kinds = {"trivial native": Loaded(trivial, tmp), "TubeKinkNative": Loaded(Path(native), tmp),
-                 "TubeKink (pythonfmu)": Loaded(Path(python), tmp)}
+            native = build_native_fmu(tmp / "dist", win64=False)
+        kinds = {"trivial native": Loaded(build_trivial(tmp / "trivial"), tmp),
+                 "TubeKinkNative": Loaded(Path(native), tmp)}
 
         n = args.steps
         phis = [1.5 * (0.5 + 0.5 * math.sin(0.37 * k)) + 1e-6 * (k % 7) for k in range(n)]  # in (0, 1.5]
         scenes = {"M only": ("M",), "all six outputs": OUTPUTS}
-        cost = {(label, scene): [] for label in kinds for scene in scenes}
+        calls = {"CS step": lambda ld, vr_out: run_steps(ld.slave, ld.vr["phi"], vr_out, phis),
+                 "ME evaluation": lambda ld, vr_out: run_evaluations(ld.model, ld.vr["phi"], vr_out, phis)}
+        cost = {(call, scene, label): [] for call in calls for scene in scenes for label in kinds}
         for _ in range(args.rounds):
-            for scene, names in scenes.items():
-                for label, ld in kinds.items():
-                    vr_out = [ld.vr[x] for x in names]
-                    cost[(label, scene)].append(run_steps(ld.slave, ld.vr["phi"], vr_out, phis))
+            for call, run in calls.items():
+                for scene, names in scenes.items():
+                    for label, ld in kinds.items():
+                        cost[(call, scene, label)].append(run(ld, [ld.vr[x] for x in names]))
 
-        print(f"per-step cost through fmpy (setReal + doStep + getReal), median of {args.rounds} rounds x {n} "
-              f"steps, Python {sys.version.split()[0]}, fmpy {_version('fmpy')}\n")
-        print("| scene | trivial native [us] | TubeKinkNative [us] | ratio to trivial (median / min) "
-              "| TubeKink.fmu [us] | TubeKink / Native |")
-        print("|---|---:|---:|---:|---:|---:|")
-        for scene in scenes:
-            a, b, c = (statistics.median(cost[(label, scene)]) * 1e6 for label in kinds)
-            a0, b0 = (min(cost[(label, scene)]) * 1e6 for label in list(kinds)[:2])
-            print(f"| {scene} | {a:.2f} | {b:.2f} | {b / a:.3f} / {b0 / a0:.3f} | {c:.2f} | {c / b:.1f} |")
+        print(f"per-call cost through fmpy, median of {args.rounds} rounds x {n} calls, "
+              f"Python {sys.version.split()[0]}, fmpy {_version('fmpy')}\n")
+        print("| call | scene | trivial native [us] | TubeKinkNative [us] | ratio (median / fastest rounds) |")
+        print("|---|---|---:|---:|---:|")
+        for call in calls:
+            for scene in scenes:
+                a, b = (statistics.median(cost[(call, scene, label)]) * 1e6 for label in kinds)
+                a0, b0 = (min(cost[(call, scene, label)]) * 1e6 for label in kinds)
+                print(f"| {call} | {scene} | {a:.2f} | {b:.2f} | {b / a:.3f} / {b0 / a0:.3f} |")
 
         exe = compile_host(tmp)
-        print(f"\nper-step cost in a plain C host (tests/native_host/host.c, gcc -O2), "
-              f"{args.rounds} rounds x {args.host_steps} steps, ns per step (min / median)\n")
-        print("| scene | trivial native | TubeKinkNative | TubeKink.fmu (libpython preloaded) |")
-        print("|---|---:|---:|---:|")
-        for scene, nout in (("M only", 1), ("all six outputs", 6)):
-            cells = []
-            for label, ld in kinds.items():
-                python_fmu = label.startswith("TubeKink (")
-                steps = max(1000, args.host_steps // 100) if python_fmu else args.host_steps
-                r = host_ns(exe, ld, steps, args.rounds, nout, python=python_fmu)
-                cells.append("n/a" if r is None else f"{r[0]:.1f} / {r[1]:.1f}")
-            print(f"| {scene} | " + " | ".join(cells) + " |")
+        print(f"\nper-call cost in a plain C host (tests/native_host/host.c, gcc -O2), "
+              f"{args.rounds} rounds x {args.host_steps} calls, ns per call (fastest round / median)\n")
+        print("| call | scene | trivial native | TubeKinkNative |")
+        print("|---|---|---:|---:|")
+        for call, mode in (("CS step", "bench"), ("ME evaluation", "benchme")):
+            for scene, nout in (("M only", 1), ("all six outputs", 6)):
+                cells = []
+                for ld in kinds.values():
+                    r = host_ns(exe, ld, mode, args.host_steps, args.rounds, nout)
+                    cells.append("n/a" if r is None else f"{r[0]:.1f} / {r[1]:.1f}")
+                print(f"| {call} | {scene} | " + " | ".join(cells) + " |")
         for ld in kinds.values():
-            ld.slave.terminate()
-            ld.slave.freeInstance()
+            ld.close()
     return 0
 
 

@@ -337,6 +337,24 @@ void tk_outputs(const TkLaw *law, double phi, const TkBranch *br, double out[TK_
     out[TK_M] = law->Mw * ms;
 }
 
+double tk_moment_factor(const TkLaw *law, double phi, const TkBranch *br)
+{
+    const TkPoly *p = &law->table->moment;
+    double x = phi < 0.0 ? -phi : phi, ms;
+    Pick pk;
+    if (br)
+        pick_branch(br, &pk);
+    else
+        follow(law, x, &pk);
+    if (pk.ramp) {
+        ms = law->reg_slope * x;
+    } else {
+        int j = clamp(interval(p, x), pk.jm_lo, pk.jm_hi);
+        ms = poly_at(p, 0, j, (x - p->mid[j]) * p->inv_half[j]);
+    }
+    return phi < 0.0 ? -ms : ms;
+}
+
 void tk_partials(const TkLaw *law, double phi, const TkBranch *br, double d[TK_NOUT][TK_NKNOWN])
 {
     double x = phi < 0.0 ? -phi : phi;

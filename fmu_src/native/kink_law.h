@@ -115,6 +115,9 @@ TK_INTERNAL int tk_branch_of(const TkLaw *law, double x);
  * |phi|, the law itself).  |phi| <= law->limit. */
 TK_INTERNAL void tk_outputs(const TkLaw *law, double phi, const TkBranch *br, double out[TK_NOUT]);
 
+/* M* at phi (signed, with the ramp) as tk_outputs has it, from the moment table alone. */
+TK_INTERNAL double tk_moment_factor(const TkLaw *law, double phi, const TkBranch *br);
+
 /* d out[i] / d known[k] at phi, exact derivatives of the same polynomials; br as above. */
 TK_INTERNAL void tk_partials(const TkLaw *law, double phi, const TkBranch *br, double d[TK_NOUT][TK_NKNOWN]);
 

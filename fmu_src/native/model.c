@@ -44,6 +44,7 @@ struct Model {
     int configured;    /* law is derived from par */
     TkLaw law;
     int fresh;         /* out[] holds the outputs at phi for cached_br */
+    int fresh_m;       /* out[TK_M], out[TK_MSTAR] do (reading M alone evaluates one polynomial) */
     const TkBranch *cached_br;
     int cached_follow;
     double out[TK_NOUT];
@@ -92,7 +93,7 @@ void model_reset(Model *m)
 static void unconfigure(Model *m)
 {
     m->configured = 0;
-    m->fresh = m->fresh_d = 0;
+    m->fresh = m->fresh_m = m->fresh_d = 0;
 }
 
 /* ------------------------------------------------------------------ set */
@@ -103,7 +104,7 @@ Status model_set_real(Model *m, unsigned vr, double value, const ModelLog *log)
     case VR_PHI:
         if (value != m->phi) {
             m->phi = value;
-            m->fresh = m->fresh_d = 0;
+            m->fresh = m->fresh_m = m->fresh_d = 0;
             m->domain_logged = 0;
         }
         return STATUS_OK;
@@ -205,7 +206,7 @@ int model_update_discrete_states(Model *m, const ModelLog *log)
                  model_repr(m->phi, a));
     }
     m->branch = next;
-    m->fresh = m->fresh_d = 0;
+    m->fresh = m->fresh_m = m->fresh_d = 0;
     return 1;
 }
 
@@ -293,11 +294,20 @@ Status model_get_real(Model *m, unsigned vr, Evaluation how, double *value, cons
     }
     s = domain(m, &phi, log);
     br = branch_for(m, phi, how);
-    if (!m->fresh || m->cached_br != br || m->cached_follow != (how == EVALUATE_FOLLOW)) {
-        tk_outputs(&m->law, phi, br, m->out);
-        m->fresh = 1;
+    if (m->cached_br != br || m->cached_follow != (how == EVALUATE_FOLLOW)) {
+        m->fresh = m->fresh_m = 0;
         m->cached_br = br;
         m->cached_follow = how == EVALUATE_FOLLOW;
+    }
+    if (vr == VR_M || vr == VR_M_STAR) {
+        if (!m->fresh && !m->fresh_m) {
+            m->out[TK_MSTAR] = tk_moment_factor(&m->law, phi, br);
+            m->out[TK_M] = m->law.Mw * m->out[TK_MSTAR];
+            m->fresh_m = 1;
+        }
+    } else if (!m->fresh) {
+        tk_outputs(&m->law, phi, br, m->out);
+        m->fresh = m->fresh_m = 1;
     }
     *value = m->out[vr - VR_M]; /* VR_M .. VR_DM_DPHI are the outputs in TK_M .. order */
     return s;
