@@ -122,8 +122,7 @@ def test_wine_win64_same_statuses_and_outputs(linux_host, wine_host):
     lin = parse_cases(run_native_host(linux_host, "cases"))
     win = parse_cases([ln.rstrip("\r") for ln in run_native_host(wine_cmd, "cases", env=env)])
     assert win[0] == lin[0] == STATUS and win[1] == lin[1]
-    assert {k: [m.split(":", 1)[0] for m in v] for k, v in win[2].items()} == {
-        k: [m.split(":", 1)[0] for m in v] for k, v in lin[2].items()}
+    assert win[2] == lin[2]  # the same messages, numbers and all
     phis = [repr(x) for x in np.linspace(-1.57, 1.57, 157)]
     for partition in (0, 1, 2):
         args = ("sweep", partition, 6900.0, 0.03, 1.38, 1e-3, *phis)
