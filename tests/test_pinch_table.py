@@ -1,6 +1,6 @@
 """PinchLaw(method="table"): the verified table of the volume solution (issue 4).
 
-tubefold.tables.PinchTable fits Q*/delta*, beta/delta* and F2(beta)/delta* of the
+tubefold.pinch.table.PinchTable fits Q*/delta*, beta/delta* and F2(beta)/delta* of the
 volume solution (Sec. 4.1, Eqs. 15-20 with the F1 restored in Eq. 20) on [0, 1] for one
 C*, and verifies the fit against the exact path on points it never saw.  Here: the
 table against the independent mpmath reference (tests/data/pinch_reference.csv), its
@@ -10,7 +10,6 @@ its arguments, and the speed targets (build <= 1 s, scalar <= 3 us, 10^6-element
 """
 from __future__ import annotations
 
-import csv
 import json
 import math
 import time
@@ -20,34 +19,26 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from tubefold import tables
+from tubefold.fitting import DEFAULT_DEGREE
 from tubefold.pinch import SERIES_ANGLE_SLOPE, SERIES_SLOPE, PinchLaw
-from tubefold.tables import PINCH_KIND, PINCH_MAX_STIFFNESS, KinkTable, PinchTable
+from support import read_reference, rel_error
+from tubefold import KinkTable, PinchTable
+from tubefold.pinch.table import PINCH_KIND, PINCH_MAX_STIFFNESS
 from tubefold.tube import Tube
 
-DATA = Path(__file__).parent / "data" / "pinch_reference.csv"
 C_STARS = (0.0, 1.0, 120.0, 720.0)
 TOL = 1e-9
 
 
-def _read() -> list[dict[str, str]]:
-    with DATA.open(encoding="utf-8") as fh:
-        return list(csv.DictReader(line for line in fh if not line.startswith("#")))
-
-
-ROWS = _read()
-
-
 def _rows(c_star: float) -> tuple[np.ndarray, dict[str, np.ndarray]]:
-    sub = [r for r in ROWS if float(r["end_stiffness"]) == c_star]
+    sub = read_reference("pinch_reference.csv", end_stiffness=c_star)
     d = np.array([float(r["delta_ratio"]) for r in sub])
     # the reference's 25 digits, rounded to float64: far below the 1e-9 asked for
     return d, {k: np.array([float(r[k]) for r in sub]) for k in ("beta", "q_star", "shortening_ratio")}
 
 
 def _rel(a, b) -> float:
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    return float(np.max(np.abs(a / b - 1.0)))
+    return float(np.max(rel_error(a, b)))
 
 
 def table_law(c_star: float, radius: float = 1.0, tolerance: float = TOL) -> PinchLaw:
@@ -66,38 +57,14 @@ def test_reference_rows_cover_every_c_star(c_star: float) -> None:
 
 
 @pytest.mark.parametrize("c_star", C_STARS)
-def test_force_factor_against_reference_scalar(c_star: float) -> None:
+def test_two_dimensional_and_transposed_input(c_star: float) -> None:
+    """A 2-d, transposed (non-contiguous) array gives the values of the 1-d one
+    (against the reference in test_reference_data.py)."""
     law = table_law(c_star)
-    d, ref = _rows(c_star)
-    got = [law.force_factor(float(x)) for x in d]
-    assert all(type(q) is float for q in got)
-    assert _rel(got, ref["q_star"]) <= TOL
-
-
-@pytest.mark.parametrize("c_star", C_STARS)
-def test_force_factor_against_reference_array(c_star: float) -> None:
-    law = table_law(c_star)
-    d, ref = _rows(c_star)
+    d, _ = _rows(c_star)
     got = law.force_factor(d)
-    assert isinstance(got, np.ndarray) and got.dtype == np.float64 and got.shape == d.shape
-    assert _rel(got, ref["q_star"]) <= TOL
-    # 2-d, transposed (non-contiguous) input: same values
     grid = np.stack([d, d[::-1]]).T
     np.testing.assert_array_equal(law.force_factor(grid), np.stack([got, got[::-1]]).T)
-
-
-@pytest.mark.parametrize("c_star", C_STARS)
-def test_angle_shortening_force_against_reference(c_star: float) -> None:
-    r0 = 0.03
-    law = table_law(c_star, radius=r0)
-    d, ref = _rows(c_star)
-    delta = d * r0
-    assert _rel(law.angle(delta), ref["beta"]) <= TOL
-    assert _rel(law.axial_shortening(delta) / r0, ref["shortening_ratio"]) <= TOL
-    assert _rel(law.force(delta) / law.tube.pressure_force, ref["q_star"]) <= TOL
-    for x, b, s in zip(delta, ref["beta"], ref["shortening_ratio"]):
-        assert _rel(law.angle(float(x)), b) <= TOL
-        assert _rel(law.axial_shortening(float(x)) / r0, s) <= TOL
 
 
 @pytest.mark.parametrize("c_star", C_STARS)
@@ -106,7 +73,7 @@ def test_table_error_vs_reference_is_what_the_build_verified(c_star: float) -> N
     law = table_law(c_star)
     d, ref = _rows(c_star)
     err = _rel(law.force_factor(d), ref["q_star"])
-    assert err <= 2.0 * law._table.errors["force_factor"] + 1e-14
+    assert err <= 2.0 * law.table.errors["force_factor"] + 1e-14
 
 
 # --------------------------------------------------------------------------------------
@@ -169,8 +136,8 @@ def test_monotone(c_star: float) -> None:
 @pytest.mark.parametrize("c_star", C_STARS)
 def test_array_path_is_bit_identical_to_scalar_path(c_star: float) -> None:
     law = table_law(c_star, radius=0.03)
-    d = np.concatenate([np.linspace(0.0, 1.0, 257), law._table.q_ratio.breaks,
-                        np.nextafter(law._table.q_ratio.breaks, 2.0)])
+    d = np.concatenate([np.linspace(0.0, 1.0, 257), law.table.q_ratio.breaks,
+                        np.nextafter(law.table.q_ratio.breaks, 2.0)])
     d = d[d <= 1.0]
     np.testing.assert_array_equal(law.force_factor(d), [law.force_factor(float(x)) for x in d])
     delta = d * 0.03
@@ -221,6 +188,9 @@ def test_input_not_modified_and_domain_checked() -> None:
 @pytest.mark.parametrize("c_star", C_STARS + (1e8, PINCH_MAX_STIFFNESS))
 @pytest.mark.parametrize("tolerance", [1e-2, 1e-6, 1e-9, 1e-13])
 def test_verified_error_within_tolerance(c_star: float, tolerance: float) -> None:
+    # PINCH_MAX_STIFFNESS = 1e20: measured (tubefold 0.1.0), 66 intervals at tolerance 1e-9
+    # and 135 at 1e-13 (0.2 s); the volume solution's scale delta* ~ 1.7 / sqrt(C*) must be
+    # resolved by intervals no narrower than fitting.MIN_WIDTH
     table = PinchTable.build(c_star, tolerance=tolerance)
     assert 0.0 < table.verified_error <= tolerance
     assert set(table.errors) == {"force_factor", "angle", "axial_shortening"}
@@ -232,11 +202,11 @@ def test_verified_error_within_tolerance(c_star: float, tolerance: float) -> Non
 def test_build_is_cached_and_law_uses_it() -> None:
     a = PinchTable.build(120.0, 1e-9)
     assert PinchTable.build(120, 1e-9) is a
-    assert table_law(120.0)._table is a
+    assert table_law(120.0).table is a
 
 
 def test_build_time() -> None:
-    tables._build_pinch_cached.cache_clear()
+    PinchTable.clear_cache()
     worst = 0.0
     for c in C_STARS:
         t0 = time.perf_counter()
@@ -254,7 +224,7 @@ def test_save_load_round_trip(tmp_path: Path) -> None:
     assert meta == table.meta
     assert meta["kind"] == PINCH_KIND and meta["end_stiffness"] == 720.0
     assert meta["tolerance"] == 1e-9 and meta["verified_error"] <= 1e-9
-    assert meta["version"] and meta["degree"] == tables.DEFAULT_DEGREE
+    assert meta["version"] and meta["degree"] == DEFAULT_DEGREE
     assert meta["intervals"] == loaded.q_ratio.breaks.size - 1
     assert loaded.verified_error == table.verified_error
     d = np.linspace(0.0, 1.0, 1001)
@@ -317,7 +287,7 @@ def test_law_equality_repr_and_fixed_ends() -> None:
     with pytest.raises(AttributeError):
         a.method = "exact"  # type: ignore[misc]
     fixed = PinchLaw.fixed_ends(tube, 3.0e9, 0.25e-3, method="table")
-    assert fixed.method == "table" and fixed._table is not None
+    assert fixed.method == "table" and fixed.table is not None
     exact = PinchLaw.fixed_ends(tube, 3.0e9, 0.25e-3)
     assert fixed.end_stiffness == exact.end_stiffness
     assert _rel(fixed.force_factor(np.linspace(1e-6, 1.0, 101)), exact.force_factor(np.linspace(1e-6, 1.0, 101))) <= TOL

@@ -3,16 +3,15 @@
 A `PiecewisePolynomial` holds, for each interval [x_j, x_{j+1}] of its break
 points, the coefficients of a polynomial in the local variable
 t = (x - mid_j) / half_j in [-1, 1], monomial basis, highest power first (ready
-for Horner's rule).  The fits are made in the Chebyshev basis (tubefold.tables) and
-converted; on [-1, 1] and at the degrees used (<= 12) the conversion costs less than
-1e-13 relative.
+for Horner's rule, `horner`).  The fits are made in the Chebyshev basis
+(tubefold.fitting) and converted.
 
 Intervals are closed on the right: x in (x_j, x_{j+1}] belongs to interval j (and
 x = x_0 to interval 0), so that at a break point where the law jumps (phi = 1, the
 crossover angle) the value of the lower regime is returned, as the exact law does.
 
-This module is self-contained (math, bisect and numpy only): the FMU build copies
-it into the FMU's resources, where tubefold is not installed.
+This module is self-contained (math, bisect, json and numpy only): the FMU build
+copies it into the FMU's resources, where tubefold is not installed.
 """
 from __future__ import annotations
 
@@ -176,10 +175,13 @@ class PiecewiseSet:
     """Piecewise polynomials on the same break points, evaluated together: one interval
     search and one local variable for all of them (the fused evaluation of a table).
 
-    ``scalar(x)`` (one float, pure Python) and ``__call__(x)`` (an array) return the
-    list of the members' values, in order."""
+    ``scalar(x)`` (one float, pure Python) returns a tuple and ``__call__(x)`` (an
+    array) a list of the members' values, in order.  The scalar path runs Horner's rule
+    for two members (one or two in the set) or four at once (the members zero-padded to
+    one degree and to a multiple of the lanes: leading zero coefficients leave every
+    value bit for bit unchanged)."""
 
-    __slots__ = ("members", "_blist", "_rows", "_last")
+    __slots__ = ("members", "_blist", "_rows", "_last", "_n", "_lanes", "_trim")
 
     def __init__(self, members) -> None:
         members = tuple(members)
@@ -189,8 +191,18 @@ class PiecewiseSet:
         if not all(np.array_equal(p.breaks, first.breaks) for p in members[1:]):
             raise ValueError("PiecewiseSet: the members must share their break points")
         self.members = members
+        self._n = len(members)
+        self._lanes = 2 if self._n <= 2 else 4
+        self._trim = self._n % self._lanes != 0
+        width = max(p.coeffs.shape[1] for p in members)
+        lanes = -(-self._n // self._lanes) * self._lanes
+        padded = np.zeros((lanes, first.coeffs.shape[0], width))
+        for i, p in enumerate(members):
+            padded[i, :, width - p.coeffs.shape[1]:] = p.coeffs
         self._blist = first._blist
-        self._rows = [(mid, inv_half, tuple(p._rows[j][2] for p in members))
+        # per interval: (mid, 1/half, groups of 2 or 4 members, each as coefficient columns)
+        k = self._lanes
+        self._rows = [(mid, inv_half, tuple(tuple(zip(*padded[g:g + k, j].tolist())) for g in range(0, lanes, k)))
                       for j, (mid, inv_half, _) in enumerate(first._rows)]
         self._last = len(self._rows) - 1
 
@@ -198,16 +210,31 @@ class PiecewiseSet:
     def breaks(self) -> np.ndarray:
         return self.members[0].breaks
 
-    def scalar(self, x: float) -> list[float]:
+    def scalar(self, x: float) -> tuple[float, ...]:
         """The members' values at one float x in the domain (pure Python)."""
         j = bisect.bisect_left(self._blist, x) - 1
         if j < 0:
             j = 0
         elif j > self._last:
             j = self._last
-        mid, inv_half, rows = self._rows[j]
+        mid, inv_half, groups = self._rows[j]
         t = (x - mid) * inv_half
-        return [horner(row, t) for row in rows]
+        if self._lanes == 2:  # Horner's rule, two polynomials a step
+            a = b = 0.0
+            for ca, cb in groups[0]:
+                a = a * t + ca
+                b = b * t + cb
+            return (a,) if self._trim else (a, b)
+        out = ()
+        for cols in groups:  # Horner's rule, four polynomials a step
+            a = b = c = d = 0.0
+            for ca, cb, cc, cd in cols:
+                a = a * t + ca
+                b = b * t + cb
+                c = c * t + cc
+                d = d * t + cd
+            out += (a, b, c, d)
+        return out[:self._n] if self._trim else out
 
     def __call__(self, x: np.ndarray) -> list[np.ndarray]:
         """The members' values at an array x (any shape, in the domain)."""
@@ -227,16 +254,20 @@ def save_polynomials(path: str | Path, meta: dict, polynomials: dict) -> Path:
     return path if path.suffix == ".npz" else path.with_name(path.name + ".npz")
 
 
-def load_polynomials(path: str | Path, names, kind: str | None = None) -> tuple[dict, dict]:
+def load_polynomials(path: str | Path, names, kind: str | None = None,
+                     label: str | None = None) -> tuple[dict, dict]:
     """(meta, {name: PiecewisePolynomial}) of the polynomials ``names`` in a file written
-    by `save_polynomials`; ValueError if its format is not TABLE_FORMAT or (when given)
-    its meta's kind is not ``kind``."""
+    by `save_polynomials`.  ValueError if its format is not TABLE_FORMAT, if (when given)
+    its meta's kind is not ``kind`` ("not a <label> table"), or if a polynomial is missing."""
     with np.load(Path(path), allow_pickle=False) as data:
         meta = json.loads(str(data["meta"]))
         if meta.get("format") != TABLE_FORMAT:
             raise ValueError(f"{path}: table format {meta.get('format')!r}, expected {TABLE_FORMAT}")
         if kind is not None and meta.get("kind") != kind:
-            raise ValueError(f"{path}: not a {kind} table (kind {meta.get('kind')!r})")
+            raise ValueError(f"{path}: not a {label or kind} table (kind {meta.get('kind')!r})")
+        missing = [n for n in names if f"{n}_breaks" not in data.files or f"{n}_coeffs" not in data.files]
+        if missing:
+            raise ValueError(f"{path}: no piecewise polynomial {', '.join(missing)} in the file")
         return meta, {name: PiecewisePolynomial.from_arrays(data, name) for name in names}
 
 
@@ -259,20 +290,12 @@ class Shift:
 
 
 def load_table(path: str | Path) -> dict:
-    """Read a kink table written by ``tubefold.tables.KinkTable.save``.
-
-    Returns {"moment": M*(phi), "moment_slope": dM*/dphi (derivative of the same
-    fit), "shift": h(phi), "shift_slope": h'(phi), "meta": dict}, each entry with
-    ``.scalar(x)`` and ``__call__(array)``, where h is the L-free part of the end
-    displacement, Eq. (49): delta/R0 = (L/2R0)(1 - cos phi) + h(phi).  The table
-    stores g = h/phi; h = phi g (evaluated as a product, for full relative accuracy as
-    phi -> 0) and h' = (phi g)' (expanded exactly) are functions of that one fit.
-    """
-    with np.load(Path(path), allow_pickle=False) as data:
-        meta = json.loads(str(data["meta"]))
-        if meta.get("format") != TABLE_FORMAT:
-            raise ValueError(f"{path}: table format {meta.get('format')!r}, expected {TABLE_FORMAT}")
-        moment = PiecewisePolynomial.from_arrays(data, "moment")
-        ratio = PiecewisePolynomial.from_arrays(data, "ratio")
+    """A kink table file (tubefold.kink.table.KinkTable.save) in the layout that
+    fmu_src/slave.py evaluates: {"moment": M*(phi), "moment_slope": dM*/dphi, "shift":
+    h(phi) = phi g(phi), "shift_slope": h'(phi), "meta": dict}, where h is the L-free
+    part of the end displacement, Eq. (49).  (tubefold.joint.JointLaw reads the same
+    file with `load_polynomials`.)"""
+    meta, polys = load_polynomials(path, ("moment", "ratio"))
+    moment, ratio = polys["moment"], polys["ratio"]
     return {"moment": moment, "moment_slope": moment.derivative(), "shift": Shift(ratio),
             "shift_slope": ratio.times_x().derivative(), "meta": meta}
