@@ -51,8 +51,10 @@ HEADERS = ("config.h", "model.h", "repr.h", "kink_law.h")
 C_SOURCES = ("fmi2.c", "model.c", "kink_law.c", "repr.c", "model_variables.c", "kink_tables.c")
 GENERATED = "kink_tables.c"
 CFLAGS = ("-O2", "-Wall", "-Wextra", "-Werror", "-std=c99", "-fPIC", "-shared", "-fvisibility=hidden")
-#: mingw-w64: no -fPIC (PE), libgcc linked in (the DLL needs no MinGW runtime DLL).
-WIN64_CFLAGS = ("-O2", "-Wall", "-Wextra", "-Werror", "-std=c99", "-shared", "-static-libgcc")
+#: mingw-w64: no -fPIC (PE), libgcc linked in (the DLL needs no MinGW runtime DLL), symbols
+#: stripped (136 kB instead of 409 kB).
+WIN64_CFLAGS = ("-O2", "-Wall", "-Wextra", "-Werror", "-std=c99", "-shared", "-static-libgcc",
+                "-s")
 MINGW = "x86_64-w64-mingw32-gcc"
 README = NATIVE / "README.md"
 DESCRIPTION = (
@@ -223,12 +225,16 @@ def build_description(model_identifier: str, source_files: Sequence[str]) -> byt
 
 
 def pack_fmu(stage: Path, dest: Path) -> Path:
-    """Zip the folder ``stage`` (modelDescription.xml first) into ``dest``."""
+    """Zip the folder ``stage`` (modelDescription.xml first) into ``dest``, with fixed
+    time stamps and permissions: the same files give the same bytes."""
     files = sorted(p for p in Path(stage).rglob("*") if p.is_file())
     files.sort(key=lambda p: p.name != "modelDescription.xml")
     with zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as z:
         for p in files:
-            z.write(p, p.relative_to(stage).as_posix())
+            info = zipfile.ZipInfo(p.relative_to(stage).as_posix(), date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            z.writestr(info, p.read_bytes())
     return dest
 
 
