@@ -96,7 +96,8 @@ def wine_host(native_dir, tmp_path_factory):
     dll = native_dir / "binaries" / "win64" / "TubeKinkNative.dll"
     assert dll.is_file(), "the FMU has no win64 binary although mingw-w64 is installed"
     exe = compile_native_host(tmp_path_factory.mktemp("winhost"), cc=MINGW)
-    env = {**os.environ, "WINEPREFIX": str(tmp_path_factory.mktemp("wineprefix")), "WINEDEBUG": "-all"}
+    env = {**os.environ, "WINEPREFIX": str(tmp_path_factory.mktemp("wineprefix")), "WINEDEBUG": "-all",
+           "WINEDLLOVERRIDES": "mscoree,mshtml="}  # no Mono or Gecko install prompt in a fresh prefix
     return [wine, exe, dll, native_guid(native_dir)], env
 
 
