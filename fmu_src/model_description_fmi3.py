@@ -27,9 +27,9 @@ from __future__ import annotations
 import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
-from datetime import datetime, timezone
 from typing import Mapping, Sequence
 
+from .model_description import DEFAULT_EXPERIMENT, LOG_CATEGORIES, content_guid
 from .variables import PARTITIONS, UNITS, VARIABLES, Unit
 
 __all__ = ["EventIndicator", "ME_FLAGS", "CS_FLAGS", "model_description", "time_value_reference",
@@ -73,6 +73,8 @@ _FMI3_NAMES = {
     "fmi2SetInteger": "fmi3SetInt64", "fmi2GetInteger": "fmi3GetInt64", "fmi2DoStep": "fmi3DoStep",
     "fmi2EnterInitializationMode": "fmi3EnterInitializationMode",
     "fmi2ExitInitializationMode": "fmi3ExitInitializationMode",
+    "fmi2NewDiscreteStates": "fmi3UpdateDiscreteStates", "fmi2GetDirectionalDerivative": "fmi3GetDirectionalDerivative",
+    "fmi2SetFMUstate": "fmi3SetFMUState", "fmi2GetFMUstate": "fmi3GetFMUState", "fmi2Reset": "fmi3Reset",
 }
 _FMI2_NAME = re.compile(r"\bfmi2[A-Za-z]+")
 
@@ -111,22 +113,28 @@ def _num(x: float | int) -> str:
     return str(int(x)) if isinstance(x, int) else repr(float(x))
 
 
-def model_description(model_identifier: str, instantiation_token: str, *, event_indicators: Sequence[EventIndicator],
-                      description: str, version: str, generation_tool: str,
-                      log_categories: Mapping[str, str], default_experiment: Mapping[str, str]) -> bytes:
+def model_description(model_identifier: str, *, event_indicators: Sequence[EventIndicator],
+                      instantiation_token: str | None = None, token_content: Sequence[bytes] = (),
+                      description: str = "", version: str = "", generation_tool: str = "tubefold",
+                      generation_date: str | None = None, log_categories: Mapping[str, str] = LOG_CATEGORIES,
+                      default_experiment: Mapping[str, str] = DEFAULT_EXPERIMENT) -> bytes:
     """modelDescription.xml (UTF-8 bytes) of the FMI 3.0 FMU ``model_identifier``.
 
-    ``instantiation_token``: the token fmi3Instantiate* must be given (the build's GUID);
     ``event_indicators``: the model's event indicators, in the order of
-    fmi3GetEventIndicators; ``log_categories``: name -> description;
-    ``default_experiment``: attributes of <DefaultExperiment> (startTime, stopTime, stepSize).
+    fmi3GetEventIndicators.  ``instantiation_token``: None -> the
+    :func:`~fmu_src.model_description.content_guid` of this file (written with a
+    placeholder) and of ``token_content`` (e.g. the sources of the binary).
+    ``generation_date``: written only if given (ISO 8601), so that the default output
+    depends on the content alone.  ``log_categories``: name -> description (FMI 2.0 names
+    in it are replaced by FMI 3.0 ones); ``default_experiment``: <DefaultExperiment>'s
+    attributes.
     """
-    root = ET.Element("fmiModelDescription", {
-        "fmiVersion": "3.0", "modelName": model_identifier, "instantiationToken": instantiation_token,
-        "description": description, "author": "tubefold developers", "version": version, "license": "MIT",
-        "generationTool": generation_tool,
-        "generationDateAndTime": datetime.now(timezone.utc).replace(microsecond=0).isoformat(),
-        "variableNamingConvention": "structured"})
+    attrib = {"fmiVersion": "3.0", "modelName": model_identifier,
+              "instantiationToken": instantiation_token or _TOKEN_PLACEHOLDER, "description": description,
+              "author": "tubefold developers", "version": version, "license": "MIT",
+              "generationTool": generation_tool, "generationDateAndTime": generation_date,
+              "variableNamingConvention": "structured"}
+    root = ET.Element("fmiModelDescription", {k: v for k, v in attrib.items() if v})
     ET.SubElement(root, "ModelExchange", {"modelIdentifier": model_identifier, **ME_FLAGS})
     ET.SubElement(root, "CoSimulation", {"modelIdentifier": model_identifier, **CS_FLAGS})
 
@@ -194,9 +202,13 @@ def model_description(model_identifier: str, instantiation_token: str, *, event_
         ET.SubElement(ms, "EventIndicator", {"valueReference": str(event_indicator_value_reference(i))})
 
     ET.indent(root, space="  ")
-    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8") + b"\n"
+    text = b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8") + b"\n"
+    if instantiation_token is None:
+        text = text.replace(_TOKEN_PLACEHOLDER.encode(), content_guid(text, *token_content).encode(), 1)
+    return text
 
 
+_TOKEN_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
 #: Name of the partition's EnumerationType.
 PARTITION_TYPE = "Partition"
 _PARTITION_TEXT = {
