@@ -44,7 +44,7 @@ ME_FLAGS: dict[str, str] = {
     "providesDirectionalDerivatives": "true",
     "providesAdjointDerivatives": "true",
     "providesPerElementDependencies": "false",
-    "needsCompletedIntegratorStep": "false",
+    "needsCompletedIntegratorStep": "true",  # it asks for an event when phi has left the active branch
     "providesEvaluateDiscreteStates": "false",
 }
 

@@ -79,8 +79,10 @@ def _parser() -> argparse.ArgumentParser:
                        description="Build DIR/TubeKink.fmu with pythonfmu (needs the 'fmu' extra), "
                                    "or with --native DIR/TubeKinkNative.fmu: the same law in C, no "
                                    "Python at run time (needs a C compiler and fmpy's FMI headers).")
-    b.add_argument("--out", default="dist", help="output directory (default %(default)s)")
+    b.add_argument("--out", help="output directory (default dist; dist/fmi3 for --fmi-version 3)")
     b.add_argument("--native", action="store_true", help="build TubeKinkNative.fmu (C) instead")
+    b.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
+                   help="FMI version of TubeKinkNative.fmu (default %(default)s; 3 needs --native)")
     return parser
 
 
@@ -147,6 +149,8 @@ def _figures(args, out) -> None:
 
 
 def _build_fmu(args, out) -> None:
+    if args.fmi_version == 3 and not args.native:
+        raise CLIError("--fmi-version 3 needs --native (TubeKink.fmu, the pythonfmu FMU, is FMI 2.0)")
     try:
         if args.native:
             from .fmu_src.build_native import build_native_fmu as build
@@ -154,7 +158,10 @@ def _build_fmu(args, out) -> None:
             from .fmu_src.build import build_fmu as build
     except ImportError as exc:  # pythonfmu, fmpy or the FMU sources missing
         raise CLIError(f"cannot build the FMU: {exc} (install the 'fmu' extra: pip install 'tubefold[fmu]')") from None
-    out.write(f"{build(args.out)}\n")
+    if args.fmi_version == 3:
+        out.write(f"{build(args.out or 'dist/fmi3', fmi_version=3)}\n")
+    else:
+        out.write(f"{build(args.out or 'dist')}\n")
 
 
 _COMMANDS = {"kink": _kink, "pinch": _pinch, "figures": _figures, "build-fmu": _build_fmu}

@@ -566,7 +566,7 @@ static fmi3Status no_variables(fmi3Instance instance, const char *function, cons
     if (null_argument(c, function, "valueReferences", vrs))
         return fmi3Error;
     if (vrs[0] < N_VARIABLES || vrs[0] == VR_TIME || is_event_indicator(vrs[0]))
-        return fail(c, "%s: valueReference %u (%s) is not a %s variable", function, (unsigned)vrs[0],
+        return fail(c, "%s: valueReference %u (%s) is not a variable of type %s", function, (unsigned)vrs[0],
                     variable_name(vrs[0]), type);
     return fail(c, "%s: unknown valueReference %u", function, (unsigned)vrs[0]);
 }
