@@ -80,17 +80,30 @@ def mingw_compiler() -> str | None:
     return shutil.which(os.environ.get("MINGW_CC") or MINGW)
 
 
-def build_native_fmu(out_dir: str | Path = "dist", *, tolerance: float = 1e-9, cc: str | None = None,
-                     win64: bool | None = None) -> Path:
+def build_native_fmu(out_dir: str | Path | None = None, *, tolerance: float = 1e-9, cc: str | None = None,
+                     win64: bool | None = None, fmi_version: int = 2) -> Path:
     """Build ``out_dir/TubeKinkNative.fmu`` and return its path.
 
     ``cc``: the C compiler for linux64 (default: $CC, else gcc).  ``win64``: True needs
     the win64 DLL (RuntimeError without mingw-w64), False leaves it out, None (default)
-    adds it where mingw-w64 is installed and says on stderr when it is not.  Raises
+    adds it where mingw-w64 is installed and says on stderr when it is not.
+    ``fmi_version``: 2, or 3 for the FMI 3.0 FMU (:mod:`.build_native_fmi3`: the FMI 3.0
+    layer over the same model, binaries in x86_64-linux and x86_64-windows);
+    ``out_dir`` defaults to dist (FMI 2.0) or dist/fmi3 (FMI 3.0).  Raises
     RuntimeError if a compiler fails or warns, if config.h / model_variables.c are not
     the rendering of fmu_src/variables.py, or if ``fmpy validate`` (or the
-    buildDescription.xml schema) reports a problem."""
+    buildDescription.xml schema) reports a problem; ValueError for another fmi_version."""
     import tubefold
+
+    from . import build_native_fmi3 as fmi3
+
+    if fmi_version not in (2, 3):
+        raise ValueError(f"fmi_version must be 2 or 3, got {fmi_version!r}")
+    v3 = fmi_version == 3
+    c_sources = fmi3.C_SOURCES if v3 else C_SOURCES
+    platforms = (fmi3.PLATFORM, fmi3.WINDOWS_PLATFORM) if v3 else (_platform(), "win64")
+    if out_dir is None:
+        out_dir = fmi3.DEFAULT_OUT if v3 else "dist"
 
     from .native.generate import config_header, variables_source, write_tables
 
@@ -109,27 +122,31 @@ def build_native_fmu(out_dir: str | Path = "dist", *, tolerance: float = 1e-9, c
         stage = Path(tmp) / "fmu"
         sources = stage / "sources"
         sources.mkdir(parents=True)
-        for name in HEADERS + C_SOURCES:
+        for name in HEADERS + c_sources:
             if name != GENERATED:
                 shutil.copy2(NATIVE / name, sources / name)
-        tool = f"tubefold {tubefold.__version__} build-fmu --native ({_compiler_version(cc)})"
+        tool = (f"tubefold {tubefold.__version__} build-fmu --native{' --fmi-version 3' if v3 else ''} "
+                f"({_compiler_version(cc)})")
 
         def describe(guid: str) -> bytes:
+            if v3:
+                return fmi3.model_description_xml(guid, version=tubefold.__version__, generation_tool=tool)
             return native_model_description(MODEL_IDENTIFIER, guid, version=tubefold.__version__,
                                             generation_tool=tool, source_files=C_SOURCES)
 
         # the GUID names this build: the modelDescription and every source file
         write_tables(tables, sources / GENERATED, _PLACEHOLDER)
         guid = content_guid(describe(_PLACEHOLDER), *(n.encode() + b"\0" + (sources / n).read_bytes()
-                                                      for n in HEADERS + C_SOURCES))
+                                                      for n in HEADERS + c_sources))
         write_tables(tables, sources / GENERATED, guid)
-        (sources / "buildDescription.xml").write_bytes(build_description(MODEL_IDENTIFIER, C_SOURCES))
+        (sources / "buildDescription.xml").write_bytes(build_description(MODEL_IDENTIFIER, c_sources,
+                                                                         fmi_version=fmi_version))
 
-        c_files = [sources / f for f in C_SOURCES]
-        compile_shared_library(c_files, stage / "binaries" / _platform() / (MODEL_IDENTIFIER + _shared_library_suffix()),
+        c_files = [sources / f for f in c_sources]
+        compile_shared_library(c_files, stage / "binaries" / platforms[0] / (MODEL_IDENTIFIER + _shared_library_suffix()),
                                include_dirs=[sources], cc=cc)
         if mingw and win64 is not False:
-            compile_shared_library(c_files, stage / "binaries" / "win64" / (MODEL_IDENTIFIER + ".dll"),
+            compile_shared_library(c_files, stage / "binaries" / platforms[1] / (MODEL_IDENTIFIER + ".dll"),
                                    include_dirs=[sources], cc=mingw, flags=WIN64_CFLAGS)
         (stage / "modelDescription.xml").write_bytes(describe(guid))
         if README.is_file():
@@ -205,14 +222,15 @@ def native_model_description(model_identifier: str, guid: str, *, version: str |
         source_files=source_files, log_categories=LOG_CATEGORIES)
 
 
-def build_description(model_identifier: str, source_files: Sequence[str]) -> bytes:
-    """sources/buildDescription.xml (the FMI 3.0 schema, which FMI 2.0.4 source FMUs use)."""
+def build_description(model_identifier: str, source_files: Sequence[str], *, fmi_version: int = 2) -> bytes:
+    """sources/buildDescription.xml (the FMI 3.0 schema, which FMI 2.0.4 source FMUs use;
+    ``fmi_version``: the FMI headers the sources need)."""
     root = ET.Element("fmiBuildDescription", {"fmiVersion": "3.0"})
     bc = ET.SubElement(root, "BuildConfiguration", {
         "modelIdentifier": model_identifier,
         "description": "Compile the C99 files into a shared library named after the modelIdentifier; "
-                       "link the C math library (-lm) where it is separate; the FMI 2.0 headers "
-                       "(fmi2Functions.h, ...) come from the importing tool"})
+                       f"link the C math library (-lm) where it is separate; the FMI {fmi_version}.0 headers "
+                       f"(fmi{fmi_version}Functions.h, ...) come from the importing tool"})
     sfs = ET.SubElement(bc, "SourceFileSet", {"language": "C99"})
     for name in source_files:
         ET.SubElement(sfs, "SourceFile", {"name": name})

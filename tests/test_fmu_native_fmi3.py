@@ -148,7 +148,7 @@ def test_validate_and_contents(fmus):
     fmu3, _ = fmus
     assert fmu3.name == "TubeKinkNative.fmu" and fmu3.parent.name == "fmi3"
     assert validate_fmu(str(fmu3)) == []
-    out = subprocess.run([sys.executable, "-m", "fmpy.command_line", "validate", str(fmu3)], capture_output=True,
+    out = subprocess.run([sys.executable, "-m", "fmpy.cli", "validate", str(fmu3)], capture_output=True,
                          text=True)
     assert out.returncode == 0, out.stdout + out.stderr
     build = read_build_description(str(fmu3), validate=True)
@@ -318,7 +318,8 @@ def test_simulate_fmu_equals_fmi2(fmus, kind, partition):
 @pytest.mark.parametrize("partition", range(len(PARTITIONS)))
 def test_model_exchange_events_at_break_points(fmus, partition):
     """CVode through fmpy: every event at a break point (1e-9 rad), one per crossing of
-    the input, the outputs jump there and equal the library law at the other output points."""
+    the input, the outputs jump there and equal the library law (1e-8) at the other
+    output points."""
     from fmpy import simulate_fmu
     from tubefold.joint import JointLaw
     from tubefold.tube import Tube
@@ -339,7 +340,9 @@ def test_model_exchange_events_at_break_points(fmus, partition):
         assert np.min(np.abs(breaks - phi[i])) < 1e-9, phi[i]
     jumps = [abs(res["M"][i + 1] - res["M"][i]) for i in events]
     assert max(jumps) > 0.0 or partition == 2
-    after = np.setdiff1d(np.arange(len(t)), events)
+    # away from the event instants (there, at phi = b within rounding, the FMU is on the
+    # branch before / after the event, the library on the branch of its side of b)
+    after = np.setdiff1d(np.arange(len(t)), np.concatenate([events, events + 1]))
     vals = law.evaluate(phi[after])
     for name, attr in (("M", "moment"), ("Q", "end_force"), ("delta", "delta")):
         want_v = np.asarray(getattr(vals, attr))
@@ -351,13 +354,21 @@ def _cs_step(fmu, t=0.0, h=1e-3):
     return fmu.doStep(t, h)
 
 
+def _raw_do_step(fmu):
+    """fmi3DoStep on an instance (FMU3Model has no doStep method)."""
+    flags = [ctypes.c_bool() for _ in range(3)]
+    last = ctypes.c_double()
+    return fmu.fmi3DoStep(fmu.component, 0.0, 1e-3, True, *map(ctypes.byref, flags), ctypes.byref(last))
+
+
 CASES = [
     # name, interface, setup before the call (instance -> None), the call, status, message part
     ("phi NaN (Step Mode)", "cs", None, lambda f: f.setFloat64([VR["phi"]], [math.nan]), ERROR,
      "phi = nan rad rejected: not a finite number"),
     ("phi -inf (Instantiated)", "cs0", None, lambda f: f.setFloat64([VR["phi"]], [-math.inf]), ERROR,
      "not a finite number"),
-    ("phi beyond pi/2", "cs", None, lambda f: f.setFloat64([VR["phi"]], [1.6]), ERROR, "outside [-1.57"),
+    ("phi beyond its declared max: doStep", "cs", lambda f: f.setFloat64([VR["phi"]], [1.6]), _cs_step, DISCARD,
+     "phi = 1.6 rad is outside the domain"),
     ("p inf", "cs0", None, lambda f: f.setFloat64([VR["p"]], [math.inf]), ERROR, "p = inf Pa rejected"),
     ("p below min", "cs0", None, lambda f: f.setFloat64([VR["p"]], [0.0]), ERROR, "p = 0.0 Pa rejected: outside"),
     ("p = min accepted", "cs0", None, lambda f: f.setFloat64([VR["p"]], [1e-6]), OK, None),
@@ -403,7 +414,7 @@ CASES = [
     ("event indicators in co-simulation", "cs", None,
      lambda f: f.fmi3GetEventIndicators(f.component, (ctypes.c_double * EVENT_INDICATORS)(), EVENT_INDICATORS),
      ERROR, "illegal call sequence"),
-    ("doStep in model exchange", "me", None, _cs_step, ERROR, "illegal call sequence"),
+    ("doStep in model exchange", "me", None, lambda f: _raw_do_step(f), ERROR, "illegal call sequence"),
     ("updateDiscreteStates in Continuous-Time Mode", "me", None, lambda f: f.updateDiscreteStates(), ERROR,
      "not allowed in Continuous-Time Mode"),
     ("enterContinuousTimeMode in Initialization Mode", "me0", lambda f: f.enterInitializationMode(),
@@ -507,8 +518,15 @@ def test_instantiate_refuses(fmi3):
 
 
 def test_completed_integrator_step_asks_for_the_event(fmi3):
-    m = fmi3.open("me", partition=1)
+    m = fmi3.open("me", partition=1, init=False)
+    m.enterInitializationMode()
+    m.setInt64([VR["partition"]], [1])
     m.setFloat64([VR["phi"]], [0.9])
+    m.exitInitializationMode()
+    m.updateDiscreteStates()
+    m.enterContinuousTimeMode()
+    assert m.completedIntegratorStep() == (False, False)
+    m.setFloat64([VR["phi"]], [0.95])
     assert m.completedIntegratorStep() == (False, False)
     m.setFloat64([VR["phi"]], [1.2])  # past phi = 1 beyond the branch's continuation
     assert m.completedIntegratorStep()[0] is True
@@ -692,7 +710,8 @@ def wine_env(tmp_path_factory):
 @pytest.mark.parametrize("mode", ["cs", "me", "bad"])
 def test_windows_dll_under_wine(fmi3, hosts, wine_env, mode):
     """The x86_64-windows DLL in the FMI 3.0 C host under Wine: the same statuses and
-    events as the Linux binary, outputs within 4 ulp (the C libraries' sin/cos/pow differ)."""
+    events as the Linux binary, outputs and derivatives within 4 ulp (measured: 2; the C
+    libraries' sin, cos and pow differ in the last bit)."""
     wine, windows = _wine(hosts)
     linux, _ = hosts
     dll = fmi3.dir / "binaries" / "x86_64-windows" / "TubeKinkNative.dll"
@@ -709,7 +728,10 @@ def test_windows_dll_under_wine(fmi3, hosts, wine_env, mode):
             n = 2 if wa[0] == "cs" else 3
             assert wa[:n] == wb[:n], (a, b)  # statuses (and events)
             x, y = np.array([_bits(v) for v in wa[n:]]), np.array([_bits(v) for v in wb[n:]])
-            assert np.all(np.abs(x - y) <= 4 * np.spacing(np.maximum(np.abs(x), np.abs(y)))), (a, b)
+            scale = np.maximum(np.abs(x), np.abs(y))
+            if wa[0] == "cs":  # the adjoint 1 dM + 10 dQ + 100 d delta: ulps of its largest term
+                scale[-1] = max(abs(y[7]), 10 * abs(y[8]), 100 * abs(y[9]))
+            assert np.all(np.abs(x - y) <= 4 * np.spacing(scale)), (a, b)
         else:
             assert wa == wb
     if mode == "bad":

@@ -229,7 +229,8 @@ static int check_settable(Instance *c, const char *function, fmi3ValueReference 
                  v->causality == CAUSALITY_INPUT ? "input" : "parameter", state_name(c->state));
 }
 
-/* A finite value inside the declared bounds (min and max are inclusive). */
+/* A finite value, inside the declared bounds for a parameter (min and max are inclusive).
+ * An input beyond its bounds is the model's to answer (fmi3Discard: a solver may overshoot). */
 static int check_value(Instance *c, const char *function, fmi3ValueReference vr, double value)
 {
     const VariableInfo *v = &model_variables[vr];
@@ -237,7 +238,7 @@ static int check_value(Instance *c, const char *function, fmi3ValueReference vr,
     if (!isfinite(value))
         return !fail(c, "%s: %s = %s%s%s rejected: not a finite number", function, v->name,
                      model_repr(value, a), *v->unit ? " " : "", v->unit);
-    if (v->bounded && !(v->min <= value && value <= v->max))
+    if (v->causality == CAUSALITY_PARAMETER && v->bounded && !(v->min <= value && value <= v->max))
         return !fail(c, "%s: %s = %s%s%s rejected: outside [%s, %s]", function, v->name, model_repr(value, a),
                      *v->unit ? " " : "", v->unit, model_repr(v->min, lo), model_repr(v->max, hi));
     return 1;
@@ -965,6 +966,7 @@ FMI3_Export fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boole
 FMI3_Export fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance)
 {
     BEGIN("fmi3EnterContinuousTimeMode", ME(EVENT_MODE));
+    model_step_completed(c->model); /* the first accepted point */
     c->state = CONTINUOUS_TIME_MODE;
     return fmi3OK;
 }
@@ -977,7 +979,7 @@ FMI3_Export fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Bo
     if (null_argument(c, "fmi3CompletedIntegratorStep", "enterEventMode", enterEventMode)
         || null_argument(c, "fmi3CompletedIntegratorStep", "terminateSimulation", terminateSimulation))
         return fmi3Error;
-    *enterEventMode = model_event_pending(c->model) ? fmi3True : fmi3False; /* the input left the branch */
+    *enterEventMode = model_step_completed(c->model) ? fmi3True : fmi3False; /* the input left the branch */
     *terminateSimulation = fmi3False;
     return fmi3OK;
 }
