@@ -269,7 +269,7 @@ def main(argv=None) -> int:
         fmu2 = args.fmi2 or build_native_fmu(tmp / "fmi2")
         kinds = {"trivial FMI 3.0": Loaded(build_trivial(tmp / "trivial"), tmp),
                  "TubeKinkNative FMI 3.0": Loaded(Path(fmu3), tmp), "TubeKinkNative FMI 2.0": Loaded(Path(fmu2), tmp)}
-        trivial, native, native2 = kinds.values()
+        trivial, native, _ = kinds.values()
 
         n = args.steps
         phis = [1.5 * (0.5 + 0.5 * math.sin(0.37 * k)) + 1e-6 * (k % 7) for k in range(n)]  # in (0, 1.5]
@@ -313,7 +313,6 @@ def main(argv=None) -> int:
             print(f"| {scene} | " + " | ".join(cells) + " |")
         for ld in kinds.values():
             ld.close()
-        del native2
     return 0
 
 

@@ -46,9 +46,10 @@ HERE = Path(__file__).resolve().parent
 NATIVE = HERE / "native"
 MODEL_IDENTIFIER = "TubeKinkNative"
 FMU_NAME = MODEL_IDENTIFIER + ".fmu"
-HEADERS = ("config.h", "model.h", "repr.h", "kink_law.h")
-#: The C files, in compile order: the FMI 2.0 layer, the model, the law, the generated tables.
-C_SOURCES = ("fmi2.c", "model.c", "kink_law.c", "repr.c", "model_variables.c", "kink_tables.c")
+HEADERS = ("config.h", "model.h", "repr.h", "kink_law.h", "fmi_common.h")
+#: The C files, in compile order: the FMI 2.0 layer and what it shares with the FMI 3.0 one, the model,
+#: the law, the generated tables.
+C_SOURCES = ("fmi2.c", "fmi_common.c", "model.c", "kink_law.c", "repr.c", "model_variables.c", "kink_tables.c")
 GENERATED = "kink_tables.c"
 CFLAGS = ("-O2", "-Wall", "-Wextra", "-Werror", "-std=c99", "-fPIC", "-shared", "-fvisibility=hidden")
 #: mingw-w64: no -fPIC (PE), libgcc linked in (the DLL needs no MinGW runtime DLL).

@@ -90,17 +90,18 @@ def native_guid(unzipped: Path) -> str:
     return ET.parse(Path(unzipped) / "modelDescription.xml").getroot().get("guid")
 
 
-def compile_native_host(dest: Path, cc: str = "gcc", flags: tuple[str, ...] = ()) -> Path:
-    """tests/native_host/host.c compiled with ``cc`` (gcc, or x86_64-w64-mingw32-gcc:
-    host.exe) into ``dest``; AssertionError with the compiler's output on failure."""
+def compile_native_host(dest: Path, cc: str = "gcc", flags: tuple[str, ...] = (), source: Path = HOST_C) -> Path:
+    """tests/native_host/host.c (or ``source``, e.g. host_fmi3.c) compiled with ``cc`` (gcc,
+    or x86_64-w64-mingw32-gcc: NAME.exe) into ``dest``; AssertionError with the
+    compiler's output on failure."""
     import subprocess
 
     from fmpy import __file__ as fmpy_file
 
     include = Path(fmpy_file).resolve().parent / "c-code"
     windows = "mingw" in cc
-    exe = Path(dest) / ("host.exe" if windows else "host")
-    cmd = [cc, "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", *flags, f"-I{include}", str(HOST_C), "-o", str(exe)]
+    exe = Path(dest) / (Path(source).stem + (".exe" if windows else ""))
+    cmd = [cc, "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", *flags, f"-I{include}", str(source), "-o", str(exe)]
     cmd += [] if windows else ["-ldl", "-lm"]
     res = subprocess.run(cmd, capture_output=True, text=True)
     assert res.returncode == 0 and not res.stderr, " ".join(cmd) + "\n" + res.stderr

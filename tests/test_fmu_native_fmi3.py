@@ -31,6 +31,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from fmu_src.variables import EVENT_INDICATORS, PARTITIONS, VARIABLES  # noqa: E402
+from support import compile_native_host, run_native_host  # noqa: E402
 
 OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
 VR = {v.name: v.value_reference for v in VARIABLES}
@@ -44,12 +45,11 @@ TUBES = ((6900.0, 0.03, 1.38), (2.0e4, 0.05, 0.4), (500.0, 0.01, 3.0))
 
 # ---------------------------------------------------------------------------- fixtures
 @pytest.fixture(scope="module")
-def fmus(tmp_path_factory):
+def fmus(native_fmu, tmp_path_factory):
     """(FMI 3.0 FMU, FMI 2.0 FMU), built as the CLI does."""
     from fmu_src.build_native import build_native_fmu
 
-    d = tmp_path_factory.mktemp("native3")
-    return build_native_fmu(d / "fmi3", fmi_version=3), build_native_fmu(d / "fmi2")
+    return build_native_fmu(tmp_path_factory.mktemp("native3") / "fmi3", fmi_version=3), native_fmu
 
 
 class Unzipped:
@@ -374,8 +374,8 @@ CASES = [
     ("p = min accepted", "cs0", None, lambda f: f.setFloat64([VR["p"]], [1e-6]), OK, None),
     ("partition 7", "cs0", None, lambda f: f.setInt64([VR["partition"]], [7]), ERROR, "partition = 7 rejected"),
     ("partition as Float64", "cs0", None, lambda f: f.setFloat64([VR["partition"]], [1.0]), ERROR,
-     "Enumeration"),
-    ("phi as Int64", "cs0", None, lambda f: f.setInt64([VR["phi"]], [1]), ERROR, "is a Float64 variable"),
+     "partition (valueReference 10) is not a Float64 variable"),
+    ("phi as Int64", "cs0", None, lambda f: f.setInt64([VR["phi"]], [1]), ERROR, "phi (valueReference 0) is not an Int64 variable"),
     ("L too short for the partition", "cs0",
      lambda f: (f.enterInitializationMode(), f.setFloat64([VR["L"]], [0.1])),
      lambda f: f.exitInitializationMode(), ERROR, "L = 0.1 m rejected"),
@@ -384,14 +384,14 @@ CASES = [
                 f.setFloat64([VR["phi_reg"]], [1.55])),
      lambda f: f.exitInitializationMode(), ERROR, "phi_reg"),
     ("fixed parameter in Step Mode", "cs", None, lambda f: f.setFloat64([VR["p"]], [7000.0]), ERROR,
-     "illegal call sequence: p (fixed parameter) cannot be set in Step Mode"),
+     "illegal call sequence: p is a fixed parameter; it cannot change after initialization (in Step Mode)"),
     ("fixed parameter in Continuous-Time Mode", "me", None, lambda f: f.setFloat64([VR["L"]], [2.0]), ERROR,
-     "cannot be set in Continuous-Time Mode"),
+     "it cannot change after initialization (in Continuous-Time Mode)"),
     ("set an output", "cs", None, lambda f: f.setFloat64([VR["M"]], [1.0]), ERROR, "M is an output"),
     ("set time", "me", None, lambda f: f.setFloat64([VR_TIME], [1.0]), ERROR, "time cannot be set"),
-    ("unknown value reference", "cs", None, lambda f: f.getFloat64([999]), ERROR, "unknown valueReference 999"),
+    ("unknown value reference", "cs", None, lambda f: f.getFloat64([999]), ERROR, "no variable with valueReference 999"),
     ("a type without variables", "cs", None, lambda f: f.getInt32([VR["partition"]]), ERROR,
-     "is not a variable of type Int32"),
+     "no Int32 variable with valueReference 10"),
     ("step 0", "cs", None, lambda f: _cs_step(f, h=0.0), ERROR, "communicationStepSize = 0.0"),
     ("step negative", "cs", None, lambda f: _cs_step(f, h=-1e-3), ERROR, "must be finite and > 0"),
     ("step NaN", "cs", None, lambda f: _cs_step(f, h=math.nan), ERROR, "must be finite and > 0"),
@@ -485,7 +485,7 @@ def test_errors_reach_the_logger_without_logging_on(fmi3):
     f.enterInitializationMode()
     f.setFloat64([VR["phi"]], [0.3])
     assert status_of(f.setFloat64, [VR["p"]], [math.nan]) == ERROR
-    assert [m for s, _, m in log] == ["fmi3SetFloat64: p = nan Pa rejected: not a finite number"]
+    assert [m for s, _, m in log] == ["fmi3SetFloat64: p = nan Pa rejected: not a finite number (p unchanged)"]
     f.freeInstance()
 
 
@@ -632,26 +632,16 @@ def _host_lines(out: str, prefix: str) -> list[str]:
 @pytest.fixture(scope="module")
 def hosts(tmp_path_factory):
     """(Linux host, Windows host or None)."""
-    from fmu_src.build_native import fmi_include_dir, mingw_compiler
+    from fmu_src.build_native import mingw_compiler
 
     d = tmp_path_factory.mktemp("host3")
-    linux = d / "host_fmi3"
-    subprocess.run(["gcc", "-O2", "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror",
-                    "-D_POSIX_C_SOURCE=200809L", f"-I{fmi_include_dir()}", str(HOST_C), "-o", str(linux), "-ldl",
-                    "-lm"], check=True)
-    windows = None
+    linux = compile_native_host(d, flags=("-Wpedantic", "-D_POSIX_C_SOURCE=200809L"), source=HOST_C)
     mingw = mingw_compiler()
-    if mingw:
-        windows = d / "host_fmi3.exe"
-        subprocess.run([mingw, "-O2", "-std=c99", "-Wall", "-Wextra", "-Wpedantic", "-Werror",
-                        f"-I{fmi_include_dir()}", str(HOST_C), "-o", str(windows)], check=True)
-    return linux, windows
+    return linux, compile_native_host(d, cc=mingw, flags=("-Wpedantic",), source=HOST_C) if mingw else None
 
 
-def _run_host(cmd: list[str], env=None) -> str:
-    res = subprocess.run(cmd, capture_output=True, text=True, timeout=300, env=env)
-    assert res.returncode == 0, res.stdout + res.stderr
-    return res.stdout
+def _run_host(cmd: list, env=None) -> str:
+    return "\n".join(run_native_host(cmd, env=env))
 
 
 def _bits(word: str) -> float:

@@ -32,6 +32,7 @@
 #include <string.h>
 
 #include "fmi2Functions.h"
+#include "fmi_common.h"
 #include "model.h"
 
 /* ------------------------------------------------------------------ states */
@@ -68,11 +69,6 @@ static const char *state_name(int s)
 #define BEFORE_INIT_END (S_INSTANTIATED | S_INITIALIZATION)
 #define CS_STATUS (S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED)
 
-/* log categories of the modelDescription; a message's category follows its status */
-static const char *const CATEGORY[] = {"logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal",
-                                       "logEvents", "logAll"};
-enum { CAT_WARNING, CAT_DISCARD, CAT_ERROR, CAT_FATAL, CAT_EVENTS, CAT_ALL, N_CAT };
-
 typedef struct {
     fmi2Type type;
     int state;
@@ -98,27 +94,11 @@ typedef struct {
 
 /* ------------------------------------------------------------------ logging */
 
-static int category_index(const char *category, Status status)
-{
-    int k;
-    if (category)
-        for (k = 0; k < N_CAT; k++)
-            if (strcmp(category, CATEGORY[k]) == 0)
-                return k;
-    switch (status) {
-    case STATUS_WARNING: return CAT_WARNING;
-    case STATUS_DISCARD: return CAT_DISCARD;
-    case STATUS_ERROR: return CAT_ERROR;
-    case STATUS_FATAL: return CAT_FATAL;
-    default: return CAT_ALL;
-    }
-}
-
 static void vlog(Instance *c, Status status, const char *category, const char *format, va_list ap)
 {
     char msg[1024], esc[2100];
     size_t i, n = 0;
-    int cat = category_index(category, status), pre;
+    int cat = fmi_message_category(category, status), pre;
     if (!c->logger)
         return;
     if (c->filter ? !(c->categories & ((1u << cat) | (1u << CAT_ALL))) : !(c->logging_on || status >= STATUS_DISCARD))
@@ -133,7 +113,7 @@ static void vlog(Instance *c, Status status, const char *category, const char *f
         esc[n++] = msg[i];
     }
     esc[n] = '\0';
-    c->logger(c->env, c->name, (fmi2Status)status, CATEGORY[cat], esc);
+    c->logger(c->env, c->name, (fmi2Status)status, fmi_categories[cat], esc);
 }
 
 static void log_message(Instance *c, Status status, const char *category, const char *format, ...)
@@ -248,9 +228,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean loggingOn, size_t
     if (!enter(c, "fmi2SetDebugLogging", ANY_STATE) || null_argument(c, "categories", categories, nCategories))
         return fmi2Error;
     for (i = 0; i < nCategories; i++)
-        if (!categories[i] || category_index(categories[i], STATUS_OK) == CAT_ALL) {
-            if (categories[i] && strcmp(categories[i], "logAll") == 0)
-                continue;
+        if (fmi_category_index(categories[i]) < 0) {
             log_message(c, STATUS_ERROR, NULL, "unknown log category \"%s\"", categories[i] ? categories[i] : "NULL");
             return fmi2Error;
         }
@@ -258,7 +236,7 @@ fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean loggingOn, size_t
     c->filter = nCategories > 0;
     c->categories = 0;
     for (i = 0; i < nCategories; i++)
-        c->categories |= 1u << category_index(categories[i], STATUS_OK);
+        c->categories |= 1u << fmi_category_index(categories[i]);
     return fmi2OK;
 }
 
@@ -327,50 +305,8 @@ fmi2Status fmi2Reset(fmi2Component comp)
 /* The table's checks of one value reference for a setter of `type`; 1 if it may be set. */
 static int settable(Instance *c, fmi2ValueReference vr, VariableType type, const char *type_name)
 {
-    const VariableInfo *v;
-    if (vr >= N_VARIABLES) {
-        log_message(c, STATUS_ERROR, NULL, "no variable with valueReference %u", vr);
-        return 0;
-    }
-    v = &model_variables[vr];
-    if (v->type != type) {
-        log_message(c, STATUS_ERROR, NULL, "%s (valueReference %u) is not a%s variable", v->name, vr, type_name);
-        return 0;
-    }
-    if (v->causality == CAUSALITY_OUTPUT) {
-        log_message(c, STATUS_ERROR, NULL, "%s is an output; it cannot be set", v->name);
-        return 0;
-    }
-    if (v->causality == CAUSALITY_PARAMETER && v->variability == VARIABILITY_FIXED
-        && !(c->state & BEFORE_INIT_END)) {
-        log_message(c, STATUS_ERROR, NULL, "illegal call sequence: %s is a fixed parameter; it cannot change after "
-                    "initialization (in %s)", v->name, state_name(c->state));
-        return 0;
-    }
-    if (c->state == S_CONTINUOUS && !(v->causality == CAUSALITY_INPUT && v->variability == VARIABILITY_CONTINUOUS)) {
-        log_message(c, STATUS_ERROR, NULL, "illegal call sequence: only continuous inputs can be set in %s, not %s",
-                    state_name(c->state), v->name);
-        return 0;
-    }
-    return 1;
-}
-
-static int in_declared_range(Instance *c, fmi2ValueReference vr, double value)
-{
-    const VariableInfo *v = &model_variables[vr];
-    char a[32], b[32], d[32];
-    const char *unit = v->unit[0] ? v->unit : "";
-    if (!isfinite(value)) {
-        log_message(c, STATUS_ERROR, NULL, "%s = %s %s rejected: not a finite number (%s unchanged)", v->name,
-                    model_repr(value, a), unit, v->name);
-        return 0;
-    }
-    if (v->causality == CAUSALITY_PARAMETER && v->bounded && !(v->min <= value && value <= v->max)) {
-        log_message(c, STATUS_ERROR, NULL, "%s = %s %s rejected: outside its range [%s, %s] %s (%s unchanged)", v->name,
-                    model_repr(value, a), unit, model_repr(v->min, b), model_repr(v->max, d), unit, v->name);
-        return 0;
-    }
-    return 1;
+    return fmi_settable(vr, type, type_name, !(c->state & BEFORE_INIT_END), c->state == S_CONTINUOUS,
+                        state_name(c->state), &c->log);
 }
 
 fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Real value[])
@@ -380,7 +316,7 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     if (!enter(c, "fmi2SetReal", SET_REAL) || null_argument(c, "vr", vr, nvr) || null_argument(c, "value", value, nvr))
         return fmi2Error;
     for (i = 0; i < nvr; i++) {
-        if (!settable(c, vr[i], TYPE_REAL, " Real") || !in_declared_range(c, vr[i], value[i]))
+        if (!settable(c, vr[i], TYPE_REAL, " Real") || !fmi_real_value(vr[i], value[i], &c->log))
             return fmi2Error;
         if (model_set_real(c->model, vr[i], value[i], &c->log) != STATUS_OK)
             return fmi2Error;
@@ -396,33 +332,12 @@ fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
         || null_argument(c, "value", value, nvr))
         return fmi2Error;
     for (i = 0; i < nvr; i++) {
-        const VariableInfo *v;
-        if (!settable(c, vr[i], TYPE_INTEGER, "n Integer"))
+        if (!settable(c, vr[i], TYPE_INTEGER, "n Integer") || !fmi_integer_value(vr[i], value[i], &c->log))
             return fmi2Error;
-        v = &model_variables[vr[i]];
-        if (v->bounded && !(v->min <= value[i] && value[i] <= v->max)) {
-            log_message(c, STATUS_ERROR, NULL, "%s = %d rejected: outside its range [%d, %d] (%s unchanged)", v->name,
-                        (int)value[i], (int)v->min, (int)v->max, v->name);
-            return fmi2Error;
-        }
         if (model_set_integer(c->model, vr[i], value[i], &c->log) != STATUS_OK)
             return fmi2Error;
     }
     return fmi2OK;
-}
-
-static int readable(Instance *c, fmi2ValueReference vr, VariableType type, const char *type_name)
-{
-    if (vr >= N_VARIABLES) {
-        log_message(c, STATUS_ERROR, NULL, "no variable with valueReference %u", vr);
-        return 0;
-    }
-    if (model_variables[vr].type != type) {
-        log_message(c, STATUS_ERROR, NULL, "%s (valueReference %u) is not a%s variable", model_variables[vr].name, vr,
-                    type_name);
-        return 0;
-    }
-    return 1;
 }
 
 fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Real value[])
@@ -436,7 +351,7 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     how = evaluation(c);
     for (i = 0; i < nvr; i++) {
         Status s;
-        if (!readable(c, vr[i], TYPE_REAL, " Real"))
+        if (!fmi_readable(vr[i], TYPE_REAL, " Real", &c->log))
             return fmi2Error;
         s = model_get_real(c->model, vr[i], how, &value[i], &c->log);
         if (s >= STATUS_ERROR)
@@ -456,7 +371,7 @@ fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
         return fmi2Error;
     for (i = 0; i < nvr; i++) {
         int v;
-        if (!readable(c, vr[i], TYPE_INTEGER, "n Integer") || model_get_integer(c->model, vr[i], &v, &c->log) != STATUS_OK)
+        if (!fmi_readable(vr[i], TYPE_INTEGER, "n Integer", &c->log) || model_get_integer(c->model, vr[i], &v, &c->log) != STATUS_OK)
             return fmi2Error;
         value[i] = v;
     }
@@ -469,12 +384,7 @@ static fmi2Status no_variables(Instance *c, const char *fn, int allowed, const f
 {
     if (!enter(c, fn, allowed) || null_argument(c, "vr", vr, nvr))
         return fmi2Error;
-    if (nvr > 0) {
-        log_message(c, STATUS_ERROR, NULL, "no %s variable with valueReference %u (" MODEL_NAME " has none)",
-                    type_name, vr[0]);
-        return fmi2Error;
-    }
-    return fmi2OK;
+    return fmi_no_variables(type_name, nvr, nvr ? vr[0] : 0, &c->log) ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])

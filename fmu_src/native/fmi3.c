@@ -28,6 +28,7 @@
 #include <string.h>
 
 #include "fmi3Functions.h"
+#include "fmi_common.h"
 #include "model.h"
 
 /* ------------------------------------------------------------------ states */
@@ -53,11 +54,6 @@ typedef enum { MODEL_EXCHANGE, CO_SIMULATION } Interface;
 #define VR_TIME N_VARIABLES
 #define VR_FIRST_EVENT_INDICATOR (N_VARIABLES + 1)
 
-/* modelDescription.xml's LogCategories (fmu_src/model_description.py, LOG_CATEGORIES) */
-static const char *const CATEGORY[] = {"logStatusWarning", "logStatusDiscard", "logStatusError", "logStatusFatal",
-                                       "logEvents",        "logAll"};
-enum { CAT_WARNING, CAT_DISCARD, CAT_ERROR, CAT_FATAL, CAT_EVENTS, CAT_ALL, N_CATEGORIES };
-
 /* The layer's part of an FMU state; the model's bytes follow it. */
 #define STATE_MAGIC 0x544b3346u /* "TK3F" */
 typedef struct {
@@ -73,7 +69,8 @@ typedef struct {
     fmi3InstanceEnvironment env;
     char *name;
     Interface interface;
-    unsigned categories; /* bit i: CATEGORY[i] is on */
+    unsigned categories; /* bit i: fmi_categories[i] is on */
+    const char *fn;      /* the FMI function being served (message prefix) */
     int state;
     double time, start_time, stop_time;
     int stop_defined;
@@ -83,33 +80,17 @@ typedef struct {
 
 /* ------------------------------------------------------------------ logging */
 
-static int category_of(Status status)
-{
-    return status == STATUS_WARNING ? CAT_WARNING : status == STATUS_DISCARD ? CAT_DISCARD
-         : status == STATUS_ERROR ? CAT_ERROR : status == STATUS_FATAL ? CAT_FATAL : CAT_ALL;
-}
-
-static int category_index(const char *name)
-{
-    int i;
-    for (i = 0; i < N_CATEGORIES; i++)
-        if (name && strcmp(name, CATEGORY[i]) == 0)
-            return i;
-    return -1;
-}
-
 static void vlog(Instance *c, Status status, const char *category, const char *format, va_list ap)
 {
     char msg[1024];
-    int cat = category ? category_index(category) : category_of(status);
-    if (!c->logger)
+    int cat = fmi_message_category(category, status), n;
+    if (!c->logger || (status < STATUS_ERROR && !(c->categories & ((1u << cat) | (1u << CAT_ALL)))))
         return;
-    if (cat < 0)
-        cat = CAT_ALL;
-    if (status < STATUS_ERROR && !(c->categories & ((1u << cat) | (1u << CAT_ALL))))
-        return;
-    vsnprintf(msg, sizeof msg, format, ap);
-    c->logger(c->env, (fmi3Status)status, CATEGORY[cat], msg);
+    n = snprintf(msg, sizeof msg, "%s: ", c->fn ? c->fn : MODEL_NAME);
+    if (n < 0 || (size_t)n >= sizeof msg)
+        n = 0;
+    vsnprintf(msg + n, sizeof msg - (size_t)n, format, ap);
+    c->logger(c->env, (fmi3Status)status, fmi_categories[cat], msg);
 }
 
 /* the ModelLogger the model's messages go through */
@@ -150,11 +131,11 @@ static const char *state_name(int state)
 }
 
 /* 1 if the call may be made now; otherwise logs "illegal call sequence" and terminates. */
-static int allowed(Instance *c, const char *function, int states)
+static int allowed(Instance *c, int states)
 {
     if (c->state & states)
         return 1;
-    fail(c, "%s: illegal call sequence: not allowed in %s (%s)", function, state_name(c->state),
+    fail(c, "illegal call sequence: not allowed in %s (%s)", state_name(c->state),
          c->interface == MODEL_EXCHANGE ? "model exchange" : "co-simulation");
     return 0;
 }
@@ -163,14 +144,15 @@ static int allowed(Instance *c, const char *function, int states)
     Instance *c = (Instance *)instance;                                                                     \
     if (!c)                                                                                                 \
         return fmi3Error;                                                                                   \
-    if (!allowed(c, function, states))                                                                      \
+    c->fn = function;                                                                                       \
+    if (!allowed(c, states))                                                                                \
     return fmi3Error
 
-static int null_argument(Instance *c, const char *function, const char *argument, const void *p)
+static int null_argument(Instance *c, const char *argument, const void *p)
 {
     if (p)
         return 0;
-    fail(c, "%s: argument %s is NULL", function, argument);
+    fail(c, "argument %s is NULL", argument);
     return 1;
 }
 
@@ -186,62 +168,32 @@ static int is_event_indicator(fmi3ValueReference vr)
     return vr >= VR_FIRST_EVENT_INDICATOR && vr < VR_FIRST_EVENT_INDICATOR + N_EVENT_INDICATORS;
 }
 
-/* fmi3Error unless vr names a variable of FMI type `type` (Float64 or Int64). */
-static int check_type(Instance *c, const char *function, fmi3ValueReference vr, int real)
+/* The table's checks (fmi_common.h) fail: terminate. */
+static int checked(Instance *c, int ok)
 {
-    int known = vr < N_VARIABLES || vr == VR_TIME || is_event_indicator(vr);
-    int is_real = vr >= N_VARIABLES || model_variables[vr].type == TYPE_REAL;
-    if (!known) {
-        fail(c, "%s: unknown valueReference %u", function, (unsigned)vr);
-        return 0;
-    }
-    if (is_real != real) {
-        fail(c, "%s: valueReference %u (%s) is %s variable", function, (unsigned)vr, variable_name(vr),
-             is_real ? "a Float64" : "an Enumeration (use fmi3GetInt64/fmi3SetInt64 for it)");
-        return 0;
-    }
-    return 1;
+    if (!ok)
+        c->state = TERMINATED;
+    return ok;
+}
+
+/* vr names a Float64 (real) or an Int64/Enumeration variable, time or an event indicator included. */
+static int check_readable(Instance *c, fmi3ValueReference vr, int real)
+{
+    if (real && (vr == VR_TIME || is_event_indicator(vr)))
+        return 1;
+    return checked(c, fmi_readable(vr, real ? TYPE_REAL : TYPE_INTEGER, real ? " Float64" : "n Int64", &c->log));
 }
 
 /* May variable vr be set in the current state?  (FMI 3.0, sections 2.3.2-2.3.4, 3.2, 4.2.1) */
-static int check_settable(Instance *c, const char *function, fmi3ValueReference vr)
+static int check_settable(Instance *c, fmi3ValueReference vr, int real)
 {
-    const VariableInfo *v;
-    int states = 0;
-    if (vr >= N_VARIABLES)
-        return !fail(c, "%s: %s cannot be set (%s)", function, variable_name(vr),
+    if (real && (vr == VR_TIME || is_event_indicator(vr)))
+        return !fail(c, "%s cannot be set (%s)", variable_name(vr),
                      vr == VR_TIME ? "the independent variable; time is set by fmi3SetTime or fmi3DoStep"
                                    : "a calculated local variable");
-    v = &model_variables[vr];
-    if (v->causality == CAUSALITY_OUTPUT)
-        return !fail(c, "%s: %s is an output and cannot be set", function, v->name);
-    if (v->causality == CAUSALITY_INPUT)
-        states = INSTANTIATED | INITIALIZATION_MODE | EVENT_MODE
-               | (c->interface == MODEL_EXCHANGE ? CONTINUOUS_TIME_MODE : STEP_MODE);
-    else if (v->variability == VARIABILITY_FIXED)
-        states = INSTANTIATED | INITIALIZATION_MODE;
-    else
-        states = INSTANTIATED | INITIALIZATION_MODE | EVENT_MODE | STEP_MODE;
-    if (c->state & states)
-        return 1;
-    return !fail(c, "%s: illegal call sequence: %s (%s %s) cannot be set in %s", function, v->name,
-                 v->variability == VARIABILITY_FIXED ? "fixed" : "continuous",
-                 v->causality == CAUSALITY_INPUT ? "input" : "parameter", state_name(c->state));
-}
-
-/* A finite value, inside the declared bounds for a parameter (min and max are inclusive).
- * An input beyond its bounds is the model's to answer (fmi3Discard: a solver may overshoot). */
-static int check_value(Instance *c, const char *function, fmi3ValueReference vr, double value)
-{
-    const VariableInfo *v = &model_variables[vr];
-    char a[32], lo[32], hi[32];
-    if (!isfinite(value))
-        return !fail(c, "%s: %s = %s%s%s rejected: not a finite number", function, v->name,
-                     model_repr(value, a), *v->unit ? " " : "", v->unit);
-    if (v->causality == CAUSALITY_PARAMETER && v->bounded && !(v->min <= value && value <= v->max))
-        return !fail(c, "%s: %s = %s%s%s rejected: outside [%s, %s]", function, v->name, model_repr(value, a),
-                     *v->unit ? " " : "", v->unit, model_repr(v->min, lo), model_repr(v->max, hi));
-    return 1;
+    return checked(c, fmi_settable(vr, real ? TYPE_REAL : TYPE_INTEGER, real ? " Float64" : "n Int64",
+                                   !(c->state & (INSTANTIATED | INITIALIZATION_MODE)),
+                                   c->state == CONTINUOUS_TIME_MODE, state_name(c->state), &c->log));
 }
 
 /* Outputs need a configured model: configure on the first read (initialization mode). */
@@ -294,7 +246,7 @@ static fmi3Instance instantiate(fmi3String instanceName, fmi3String instantiatio
         why = "instantiationToken does not match this binary (modelDescription.xml from another build?)";
     if (why) {
         if (logger)
-            logger(env, fmi3Error, CATEGORY[CAT_ERROR], why);
+            logger(env, fmi3Error, fmi_categories[CAT_ERROR], why);
         return NULL;
     }
     c = (Instance *)calloc(1, sizeof *c);
@@ -310,7 +262,7 @@ static fmi3Instance instantiate(fmi3String instanceName, fmi3String instantiatio
         }
         free(c);
         if (logger)
-            logger(env, fmi3Fatal, CATEGORY[CAT_FATAL], "out of memory");
+            logger(env, fmi3Fatal, fmi_categories[CAT_FATAL], "out of memory");
         return NULL;
     }
     strcpy(c->name, instanceName);
@@ -336,12 +288,12 @@ FMI3_Export fmi3Status fmi3SetDebugLogging(fmi3Instance instance, fmi3Boolean lo
         c->categories = loggingOn ? ~0u : 0u;
         return fmi3OK;
     }
-    if (null_argument(c, "fmi3SetDebugLogging", "categories", categories))
+    if (null_argument(c, "categories", categories))
         return fmi3Error;
     for (i = 0; i < nCategories; i++) {
-        int k = category_index(categories[i]);
+        int k = fmi_category_index(categories[i]);
         if (k < 0)
-            return fail(c, "fmi3SetDebugLogging: unknown log category \"%s\"", categories[i] ? categories[i] : "");
+            return fail(c, "unknown log category \"%s\"", categories[i] ? categories[i] : "");
         bits |= 1u << k;
     }
     c->categories = loggingOn ? c->categories | bits : c->categories & ~bits;
@@ -372,7 +324,7 @@ FMI3_Export fmi3Instance fmi3InstantiateCoSimulation(
     (void)intermediateUpdate;
     if (eventModeUsed || nRequiredIntermediateVariables > 0) {
         if (logMessage)
-            logMessage(instanceEnvironment, fmi3Error, CATEGORY[CAT_ERROR],
+            logMessage(instanceEnvironment, fmi3Error, fmi_categories[CAT_ERROR],
                        eventModeUsed ? "fmi3InstantiateCoSimulation: eventModeUsed, but hasEventMode is false"
                                      : "fmi3InstantiateCoSimulation: intermediate variables requested, but "
                                        "providesIntermediateUpdate is false");
@@ -390,7 +342,7 @@ FMI3_Export fmi3Instance fmi3InstantiateScheduledExecution(
     (void)instanceName, (void)instantiationToken, (void)resourcePath, (void)visible, (void)loggingOn;
     (void)clockUpdate, (void)lockPreemption, (void)unlockPreemption;
     if (logMessage)
-        logMessage(instanceEnvironment, fmi3Error, CATEGORY[CAT_ERROR],
+        logMessage(instanceEnvironment, fmi3Error, fmi_categories[CAT_ERROR],
                    "fmi3InstantiateScheduledExecution: this FMU has no <ScheduledExecution> interface");
     return NULL;
 }
@@ -413,9 +365,9 @@ FMI3_Export fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Bo
     (void)toleranceDefined, (void)tolerance; /* no iterations inside */
     BEGIN("fmi3EnterInitializationMode", INSTANTIATED);
     if (!isfinite(startTime))
-        return fail(c, "fmi3EnterInitializationMode: startTime = %s is not finite", model_repr(startTime, a));
+        return fail(c, "startTime = %s is not finite", model_repr(startTime, a));
     if (stopTimeDefined && !(stopTime >= startTime))
-        return fail(c, "fmi3EnterInitializationMode: stopTime = %s is before startTime = %s",
+        return fail(c, "stopTime = %s is before startTime = %s",
                     model_repr(stopTime, a), model_repr(startTime, b));
     c->start_time = c->time = startTime;
     c->stop_defined = stopTimeDefined != 0;
@@ -461,13 +413,13 @@ FMI3_Export fmi3Status fmi3Reset(fmi3Instance instance)
 
 /* ------------------------------------------------------------------ getting and setting values */
 
-static int check_counts(Instance *c, const char *function, const void *vrs, size_t nvr, const void *values,
+static int check_counts(Instance *c, const void *vrs, size_t nvr, const void *values,
                         size_t nValues)
 {
-    if (nvr && (null_argument(c, function, "valueReferences", vrs) || null_argument(c, function, "values", values)))
+    if (nvr && (null_argument(c, "valueReferences", vrs) || null_argument(c, "values", values)))
         return 0;
     if (nValues != nvr)
-        return !fail(c, "%s: nValues = %u, expected %u (all variables are scalars)", function, (unsigned)nValues,
+        return !fail(c, "nValues = %u, expected %u (all variables are scalars)", (unsigned)nValues,
                      (unsigned)nvr);
     return 1;
 }
@@ -478,11 +430,11 @@ FMI3_Export fmi3Status fmi3GetFloat64(fmi3Instance instance, const fmi3ValueRefe
     Status worst = STATUS_OK;
     size_t i;
     BEGIN("fmi3GetFloat64", ANY_STATE);
-    if (!check_counts(c, "fmi3GetFloat64", valueReferences, nValueReferences, values, nValues))
+    if (!check_counts(c, valueReferences, nValueReferences, values, nValues))
         return fmi3Error;
     for (i = 0; i < nValueReferences; i++) {
         Status st;
-        if (!check_type(c, "fmi3GetFloat64", valueReferences[i], 1))
+        if (!check_readable(c, valueReferences[i], 1))
             return fmi3Error;
         st = get_real(c, valueReferences[i], &values[i]);
         if (st >= STATUS_ERROR)
@@ -498,13 +450,12 @@ FMI3_Export fmi3Status fmi3SetFloat64(fmi3Instance instance, const fmi3ValueRefe
 {
     size_t i;
     BEGIN("fmi3SetFloat64", ANY_STATE & ~TERMINATED);
-    if (!check_counts(c, "fmi3SetFloat64", valueReferences, nValueReferences, values, nValues))
+    if (!check_counts(c, valueReferences, nValueReferences, values, nValues))
         return fmi3Error;
     for (i = 0; i < nValueReferences; i++) {
         fmi3ValueReference vr = valueReferences[i];
         Status st;
-        if (!check_type(c, "fmi3SetFloat64", vr, 1) || !check_settable(c, "fmi3SetFloat64", vr)
-            || !check_value(c, "fmi3SetFloat64", vr, values[i]))
+        if (!check_settable(c, vr, 1) || !checked(c, fmi_real_value(vr, values[i], &c->log)))
             return fmi3Error;
         st = model_set_real(c->model, vr, values[i], &c->log);
         if (st >= STATUS_ERROR)
@@ -518,12 +469,12 @@ FMI3_Export fmi3Status fmi3GetInt64(fmi3Instance instance, const fmi3ValueRefere
 {
     size_t i;
     BEGIN("fmi3GetInt64", ANY_STATE);
-    if (!check_counts(c, "fmi3GetInt64", valueReferences, nValueReferences, values, nValues))
+    if (!check_counts(c, valueReferences, nValueReferences, values, nValues))
         return fmi3Error;
     for (i = 0; i < nValueReferences; i++) {
         int v = 0;
         Status st;
-        if (!check_type(c, "fmi3GetInt64", valueReferences[i], 0))
+        if (!check_readable(c, valueReferences[i], 0))
             return fmi3Error;
         st = model_get_integer(c->model, valueReferences[i], &v, &c->log);
         if (st >= STATUS_ERROR)
@@ -538,18 +489,13 @@ FMI3_Export fmi3Status fmi3SetInt64(fmi3Instance instance, const fmi3ValueRefere
 {
     size_t i;
     BEGIN("fmi3SetInt64", ANY_STATE & ~TERMINATED);
-    if (!check_counts(c, "fmi3SetInt64", valueReferences, nValueReferences, values, nValues))
+    if (!check_counts(c, valueReferences, nValueReferences, values, nValues))
         return fmi3Error;
     for (i = 0; i < nValueReferences; i++) {
         fmi3ValueReference vr = valueReferences[i];
-        const VariableInfo *v;
         Status st;
-        if (!check_type(c, "fmi3SetInt64", vr, 0) || !check_settable(c, "fmi3SetInt64", vr))
+        if (!check_settable(c, vr, 0) || !checked(c, fmi_integer_value(vr, values[i], &c->log)))
             return fmi3Error;
-        v = &model_variables[vr];
-        if (v->bounded && !((double)values[i] >= v->min && (double)values[i] <= v->max))
-            return fail(c, "fmi3SetInt64: %s = %lld rejected: not one of %d .. %d", v->name, (long long)values[i],
-                        (int)v->min, (int)v->max);
         st = model_set_integer(c->model, vr, (int)values[i], &c->log);
         if (st >= STATUS_ERROR)
             return settle(c, st);
@@ -562,14 +508,9 @@ static fmi3Status no_variables(fmi3Instance instance, const char *function, cons
                                const fmi3ValueReference vrs[], size_t nvr)
 {
     BEGIN(function, ANY_STATE);
-    if (nvr == 0)
-        return fmi3OK;
-    if (null_argument(c, function, "valueReferences", vrs))
+    if (nvr && null_argument(c, "valueReferences", vrs))
         return fmi3Error;
-    if (vrs[0] < N_VARIABLES || vrs[0] == VR_TIME || is_event_indicator(vrs[0]))
-        return fail(c, "%s: valueReference %u (%s) is not a variable of type %s", function, (unsigned)vrs[0],
-                    variable_name(vrs[0]), type);
-    return fail(c, "%s: unknown valueReference %u", function, (unsigned)vrs[0]);
+    return checked(c, fmi_no_variables(type, nvr, nvr ? vrs[0] : 0, &c->log)) ? fmi3OK : fmi3Error;
 }
 
 #define NO_VARIABLES(T, C)                                                                                  \
@@ -631,7 +572,7 @@ FMI3_Export fmi3Status fmi3SetClock(fmi3Instance instance, const fmi3ValueRefere
 static fmi3Status not_provided(fmi3Instance instance, const char *function, const char *why)
 {
     BEGIN(function, ANY_STATE);
-    return fail(c, "%s: %s", function, why);
+    return fail(c, "%s", why);
 }
 
 FMI3_Export fmi3Status fmi3GetNumberOfVariableDependencies(fmi3Instance instance, fmi3ValueReference valueReference,
@@ -761,11 +702,11 @@ FMI3_Export fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUS
     StateHeader h;
     unsigned char *bytes;
     BEGIN("fmi3GetFMUState", ANY_STATE);
-    if (null_argument(c, "fmi3GetFMUState", "FMUState", FMUState))
+    if (null_argument(c, "FMUState", FMUState))
         return fmi3Error;
     bytes = *FMUState ? (unsigned char *)*FMUState : (unsigned char *)malloc(state_size());
     if (!bytes)
-        return fail(c, "fmi3GetFMUState: out of memory");
+        return fail(c, "out of memory");
     memset(&h, 0, sizeof h);
     h.magic = STATE_MAGIC;
     h.size = (unsigned)state_size();
@@ -782,16 +723,16 @@ FMI3_Export fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUS
 }
 
 /* The header of `bytes` (size bytes) if it is a state of this FMU's interface, else NULL. */
-static int read_header(Instance *c, const char *function, const void *bytes, size_t size, StateHeader *h)
+static int read_header(Instance *c, const void *bytes, size_t size, StateHeader *h)
 {
     if (size != state_size())
-        return !fail(c, "%s: %u bytes are not an FMU state of this FMU (%u bytes)", function, (unsigned)size,
+        return !fail(c, "%u bytes are not an FMU state of this FMU (%u bytes)", (unsigned)size,
                      (unsigned)state_size());
     memcpy(h, bytes, sizeof *h);
     if (h->magic != STATE_MAGIC || h->size != state_size())
-        return !fail(c, "%s: not an FMU state of this FMU", function);
+        return !fail(c, "not an FMU state of this FMU");
     if (h->interface != (int)c->interface)
-        return !fail(c, "%s: an FMU state of the %s interface cannot be set in a %s instance", function,
+        return !fail(c, "an FMU state of the %s interface cannot be set in a %s instance",
                      h->interface == MODEL_EXCHANGE ? "model-exchange" : "co-simulation",
                      c->interface == MODEL_EXCHANGE ? "model-exchange" : "co-simulation");
     return 1;
@@ -802,8 +743,8 @@ FMI3_Export fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUSt
     StateHeader h;
     const unsigned char *bytes = (const unsigned char *)FMUState;
     BEGIN("fmi3SetFMUState", ANY_STATE);
-    if (null_argument(c, "fmi3SetFMUState", "FMUState", FMUState)
-        || !read_header(c, "fmi3SetFMUState", FMUState, state_size(), &h))
+    if (null_argument(c, "FMUState", FMUState)
+        || !read_header(c, FMUState, state_size(), &h))
         return fmi3Error;
     if (settle(c, model_state_restore(c->model, bytes + sizeof h, &c->log)) >= fmi3Error)
         return fmi3Error;
@@ -828,8 +769,8 @@ FMI3_Export fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState *FMU
 FMI3_Export fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t *size)
 {
     BEGIN("fmi3SerializedFMUStateSize", ANY_STATE);
-    if (null_argument(c, "fmi3SerializedFMUStateSize", "FMUState", FMUState)
-        || null_argument(c, "fmi3SerializedFMUStateSize", "size", size))
+    if (null_argument(c, "FMUState", FMUState)
+        || null_argument(c, "size", size))
         return fmi3Error;
     *size = state_size();
     return fmi3OK;
@@ -840,9 +781,9 @@ FMI3_Export fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState
 {
     StateHeader h;
     BEGIN("fmi3SerializeFMUState", ANY_STATE);
-    if (null_argument(c, "fmi3SerializeFMUState", "FMUState", FMUState)
-        || null_argument(c, "fmi3SerializeFMUState", "serializedState", serializedState)
-        || !read_header(c, "fmi3SerializeFMUState", FMUState, size, &h))
+    if (null_argument(c, "FMUState", FMUState)
+        || null_argument(c, "serializedState", serializedState)
+        || !read_header(c, FMUState, size, &h))
         return fmi3Error;
     memcpy(serializedState, FMUState, size);
     return fmi3OK;
@@ -854,13 +795,13 @@ FMI3_Export fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3
     StateHeader h;
     void *bytes;
     BEGIN("fmi3DeserializeFMUState", ANY_STATE);
-    if (null_argument(c, "fmi3DeserializeFMUState", "serializedState", serializedState)
-        || null_argument(c, "fmi3DeserializeFMUState", "FMUState", FMUState)
-        || !read_header(c, "fmi3DeserializeFMUState", serializedState, size, &h))
+    if (null_argument(c, "serializedState", serializedState)
+        || null_argument(c, "FMUState", FMUState)
+        || !read_header(c, serializedState, size, &h))
         return fmi3Error;
     bytes = *FMUState ? *FMUState : malloc(size);
     if (!bytes)
-        return fail(c, "fmi3DeserializeFMUState: out of memory");
+        return fail(c, "out of memory");
     memcpy(bytes, serializedState, size);
     *FMUState = bytes;
     return fmi3OK;
@@ -877,26 +818,26 @@ static fmi3Status derivatives(fmi3Instance instance, const char *function, int a
     size_t i, j, n_out = adjoint ? nKnowns : nUnknowns, n_in = adjoint ? nUnknowns : nKnowns;
     Status worst = STATUS_OK;
     BEGIN(function, EVALUATING);
-    if ((nUnknowns && null_argument(c, function, "unknowns", unknowns))
-        || (nKnowns && null_argument(c, function, "knowns", knowns))
-        || (nSeed && null_argument(c, function, "seed", seed))
-        || (nSensitivity && null_argument(c, function, "sensitivity", sensitivity)))
+    if ((nUnknowns && null_argument(c, "unknowns", unknowns))
+        || (nKnowns && null_argument(c, "knowns", knowns))
+        || (nSeed && null_argument(c, "seed", seed))
+        || (nSensitivity && null_argument(c, "sensitivity", sensitivity)))
         return fmi3Error;
     if (nSeed != n_in || nSensitivity != n_out)
-        return fail(c, "%s: nSeed = %u and nSensitivity = %u, expected %u and %u (all variables are scalars)",
-                    function, (unsigned)nSeed, (unsigned)nSensitivity, (unsigned)n_in, (unsigned)n_out);
+        return fail(c, "nSeed = %u and nSensitivity = %u, expected %u and %u (all variables are scalars)",
+                    (unsigned)nSeed, (unsigned)nSensitivity, (unsigned)n_in, (unsigned)n_out);
     for (j = 0; j < n_in; j++)
         if (!isfinite(seed[j])) {
             char a[32];
-            return fail(c, "%s: seed[%u] = %s is not finite", function, (unsigned)j, model_repr(seed[j], a));
+            return fail(c, "seed[%u] = %s is not finite", (unsigned)j, model_repr(seed[j], a));
         }
     for (i = 0; i < nUnknowns; i++)
         if (unknowns[i] >= N_VARIABLES)
-            return fail(c, "%s: %s (valueReference %u) is not an unknown of the partial derivatives", function,
+            return fail(c, "%s (valueReference %u) is not an unknown of the partial derivatives",
                         variable_name(unknowns[i]), (unsigned)unknowns[i]);
     for (j = 0; j < nKnowns; j++)
         if (knowns[j] >= N_VARIABLES)
-            return fail(c, "%s: %s (valueReference %u) is not a known of the partial derivatives", function,
+            return fail(c, "%s (valueReference %u) is not a known of the partial derivatives",
                         variable_name(knowns[j]), (unsigned)knowns[j]);
     if (!configured(c))
         return fmi3Error;
@@ -976,8 +917,8 @@ FMI3_Export fmi3Status fmi3CompletedIntegratorStep(fmi3Instance instance, fmi3Bo
 {
     (void)noSetFMUStatePriorToCurrentPoint;
     BEGIN("fmi3CompletedIntegratorStep", ME(CONTINUOUS_TIME_MODE));
-    if (null_argument(c, "fmi3CompletedIntegratorStep", "enterEventMode", enterEventMode)
-        || null_argument(c, "fmi3CompletedIntegratorStep", "terminateSimulation", terminateSimulation))
+    if (null_argument(c, "enterEventMode", enterEventMode)
+        || null_argument(c, "terminateSimulation", terminateSimulation))
         return fmi3Error;
     *enterEventMode = model_step_completed(c->model) ? fmi3True : fmi3False; /* the input left the branch */
     *terminateSimulation = fmi3False;
@@ -989,7 +930,7 @@ FMI3_Export fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time)
     char a[32];
     BEGIN("fmi3SetTime", ME(EVENT_MODE | CONTINUOUS_TIME_MODE));
     if (!isfinite(time))
-        return fail(c, "fmi3SetTime: time = %s is not finite", model_repr(time, a));
+        return fail(c, "time = %s is not finite", model_repr(time, a));
     c->time = time;
     return fmi3OK;
 }
@@ -999,7 +940,7 @@ static fmi3Status no_states(fmi3Instance instance, const char *function, int sta
 {
     BEGIN(function, ME(states));
     if (n != N_CONTINUOUS_STATES)
-        return fail(c, "%s: nContinuousStates = %u, but this FMU has %u", function, (unsigned)n,
+        return fail(c, "nContinuousStates = %u, but this FMU has %u", (unsigned)n,
                     (unsigned)N_CONTINUOUS_STATES);
     return fmi3OK;
 }
@@ -1037,9 +978,9 @@ FMI3_Export fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64
 {
     BEGIN("fmi3GetEventIndicators", ME(EVALUATING & ~STEP_MODE));
     if (nEventIndicators != N_EVENT_INDICATORS)
-        return fail(c, "fmi3GetEventIndicators: nEventIndicators = %u, but this FMU has %u",
+        return fail(c, "nEventIndicators = %u, but this FMU has %u",
                     (unsigned)nEventIndicators, (unsigned)N_EVENT_INDICATORS);
-    if (null_argument(c, "fmi3GetEventIndicators", "eventIndicators", eventIndicators) || !configured(c))
+    if (null_argument(c, "eventIndicators", eventIndicators) || !configured(c))
         return fmi3Error;
     return settle(c, model_event_indicators(c->model, eventIndicators, nEventIndicators, &c->log));
 }
@@ -1047,7 +988,7 @@ FMI3_Export fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64
 FMI3_Export fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
 {
     BEGIN("fmi3GetNumberOfEventIndicators", ME(ANY_STATE));
-    if (null_argument(c, "fmi3GetNumberOfEventIndicators", "nEventIndicators", nEventIndicators))
+    if (null_argument(c, "nEventIndicators", nEventIndicators))
         return fmi3Error;
     *nEventIndicators = N_EVENT_INDICATORS;
     return fmi3OK;
@@ -1056,7 +997,7 @@ FMI3_Export fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, siz
 FMI3_Export fmi3Status fmi3GetNumberOfContinuousStates(fmi3Instance instance, size_t *nContinuousStates)
 {
     BEGIN("fmi3GetNumberOfContinuousStates", ME(ANY_STATE));
-    if (null_argument(c, "fmi3GetNumberOfContinuousStates", "nContinuousStates", nContinuousStates))
+    if (null_argument(c, "nContinuousStates", nContinuousStates))
         return fmi3Error;
     *nContinuousStates = N_CONTINUOUS_STATES;
     return fmi3OK;
@@ -1074,20 +1015,20 @@ FMI3_Export fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentComm
     fmi3Status st;
     (void)noSetFMUStatePriorToCurrentPoint;
     BEGIN("fmi3DoStep", c->interface == CO_SIMULATION ? STEP_MODE : 0);
-    if (null_argument(c, "fmi3DoStep", "eventHandlingNeeded", eventHandlingNeeded)
-        || null_argument(c, "fmi3DoStep", "terminateSimulation", terminateSimulation)
-        || null_argument(c, "fmi3DoStep", "earlyReturn", earlyReturn)
-        || null_argument(c, "fmi3DoStep", "lastSuccessfulTime", lastSuccessfulTime))
+    if (null_argument(c, "eventHandlingNeeded", eventHandlingNeeded)
+        || null_argument(c, "terminateSimulation", terminateSimulation)
+        || null_argument(c, "earlyReturn", earlyReturn)
+        || null_argument(c, "lastSuccessfulTime", lastSuccessfulTime))
         return fmi3Error;
     if (!isfinite(currentCommunicationPoint))
-        return fail(c, "fmi3DoStep: currentCommunicationPoint = %s is not finite",
+        return fail(c, "currentCommunicationPoint = %s is not finite",
                     model_repr(currentCommunicationPoint, a));
     if (!(communicationStepSize > 0.0) || !isfinite(communicationStepSize))
-        return fail(c, "fmi3DoStep: communicationStepSize = %s must be finite and > 0",
+        return fail(c, "communicationStepSize = %s must be finite and > 0",
                     model_repr(communicationStepSize, a));
     next = currentCommunicationPoint + communicationStepSize;
     if (c->stop_defined && next > c->stop_time * (1.0 + 1e-15) + 1e-300)
-        return fail(c, "fmi3DoStep: the step from %s by %s passes stopTime = %s", model_repr(currentCommunicationPoint, a),
+        return fail(c, "the step from %s by %s passes stopTime = %s", model_repr(currentCommunicationPoint, a),
                     model_repr(communicationStepSize, s), model_repr(c->stop_time, b));
     *eventHandlingNeeded = fmi3False;
     *terminateSimulation = fmi3False;

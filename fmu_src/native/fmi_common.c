@@ -1,0 +1,126 @@
+/* fmi_common.c: the log categories and the variable-table checks of the FMI layers (fmi_common.h). */
+#include "fmi_common.h"
+
+#include <math.h>
+#include <string.h>
+
+const char *const fmi_categories[N_CATEGORIES] = {"logStatusWarning", "logStatusDiscard", "logStatusError",
+                                                  "logStatusFatal", "logEvents", "logAll"};
+
+int fmi_category_index(const char *name)
+{
+    int k;
+    for (k = 0; name && k < N_CATEGORIES; k++)
+        if (strcmp(name, fmi_categories[k]) == 0)
+            return k;
+    return -1;
+}
+
+int fmi_message_category(const char *category, Status status)
+{
+    int k = fmi_category_index(category);
+    if (k >= 0)
+        return k;
+    switch (status) {
+    case STATUS_WARNING: return CAT_WARNING;
+    case STATUS_DISCARD: return CAT_DISCARD;
+    case STATUS_ERROR: return CAT_ERROR;
+    case STATUS_FATAL: return CAT_FATAL;
+    default: return CAT_ALL;
+    }
+}
+
+int fmi_readable(unsigned vr, VariableType type, const char *type_name, const ModelLog *log)
+{
+    if (vr >= N_VARIABLES) {
+        log->log(log->env, STATUS_ERROR, NULL, "no variable with valueReference %u", vr);
+        return 0;
+    }
+    if (model_variables[vr].type != type) {
+        log->log(log->env, STATUS_ERROR, NULL, "%s (valueReference %u) is not a%s variable", model_variables[vr].name,
+                 vr, type_name);
+        return 0;
+    }
+    return 1;
+}
+
+int fmi_settable(unsigned vr, VariableType type, const char *type_name, int initialized, int continuous_time,
+                 const char *state, const ModelLog *log)
+{
+    const VariableInfo *v;
+    if (!fmi_readable(vr, type, type_name, log))
+        return 0;
+    v = &model_variables[vr];
+    if (v->causality == CAUSALITY_OUTPUT) {
+        log->log(log->env, STATUS_ERROR, NULL, "%s is an output; it cannot be set", v->name);
+        return 0;
+    }
+    if (v->causality == CAUSALITY_PARAMETER && v->variability == VARIABILITY_FIXED && initialized) {
+        log->log(log->env, STATUS_ERROR, NULL, "illegal call sequence: %s is a fixed parameter; it cannot change "
+                 "after initialization (in %s)", v->name, state);
+        return 0;
+    }
+    if (continuous_time && !(v->causality == CAUSALITY_INPUT && v->variability == VARIABILITY_CONTINUOUS)) {
+        log->log(log->env, STATUS_ERROR, NULL, "illegal call sequence: only continuous inputs can be set in %s, "
+                 "not %s", state, v->name);
+        return 0;
+    }
+    return 1;
+}
+
+int fmi_real_value(unsigned vr, double value, const ModelLog *log)
+{
+    const VariableInfo *v = &model_variables[vr];
+    char a[32], b[32], d[32];
+    if (!isfinite(value)) {
+        log->log(log->env, STATUS_ERROR, NULL, "%s = %s %s rejected: not a finite number (%s unchanged)", v->name,
+                 model_repr(value, a), v->unit, v->name);
+        return 0;
+    }
+    if (v->causality == CAUSALITY_PARAMETER && v->bounded && !(v->min <= value && value <= v->max)) {
+        log->log(log->env, STATUS_ERROR, NULL, "%s = %s %s rejected: outside its range [%s, %s] %s (%s unchanged)",
+                 v->name, model_repr(value, a), v->unit, model_repr(v->min, b), model_repr(v->max, d), v->unit,
+                 v->name);
+        return 0;
+    }
+    return 1;
+}
+
+/* Decimal text of v (not "%lld": not every C library of the platforms formats it). */
+static const char *integer_text(long long v, char buf[24])
+{
+    char digits[24];
+    unsigned long long u = v < 0 ? 0ull - (unsigned long long)v : (unsigned long long)v;
+    int n = 0, i = 0;
+    do {
+        digits[n++] = (char)('0' + (int)(u % 10u));
+        u /= 10u;
+    } while (u);
+    if (v < 0)
+        buf[i++] = '-';
+    while (n)
+        buf[i++] = digits[--n];
+    buf[i] = '\0';
+    return buf;
+}
+
+int fmi_integer_value(unsigned vr, long long value, const ModelLog *log)
+{
+    const VariableInfo *v = &model_variables[vr];
+    char a[24];
+    if (v->bounded && !(v->min <= (double)value && (double)value <= v->max)) {
+        log->log(log->env, STATUS_ERROR, NULL, "%s = %s rejected: outside its range [%d, %d] (%s unchanged)",
+                 v->name, integer_text(value, a), (int)v->min, (int)v->max, v->name);
+        return 0;
+    }
+    return 1;
+}
+
+int fmi_no_variables(const char *type_name, size_t nvr, unsigned first_vr, const ModelLog *log)
+{
+    if (nvr == 0)
+        return 1;
+    log->log(log->env, STATUS_ERROR, NULL, "no %s variable with valueReference %u (" MODEL_NAME " has none)",
+             type_name, first_vr);
+    return 0;
+}

@@ -1,0 +1,39 @@
+/* fmi_common.h: what the FMI 2.0 and FMI 3.0 layers (fmi2.c, fmi3.c) share.
+ *
+ * No FMI header, no FMI type: the log categories of the modelDescription and the checks
+ * the variable table alone decides (model_variables[], model.h), with their messages.
+ * A check that fails logs the reason with STATUS_ERROR through the layer's ModelLog (the
+ * layer adds the name of the FMI function) and returns 0.  Plain C99.
+ */
+#ifndef FMI_COMMON_H
+#define FMI_COMMON_H
+
+#include "model.h"
+
+/* The LogCategories of the modelDescription (fmu_src/model_description.py, LOG_CATEGORIES). */
+enum { CAT_WARNING, CAT_DISCARD, CAT_ERROR, CAT_FATAL, CAT_EVENTS, CAT_ALL, N_CATEGORIES };
+extern MODEL_INTERNAL const char *const fmi_categories[N_CATEGORIES];
+
+/* The index of category `name`, or -1 if it is none of them. */
+MODEL_INTERNAL int fmi_category_index(const char *name);
+/* The category of a message: `category` if it is one, else the one of its status. */
+MODEL_INTERNAL int fmi_message_category(const char *category, Status status);
+
+/* May variable vr be set with a setter of `type` now?  type_name completes "is not a..."
+ * (" Real", "n Integer", " Float64", ...); `initialized`: the initialization is over
+ * (a fixed parameter cannot change); `continuous_time`: only continuous inputs may be
+ * set (model exchange); `state`: the layer's name of the current state. */
+MODEL_INTERNAL int fmi_settable(unsigned vr, VariableType type, const char *type_name, int initialized,
+                                int continuous_time, const char *state, const ModelLog *log);
+/* May variable vr be read with a getter of `type`? */
+MODEL_INTERNAL int fmi_readable(unsigned vr, VariableType type, const char *type_name, const ModelLog *log);
+/* A value for Real variable vr: finite, and inside the declared range for a parameter
+ * (an input beyond its range is the model's to answer: STATUS_DISCARD, a solver may overshoot). */
+MODEL_INTERNAL int fmi_real_value(unsigned vr, double value, const ModelLog *log);
+/* A value for Integer variable vr: inside the declared range. */
+MODEL_INTERNAL int fmi_integer_value(unsigned vr, long long value, const ModelLog *log);
+/* A getter or setter of a type the model has no variables of: 1 if there is nothing to do
+ * (nvr = 0), else 0 and the message for the first value reference. */
+MODEL_INTERNAL int fmi_no_variables(const char *type_name, size_t nvr, unsigned first_vr, const ModelLog *log);
+
+#endif
