@@ -742,3 +742,33 @@ def test_cli_builds_fmi3(tmp_path):
     bad = subprocess.run([sys.executable, "-m", "tubefold.cli", "build-fmu", "--fmi-version", "3",
                           "--out", str(tmp_path)], capture_output=True, text=True, cwd=ROOT)
     assert bad.returncode != 0 and "--native" in bad.stderr
+
+
+# ---------------------------------------------------------------------------- rebuilt from sources/
+def test_rebuild_from_sources(fmi3, tmp_path):
+    """sources/ and its buildDescription rebuild the x86_64-linux binary with fmpy's CMake
+    build; the rebuilt FMU passes fmpy validate and gives the same outputs (2 ulp)."""
+    from fmpy.build import build_platform_binary
+    from fmpy.validation import validate_fmu
+
+    if not shutil.which("cmake"):
+        pytest.skip("cmake is not installed: fmpy cannot build from sources/")
+    d = tmp_path / "rebuilt"
+    shutil.copytree(fmi3.dir, d)
+    shutil.rmtree(d / "binaries")
+    (tmp_path / "build").mkdir()
+    build_platform_binary(d, build_dir=tmp_path / "build",
+                          cmake_options={"CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm"})
+    assert (d / "binaries" / "x86_64-linux" / "TubeKinkNative.so").is_file()
+    assert validate_fmu(str(d)) == []
+    rebuilt = Unzipped.__new__(Unzipped)
+    rebuilt.md, rebuilt.dir, rebuilt.fmu = fmi3.md, d, None
+    a, b = fmi3.open("cs", partition=0), rebuilt.open("cs", partition=0)
+    for phi in (-1.4, -0.3, 0.0005, 0.7, 1.1, 1.3):
+        for s in (a, b):
+            s.setFloat64([VR["phi"]], [phi])
+            s.doStep(0.0, 1e-3)
+        x, y = np.array(a.getFloat64(VR_OUT)), np.array(b.getFloat64(VR_OUT))
+        assert np.all(np.abs(x - y) <= 2 * np.spacing(np.abs(x))), phi
+    a.freeInstance()
+    b.freeInstance()
