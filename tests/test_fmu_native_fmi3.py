@@ -299,15 +299,21 @@ def _input(n: int = 801) -> np.ndarray:
     return np.array(list(zip(t, phi)), dtype=[("time", float), ("phi", float)])
 
 
-@pytest.mark.parametrize("kind", ["CoSimulation", "ModelExchange"])
+@pytest.mark.parametrize("kind, solver", [("CoSimulation", None), ("ModelExchange", "CVode"),
+                                          ("ModelExchange", "Euler")])
 @pytest.mark.parametrize("partition", range(len(PARTITIONS)))
-def test_simulate_fmu_equals_fmi2(fmus, kind, partition):
+def test_simulate_fmu_equals_fmi2(fmus, kind, solver, partition):
+    """The same simulation of both FMUs: the same rows (events included) and outputs, bit
+    for bit; so the FMI 3.0 FMU's events are where tests/test_fmu_native_me.py finds the
+    FMI 2.0 FMU's."""
     from fmpy import simulate_fmu
 
     fmu3, fmu2 = fmus
     start = {"partition": partition}
     kw = dict(fmi_type=kind, input=_input(), output=["phi", *OUTPUTS], output_interval=1e-2, stop_time=STOP,
               start_values=start)
+    if solver:
+        kw.update(solver=solver, step_size=1e-3)
     r3, r2 = simulate_fmu(str(fmu3), **kw), simulate_fmu(str(fmu2), **kw)
     assert len(r3) == len(r2) > 400
     for name in ("time", "phi", *OUTPUTS):
