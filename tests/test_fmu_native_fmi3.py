@@ -31,7 +31,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from fmu_src.variables import EVENT_INDICATORS, PARTITIONS, VARIABLES  # noqa: E402
-from support import compile_native_host, run_native_host  # noqa: E402
+from support import compile_native_host, native_joint_law, run_native_host  # noqa: E402
 
 OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
 VR = {v.name: v.value_reference for v in VARIABLES}
@@ -327,14 +327,12 @@ def test_model_exchange_events_at_break_points(fmus, partition):
     the input, the outputs jump there and equal the library law (1e-8) at the other
     output points."""
     from fmpy import simulate_fmu
-    from tubefold.joint import JointLaw
-    from tubefold.tube import Tube
 
     fmu3, _ = fmus
     inp = _input()
     res = simulate_fmu(str(fmu3), fmi_type="ModelExchange", solver="CVode", input=inp, output=["phi", *OUTPUTS],
                        output_interval=1e-2, stop_time=STOP, start_values={"partition": partition})
-    law = JointLaw.from_tube(Tube(0.03, 1.38, 6900.0), PARTITIONS[partition], phi_reg=1e-3)
+    law = native_joint_law(partition)
     breaks = np.array(law.breakpoints)
     t, phi = res["time"], res["phi"]
     events = np.nonzero(np.diff(t) == 0.0)[0]
@@ -350,7 +348,8 @@ def test_model_exchange_events_at_break_points(fmus, partition):
     # branch before / after the event, the library on the branch of its side of b)
     after = np.setdiff1d(np.arange(len(t)), np.concatenate([events, events + 1]))
     vals = law.evaluate(phi[after])
-    for name, attr in (("M", "moment"), ("Q", "end_force"), ("delta", "delta")):
+    for name, attr in (("M", "moment"), ("Q", "end_force"), ("delta", "delta"), ("M_star", "moment_factor"),
+                       ("Q_star", "force_factor"), ("dM_dphi", "stiffness")):
         want_v = np.asarray(getattr(vals, attr))
         assert np.max(np.abs(res[name][after] - want_v) / np.maximum(np.abs(want_v), 1e-3)) < 1e-8, name
 
@@ -778,3 +777,41 @@ def test_rebuild_from_sources(fmi3, tmp_path):
         assert np.all(np.abs(x - y) <= 2 * np.spacing(np.abs(x))), phi
     a.freeInstance()
     b.freeInstance()
+
+
+# ---------------------------------------------------------------------------- memory and undefined behaviour
+HOST_RUNS = (("bad",), ("cs", "1", "6900", "0.03", "1.38", "0.001", "0.1", "1.0", "1.2", "1.55", "-1.5", "nan"),
+             ("me", "0", "6900", "0.03", "1.38", "0.001", "0.1", "1.0", "1.2", "1.3", "-1.5", "0.0"))
+
+
+def test_host_runs_clean_under_asan_ubsan(fmi3, tmp_path):
+    """sources/ and the C host built with AddressSanitizer (leaks included) and UBSan:
+    the state-machine cases, a co-simulation sweep (phi outside the domain and NaN
+    included) and a model-exchange run report nothing."""
+    from fmu_src.build_native import fmi_include_dir
+
+    san = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1", "-std=c99"]
+    src = sorted(str(p) for p in (fmi3.dir / "sources").glob("*.c"))
+    lib, exe = tmp_path / "lib.so", tmp_path / "host"
+    res = subprocess.run(["gcc", *san, "-shared", "-fPIC", f"-I{fmi3.dir / 'sources'}", f"-I{fmi_include_dir()}",
+                          *src, "-o", str(lib), "-lm"], capture_output=True, text=True)
+    if res.returncode != 0 and "asan" in res.stderr:
+        pytest.skip(f"gcc has no AddressSanitizer runtime here: {res.stderr.strip()[:200]}")
+    assert res.returncode == 0, res.stderr
+    subprocess.run(["gcc", *san, "-D_POSIX_C_SOURCE=200809L", f"-I{fmi_include_dir()}", str(HOST_C), "-o", str(exe),
+                    "-ldl", "-lm"], check=True)
+    for args in HOST_RUNS:
+        run = subprocess.run([str(exe), str(lib), fmi3.md.guid, *args], capture_output=True, text=True, timeout=300)
+        assert run.returncode == 0 and "Sanitizer" not in run.stderr and "runtime error" not in run.stderr, \
+            run.stderr[-3000:]
+
+
+def test_host_runs_clean_under_valgrind(fmi3, hosts):
+    if shutil.which("valgrind") is None:
+        pytest.skip("valgrind is not installed")
+    linux, _ = hosts
+    lib = fmi3.dir / "binaries" / "x86_64-linux" / "TubeKinkNative.so"
+    for args in HOST_RUNS:
+        run = subprocess.run(["valgrind", "-q", "--error-exitcode=9", "--leak-check=full", str(linux), str(lib),
+                              fmi3.md.guid, *args], capture_output=True, text=True, timeout=600)
+        assert run.returncode == 0 and not run.stderr.strip(), run.stderr[-3000:]
