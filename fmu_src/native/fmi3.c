@@ -11,10 +11,13 @@
  *  - Enumeration variables (the partition) are the table's Integer ones, through
  *    fmi3Get/SetInt64.
  *
+ * The checks the variable table decides, their messages and the log categories are
+ * shared with fmi2.c (fmi_common.h).
+ *
  * Statuses: a call in a state where FMI 3.0 does not allow it, an unknown value
  * reference, a variable of another type, setting a variable the current state does not
- * let be set, a non-finite value, a value outside the declared min/max, parameters that
- * do not fit together (fmi3ExitInitializationMode) and bad arguments give fmi3Error
+ * let be set, a non-finite value, a parameter outside its declared min/max, parameters
+ * that do not fit together (fmi3ExitInitializationMode) and bad arguments give fmi3Error
  * with a message, and the FMU is then Terminated (FMI 3.0, section 2.3.1: only
  * fmi3Reset, the FMU state functions, getters and fmi3FreeInstance remain).  An input
  * outside the model's domain gives fmi3Discard, the FMU unchanged: from fmi3DoStep in
@@ -67,7 +70,6 @@ typedef struct {
 typedef struct {
     fmi3LogMessageCallback logger;
     fmi3InstanceEnvironment env;
-    char *name;
     Interface interface;
     unsigned categories; /* bit i: fmi_categories[i] is on */
     const char *fn;      /* the FMI function being served (message prefix) */
@@ -245,27 +247,22 @@ static fmi3Instance instantiate(fmi3String instanceName, fmi3String instantiatio
     else if (!instantiationToken || strcmp(instantiationToken, model_instantiation_token) != 0)
         why = "instantiationToken does not match this binary (modelDescription.xml from another build?)";
     if (why) {
+        char msg[200];
+        snprintf(msg, sizeof msg, "%s: %s", interface == MODEL_EXCHANGE ? "fmi3InstantiateModelExchange"
+                 : "fmi3InstantiateCoSimulation", why);
         if (logger)
-            logger(env, fmi3Error, fmi_categories[CAT_ERROR], why);
+            logger(env, fmi3Error, fmi_categories[CAT_ERROR], msg);
         return NULL;
     }
     c = (Instance *)calloc(1, sizeof *c);
-    if (c) {
-        c->name = (char *)malloc(strlen(instanceName) + 1);
+    if (c)
         c->model = model_create();
-    }
-    if (!c || !c->name || !c->model) {
-        if (c) {
-            free(c->name);
-            if (c->model)
-                model_free(c->model);
-        }
+    if (!c || !c->model) {
         free(c);
         if (logger)
             logger(env, fmi3Fatal, fmi_categories[CAT_FATAL], "out of memory");
         return NULL;
     }
-    strcpy(c->name, instanceName);
     c->logger = logger;
     c->env = env;
     c->interface = interface;
@@ -353,7 +350,6 @@ FMI3_Export void fmi3FreeInstance(fmi3Instance instance)
     if (!c)
         return;
     model_free(c->model);
-    free(c->name);
     free(c);
 }
 
