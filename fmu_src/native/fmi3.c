@@ -1023,7 +1023,8 @@ FMI3_Export fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentComm
         return fail(c, "communicationStepSize = %s must be finite and > 0",
                     model_repr(communicationStepSize, a));
     next = currentCommunicationPoint + communicationStepSize;
-    if (c->stop_defined && next > c->stop_time * (1.0 + 1e-15) + 1e-300)
+    /* past stopTime beyond rounding (a master may sum its steps) */
+    if (c->stop_defined && next - c->stop_time > 1e-12 * fmax(fabs(c->stop_time), communicationStepSize))
         return fail(c, "the step from %s by %s passes stopTime = %s", model_repr(currentCommunicationPoint, a),
                     model_repr(communicationStepSize, s), model_repr(c->stop_time, b));
     *eventHandlingNeeded = fmi3False;
