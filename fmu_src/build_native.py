@@ -3,7 +3,7 @@ and co-simulation in one binary, linux64 and win64).
 
 ``build_native_fmu(out_dir)`` (behind ``tubefold build-fmu --native [--out DIR]``):
 
-1. builds the kink table of each partition with ``tubefold.tables.KinkTable`` (the
+1. builds the kink table of each partition with ``tubefold.kink.table.KinkTable`` (the
    settings of :mod:`.build`: tolerance 1e-9, the straight table up to
    ``straight_domain_end(STRAIGHT_TABLE_SLENDERNESS)``);
 2. checks that ``config.h`` and ``model_variables.c`` are the generator's rendering of
@@ -67,7 +67,7 @@ _PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
 def build_tables(tolerance: float = 1e-9) -> dict:
     """The three verified tables, as fmu_src.build makes them (partition name -> KinkTable)."""
     from tubefold.kink.geometry import straight_domain_end
-    from tubefold.tables import KinkTable
+    from tubefold.kink.table import KinkTable
 
     tables = {}
     for name in PARTITIONS:

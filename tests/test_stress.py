@@ -10,7 +10,7 @@ points, and otherwise against what must hold:
 * continuity: a quantity at phi and at nextafter(phi) agrees to 1e-12 away from the
   regime boundaries (phi = 1, the crossover angle), and the one-sided values at the
   boundaries agree with their neighbours on the same side;
-* limits: M*(phi -> 0) = 2 - 2 phi + O(phi^2), Q*(0) = 1/2 (theory notes); for the
+* limits: M*(phi -> 0) = 2 - 2 phi + O(phi^2), Q*(0) = 1/2 (docs/theory.md §4); for the
   pinch Q* ~ (4/3) sqrt(6/5) delta*, beta ~ sqrt(6/5) delta* (Eqs. 22-23);
 * the table agrees with the exact path to its tolerance at every stress point;
 * SI scaling is exact to rounding, and the dimensionless results do not depend on
@@ -22,15 +22,14 @@ gives a float64 ndarray of the input's shape (a 0-d array gives a 0-d ndarray).
 """
 from __future__ import annotations
 
-import csv
 import math
 from functools import lru_cache
-from pathlib import Path
 
 import numpy as np
 import pytest
 from mpmath import mp, mpf
 
+from support import read_reference, rel_error
 from tubefold import KinkLaw, Tube, crossover_angle
 from tubefold.kink import geometry
 from tubefold.pinch import SERIES_ANGLE_SLOPE, SERIES_SLOPE, PinchLaw
@@ -40,7 +39,6 @@ try:
 except ImportError:  # tests/ is a package
     from tests.reference import kink as kref
 
-DATA = Path(__file__).parent / "data"
 PARTITIONS = ("straight", "wrinkled", "minimum-energy")
 METHODS = ("exact", "table")
 TOL = 1e-9  # the tables' default tolerance
@@ -66,21 +64,12 @@ def down(x: float, n: int = 1) -> float:
     return x
 
 
-def rel(a, b) -> np.ndarray:
-    """|a - b| / |b| (0 where a == b, also for a == b == 0)."""
-    a, b = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
-    same = a == b
-    return np.where(same, 0.0, np.abs(a - b) / np.where(same, 1.0, np.abs(b)))
+rel = rel_error
 
 
-def _read_csv(path: Path) -> list[dict[str, str]]:
-    with open(path, encoding="utf-8") as fh:
-        return list(csv.DictReader(line for line in fh if line.strip() and not line.startswith("#")))
-
-
-KINK_REF = {(r["partition"], float(r["lam"]), float(r["phi"])): r for r in _read_csv(DATA / "kink_reference.csv")}
+KINK_REF = {(r["partition"], float(r["lam"]), float(r["phi"])): r for r in read_reference("kink_reference.csv")}
 PINCH_REF = {(float(r["end_stiffness"]), float(r["delta_ratio"])): r
-             for r in _read_csv(DATA / "pinch_reference.csv")}
+             for r in read_reference("pinch_reference.csv")}
 KINK_COLUMNS = {"m_star": "moment_factor", "q_star": "force_factor", "delta": "end_displacement",
                 "half_volume": "volume"}
 
@@ -143,7 +132,7 @@ def test_near_zero(partition: str, method: str, lam: float) -> None:
     law = kink(partition, lam, method)
     out = check_kink_points(law, SMALL, lam)
     m = out["moment_factor"]
-    # M*(phi) = 2 - 2 phi + O(phi^2): the collapse moment and its slope (theory notes)
+    # M*(phi) = 2 - 2 phi + O(phi^2): the collapse moment and its slope (docs/theory.md §4)
     extra = 1e-15 if method == "exact" else 2 * TOL
     assert np.all(np.abs(m - (2.0 - 2.0 * SMALL)) <= 2.0 * SMALL**2 + extra)
     q0 = law.force_factor(0.0)
@@ -161,24 +150,32 @@ ONE_BELOW = [1.0 - 10.0**-k for k in (6, 7, 8, 9, 10, 11, 12)] + [down(1.0, 2), 
 ONE_ABOVE = [up(1.0), up(1.0, 2)] + [1.0 + 10.0**-k for k in (12, 11, 10, 9, 8, 7, 6)]
 
 
+def one_sided(partition: str, method: str, below_pts, above_pts, quantities):
+    """The law at angles approaching a regime boundary from below and from above (L/R0 =
+    46); the boundary belongs to the lower regime and agrees with its neighbours below,
+    the next float above agrees with its neighbours above."""
+    law = kink(partition, 46.0, method)
+    below = check_kink_points(law, np.array(below_pts), 46.0)
+    above = check_kink_points(law, np.array(above_pts), 46.0)
+    for q in quantities:
+        assert np.max(rel(below[q][-3:], below[q][-1])) <= CONT, q
+        assert np.max(rel(above[q][:2], above[q][0])) <= CONT, q
+    return below, above
+
+
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("partition", PARTITIONS)
 def test_near_one(partition: str, method: str) -> None:
-    law = kink(partition, 46.0, method)
-    below = check_kink_points(law, np.array(ONE_BELOW), 46.0)
-    above = check_kink_points(law, np.array(ONE_ABOVE), 46.0)
-    for q in ("moment_factor", "force_factor", "end_displacement", "volume"):
-        # one-sided values: phi = 1 belongs to case (a) (the lower regime) and agrees
-        # with its neighbours below; nextafter(1) agrees with its neighbours above
-        assert np.max(rel(below[q][-3:], below[q][-1])) <= CONT, q
-        assert np.max(rel(above[q][:2], above[q][0])) <= CONT, q
-        # and the same side further out (|phi - 1| <= 1e-12), to the slope's reach
+    quantities = ("moment_factor", "force_factor", "end_displacement", "volume")
+    below, above = one_sided(partition, method, ONE_BELOW, ONE_ABOVE, quantities)
+    for q in quantities:
+        # the same side further out (|phi - 1| <= 1e-12), to the slope's reach
         assert rel(below[q][6], below[q][-1]) <= 1e-10 and rel(above[q][2], above[q][0]) <= 1e-10, q
     m1, m1p = below["moment_factor"][-1], above["moment_factor"][0]
     assert m1 == pytest.approx(1.607243197345737, rel=1e-12)  # case (a) at 1 (reference table)
     if partition == "wrinkled":
-        assert rel(m1p, m1) <= 1e-12  # (c) continues (a) smoothly (theory notes)
-    else:  # (b): the drop from ~1.607 to ~0.83 (theory notes)
+        assert rel(m1p, m1) <= 1e-12  # (c) continues (a) smoothly (docs/theory.md §5)
+    else:  # (b): the drop from ~1.607 to ~0.83 (docs/theory.md §5)
         assert m1p == pytest.approx(0.8276064113250141, rel=1e-12)
     # volume and end displacement are continuous across phi = 1 in every partition
     assert rel(above["volume"][0], below["volume"][-1]) <= CONT
@@ -197,12 +194,7 @@ X_ABOVE = [up(PHI_X), up(PHI_X, 2), PHI_X + 1e-12, PHI_X + 1e-9, PHI_X + 1e-4] +
 @pytest.mark.parametrize("method", METHODS)
 @pytest.mark.parametrize("partition", PARTITIONS)
 def test_around_the_crossover(partition: str, method: str) -> None:
-    law = kink(partition, 46.0, method)
-    below = check_kink_points(law, np.array(X_BELOW), 46.0)
-    above = check_kink_points(law, np.array(X_ABOVE), 46.0)
-    for q in ("moment_factor", "force_factor", "volume"):
-        assert np.max(rel(below[q][-3:], below[q][-1])) <= CONT, q
-        assert np.max(rel(above[q][:2], above[q][0])) <= CONT, q
+    below, above = one_sided(partition, method, X_BELOW, X_ABOVE, ("moment_factor", "force_factor", "volume"))
     if partition == "minimum-energy":
         straight, wrinkled = kink("straight", 46.0, method), kink("wrinkled", 46.0, method)
         # phi_x itself belongs to (b), the next float to (c)
@@ -221,9 +213,8 @@ def test_crossover_is_where_the_volumes_meet() -> None:
     mpmath value 1.2052621624180402 (tests/data/kink_constants.csv); in between, the
     two partitions' volumes agree to rounding, so which one "keeps more" is decided
     by rounding there: the jump of M* is placed to 3e-15 rad."""
-    with open(DATA / "kink_constants.csv", encoding="utf-8") as fh:
-        ref = float(next(r["value"] for r in csv.DictReader(line for line in fh if not line.startswith("#"))
-                         if r["name"] == "crossover_angle"))
+    (row,) = read_reference("kink_constants.csv", name="crossover_angle")
+    ref = float(row["value"])
     assert rel(PHI_X, ref) <= 5e-15
     straight, wrinkled = kink("straight"), kink("wrinkled")
     for x in (PHI_X, ref, up(PHI_X), (PHI_X + ref) / 2.0):
@@ -304,7 +295,7 @@ def test_continuity_away_from_boundaries(partition: str, method: str) -> None:
         # at the table's break points: M*, delta, V are continuous (M* is the
         # integral of the fitted slope, h = phi g of a fit through the shared end
         # points); h', hence Q*, only to the tolerance
-        b = law._table.moment.breaks
+        b = law.table.moment.breaks
         b = b[(b > 0.0) & (b < law.phi_max) & (b != 1.0) & (b != PHI_X)]
         for q, tol in (("moment_factor", CONT), ("end_displacement", CONT), ("volume", CONT),
                        ("force_factor", TOL)):
@@ -363,7 +354,7 @@ STRAIGHT_SHORT = [1e-3, 1.0, 4.0, up(4.0), 4.0 + 1e-9, 4.0001, 4.1, 5.0, 7.0, 4.
 def test_short_straight_tubes(lam: float) -> None:
     """The straight partition's default domain [0, straight_domain_end(L/R0)] for short
     tubes: inside case (a) for L/R0 <= 4, just past phi = 1 for L/R0 slightly above 4.
-    Defect found and fixed (tubefold.kink.law._table_extent): method="table" raised
+    Defect found and fixed (tubefold.kink.table.table_extent): method="table" raised
     RuntimeError for 4 < L/R0 < ~4.1 (a case-(b) regime too narrow to fit)."""
     exact = KinkLaw(Tube(1.0, lam, 1.0), "straight")
     table = KinkLaw(Tube(1.0, lam, 1.0), "straight", method="table")
