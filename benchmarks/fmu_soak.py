@@ -47,7 +47,7 @@ def main(argv=None) -> int:
         fmu = args.fmu
         if fmu is None:
             sys.path.insert(0, str(ROOT))
-            from fmu_src.build import build_fmu
+            from fmu_src.python.build import build_fmu
 
             fmu = build_fmu(Path(tmpd) / "dist")
         md = read_model_description(str(fmu))

@@ -124,7 +124,7 @@ def main(argv=None) -> int:
         fmu = args.fmu
         if fmu is None:
             sys.path.insert(0, str(ROOT))
-            from fmu_src.build import build_fmu
+            from fmu_src.python.build import build_fmu
 
             t0 = time.perf_counter()
             fmu = build_fmu(tmp / "dist")

@@ -238,7 +238,7 @@ def main(argv=None) -> int:
 
             native = build_native_fmu(tmp / "dist")
         if python is None:
-            from fmu_src.build import build_fmu
+            from fmu_src.python.build import build_fmu
 
             python = build_fmu(tmp / "dist")
         trivial = build_trivial(tmp / "trivial")

@@ -173,9 +173,9 @@ def main(argv=None) -> int:
         fmu = Path(args.fmu)
     else:
         try:
-            from tubefold.fmu_src.build import build_fmu
+            from tubefold.fmu_src.python.build import build_fmu
         except ImportError:
-            from fmu_src.build import build_fmu
+            from fmu_src.python.build import build_fmu
         fmu = build_fmu(out)
         print(f"built {fmu}")
     res = run(fmu, points=16 if args.quick else 40)

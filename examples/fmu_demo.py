@@ -31,7 +31,7 @@ def main(argv=None) -> int:
 
     fmu = Path(args.fmu) if args.fmu else None
     if fmu is None:
-        from tubefold.fmu_src.build import build_fmu
+        from tubefold.fmu_src.python.build import build_fmu
 
         fmu = build_fmu(out)
         print(f"built {fmu}")

@@ -112,9 +112,9 @@ def get_fmu(path: str | None, out: Path) -> Path:
     if path:
         return Path(path)
     try:
-        from tubefold.fmu_src.build import build_fmu
+        from tubefold.fmu_src.python.build import build_fmu
     except ImportError:  # a source checkout: fmu_src/ next to tubefold/
-        from fmu_src.build import build_fmu
+        from fmu_src.python.build import build_fmu
     fmu = build_fmu(out)
     print(f"built {fmu}")
     return fmu

@@ -11,6 +11,6 @@ __all__ = ["build_fmu"]
 
 def build_fmu(out_dir="dist", **kwargs):
     """Build ``out_dir/TubeKink.fmu`` and return its path (see :func:`.build.build_fmu`)."""
-    from .build import build_fmu as _build
+    from .python.build import build_fmu as _build
 
     return _build(out_dir, **kwargs)

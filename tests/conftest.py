@@ -13,9 +13,9 @@ ROOT = Path(__file__).resolve().parents[1]
 def tubekink_fmu(tmp_path_factory) -> Path:
     """TubeKink.fmu, built once per session (as `tubefold build-fmu`) into a tmp dir."""
     try:
-        from tubefold.fmu_src.build import build_fmu
+        from tubefold.fmu_src.python.build import build_fmu
     except ImportError:  # a source checkout: fmu_src/ next to tubefold/
         if str(ROOT) not in sys.path:
             sys.path.insert(0, str(ROOT))
-        from fmu_src.build import build_fmu
+        from fmu_src.python.build import build_fmu
     return build_fmu(tmp_path_factory.mktemp("fmu"))

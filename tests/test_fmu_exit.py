@@ -1,7 +1,7 @@
 """The process that used TubeKink.fmu exits cleanly.
 
 pythonfmu 0.7.0's wrapper resets a freed static shared_ptr at process exit; the slave
-works around it (fmu_src/slave.py, _guard_pythonfmu_exit).  Without the guard about
+works around it (fmu_src/python/slave.py).  Without the guard about
 one run in ten of a Python host aborted at exit with heap corruption."""
 from __future__ import annotations
 

@@ -151,7 +151,7 @@ def _build_fmu(args, out) -> None:
         if args.native:
             from .fmu_src.build_native import build_native_fmu as build
         else:
-            from .fmu_src.build import build_fmu as build
+            from .fmu_src.python.build import build_fmu as build
     except ImportError as exc:  # pythonfmu, fmpy or the FMU sources missing
         raise CLIError(f"cannot build the FMU: {exc} (install the 'fmu' extra: pip install 'tubefold[fmu]')") from None
     out.write(f"{build(args.out)}\n")

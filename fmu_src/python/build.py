@@ -29,14 +29,14 @@ import zipfile
 from pathlib import Path
 from typing import Mapping
 
-from .model_description import rewrite_model_description
+from ..model_description import rewrite_model_description
 
 __all__ = ["build_fmu", "assemble_fmu", "PARTITIONS", "FMU_NAME"]
 
 HERE = Path(__file__).resolve().parent
 SLAVE_SCRIPT = HERE / "tubekink_slave.py"  # the FMU's entry script (tiny)
 SLAVE_MODULE = HERE / "slave.py"  # the implementation, copied to _tubekink_rt/slave.py
-README = HERE / "README.md"
+README = HERE.parent / "README.md"
 FMU_NAME = "TubeKink.fmu"
 RUNTIME_PACKAGE = "_tubekink_rt"
 #: partition code (the FMU's Integer parameter) -> tubefold partition name

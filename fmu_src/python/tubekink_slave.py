@@ -2,7 +2,7 @@
 
 pythonfmu compiles and runs this file again at every fmi2Instantiate, so it only
 imports the slave class; the implementation is ``_tubekink_rt/slave.py`` (built from
-``fmu_src/slave.py``).  The module name is unique to this FMU on purpose: two FMUs
+``fmu_src/python/slave.py``).  The module name is unique to this FMU on purpose: two FMUs
 whose entry scripts share a name, loaded in one process, would run the first one's code.
 """
 if locals() is not globals():
