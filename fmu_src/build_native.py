@@ -36,7 +36,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Sequence
 
-from .build import PARTITIONS, STRAIGHT_TABLE_SLENDERNESS
+from .python.build import PARTITIONS, STRAIGHT_TABLE_SLENDERNESS
 from .model_description import VARIABLES, rewrite_model_description
 
 __all__ = ["build_native_fmu", "build_tables", "compile_shared_library", "native_model_description",

@@ -49,7 +49,7 @@ def test_co_simulation_flags_and_identity(md_xml):
     uuid.UUID(md_xml.get("guid"))  # pythonfmu's guid, kept
     cs = md_xml.find("CoSimulation")
     assert cs.get("modelIdentifier") == "TubeKink"
-    assert cs.get("needsExecutionTool") == "false"
+    assert cs.get("needsExecutionTool") == "true"  # a Python interpreter with numpy (README, Native hosts)
     assert cs.get("canHandleVariableCommunicationStepSize") == "true"
     assert cs.get("canGetAndSetFMUstate") == "true"
     assert cs.get("canSerializeFMUstate") == "true"

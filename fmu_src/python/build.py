@@ -19,23 +19,32 @@ from __future__ import annotations
 
 import argparse
 import ast
+import hashlib
 import html
+import io
 import os
 import shutil
 import subprocess
 import sys
 import tempfile
+import uuid
+import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 from typing import Mapping
 
 from ..model_description import rewrite_model_description
 
-__all__ = ["build_fmu", "assemble_fmu", "PARTITIONS", "FMU_NAME"]
+__all__ = ["build_fmu", "assemble_fmu", "content_guid", "PARTITIONS", "FMU_NAME"]
 
 HERE = Path(__file__).resolve().parent
 SLAVE_SCRIPT = HERE / "tubekink_slave.py"  # the FMU's entry script (tiny)
 SLAVE_MODULE = HERE / "slave.py"  # the implementation, copied to _tubekink_rt/slave.py
+GUARD_SOURCE = HERE / "guard.c"  # binaries/linux64/TubeKink.so, in front of pythonfmu's wrapper
+MODEL_IDENTIFIER = "TubeKink"
+WRAPPED_LIBRARY = "TubeKink_pythonfmu.so"  # pythonfmu's linux64 wrapper, renamed (guard.c loads it)
+#: namespace of the content GUIDs (uuid5 of the content's SHA-256)
+GUID_NAMESPACE = uuid.UUID("5b0f3c52-7a6e-4d1e-9a57-1f0c6b2e8d41")
 README = HERE.parent / "README.md"
 FMU_NAME = "TubeKink.fmu"
 RUNTIME_PACKAGE = "_tubekink_rt"
@@ -111,7 +120,7 @@ def assemble_fmu(out_dir: str | Path, *, tables: Mapping[str, str | Path],
         out_dir.mkdir(parents=True, exist_ok=True)
         target = out_dir / FMU_NAME
         partial = out_dir / (FMU_NAME + ".part")
-        _rewrite_fmu(raw, partial, version)
+        _rewrite_fmu(raw, partial, version, Path(tmp))
         problems = _validate(partial)
         if problems:
             partial.unlink()
@@ -120,22 +129,73 @@ def assemble_fmu(out_dir: str | Path, *, tables: Mapping[str, str | Path],
     return target
 
 
-def _rewrite_fmu(raw: Path, dest: Path, version: str | None) -> None:
+def _rewrite_fmu(raw: Path, dest: Path, version: str | None, work: Path) -> None:
+    """pythonfmu's FMU ``raw`` -> ``dest``: the modelDescription rewritten with the GUID of
+    the content, pythonfmu's linux64 wrapper renamed to WRAPPED_LIBRARY behind the guard
+    (``guard.c``, compiled in ``work``), the README as documentation."""
+    with zipfile.ZipFile(raw) as zin:
+        files = {info.filename: zin.read(info.filename) for info in zin.infolist()
+                 if not info.is_dir() and "__pycache__" not in info.filename
+                 and not info.filename.endswith(".pyc")}
+    raw_md = files.pop("modelDescription.xml")
+    files[f"binaries/linux64/{WRAPPED_LIBRARY}"] = files.pop(f"binaries/linux64/{MODEL_IDENTIFIER}.so")
+    files[f"documentation/{GUARD_SOURCE.name}"] = GUARD_SOURCE.read_bytes()
+    text = README.read_text(encoding="utf-8")
+    files["documentation/README.md"] = text.encode("utf-8")
+    files["documentation/index.html"] = (
+        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>TubeKink</title></head>"
+        f"<body><pre>{html.escape(text)}</pre></body></html>\n").encode("utf-8")
+
     tool = f"tubefold {version or '?'} build-fmu (PythonFMU {_version_of('pythonfmu')})"
-    with zipfile.ZipFile(raw) as zin, zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zout:
-        for info in zin.infolist():
-            if "__pycache__" in info.filename or info.filename.endswith(".pyc"):
-                continue
-            data = zin.read(info.filename)
-            if info.filename == "modelDescription.xml":
-                data = rewrite_model_description(data, generation_tool=tool, version=version)
-            zout.writestr(info.filename, data)
-        if README.is_file():
-            text = README.read_text(encoding="utf-8")
-            zout.writestr("documentation/README.md", text)
-            zout.writestr("documentation/index.html",
-                          "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>TubeKink</title></head>"
-                          f"<body><pre>{html.escape(text)}</pre></body></html>\n")
+    guid = content_guid(files, _model_description(raw_md, tool, version, guid=""))
+    files["modelDescription.xml"] = _model_description(raw_md, tool, version, guid=guid)
+    files[f"binaries/linux64/{MODEL_IDENTIFIER}.so"] = _compile_guard(guid, work).read_bytes()
+    with zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zout:
+        for name in sorted(files):
+            zout.writestr(name, files[name])
+
+
+def _model_description(raw_md: bytes, tool: str, version: str | None, *, guid: str) -> bytes:
+    """The unit-complete modelDescription.xml for pythonfmu's ``raw_md``, with ``guid`` (""
+    for the text the GUID is computed from) and needsExecutionTool="true" (the FMU runs
+    in a Python interpreter with numpy: the host's, or libpython a native host preloads)."""
+    root = ET.fromstring(raw_md)
+    root.set("guid", guid)
+    if not guid:
+        root.attrib.pop("generationDateAndTime", None)
+    md = ET.fromstring(rewrite_model_description(ET.tostring(root), generation_tool=tool, version=version))
+    md.find("CoSimulation").set("needsExecutionTool", "true")
+    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(md, encoding="utf-8") + b"\n"
+
+
+def content_guid(files: Mapping[str, bytes], model_description: bytes) -> str:
+    """The GUID of an FMU's content: a name-based UUID (uuid5) of the SHA-256 of every file
+    (name and bytes; a .npz by its members, whose time stamps numpy sets to the time of
+    saving) and of the modelDescription written without GUID and date.  Identical
+    content gives the same GUID; any changed table, source or variable changes it."""
+    digest = hashlib.sha256()
+
+    def add(name: str, data: bytes) -> None:
+        digest.update(f"{name}\0{len(data)}\0".encode("utf-8"))
+        digest.update(data)
+
+    add("modelDescription.xml", model_description)
+    for name in sorted(files):
+        if name.endswith(".npz"):
+            with zipfile.ZipFile(io.BytesIO(files[name])) as npz:
+                for member in sorted(npz.namelist()):
+                    add(f"{name}/{member}", npz.read(member))
+        else:
+            add(name, files[name])
+    return str(uuid.uuid5(GUID_NAMESPACE, digest.hexdigest()))
+
+
+def _compile_guard(guid: str, work: Path) -> Path:
+    """guard.c compiled into work/TubeKink.so for this GUID (C compiler: $CC, else gcc)."""
+    from ..build_native import compile_shared_library
+
+    return compile_shared_library([GUARD_SOURCE], work / f"{MODEL_IDENTIFIER}.so",
+                                  extra_flags=[f'-DTUBEKINK_GUID="{guid}"', "-ldl", "-lpthread"])
 
 
 def _validate(fmu: Path) -> list[str]:

@@ -65,17 +65,10 @@ _DOMAINS: dict = {}
 
 
 def _resources_dir(resources) -> str:
+    """The FMU's resources folder: a plain path (guard.c decodes the resource URI)."""
     if resources is None:
         return os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
-    path = str(resources)
-    if path.startswith("file://"):
-        path = path[7:]
-    if not os.path.isdir(path):  # pythonfmu decodes only %20 of the resource URI
-        from urllib.parse import unquote
-
-        if os.path.isdir(unquote(path)):
-            path = unquote(path)
-    return path
+    return str(resources)
 
 
 def _dedupe_sys_path(entry) -> None:
@@ -88,52 +81,6 @@ def _dedupe_sys_path(entry) -> None:
         return
     first = sys.path.index(entry)
     sys.path[first + 1:] = [p for p in sys.path[first + 1:] if p != entry]
-
-
-_EXIT_GUARDED: set = set()
-
-
-def _guard_pythonfmu_exit(resources: str) -> None:
-    """Work around a use-after-free of pythonfmu 0.7.0's wrapper at process exit.
-
-    The wrapper keeps a static ``std::shared_ptr<PyState>`` and resets it from an
-    ``__attribute__((destructor))`` function, ``finalizePythonInterpreter``.  At exit
-    the C++ static destructors run first, then the library destructors, so the reset
-    touches the freed control block; in a Python host (fmpy, libcosimpy) that corrupts
-    the heap, and some runs abort at exit ("corrupted double-linked list", seen in
-    about one run in ten; valgrind shows the invalid access every time).  Calling the
-    exported ``finalizePythonInterpreter`` ourselves from Python's atexit, while
-    everything is alive, empties the pointer, so that the late reset does nothing.
-
-    Only in a Python host (``sys.orig_argv`` is empty where pythonfmu started the
-    interpreter itself: there, Python is finalized from that very destructor).  Once
-    per binary; the binary is opened now, while the host's extraction folder exists.
-    """
-    import atexit
-    import ctypes
-    import sys
-
-    if not getattr(sys, "orig_argv", None) or not sys.platform.startswith("linux"):
-        return
-    root = os.path.dirname(os.path.abspath(resources))
-    folder = os.path.join(root, "binaries", "linux64")
-    try:
-        names = [n for n in os.listdir(folder) if n.endswith(".so")]
-    except OSError:
-        return
-    for name in names:
-        path = os.path.join(folder, name)
-        if path in _EXIT_GUARDED:
-            continue
-        try:
-            lib = ctypes.CDLL(path, mode=os.RTLD_NOLOAD | os.RTLD_LAZY)  # only if loaded
-            finalize = lib.finalizePythonInterpreter
-        except (OSError, AttributeError):
-            continue
-        finalize.restype = None
-        finalize.argtypes = []
-        atexit.register(finalize)
-        _EXIT_GUARDED.add(path)
 
 
 def _table(resources: str, partition: str):
@@ -294,7 +241,6 @@ class TubeKink(Fmi2Slave):
         super().__init__(**kwargs)
         self._resources = _resources_dir(self.resources)
         _dedupe_sys_path(self.resources)
-        _guard_pythonfmu_exit(self._resources)
         # input and parameters; defaults: the experiment of the paper (Sec. 4)
         self.phi = 0.0
         self.p = 6900.0
