@@ -204,7 +204,7 @@ def test_short_tube_shrinks_the_straight_domain(unzipped):
 
 def test_straight_tube_too_short_for_phi_reg(unzipped):
     f = Logged(unzipped, init_params={"partition": 1, "L": 1e-4})  # domain 8.3e-4 rad < phi_reg
-    f.one_error("phi_reg = 0.001", "too short", "L = 0.0001")
+    f.one_error("phi_reg = 0.001", "L = 0.0001", "straight", "below the end of the domain")
     f.assert_discard()
     f.close()
 

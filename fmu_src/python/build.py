@@ -19,7 +19,6 @@ from __future__ import annotations
 
 import argparse
 import ast
-import hashlib
 import html
 import io
 import os
@@ -27,15 +26,15 @@ import shutil
 import subprocess
 import sys
 import tempfile
-import uuid
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
-from typing import Mapping
+from typing import Iterable, Mapping
 
-from ..model_description import rewrite_model_description
+from ..model_description import model_description, rewrite_model_description
+from ..variables import PARTITIONS
 
-__all__ = ["build_fmu", "assemble_fmu", "content_guid", "PARTITIONS", "FMU_NAME"]
+__all__ = ["build_fmu", "assemble_fmu", "PARTITIONS", "FMU_NAME"]
 
 HERE = Path(__file__).resolve().parent
 SLAVE_SCRIPT = HERE / "tubekink_slave.py"  # the FMU's entry script (tiny)
@@ -43,13 +42,12 @@ SLAVE_MODULE = HERE / "slave.py"  # the implementation, copied to _tubekink_rt/s
 GUARD_SOURCE = HERE / "guard.c"  # binaries/linux64/TubeKink.so, in front of pythonfmu's wrapper
 MODEL_IDENTIFIER = "TubeKink"
 WRAPPED_LIBRARY = "TubeKink_pythonfmu.so"  # pythonfmu's linux64 wrapper, renamed (guard.c loads it)
-#: namespace of the content GUIDs (uuid5 of the content's SHA-256)
-GUID_NAMESPACE = uuid.UUID("5b0f3c52-7a6e-4d1e-9a57-1f0c6b2e8d41")
+#: time stamp of every file in the FMU (the zip format cannot go earlier): identical
+#: builds give byte-identical FMUs
+ZIP_DATE = (1980, 1, 1, 0, 0, 0)
 README = HERE.parent / "README.md"
 FMU_NAME = "TubeKink.fmu"
 RUNTIME_PACKAGE = "_tubekink_rt"
-#: partition code (the FMU's Integer parameter) -> tubefold partition name
-PARTITIONS = ("minimum-energy", "straight", "wrinkled")
 #: The straight partition's table ends where the kink region fills the half tube of
 #: this L/R0 (its moment grows without bound as phi -> pi/2); the FMU's straight domain
 #: is min(that end, straight_domain_end(L/R0)) of the tube at hand.
@@ -71,7 +69,9 @@ def build_fmu(out_dir: str | Path = "dist", *, tolerance: float = 1e-9) -> Path:
     from tubefold.tables import KinkTable
 
     package = Path(tubefold.__file__).resolve().parent
-    runtime = {"piecewise.py": package / "piecewise.py", "geometry.py": package / "kink" / "geometry.py"}
+    runtime = {"joint.py": package / "joint.py", "piecewise.py": package / "piecewise.py",
+               "validation.py": package / "validation.py", "geometry.py": package / "kink" / "geometry.py",
+               "variables.py": HERE.parent / "variables.py"}
     with tempfile.TemporaryDirectory(prefix="tubekink_tables_") as tmp:
         tables = {}
         for name in PARTITIONS:
@@ -92,8 +92,9 @@ def assemble_fmu(out_dir: str | Path, *, tables: Mapping[str, str | Path],
     missing = [p for p in PARTITIONS if p not in tables]
     if missing:
         raise ValueError(f"tables missing for partitions {missing}")
+    modules = [Path(name).stem for name in runtime_modules]
     for name, src in runtime_modules.items():
-        _check_self_contained(Path(src))
+        _check_self_contained(Path(src), modules)
 
     with tempfile.TemporaryDirectory(prefix="tubekink_build_") as tmp:
         stage = Path(tmp) / "stage"
@@ -147,47 +148,40 @@ def _rewrite_fmu(raw: Path, dest: Path, version: str | None, work: Path) -> None
         f"<body><pre>{html.escape(text)}</pre></body></html>\n").encode("utf-8")
 
     tool = f"tubefold {version or '?'} build-fmu (PythonFMU {_version_of('pythonfmu')})"
-    guid = content_guid(files, _model_description(raw_md, tool, version, guid=""))
-    files["modelDescription.xml"] = _model_description(raw_md, tool, version, guid=guid)
+    rewrite_model_description(raw_md)  # raises ValueError if the slave and fmu_src.variables differ
+    src = ET.fromstring(raw_md)
+    md = model_description(
+        MODEL_IDENTIFIER, interfaces=("CoSimulation",), guid_content=_content(files),
+        description=src.get("description", ""), version=version or src.get("version", ""), generation_tool=tool,
+        # the FMU runs in a Python interpreter with numpy: the host's, or the libpython a
+        # native host preloads (README, "Native hosts")
+        co_simulation_flags={"needsExecutionTool": "true"},
+        log_categories={c.get("name"): c.get("description", "") for c in src.findall("LogCategories/Category")})
+    files["modelDescription.xml"] = md
+    guid = ET.fromstring(md).get("guid")
     files[f"binaries/linux64/{MODEL_IDENTIFIER}.so"] = _compile_guard(guid, work).read_bytes()
     with zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zout:
         for name in sorted(files):
-            zout.writestr(name, files[name])
+            info = zipfile.ZipInfo(name, date_time=ZIP_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            zout.writestr(info, files[name])
 
 
-def _model_description(raw_md: bytes, tool: str, version: str | None, *, guid: str) -> bytes:
-    """The unit-complete modelDescription.xml for pythonfmu's ``raw_md``, with ``guid`` (""
-    for the text the GUID is computed from) and needsExecutionTool="true" (the FMU runs
-    in a Python interpreter with numpy: the host's, or libpython a native host preloads)."""
-    root = ET.fromstring(raw_md)
-    root.set("guid", guid)
-    if not guid:
-        root.attrib.pop("generationDateAndTime", None)
-    md = ET.fromstring(rewrite_model_description(ET.tostring(root), generation_tool=tool, version=version))
-    md.find("CoSimulation").set("needsExecutionTool", "true")
-    return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(md, encoding="utf-8") + b"\n"
-
-
-def content_guid(files: Mapping[str, bytes], model_description: bytes) -> str:
-    """The GUID of an FMU's content: a name-based UUID (uuid5) of the SHA-256 of every file
-    (name and bytes; a .npz by its members, whose time stamps numpy sets to the time of
-    saving) and of the modelDescription written without GUID and date.  Identical
-    content gives the same GUID; any changed table, source or variable changes it."""
-    digest = hashlib.sha256()
-
-    def add(name: str, data: bytes) -> None:
-        digest.update(f"{name}\0{len(data)}\0".encode("utf-8"))
-        digest.update(data)
-
-    add("modelDescription.xml", model_description)
+def _content(files: Mapping[str, bytes]) -> list[bytes]:
+    """The FMU's files (but the modelDescription and guard.c's binary, which carry the
+    GUID) as the parts the GUID is made from: each file's name and bytes, a .npz by its
+    members (numpy stamps them with the time of saving).  Identical content gives the
+    same GUID; a changed table, source or variable changes it."""
+    parts = []
     for name in sorted(files):
         if name.endswith(".npz"):
             with zipfile.ZipFile(io.BytesIO(files[name])) as npz:
                 for member in sorted(npz.namelist()):
-                    add(f"{name}/{member}", npz.read(member))
+                    parts += [f"{name}/{member}".encode("utf-8"), npz.read(member)]
         else:
-            add(name, files[name])
-    return str(uuid.uuid5(GUID_NAMESPACE, digest.hexdigest()))
+            parts += [name.encode("utf-8"), files[name]]
+    return parts
 
 
 def _compile_guard(guid: str, work: Path) -> Path:
@@ -213,22 +207,41 @@ def _version_of(distribution: str) -> str:
         return "?"
 
 
-def _check_self_contained(path: Path) -> None:
+def _check_self_contained(path: Path, package: Iterable[str]) -> None:
     """The FMU runs without tubefold: a runtime module may import only the standard
-    library and numpy (no tubefold, no scipy, no relative imports)."""
+    library, numpy and (relative imports) the other modules of the runtime package
+    ``package`` (module names).  A relative import inside a function may reach further:
+    it runs only when called, and the FMU calls no such function (JointLaw.from_tube);
+    tests/test_fmu_build.py checks that the running FMU imports nothing of tubefold."""
     tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
-    for node in ast.walk(tree):
+    allowed = set(package)
+
+    def visit(node: ast.AST, in_function: bool) -> None:
         if isinstance(node, ast.Import):
-            mods = [a.name for a in node.names]
+            bad = [a.name for a in node.names if not _importable(a.name)]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0:
+            bad = [] if _importable(node.module or "") else [node.module or ""]
         elif isinstance(node, ast.ImportFrom):
-            mods = [node.module or ""] if node.level == 0 else [f"relative import (level {node.level})"]
+            target = (node.module or "").split(".")[0]
+            names = [target] if target else [a.name for a in node.names]
+            bad = [] if in_function or (node.level == 1 and set(names) <= allowed) else \
+                ["." * node.level + (node.module or "")]
         else:
-            continue
-        for mod in mods:
-            top = mod.split(".")[0]
-            if top not in _ALLOWED_THIRD_PARTY and top not in sys.stdlib_module_names:
-                raise RuntimeError(f"{path} imports {mod!r}: a module copied into the FMU may import only "
-                                   f"the standard library and {sorted(_ALLOWED_THIRD_PARTY)}")
+            bad = []
+        if bad:
+            raise RuntimeError(f"{path} imports {bad[0]!r}: a module copied into the FMU may import only "
+                               f"the standard library, {sorted(_ALLOWED_THIRD_PARTY)} and the runtime "
+                               f"modules {sorted(allowed)}")
+        inner = in_function or isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda))
+        for child in ast.iter_child_nodes(node):
+            visit(child, inner)
+
+    visit(tree, False)
+
+
+def _importable(module: str) -> bool:
+    top = module.split(".")[0]
+    return top in _ALLOWED_THIRD_PARTY or top in sys.stdlib_module_names
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -35,7 +35,7 @@
 #define SLAVE_SCRIPT "tubekink_slave.py"
 #define STATE_MAGIC "TubeKinkFMUstate"
 #define STATE_MAGIC_LEN 16
-#define GUID_LEN 36
+#define GUID_LEN (sizeof TUBEKINK_GUID - 1)
 #define STATE_HEADER (STATE_MAGIC_LEN + GUID_LEN + 8)
 #define STATE_TRAILER 4
 
