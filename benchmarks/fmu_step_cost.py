@@ -1,13 +1,13 @@
 """Per-step cost of TubeKink.fmu through fmpy, side by side with a trivial pythonfmu slave.
 
-    .venv/bin/python benchmarks/fmu_step_cost.py [--fmu dist/TubeKink.fmu] [--steps 20000] [--rounds 7]
+    .venv/bin/python benchmarks/fmu_step_cost.py [--fmu dist/TubeKink.fmu] [--steps 4000] [--rounds 41]
 
 A step is fmi2SetReal(phi) + fmi2DoStep + fmi2GetReal(outputs), called through
 fmpy.fmi2.FMU2Slave in this process.  The reference is a trivial pythonfmu slave with
 the same variables (names, types, causalities, value references) whose doStep sets
 each output to a constant times phi, built here with the same pythonfmu.  Both FMUs
-are loaded at once and measured in alternating rounds; the table gives the median
-over the rounds.  Two scenes: reading M only, and reading all six outputs.  phi sweeps
+are loaded at once and measured back to back in each round (in alternating order); the
+table gives the median costs and the median (and quartiles) of the rounds' ratios.  Two scenes: reading M only, and reading all six outputs.  phi sweeps
 the domain, so no two consecutive steps see the same angle (no cache hits).
 
 Also: instantiation time, fmi2Instantiate through fmi2ExitInitializationMode (the
@@ -114,8 +114,8 @@ def run_steps(slave, vr_phi: int, vr_out: list[int], phis: list[float]) -> float
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--fmu", type=Path, help="TubeKink.fmu to measure (default: build one)")
-    ap.add_argument("--steps", type=int, default=20000)
-    ap.add_argument("--rounds", type=int, default=7)
+    ap.add_argument("--steps", type=int, default=4000)
+    ap.add_argument("--rounds", type=int, default=41)
     ap.add_argument("--instances", type=int, default=20, help="instantiations timed after the first")
     args = ap.parse_args(argv)
 
@@ -148,19 +148,27 @@ def main(argv=None) -> int:
         phis = [1.5 * (0.5 + 0.5 * math.sin(0.37 * k)) + 1e-6 * (k % 7) for k in range(n)]  # in (0, 1.5]
         scenes = {"M only": ("M",), "all six outputs": OUTPUTS}
         cost = {(label, scene): [] for label in kinds for scene in scenes}
-        for _ in range(args.rounds):
+        ratio = {scene: [] for scene in scenes}
+        labels = list(kinds)
+        for r in range(args.rounds):
             for scene, names in scenes.items():
-                for label, ld in kinds.items():
+                # the two FMUs back to back, in alternating order: a load that changes
+                # slowly hits both alike, and the ratio of each pair cancels it
+                for label in (labels if r % 2 == 0 else labels[::-1]):
+                    ld = kinds[label]
                     vr_out = [ld.vr[x] for x in names]
                     cost[(label, scene)].append(run_steps(slaves[label], ld.vr["phi"], vr_out, phis))
+                ratio[scene].append(cost[("TubeKink", scene)][-1] / cost[(labels[0], scene)][-1])
 
-        print(f"\nper-step cost through fmpy (setReal + doStep + getReal), median of {args.rounds} rounds "
-              f"x {n} steps, Python {sys.version.split()[0]}")
-        print(f"{'scene':18s} {'trivial [us]':>13s} {'TubeKink [us]':>14s} {'ratio':>7s}")
+        print(f"\nper-step cost through fmpy (setReal + doStep + getReal), {args.rounds} rounds x {n} steps, "
+              f"Python {sys.version.split()[0]}; costs: medians; ratio: median of the rounds' ratios "
+              f"[quartiles]")
+        print(f"{'scene':18s} {'trivial [us]':>13s} {'TubeKink [us]':>14s} {'ratio':>7s} {'quartiles':>15s}")
         for scene in scenes:
-            a = statistics.median(cost[("trivial pythonfmu slave", scene)]) * 1e6
+            a = statistics.median(cost[(labels[0], scene)]) * 1e6
             b = statistics.median(cost[("TubeKink", scene)]) * 1e6
-            print(f"{scene:18s} {a:13.2f} {b:14.2f} {b / a:7.3f}")
+            q1, q2, q3 = statistics.quantiles(ratio[scene], n=4)
+            print(f"{scene:18s} {a:13.2f} {b:14.2f} {q2:7.3f}   [{q1:.3f}, {q3:.3f}]")
         print("\ninstantiation (fmi2Instantiate .. fmi2ExitInitializationMode)")
         print(f"{'FMU':26s} {'first [ms]':>11s} {'later, median [ms]':>19s}")
         for label in kinds:

@@ -42,10 +42,15 @@ HALF_PI = variables.HALF_PI
 _NAN = float("nan")
 _VR = {v.name: v.value_reference for v in variables.VARIABLES}
 VR_PHI, VR_PARTITION = _VR["phi"], _VR["partition"]
+VR_M, VR_Q, VR_DELTA, VR_MSTAR, VR_QSTAR, VR_DMDPHI = (_VR[n] for n in ("M", "Q", "delta", "M_star", "Q_star",
+                                                                      "dM_dphi"))
+if (VR_PHI, VR_M, VR_Q, VR_DELTA, VR_MSTAR, VR_QSTAR, VR_DMDPHI) != tuple(range(7)):  # TubeKink._values
+    raise ImportError("fmu_src/variables.py: phi, M, Q, delta, M_star, Q_star, dM_dphi must have the value "
+                      "references 0 .. 6 (the slave indexes its outputs by them); pythonfmu's build fails here")
 _REAL_PARAMETERS = {v.value_reference: v for v in variables.VARIABLES
                     if v.causality == "parameter" and v.type == "Real"}
 #: reading one of these evaluates all outputs at once (JointLaw.evaluate)
-_FULL_OUTPUTS = frozenset(_VR[n] for n in ("Q", "delta", "Q_star", "dM_dphi"))
+_FULL_OUTPUTS = frozenset((VR_Q, VR_DELTA, VR_QSTAR, VR_DMDPHI))
 
 _INSTANTIATED, _INITIALIZATION, _STEP = 0, 1, 2
 
@@ -230,10 +235,15 @@ class TubeKink(Fmi2Slave):
 
     # ------------------------------------------------------------------ fmi2Get*
     def get_real(self, vrs):
-        getters = self._real_getters
         try:
-            if len(vrs) > 1 and self.phi != self._k_f and not _FULL_OUTPUTS.isdisjoint(vrs):
-                self._eval_full(self.phi)  # many outputs read: one evaluation for all
+            if len(vrs) > 1 and not _FULL_OUTPUTS.isdisjoint(vrs):  # one evaluation for all outputs
+                if self.phi != self._k_f:
+                    self._eval_full(self.phi)
+                values = self._values
+                if min(vrs) >= 0:
+                    return [values[vr] for vr in vrs]  # IndexError for a parameter or a bad vr
+                return self._get_real_checked(vrs)
+            getters = self._real_getters
             return [getters[vr]() for vr in vrs]
         except Exception:
             return self._get_real_checked(vrs)
@@ -287,7 +297,9 @@ class TubeKink(Fmi2Slave):
 
     def _reset_cache(self) -> None:
         self._k_m = self._k_f = _NAN
-        self._ms = self._M = self._dM = self._delta = self._Q = self._Qs = 0.0
+        self._ms = self._M = 0.0
+        #: phi and the outputs at phi = _k_f, indexed by value reference (phi, M, Q, delta, M*, Q*, dM/dphi)
+        self._values = (0.0,) * 7
 
     def _get_M(self) -> float:
         phi = self.phi
@@ -313,29 +325,29 @@ class TubeKink(Fmi2Slave):
             self._configure()
         self._k_f = self._k_m = phi
         if self._law is None:
-            self._ms = self._M = self._dM = self._delta = self._Q = self._Qs = 0.0
+            self._ms = self._M = 0.0
+            self._values = (phi,) + (0.0,) * 6
             return
-        self._M, self._dM, self._Q, self._delta, self._ms, self._Qs = self._evaluate(phi)
+        M, dM, Q, delta, ms, Qs = self._evaluate(phi)
+        self._M, self._ms = M, ms
+        self._values = (phi, M, Q, delta, ms, Qs, dM)
+
+    def _full_output(self, vr: int) -> float:
+        if self.phi != self._k_f:
+            self._eval_full(self.phi)
+        return self._values[vr]
 
     def _get_dM(self) -> float:
-        if self.phi != self._k_f:
-            self._eval_full(self.phi)
-        return self._dM
+        return self._full_output(VR_DMDPHI)
 
     def _get_delta(self) -> float:
-        if self.phi != self._k_f:
-            self._eval_full(self.phi)
-        return self._delta
+        return self._full_output(VR_DELTA)
 
     def _get_Q(self) -> float:
-        if self.phi != self._k_f:
-            self._eval_full(self.phi)
-        return self._Q
+        return self._full_output(VR_Q)
 
     def _get_Qstar(self) -> float:
-        if self.phi != self._k_f:
-            self._eval_full(self.phi)
-        return self._Qs
+        return self._full_output(VR_QSTAR)
 
     # ------------------------------------------------------------------ configuration
     def _configure(self) -> None:
