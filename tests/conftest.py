@@ -19,3 +19,11 @@ def tubekink_fmu(tmp_path_factory) -> Path:
             sys.path.insert(0, str(ROOT))
         from fmu_src.python.build import build_fmu
     return build_fmu(tmp_path_factory.mktemp("fmu"))
+
+
+@pytest.fixture(scope="session")
+def tubekink_unzipped(tubekink_fmu, tmp_path_factory):
+    """(model description, unzip directory) of TubeKink.fmu, extracted once per session."""
+    from support import unzip_fmu
+
+    return unzip_fmu(tubekink_fmu, tmp_path_factory.mktemp("tubekink"))

@@ -2,7 +2,9 @@
 
 * `read_reference(name)`: the rows of a reference CSV in tests/data (written by the
   scripts in tests/reference from the mpmath references), as dicts of strings;
-* `rel_error(got, want)`: the relative error of a result against a reference value.
+* `rel_error(got, want)`: the relative error of a result against a reference value;
+* TubeKink.fmu: value references, the library reference of its outputs, `assert_close`,
+  `unzip_fmu` and `FMUInstance` (an fmpy FMU2Slave with its log messages).
 """
 from __future__ import annotations
 
@@ -14,7 +16,9 @@ import numpy as np
 
 DATA = Path(__file__).resolve().parent / "data"
 
-__all__ = ["DATA", "read_reference", "rel_error"]
+__all__ = ["DATA", "read_reference", "rel_error", "FMU_OUTPUTS", "FMU_DEFAULTS", "FMU_RTOL", "FMI2_DISCARD",
+           "FMI2_ERROR", "fmu_value_references", "kink_law", "fmu_reference", "assert_close", "unzip_fmu",
+           "FMUInstance"]
 
 
 @lru_cache(maxsize=None)
@@ -48,3 +52,154 @@ def rel_error(got, want):
     with np.errstate(divide="ignore", invalid="ignore"):
         out = np.where(same, 0.0, np.abs(a - b) / np.where(same, 1.0, np.abs(b)))
     return float(out) if out.ndim == 0 else out
+
+
+# ----------------------------------------------------------------------------- TubeKink.fmu
+# Helpers of the FMU tests (test_fmu_fmpy, test_fmu_errors, test_fmu_libcosim, ...):
+# value references from the one table of FMU variables, the library's reference values of
+# the FMU's outputs, and FMU2Slave instances through fmpy.
+
+#: the FMU's outputs, in value-reference order
+FMU_OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
+#: the default parameters of the FMU (the paper's experiment)
+FMU_DEFAULTS = dict(p=6900.0, R0=0.03, L=1.38, partition=0, phi_reg=1e-3)
+#: relative tolerance of the FMU against the library (with an absolute floor, see assert_close)
+FMU_RTOL = 1e-9
+FMI2_DISCARD, FMI2_ERROR = 2, 3
+
+
+def fmu_value_references() -> dict[str, int]:
+    """{name: value reference} of fmu_src/variables.py (the one table of FMU variables)."""
+    from fmu_src.variables import VARIABLES
+
+    return {v.name: v.value_reference for v in VARIABLES}
+
+
+@lru_cache(maxsize=None)
+def kink_law(p: float, R0: float, L: float, partition: int, method: str = "table"):
+    """tubefold.KinkLaw of the tube (p [Pa], R0 [m], L [m]) and partition code, cached."""
+    from fmu_src.variables import PARTITIONS
+    from tubefold import KinkLaw, Tube
+
+    return KinkLaw(Tube(radius=R0, length=L, pressure=p), PARTITIONS[partition], method=method)
+
+
+def fmu_reference(phi, p=6900.0, R0=0.03, L=1.38, partition=0, phi_reg=1e-3, method="table") -> dict:
+    """The FMU's outputs from the library, made here from tubefold.KinkLaw: the law at
+    |phi|, the ramp below phi_reg, the symmetries (M, M* odd; the rest even)."""
+    import math
+
+    law = kink_law(p, R0, L, partition, method)
+    phi = np.asarray(phi, dtype=float)
+    x = np.abs(phi)
+    mw = p * math.pi * R0 ** 3 / 2.0
+    m_law = law.moment_factor(x)
+    m_reg = law.moment_factor(phi_reg)
+    ramp = x < phi_reg
+    ms = np.where(ramp, m_reg * x / phi_reg, m_law)
+    dms = np.where(ramp, m_reg / phi_reg, law.stiffness(x) / mw)
+    scale = ms / m_law  # 1 off the ramp
+    return {
+        "M": np.sign(phi) * mw * ms,
+        "M_star": np.sign(phi) * ms,
+        "Q": law.force(x) * scale,
+        "Q_star": law.force_factor(x) * scale,
+        "delta": law.end_displacement(x),
+        "dM_dphi": mw * dms,
+    }
+
+
+def assert_close(got, ref, names=FMU_OUTPUTS, rtol=FMU_RTOL) -> None:
+    """got[n] equals ref[n] within rtol (relative, with an absolute floor of rtol times
+    the largest |ref[n]|, for zero crossings) for each output name n, and is finite."""
+    for n in names:
+        g, r = np.asarray(got[n], dtype=float), np.asarray(ref[n], dtype=float)
+        assert np.all(np.isfinite(g)), n
+        np.testing.assert_allclose(g, r, rtol=rtol, atol=rtol * float(np.max(np.abs(r))), err_msg=n)
+
+
+def unzip_fmu(fmu: Path, directory: Path):
+    """(model description, unzip directory) of ``fmu`` extracted into ``directory``."""
+    from fmpy import extract, read_model_description
+
+    return read_model_description(str(fmu)), extract(str(fmu), unzipdir=str(directory))
+
+
+class FMUInstance:
+    """An fmpy FMU2Slave of TubeKink.fmu (``.s``), instantiated with logging on:
+    ``messages`` collects (status, text) of every log message.  ``params`` are set in
+    initialization mode (``partition`` with fmi2SetInteger), then ``phi``; ``init``:
+    leave initialization mode.  ``guid``: instead of the model description's;
+    ``messages``: the list to collect into (it survives a failed instantiation)."""
+
+    def __init__(self, unzipped, name="s", init=True, phi=None, guid=None, messages=None, **params):
+        from fmpy import calloc, free
+        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+
+        md, d = unzipped
+        self.vr = fmu_value_references()
+        self.out = [self.vr[n] for n in FMU_OUTPUTS]
+        self.messages: list[tuple[int, str]] = [] if messages is None else messages
+
+        def logger(env, instance, status, category, message):
+            self.messages.append((status, message.decode()))
+
+        cb = fmi2CallbackFunctions()
+        cb.logger = fmi2CallbackLoggerTYPE(logger)
+        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+        self._callbacks = cb  # the FMU keeps the pointer: keep the functions alive
+        self.s = FMU2Slave(guid=guid or md.guid, unzipDirectory=d, modelIdentifier="TubeKink", instanceName=name)
+        self.s.instantiate(callbacks=cb, loggingOn=True)
+        self.start(params, phi, init)
+
+    def start(self, params, phi=None, init=True) -> None:
+        s = self.s
+        s.setupExperiment(startTime=0.0)
+        s.enterInitializationMode()
+        reals = {k: v for k, v in params.items() if k != "partition"}
+        if reals:
+            s.setReal([self.vr[k] for k in reals], list(reals.values()))
+        if "partition" in params:
+            s.setInteger([self.vr["partition"]], [params["partition"]])
+        if phi is not None:
+            s.setReal([self.vr["phi"]], [phi])
+        if init:
+            s.exitInitializationMode()
+
+    def outputs(self) -> list[float]:
+        """All outputs now (getReal), checked finite."""
+        out = self.s.getReal(self.out)
+        assert all(np.isfinite(out)), out
+        return out
+
+    def step(self, phi: float, t: float = 0.0, h: float = 1e-3) -> dict[str, float]:
+        """setReal(phi) + doStep (must succeed) + the outputs."""
+        self.s.setReal([self.vr["phi"]], [phi])
+        self.s.doStep(t, h)
+        return dict(zip(FMU_OUTPUTS, self.outputs()))
+
+    def assert_discard(self, t: float = 0.0) -> None:
+        """doStep returns fmi2Discard (fmpy raises) and the outputs stay finite."""
+        import pytest
+        from fmpy.fmi1 import FMICallException
+
+        with pytest.raises(FMICallException) as e:
+            self.s.doStep(t, 1e-3)
+        assert e.value.status == FMI2_DISCARD
+        self.outputs()
+
+    def one_error(self, *words: str) -> str:
+        """Exactly one fmi2Error message was logged since the last check, and it holds
+        every one of ``words``; returns it and clears the messages."""
+        errors = [m for st, m in self.messages if st == FMI2_ERROR]
+        assert len(errors) == 1, self.messages
+        for w in words:
+            assert w in errors[0], (w, errors[0])
+        self.messages.clear()
+        return errors[0]
+
+    def close(self) -> None:
+        self.s.terminate()
+        self.s.freeInstance()

@@ -11,7 +11,10 @@ import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
+import numpy as np
 import pytest
+
+PARTITIONS_BY_CODE = ("minimum-energy", "straight", "wrinkled")
 
 OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
 PARAMETERS = ("p", "R0", "L", "partition", "phi_reg")
@@ -46,7 +49,8 @@ def test_fmpy_validate_reports_no_problems(tubekink_fmu):
 def test_co_simulation_flags_and_identity(md_xml):
     assert md_xml.get("fmiVersion") == "2.0"
     assert md_xml.get("modelName") == "TubeKink"
-    uuid.UUID(md_xml.get("guid"))  # pythonfmu's guid, kept
+    assert md_xml.get("generationDateAndTime") is None  # the file depends on the content only
+    uuid.UUID(md_xml.get("guid"))
     cs = md_xml.find("CoSimulation")
     assert cs.get("modelIdentifier") == "TubeKink"
     assert cs.get("needsExecutionTool") == "true"  # a Python interpreter with numpy (README, Native hosts)
@@ -56,6 +60,61 @@ def test_co_simulation_flags_and_identity(md_xml):
     assert md_xml.find("ModelExchange") is None
     de = md_xml.find("DefaultExperiment")
     assert float(de.get("startTime")) == 0.0 and float(de.get("stopTime")) > 0 and float(de.get("stepSize")) > 0
+
+
+def _guid(fmu: Path) -> str:
+    with zipfile.ZipFile(fmu) as z:
+        return ET.fromstring(z.read("modelDescription.xml")).get("guid")
+
+
+def _tables(fmu: Path, folder: Path) -> dict:
+    with zipfile.ZipFile(fmu) as z:
+        for p in PARTITIONS_BY_CODE:
+            (folder / f"{p}.npz").write_bytes(z.read(f"resources/_tubekink_rt/tables/{p}.npz"))
+    return {p: folder / f"{p}.npz" for p in PARTITIONS_BY_CODE}
+
+
+def test_guid_comes_from_the_content(tubekink_fmu, tmp_path):
+    """Two builds of the same content give the same GUID (and the same bytes); a table
+    changed by one ulp in one coefficient changes the GUID."""
+    from fmu_src.python.build import assemble_fmu, build_fmu, runtime_modules
+    from tubefold.joint import KINK_TABLE_KIND, KINK_TABLE_POLYNOMIALS
+    from tubefold.piecewise import PiecewisePolynomial, load_polynomials, save_polynomials
+
+    again = build_fmu(tmp_path / "again")
+    assert _guid(again) == _guid(tubekink_fmu)
+    assert again.read_bytes() == tubekink_fmu.read_bytes()
+
+    tables = _tables(tubekink_fmu, tmp_path)
+    meta, polys = load_polynomials(tables["wrinkled"], KINK_TABLE_POLYNOMIALS, KINK_TABLE_KIND)
+    coeffs = polys["moment"].coeffs.copy()
+    coeffs[3, 2] = np.nextafter(coeffs[3, 2], np.inf)
+    polys["moment"] = PiecewisePolynomial(polys["moment"].breaks, coeffs)
+    save_polynomials(tables["wrinkled"], meta, polys)
+    changed = assemble_fmu(tmp_path / "changed", tables=tables, runtime_modules=runtime_modules(),
+                           version=md_version(tubekink_fmu))
+    assert _guid(changed) != _guid(tubekink_fmu)
+    same = assemble_fmu(tmp_path / "same", tables=_tables(tubekink_fmu, tmp_path), runtime_modules=runtime_modules(),
+                        version=md_version(tubekink_fmu))
+    assert _guid(same) == _guid(tubekink_fmu)
+
+
+def md_version(fmu: Path) -> str:
+    with zipfile.ZipFile(fmu) as z:
+        return ET.fromstring(z.read("modelDescription.xml")).get("version")
+
+
+def test_guid_is_checked_at_instantiation(tubekink_unzipped):
+    """guard.c refuses a GUID that is not this build's, with a message naming both."""
+    from support import FMUInstance
+
+    wrong = "{00000000-1111-2222-3333-444444444444}"
+    messages = []
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        FMUInstance(tubekink_unzipped, "wrong-guid", guid=wrong, messages=messages)
+    assert len(messages) == 1 and messages[0][0] == 3, messages
+    assert wrong in messages[0][1] and tubekink_unzipped[0].guid in messages[0][1]
+    FMUInstance(tubekink_unzipped, "right-guid").close()
 
 
 def test_unit_definitions_with_base_units(md_xml):
@@ -134,26 +193,55 @@ def test_model_structure(md_xml, variables):
     assert [int(sv.get("valueReference")) for sv in md_xml.find("ModelVariables")] == list(range(12))
 
 
+RUNTIME = {"joint.py": "tubefold/joint.py", "piecewise.py": "tubefold/piecewise.py",
+           "validation.py": "tubefold/validation.py", "geometry.py": "tubefold/kink/geometry.py",
+           "variables.py": "fmu_src/variables.py"}
+
+
 def test_resources_carry_the_runtime_and_one_table_per_partition(tubekink_fmu):
     with zipfile.ZipFile(tubekink_fmu) as z:
         names = set(z.namelist())
         assert z.read("resources/slavemodule.txt").decode().strip() == "tubekink_slave"
     for f in ("resources/tubekink_slave.py", "resources/_tubekink_rt/__init__.py",
-              "resources/_tubekink_rt/slave.py", "resources/_tubekink_rt/piecewise.py",
-              "resources/_tubekink_rt/geometry.py", "binaries/linux64/TubeKink.so",
-              "documentation/index.html"):
+              "resources/_tubekink_rt/slave.py", *(f"resources/_tubekink_rt/{m}" for m in RUNTIME),
+              "binaries/linux64/TubeKink.so", "binaries/linux64/TubeKink_pythonfmu.so",
+              "documentation/index.html", "documentation/guard.c"):
         assert f in names, f
     tables = sorted(n for n in names if n.startswith("resources/_tubekink_rt/tables/"))
     assert tables == [f"resources/_tubekink_rt/tables/{p}.npz" for p in ("minimum-energy", "straight", "wrinkled")]
     assert not any("tubefold" in n for n in names)
     assert not any("__pycache__" in n or n.endswith(".pyc") for n in names)
+    assert not any(n.startswith("sources/") for n in names)  # a binary FMU: guard.c is documentation
 
 
-def test_runtime_copies_are_tubefold_modules(tubekink_fmu):
+def test_runtime_copies_are_the_project_modules(tubekink_fmu):
     root = Path(__file__).resolve().parents[1]
     with zipfile.ZipFile(tubekink_fmu) as z:
-        assert z.read("resources/_tubekink_rt/piecewise.py") == (root / "tubefold" / "piecewise.py").read_bytes()
-        assert z.read("resources/_tubekink_rt/geometry.py") == (root / "tubefold" / "kink" / "geometry.py").read_bytes()
+        for name, src in RUNTIME.items():
+            assert z.read(f"resources/_tubekink_rt/{name}") == (root / src).read_bytes(), name
+        assert z.read("resources/_tubekink_rt/slave.py") == (root / "fmu_src/python/slave.py").read_bytes()
+        assert z.read("documentation/guard.c") == (root / "fmu_src/python/guard.c").read_bytes()
+
+
+def test_guard_is_in_front_of_pythonfmus_wrapper(tubekink_fmu, tmp_path):
+    """binaries/linux64/TubeKink.so is guard.c, without Python; it loads pythonfmu's
+    wrapper, shipped unchanged as TubeKink_pythonfmu.so, and says so when it is missing."""
+    from importlib.metadata import distribution  # not `import pythonfmu`: the FMU's copy may be on sys.path
+
+    from support import FMUInstance, unzip_fmu
+
+    with zipfile.ZipFile(tubekink_fmu) as z:
+        guard = z.read("binaries/linux64/TubeKink.so")
+        wrapper = z.read("binaries/linux64/TubeKink_pythonfmu.so")
+    shipped = Path(distribution("pythonfmu").locate_file("pythonfmu/resources/binaries/linux64/libpythonfmu-export.so"))
+    assert wrapper == shipped.read_bytes()
+    assert b"PyGILState_Ensure" not in guard and b"PyGILState_Ensure" in wrapper
+    md, d = unzip_fmu(tubekink_fmu, tmp_path / "no-wrapper")
+    (Path(d) / "binaries" / "linux64" / "TubeKink_pythonfmu.so").unlink()
+    messages = []
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        FMUInstance((md, d), "no-wrapper", messages=messages)
+    assert len(messages) == 1 and "TubeKink_pythonfmu.so" in messages[0][1], messages
 
 
 def test_runs_with_numpy_only(tubekink_fmu, tmp_path):

@@ -15,84 +15,19 @@ import math
 import numpy as np
 import pytest
 
-from test_fmu_fmpy import OUTPUTS, VR, VR_OUT, assert_close, reference
+from support import FMI2_DISCARD, FMI2_ERROR, FMUInstance, assert_close, fmu_reference, fmu_value_references
 
-FMI2_ERROR, FMI2_DISCARD = 3, 2
+VR = fmu_value_references()
+
+
+def Logged(unzipped, name="err", init_params=None, phi=None, init=True):
+    """An instance with logging on and ``init_params`` set (support.FMUInstance)."""
+    return FMUInstance(unzipped, name, init=init, phi=phi, **(init_params or {}))
 
 
 @pytest.fixture(scope="module")
-def unzipped(tubekink_fmu, tmp_path_factory):
-    from fmpy import extract, read_model_description
-
-    md = read_model_description(str(tubekink_fmu))
-    return md, extract(str(tubekink_fmu), unzipdir=str(tmp_path_factory.mktemp("tubekink_err")))
-
-
-class Logged:
-    """An FMU2Slave instantiated with logging on; ``messages`` collects (status, text)."""
-
-    def __init__(self, unzipped, name="err", init_params=None, phi=None, init=True):
-        from fmpy import calloc, free
-        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-
-        md, d = unzipped
-        self.messages: list[tuple[int, str]] = []
-
-        def logger(env, instance, status, category, message):
-            self.messages.append((status, message.decode()))
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self.s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="TubeKink", instanceName=name)
-        self.s.instantiate(callbacks=cb, loggingOn=True)
-        self.start(init_params or {}, phi, init)
-
-    def start(self, params, phi=None, init=True):
-        s = self.s
-        s.setupExperiment(startTime=0.0)
-        s.enterInitializationMode()
-        for k, v in params.items():
-            if k == "partition":
-                s.setInteger([VR[k]], [v])
-            else:
-                s.setReal([VR[k]], [v])
-        if phi is not None:
-            s.setReal([VR["phi"]], [phi])
-        if init:
-            s.exitInitializationMode()
-
-    def outputs(self):
-        out = self.s.getReal(VR_OUT)
-        assert all(math.isfinite(v) for v in out), out
-        return out
-
-    def step_ok(self, phi, t=0.0):
-        self.s.setReal([VR["phi"]], [phi])
-        self.s.doStep(t, 1e-3)
-        return dict(zip(OUTPUTS, self.outputs()))
-
-    def assert_discard(self, t=0.0):
-        from fmpy.fmi1 import FMICallException
-
-        with pytest.raises(FMICallException) as e:
-            self.s.doStep(t, 1e-3)
-        assert e.value.status == FMI2_DISCARD
-        self.outputs()
-
-    def one_error(self, *words):
-        errors = [m for st, m in self.messages if st == FMI2_ERROR]
-        assert len(errors) == 1, self.messages
-        for w in words:
-            assert w in errors[0], (w, errors[0])
-        self.messages.clear()
-        return errors[0]
-
-    def close(self):
-        self.s.terminate()
-        self.s.freeInstance()
+def unzipped(tubekink_unzipped):
+    return tubekink_unzipped
 
 
 BAD_PHI = [math.nan, math.inf, -math.inf, math.nextafter(math.pi / 2, 4.0), -1.6, 10.0, 1e308]
@@ -101,7 +36,7 @@ BAD_PHI = [math.nan, math.inf, -math.inf, math.nextafter(math.pi / 2, 4.0), -1.6
 @pytest.mark.parametrize("bad", BAD_PHI, ids=repr)
 def test_bad_phi_in_step_mode(unzipped, bad):
     f = Logged(unzipped)
-    f.step_ok(0.4)
+    f.step(0.4)
     before = f.outputs()
     f.messages.clear()
     f.s.setReal([VR["phi"]], [bad])  # no exception: fmi2OK
@@ -111,20 +46,20 @@ def test_bad_phi_in_step_mode(unzipped, bad):
     f.assert_discard()
     f.assert_discard()  # still pending, no new message
     assert f.messages == []
-    got = f.step_ok(-0.8)  # recovered
-    assert_close({k: [v] for k, v in got.items()}, reference([-0.8]))
+    got = f.step(-0.8)  # recovered
+    assert_close({k: [v] for k, v in got.items()}, fmu_reference([-0.8]))
     assert f.messages == []
     f.close()
 
 
 def test_phi_beyond_the_straight_domain(unzipped):
     f = Logged(unzipped, init_params={"partition": 1})  # L/R0 = 46: domain ends at 1.5242 rad
-    f.step_ok(1.52)
+    f.step(1.52)
     f.s.setReal([VR["phi"]], [1.53])
     msg = f.one_error("phi = 1.53", "straight", "1.524")
     assert "46" in msg
     f.assert_discard()
-    f.step_ok(1.5)
+    f.step(1.5)
     f.close()
 
 
@@ -133,7 +68,7 @@ def test_bad_phi_in_initialization_mode(unzipped):
     f.one_error("phi = nan")
     assert f.s.getReal([VR["phi"]]) == [0.0]
     f.assert_discard()
-    f.step_ok(0.3)
+    f.step(0.3)
     f.close()
 
 
@@ -141,7 +76,7 @@ def test_phi_outside_the_domain_at_initialization(unzipped):
     f = Logged(unzipped, init_params={"partition": 1}, phi=1.55)  # fine for pi/2, not for straight L/R0=46
     f.one_error("phi = 1.55", "initialization", "straight")
     f.assert_discard()
-    f.step_ok(1.0)
+    f.step(1.0)
     f.close()
 
 
@@ -160,8 +95,8 @@ def test_bad_parameter(unzipped, name, bad):
     # fixed parameters cannot change in step mode; fmi2Reset makes the instance new
     f.s.reset()
     f.start({name: default * 1.5})
-    got = f.step_ok(0.6)
-    assert_close({k: [v] for k, v in got.items()}, reference([0.6], **{name: default * 1.5}))
+    got = f.step(0.6)
+    assert_close({k: [v] for k, v in got.items()}, fmu_reference([0.6], **{name: default * 1.5}))
     f.close()
 
 
@@ -171,8 +106,8 @@ def test_bad_then_good_parameter_in_initialization_mode(unzipped):
     f.one_error("p = -5.0")
     f.s.setReal([VR["p"]], [5000.0])
     f.s.exitInitializationMode()
-    got = f.step_ok(0.6)
-    assert_close({k: [v] for k, v in got.items()}, reference([0.6], p=5000.0))
+    got = f.step(0.6)
+    assert_close({k: [v] for k, v in got.items()}, fmu_reference([0.6], p=5000.0))
     assert f.messages == []
     f.close()
 
@@ -187,15 +122,15 @@ def test_tube_too_short_for_the_kink(unzipped, partition):
     f.assert_discard()  # a parameter problem: phi does not clear it
     f.s.reset()
     f.start({"partition": partition, "L": 0.2})
-    f.step_ok(1.5)
+    f.step(1.5)
     f.close()
 
 
 def test_short_tube_shrinks_the_straight_domain(unzipped):
     f = Logged(unzipped, init_params={"partition": 1, "L": 0.1})  # domain L/(4 R0) = 0.833
     assert f.messages == []
-    got = f.step_ok(0.8)
-    assert_close({k: [v] for k, v in got.items()}, reference([0.8], partition=1, L=0.1))
+    got = f.step(0.8)
+    assert_close({k: [v] for k, v in got.items()}, fmu_reference([0.8], partition=1, L=0.1))
     f.s.setReal([VR["phi"]], [0.9])
     f.one_error("phi = 0.9", "0.833")
     f.assert_discard()
@@ -234,8 +169,8 @@ def test_fixed_parameter_in_step_mode_is_ignored(unzipped):
     f.s.setInteger([VR["partition"]], [2])
     f.one_error("partition = 2", "fixed")
     assert f.s.getReal([VR["p"]]) == [6900.0] and f.s.getInteger([VR["partition"]]) == [0]
-    got = f.step_ok(0.5)  # not blocked: the law is unchanged
-    assert_close({k: [v] for k, v in got.items()}, reference([0.5]))
+    got = f.step(0.5)  # not blocked: the law is unchanged
+    assert_close({k: [v] for k, v in got.items()}, fmu_reference([0.5]))
     f.close()
 
 
@@ -249,7 +184,7 @@ def test_host_misuse_is_logged_not_fatal(unzipped):
     f.one_error("99")
     assert f.s.getInteger([5]) == [0]
     f.one_error("5")
-    f.step_ok(0.2)
+    f.step(0.2)
     f.close()
 
 
@@ -263,7 +198,7 @@ def test_do_step_before_initialization_and_negative_step(unzipped):
     with pytest.raises(FMICallException):
         f.s.doStep(0.0, -1.0)
     f.one_error("communicationStepSize = -1.0")
-    f.step_ok(0.1)
+    f.step(0.1)
     f.close()
 
 
@@ -274,3 +209,97 @@ def test_simulate_fmu_stops_cleanly_on_a_bad_input(tubekink_fmu):
     res = simulate_fmu(str(tubekink_fmu), input=signal, output=["phi", "M"], stop_time=1.0, output_interval=1e-2)
     assert np.all(np.isfinite(res["M"]))
     assert res["time"][-1] <= 0.51  # stopped at the last good step (fmi2Terminated after the discard)
+
+
+# ---------------------------------------------------------------------------- FMU states
+def _call_error(f, call, *words):
+    """``call()`` fails with fmi2Error and logs one message holding ``words``; the
+    instance goes on working (a good step, outputs right)."""
+    from fmpy.fmi1 import FMICallException
+
+    with pytest.raises(FMICallException) as e:
+        call()
+    assert e.value.status == FMI2_ERROR
+    f.one_error(*words)
+    got = f.step(0.6)
+    assert_close({k: [v] for k, v in got.items()}, fmu_reference([0.6]))
+    assert f.messages == []
+
+
+def _serialized(f):
+    state = f.s.getFMUstate()
+    data = f.s.serializeFMUstate(state)
+    f.s.freeFMUstate(state)
+    return data
+
+
+def _damaged(data: bytes, kind: str, md) -> bytes:
+    if kind == "garbage":
+        return b"not a state at all, just some bytes" * 3
+    if kind == "empty":
+        return b""
+    if kind == "truncated":
+        return data[:-5]
+    if kind == "flipped":  # one byte of the payload
+        k = len(data) // 2
+        return data[:k] + bytes([data[k] ^ 0x01]) + data[k + 1:]
+    if kind == "other build":  # the header names another GUID
+        guid = md.guid.encode()
+        return data.replace(guid, guid[:-2] + (b"0}" if guid[-2:-1] != b"0" else b"1}"), 1)
+    raise ValueError(kind)
+
+
+@pytest.mark.parametrize("kind, words", [
+    ("garbage", ("fmi2DeSerializeFMUstate", "not a serialized TubeKink state")),
+    ("empty", ("fmi2DeSerializeFMUstate", "not a serialized TubeKink state")),
+    ("truncated", ("fmi2DeSerializeFMUstate", "length")),
+    ("flipped", ("fmi2DeSerializeFMUstate", "CRC-32")),
+    ("other build", ("fmi2DeSerializeFMUstate", "another build")),
+])
+def test_deserializing_bad_bytes_is_an_error(unzipped, kind, words):
+    f = Logged(unzipped)
+    f.step(0.4)
+    data = _damaged(_serialized(f), kind, unzipped[0])
+    f.messages.clear()
+    _call_error(f, lambda: f.s.deSerializeFMUstate(data), *words)
+    f.close()
+
+
+def test_set_fmu_state_null_or_freed_is_an_error(unzipped):
+    f = Logged(unzipped)
+    f.step(0.4)
+    f.messages.clear()
+    _call_error(f, lambda: f.s.setFMUstate(None), "fmi2SetFMUstate", "NULL")  # ctypes passes NULL
+    state = f.s.getFMUstate()
+    f.s.freeFMUstate(state)
+    _call_error(f, lambda: f.s.setFMUstate(state), "fmi2SetFMUstate", "not an FMU state")
+    f.close()
+
+
+def test_a_good_state_survives_serialization_after_errors(unzipped):
+    f = Logged(unzipped, init_params={"partition": 2})
+    at = f.step(1.3)
+    data = _serialized(f)
+    f.messages.clear()
+    _call_error(f, lambda: f.s.deSerializeFMUstate(data[:-1]), "length")
+    state = f.s.deSerializeFMUstate(data)
+    f.s.setFMUstate(state)
+    f.s.freeFMUstate(state)
+    assert f.outputs() == list(at.values())
+    f.close()
+
+
+def test_terminated_clears_after_a_good_step(unzipped):
+    """fmi2Terminated (fmi2GetBooleanStatus) is true after a discarded step and false
+    again after a good one, as in TubeKinkNative.fmu."""
+    from fmpy.fmi2 import fmi2Terminated
+
+    f = Logged(unzipped)
+    f.step(0.4)
+    assert f.s.getBooleanStatus(fmi2Terminated) is False
+    f.s.setReal([VR["phi"]], [math.nan])
+    f.assert_discard()
+    assert f.s.getBooleanStatus(fmi2Terminated) is True
+    f.step(0.5, t=1e-3)
+    assert f.s.getBooleanStatus(fmi2Terminated) is False
+    f.close()

@@ -6,89 +6,34 @@ floor of 1e-9 times the largest value of the series, for zero crossings)."""
 from __future__ import annotations
 
 import math
-import statistics
-import time
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
 
 import numpy as np
 import pytest
 
+from support import FMU_DEFAULTS as DEFAULTS
+from support import FMU_OUTPUTS as OUTPUTS
+from support import FMU_RTOL as RTOL
+from support import FMUInstance, assert_close, fmu_reference, fmu_value_references, kink_law
 from tubefold import KinkLaw, Tube
 
-OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
-VR = {"phi": 0, "M": 1, "Q": 2, "delta": 3, "M_star": 4, "Q_star": 5, "dM_dphi": 6,
-      "p": 7, "R0": 8, "L": 9, "partition": 10, "phi_reg": 11}
+VR = fmu_value_references()
 VR_OUT = [VR[n] for n in OUTPUTS]
-PARTITIONS = ("minimum-energy", "straight", "wrinkled")
-DEFAULTS = dict(p=6900.0, R0=0.03, L=1.38, partition=0, phi_reg=1e-3)
-RTOL = 1e-9
-
-_LAWS: dict = {}
-
-
-def law_for(p, R0, L, partition, method="table"):
-    key = (p, R0, L, partition, method)
-    if key not in _LAWS:
-        _LAWS[key] = KinkLaw(Tube(radius=R0, length=L, pressure=p), PARTITIONS[partition], method=method)
-    return _LAWS[key]
-
-
-def reference(phi, p=6900.0, R0=0.03, L=1.38, partition=0, phi_reg=1e-3, method="table"):
-    """The FMU's outputs from the library: the law at |phi|, the ramp below phi_reg,
-    the symmetries (M, M* odd; the rest even)."""
-    law = law_for(p, R0, L, partition, method)
-    phi = np.asarray(phi, dtype=float)
-    x = np.abs(phi)
-    mw = p * math.pi * R0 ** 3 / 2.0
-    m_law = law.moment_factor(x)
-    m_reg = law.moment_factor(phi_reg)
-    ramp = x < phi_reg
-    ms = np.where(ramp, m_reg * x / phi_reg, m_law)
-    dms = np.where(ramp, m_reg / phi_reg, law.stiffness(x) / mw)
-    scale = ms / m_law  # 1 off the ramp
-    return {
-        "M": np.sign(phi) * mw * ms,
-        "M_star": np.sign(phi) * ms,
-        "Q": law.force(x) * scale,
-        "Q_star": law.force_factor(x) * scale,
-        "delta": law.end_displacement(x),
-        "dM_dphi": mw * dms,
-    }
-
-
-def assert_close(got, ref, names=OUTPUTS, rtol=RTOL):
-    for n in names:
-        g, r = np.asarray(got[n], dtype=float), np.asarray(ref[n], dtype=float)
-        assert np.all(np.isfinite(g)), n
-        np.testing.assert_allclose(g, r, rtol=rtol, atol=rtol * float(np.max(np.abs(r))), err_msg=n)
 
 
 @pytest.fixture(scope="module")
-def unzipped(tubekink_fmu, tmp_path_factory):
-    from fmpy import extract, read_model_description
-
-    md = read_model_description(str(tubekink_fmu))
+def unzipped(tubekink_unzipped):
+    md, _ = tubekink_unzipped
     assert {v.name: v.valueReference for v in md.modelVariables} == VR
-    return md, extract(str(tubekink_fmu), unzipdir=str(tmp_path_factory.mktemp("tubekink")))
+    return tubekink_unzipped
 
 
 def new_slave(unzipped, name="s", init=True, phi=None, **params):
-    from fmpy.fmi2 import FMU2Slave
-
-    md, d = unzipped
-    s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="TubeKink", instanceName=name)
-    s.instantiate()
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    reals = {k: v for k, v in params.items() if k != "partition"}
-    if reals:
-        s.setReal([VR[k] for k in reals], list(reals.values()))
-    if "partition" in params:
-        s.setInteger([VR["partition"]], [params["partition"]])
-    if phi is not None:
-        s.setReal([VR["phi"]], [phi])
-    if init:
-        s.exitInitializationMode()
-    return s
+    """An fmpy FMU2Slave of TubeKink.fmu with ``params`` and ``phi`` set (support.FMUInstance)."""
+    return FMUInstance(unzipped, name, init=init, phi=phi, **params).s
 
 
 def step_series(s, phis, h=1e-3):
@@ -104,7 +49,7 @@ def step_series(s, phis, h=1e-3):
 
 
 def domain_end(partition, R0=0.03, L=1.38):
-    return law_for(6900.0, R0, L, partition).phi_max
+    return kink_law(6900.0, R0, L, partition).phi_max
 
 
 # ---------------------------------------------------------------------------- simulate_fmu
@@ -116,7 +61,7 @@ def test_simulate_ramp(tubekink_fmu):
                        output_interval=1e-3)
     assert len(res) == 1001
     assert np.ptp(res["phi"]) > 3.0 and np.any(np.abs(res["phi"]) < 1e-3)
-    assert_close(res, reference(res["phi"]))
+    assert_close(res, fmu_reference(res["phi"]))
 
 
 @pytest.mark.parametrize("partition", [0, 1, 2])
@@ -130,7 +75,7 @@ def test_simulate_sinusoid(tubekink_fmu, partition):
     res = simulate_fmu(str(tubekink_fmu), start_values=params, input=signal, output=["phi", *OUTPUTS],
                        stop_time=2.0, output_interval=2e-3)
     assert len(res) == 1001
-    assert_close(res, reference(res["phi"], **params))
+    assert_close(res, fmu_reference(res["phi"], **params))
 
 
 # ---------------------------------------------------------------------------- FMU2Slave
@@ -142,7 +87,7 @@ def test_step_by_step(unzipped, partition):
     special = [0.0, 1e-4, 1e-3, 0.5, 1.0, 1.0 + 1e-12, 1.2052621624180369, 1.3, end]
     phis = np.concatenate([special, -np.array(special), rng.uniform(-end, end, 300)])
     got = step_series(s, phis)
-    assert_close(got, reference(phis, partition=partition))
+    assert_close(got, fmu_reference(phis, partition=partition))
     s.terminate()
     s.freeInstance()
 
@@ -151,8 +96,8 @@ def test_against_the_exact_law(unzipped):
     s = new_slave(unzipped, partition=0)
     phis = np.linspace(0.01, math.pi / 2, 157)
     got = step_series(s, phis)
-    assert_close(got, reference(phis, method="exact"), names=("M", "Q", "delta", "M_star", "Q_star"))
-    assert_close(got, reference(phis, method="exact"), names=("dM_dphi",), rtol=1e-8)
+    assert_close(got, fmu_reference(phis, method="exact"), names=("M", "Q", "delta", "M_star", "Q_star"))
+    assert_close(got, fmu_reference(phis, method="exact"), names=("dM_dphi",), rtol=1e-8)
     s.terminate()
     s.freeInstance()
 
@@ -172,7 +117,7 @@ def test_outputs_right_after_initialization(unzipped):
     params = dict(p=1.2e4, R0=0.04, L=1.0, partition=2, phi_reg=5e-3)
     s = new_slave(unzipped, phi=-0.7, **params)
     got = dict(zip(OUTPUTS, s.getReal(VR_OUT)))  # no doStep yet
-    assert_close(got, reference([-0.7], **params))
+    assert_close(got, fmu_reference([-0.7], **params))
     s.terminate()
     s.freeInstance()
 
@@ -180,10 +125,10 @@ def test_outputs_right_after_initialization(unzipped):
 def test_initial_unknowns_in_initialization_mode(unzipped):
     s = new_slave(unzipped, init=False, phi=0.9, partition=1, L=2.0)
     got = dict(zip(OUTPUTS, s.getReal(VR_OUT)))
-    assert_close(got, reference([0.9], partition=1, L=2.0))
+    assert_close(got, fmu_reference([0.9], partition=1, L=2.0))
     s.setReal([VR["p"]], [1.0e4])  # a parameter changed again in initialization mode
     got = dict(zip(OUTPUTS, s.getReal(VR_OUT)))
-    assert_close(got, reference([0.9], partition=1, L=2.0, p=1.0e4))
+    assert_close(got, fmu_reference([0.9], partition=1, L=2.0, p=1.0e4))
     s.exitInitializationMode()
     s.terminate()
     s.freeInstance()
@@ -212,7 +157,7 @@ def test_symmetry_and_regularization(unzipped):
         assert b["M"] == -a["M"] and b["M_star"] == -a["M_star"]
         for n in ("Q", "delta", "Q_star", "dM_dphi"):
             assert b[n] == a[n], n
-    m_reg = law_for(6900.0, 0.03, 1.38, 0).moment_factor(phi_reg)
+    m_reg = kink_law(6900.0, 0.03, 1.38, 0).moment_factor(phi_reg)
     for phi in (0.0, 0.001, 0.02, 0.0499):
         o = outputs(phi)
         assert o["M"] == pytest.approx(mw * m_reg * phi / phi_reg, rel=1e-12, abs=1e-300)
@@ -230,7 +175,7 @@ def test_direct_feedthrough_without_do_step(unzipped):
     s = new_slave(unzipped)
     for phi in (0.2, 0.8):
         s.setReal([VR["phi"]], [phi])
-        assert s.getReal([VR["M"]])[0] == pytest.approx(reference([phi])["M"][0], rel=RTOL)
+        assert s.getReal([VR["M"]])[0] == pytest.approx(fmu_reference([phi])["M"][0], rel=RTOL)
     s.terminate()
     s.freeInstance()
 
@@ -251,7 +196,7 @@ def test_variable_communication_steps(unzipped):
         phis.append(phi)
         for n, v in zip(OUTPUTS, s.getReal(VR_OUT)):
             got[n].append(v)
-    assert_close(got, reference(phis, partition=2))
+    assert_close(got, fmu_reference(phis, partition=2))
     s.terminate()
     s.freeInstance()
 
@@ -270,28 +215,26 @@ def test_two_instances_with_different_parameters(unzipped):
         for n, va, vb in zip(OUTPUTS, a.getReal(VR_OUT), b.getReal(VR_OUT)):
             got_a[n].append(va)
             got_b[n].append(vb)
-    assert_close(got_a, reference(phis, **pa))
-    assert_close(got_b, reference(-phis, **pb))
+    assert_close(got_a, fmu_reference(phis, **pa))
+    assert_close(got_b, fmu_reference(-phis, **pb))
     for s in (a, b):
         s.terminate()
         s.freeInstance()
 
 
 def test_100_instantiate_free_cycles(unzipped):
-    times = []
+    """Instances come and go; each one computes with its own parameters (the time it
+    takes is measured by benchmarks/fmu_step_cost.py)."""
     for k in range(100):
         params = dict(p=5000.0 + 100 * k, partition=k % 3)
-        t0 = time.perf_counter()
         s = new_slave(unzipped, f"cycle{k}", **params)
-        times.append(time.perf_counter() - t0)
         phi = 0.9 * math.sin(k)
         s.setReal([0], [phi])
         s.doStep(0.0, 1e-3)
         got = dict(zip(OUTPUTS, s.getReal(VR_OUT)))
-        assert_close(got, reference([phi], **{**DEFAULTS, **params}))
+        assert_close(got, fmu_reference([phi], **{**DEFAULTS, **params}))
         s.terminate()
         s.freeInstance()
-    assert statistics.median(times) < 0.05  # the issue's target; measured about 0.3 ms
 
 
 def test_get_set_fmu_state(unzipped):
@@ -308,7 +251,8 @@ def test_get_set_fmu_state(unzipped):
     assert s.getReal(VR_OUT) == at_03
     s.doStep(0.1, 0.1)
     serialized = s.serializeFMUstate(state)
-    assert isinstance(serialized, bytes) and len(serialized) > 0
+    md, _ = unzipped
+    assert serialized.startswith(b"TubeKinkFMUstate" + md.guid.encode())  # guard.c's header
     s.freeFMUstate(state)
     other = new_slave(unzipped, "other", partition=2)
     restored = other.deSerializeFMUstate(serialized)
@@ -367,3 +311,81 @@ def test_edges_of_the_domain_against_the_exact_law(unzipped):
     finally:
         s.terminate()
         s.freeInstance()
+
+
+@pytest.mark.parametrize("partition", [0, 1, 2])
+def test_outputs_are_the_joint_law_of_the_fmus_tables(unzipped, partition):
+    """The slave is tubefold.joint.JointLaw on the tables it carries: bit for bit."""
+    from fmu_src.variables import PARTITIONS
+    from tubefold.joint import JointLaw
+    from tubefold.kink.geometry import straight_domain_end
+
+    params = dict(p=1.5e4, R0=0.04, L=1.1, phi_reg=2e-3)
+    name = PARTITIONS[partition]
+    table = Path(unzipped[1]) / "resources" / "_tubekink_rt" / "tables" / f"{name}.npz"
+    law = JointLaw.from_file(table, pressure=params["p"], radius=params["R0"], length=params["L"],
+                             phi_reg=params["phi_reg"],
+                             phi_max=straight_domain_end(params["L"] / params["R0"]) if name == "straight" else None)
+    rng = np.random.default_rng(10 + partition)
+    phis = [*law.breakpoints, 0.0, law.phi_max, -law.phi_max, *rng.uniform(-law.phi_max, law.phi_max, 200)]
+    s = new_slave(unzipped, partition=partition, **params)
+    got = step_series(s, phis)
+    s.terminate()
+    s.freeInstance()
+    want = law.evaluate(np.array(phis))
+    for n, field in zip(OUTPUTS, ("moment", "end_force", "delta", "moment_factor", "force_factor", "stiffness")):
+        np.testing.assert_array_equal(got[n], getattr(want, field), err_msg=n)
+
+
+# ---------------------------------------------------------------------------- unusual paths
+PATH_HOST = textwrap.dedent("""
+    import sys
+    from fmpy import calloc, extract, free, read_model_description
+    from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
+                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+    fmu, folder = sys.argv[1], sys.argv[2]
+    md = read_model_description(fmu)
+    d = extract(fmu, unzipdir=folder)
+    def logger(env, name, status, category, message):
+        print("log", status, message.decode(), flush=True)
+    cb = fmi2CallbackFunctions()
+    cb.logger = fmi2CallbackLoggerTYPE(logger)
+    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
+    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
+    s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="TubeKink", instanceName="path")
+    try:
+        s.instantiate(callbacks=cb, loggingOn=True)
+    except Exception as exc:
+        print("refused", exc)
+        sys.exit(0)
+    s.setupExperiment(startTime=0.0); s.enterInitializationMode(); s.exitInitializationMode()
+    s.setReal([0], [0.5]); s.doStep(0.0, 1e-3)
+    print("M", repr(s.getReal([1])[0]))
+    s.terminate(); s.freeInstance()
+""")
+
+
+@pytest.mark.parametrize("folder", ["with blank", "hash#mark", "percent%sign", "percent%41", "ünïcødé-φ",
+                                    "semi;colon&and=eq", "q?mark"])
+def test_unusual_unpack_paths_work(tubekink_fmu, tmp_path, folder):
+    """guard.c decodes the resource URI in full (pythonfmu's wrapper decodes only %20 and
+    crashes in fmi2Instantiate on a folder it cannot find).  In a subprocess: a crash
+    there must not take the test process down."""
+    res = subprocess.run([sys.executable, "-c", PATH_HOST, str(tubekink_fmu), str(tmp_path / folder / "x")],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "M " in res.stdout, res.stdout + res.stderr
+    m = float(res.stdout.split("M ")[1].split()[0])
+    assert m == pytest.approx(fmu_reference([0.5])["M"][0], rel=RTOL)
+
+
+def test_a_folder_named_with_percent20_is_refused_with_a_message(tubekink_fmu, tmp_path):
+    """A folder whose name holds "%20" reaches pythonfmu's wrapper changed whatever is
+    done (it replaces "%20" by a blank): guard.c refuses it in fmi2Instantiate with a
+    message, the host goes on."""
+    res = subprocess.run([sys.executable, "-c", PATH_HOST, str(tubekink_fmu), str(tmp_path / "a%20b" / "x")],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stdout + res.stderr
+    assert "refused" in res.stdout, res.stdout
+    log = [line.replace("%%", "%") for line in res.stdout.splitlines() if line.startswith("log 3 ")]
+    assert len(log) == 1 and "a%20b" in log[0] and '"%20"' in log[0], res.stdout

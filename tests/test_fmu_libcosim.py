@@ -7,9 +7,13 @@ import math
 import numpy as np
 import pytest
 
-from test_fmu_fmpy import OUTPUTS, VR, VR_OUT, assert_close, new_slave, reference
+from support import FMU_OUTPUTS as OUTPUTS
+from support import FMUInstance, assert_close, fmu_reference, fmu_value_references, unzip_fmu
 
 libcosimpy = pytest.importorskip("libcosimpy")
+
+VR = fmu_value_references()
+VR_OUT = [VR[n] for n in OUTPUTS]
 
 STEP_NS = 1_000_000  # 1 ms
 PARAMS = {
@@ -52,8 +56,6 @@ def execution(tubekink_fmu):
 
 
 def test_two_instances_in_one_execution_equal_fmpy(execution, tubekink_fmu, tmp_path):
-    from fmpy import extract, read_model_description
-
     ex, idx, obs, man = execution
     n = 600
     phis = {"a": phi_series(n, 1.5, 1.0), "b": phi_series(n, 1.4, -1.0)}
@@ -67,10 +69,9 @@ def test_two_instances_in_one_execution_equal_fmpy(execution, tubekink_fmu, tmp_
             for o, v in zip(OUTPUTS, obs.last_real_values(idx[name], VR_OUT)):
                 cosim[name][o].append(v)
 
-    md = read_model_description(str(tubekink_fmu))
-    unzipped = (md, extract(str(tubekink_fmu), unzipdir=str(tmp_path / "fmpy")))
+    unzipped = unzip_fmu(tubekink_fmu, tmp_path / "fmpy")
     for name, params in PARAMS.items():
-        s = new_slave(unzipped, "fmpy_" + name, **params)
+        s = FMUInstance(unzipped, "fmpy_" + name, **params).s
         fm = {o: [] for o in OUTPUTS}
         for k in range(n):
             s.setReal([VR["phi"]], [float(phis[name][k])])
@@ -81,7 +82,7 @@ def test_two_instances_in_one_execution_equal_fmpy(execution, tubekink_fmu, tmp_
         s.freeInstance()
         for o in OUTPUTS:
             np.testing.assert_array_equal(cosim[name][o], fm[o], err_msg=f"{name}.{o}")  # bit for bit
-        assert_close(cosim[name], reference(phis[name], **params))
+        assert_close(cosim[name], fmu_reference(phis[name], **params))
 
 
 def test_bad_input_fails_the_step_and_recovers(execution):
@@ -92,4 +93,4 @@ def test_bad_input_fails_the_step_and_recovers(execution):
     man.slave_real_values(idx["a"], [VR["phi"]], [0.7])
     assert ex.step(1)
     m = obs.last_real_values(idx["a"], [VR["M"]])[0]
-    assert m == pytest.approx(reference([0.7], **PARAMS["a"])["M"][0], rel=1e-9)
+    assert m == pytest.approx(fmu_reference([0.7], **PARAMS["a"])["M"][0], rel=1e-9)

@@ -34,7 +34,7 @@ from typing import Iterable, Mapping
 from ..model_description import model_description, rewrite_model_description
 from ..variables import PARTITIONS
 
-__all__ = ["build_fmu", "assemble_fmu", "PARTITIONS", "FMU_NAME"]
+__all__ = ["build_fmu", "assemble_fmu", "runtime_modules", "PARTITIONS", "FMU_NAME"]
 
 HERE = Path(__file__).resolve().parent
 SLAVE_SCRIPT = HERE / "tubekink_slave.py"  # the FMU's entry script (tiny)
@@ -68,10 +68,6 @@ def build_fmu(out_dir: str | Path = "dist", *, tolerance: float = 1e-9) -> Path:
     from tubefold.kink.geometry import straight_domain_end
     from tubefold.kink.table import KinkTable
 
-    package = Path(tubefold.__file__).resolve().parent
-    runtime = {"joint.py": package / "joint.py", "piecewise.py": package / "piecewise.py",
-               "validation.py": package / "validation.py", "geometry.py": package / "kink" / "geometry.py",
-               "variables.py": HERE.parent / "variables.py"}
     with tempfile.TemporaryDirectory(prefix="tubekink_tables_") as tmp:
         tables = {}
         for name in PARTITIONS:
@@ -79,7 +75,19 @@ def build_fmu(out_dir: str | Path = "dist", *, tolerance: float = 1e-9) -> Path:
             phi_max = straight_domain_end(STRAIGHT_TABLE_SLENDERNESS) if name == "straight" else None
             KinkTable.build(name, tolerance=tolerance, phi_max=phi_max).save(path)
             tables[name] = path
-        return assemble_fmu(out_dir, tables=tables, runtime_modules=runtime, version=tubefold.__version__)
+        return assemble_fmu(out_dir, tables=tables, runtime_modules=runtime_modules(), version=tubefold.__version__)
+
+
+def runtime_modules() -> dict[str, Path]:
+    """The modules the FMU's run-time package ``_tubekink_rt`` copies (file name -> source):
+    the joint law (tubefold.joint) and what it imports, the geometry of the straight
+    partition's domain, and the one table of FMU variables."""
+    import tubefold
+
+    package = Path(tubefold.__file__).resolve().parent
+    return {"joint.py": package / "joint.py", "piecewise.py": package / "piecewise.py",
+            "validation.py": package / "validation.py", "geometry.py": package / "kink" / "geometry.py",
+            "variables.py": HERE.parent / "variables.py"}
 
 
 def assemble_fmu(out_dir: str | Path, *, tables: Mapping[str, str | Path],

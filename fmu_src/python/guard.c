@@ -161,11 +161,21 @@ static void log_error(const fmi2CallbackFunctions *cb, fmi2String name, const ch
     char message[1024];
     va_list ap;
 
+    char escaped[2 * sizeof message];
+    size_t k = 0;
+
     if (!cb || !cb->logger) return;
     va_start(ap, fmt);
     vsnprintf(message, sizeof message, fmt, ap);
     va_end(ap);
-    cb->logger(cb->componentEnvironment, name ? name : "TubeKink", fmi2Error, "logStatusError", "%s", message);
+    /* the logger takes a printf format (a host may not pass variadic arguments on, fmpy
+     * does not): the message is the format, its '%' doubled */
+    for (const char *p = message; *p; p++) {
+        if (*p == '%') escaped[k++] = '%';
+        escaped[k++] = *p;
+    }
+    escaped[k] = '\0';
+    cb->logger(cb->componentEnvironment, name ? name : "TubeKink", fmi2Error, "logStatusError", escaped);
 }
 
 /* The file system path of a file: URI (RFC 8089; empty or "localhost" authority),
