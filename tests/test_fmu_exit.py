@@ -100,6 +100,7 @@ def test_native_host_exits_cleanly_soak(tubekink_fmu, tmp_path):
     """30 runs of the Compliance Checker (before guard.c: about 3 in 10 aborted at exit)."""
     failures = []
     for k in range(30):
+        (tmp_path / str(k)).mkdir()
         proc = _checker(tubekink_fmu, tmp_path / str(k))
         if proc.returncode != 0 or "0 Error(s)" not in proc.stderr:
             failures.append(proc.stdout[-500:] + proc.stderr[-500:])

@@ -4,16 +4,20 @@
 
 1. builds the kink table of each partition with ``tubefold.kink.table.KinkTable``;
 2. stages the entry script ``tubekink_slave.py`` next to a private package
-   ``_tubekink_rt`` holding the slave (``slave.py``), copies of tubefold's
-   self-contained modules ``piecewise.py`` and ``kink/geometry.py``, and the tables
+   ``_tubekink_rt`` holding the slave (``slave.py``), copies of the modules of
+   :func:`runtime_modules` (tubefold's ``joint`` and what it imports, the geometry of
+   the straight domain, ``fmu_src/variables.py``) and the tables
    (``tables/<partition>.npz``);
 3. runs pythonfmu's builder in a subprocess (it imports and instantiates the slave
    class, and leaves the module in ``sys.modules`` and its folder on ``sys.path``: in the
    calling process that would shadow the FMU's own copy when the FMU is later loaded);
-4. rewrites modelDescription.xml (:mod:`.model_description`), adds the README as the
-   FMU's documentation, and validates the result with fmpy.
+4. writes modelDescription.xml from ``fmu_src/variables.py`` (:mod:`fmu_src.model_description`;
+   the GUID from the content), renames pythonfmu's linux64 wrapper and puts ``guard.c``,
+   compiled with that GUID, in front of it; adds the README as the FMU's documentation;
+   packs the files in a fixed order with fixed time stamps and validates the result
+   with fmpy.
 
-The FMU needs only numpy (and the Python that loads it) at run time.
+The FMU needs only numpy (and the Python that loads it) at run time; see README.md.
 """
 from __future__ import annotations
 
