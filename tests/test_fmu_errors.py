@@ -15,7 +15,7 @@ import math
 import numpy as np
 import pytest
 
-from support import FMI2_DISCARD, FMI2_ERROR, FMUInstance, assert_close, fmu_reference, fmu_value_references
+from support import FMI2_ERROR, FMUInstance, assert_close, fmu_reference, fmu_value_references
 
 VR = fmu_value_references()
 
