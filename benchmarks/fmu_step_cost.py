@@ -1,6 +1,6 @@
 """Per-step cost of TubeKink.fmu through fmpy, side by side with a trivial pythonfmu slave.
 
-    .venv/bin/python benchmarks/fmu_step_cost.py [--fmu dist/TubeKink.fmu] [--steps 4000] [--rounds 41]
+    .venv/bin/python benchmarks/fmu_step_cost.py [--fmu dist/TubeKink.fmu] [--steps 3000] [--rounds 101]
 
 A step is fmi2SetReal(phi) + fmi2DoStep + fmi2GetReal(outputs), called through
 fmpy.fmi2.FMU2Slave in this process.  The reference is a trivial pythonfmu slave with
@@ -114,8 +114,8 @@ def run_steps(slave, vr_phi: int, vr_out: list[int], phis: list[float]) -> float
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--fmu", type=Path, help="TubeKink.fmu to measure (default: build one)")
-    ap.add_argument("--steps", type=int, default=4000)
-    ap.add_argument("--rounds", type=int, default=41)
+    ap.add_argument("--steps", type=int, default=3000)
+    ap.add_argument("--rounds", type=int, default=101)
     ap.add_argument("--instances", type=int, default=20, help="instantiations timed after the first")
     args = ap.parse_args(argv)
 
