@@ -11,6 +11,9 @@ initialization mode, or after fmi2Reset).
 from __future__ import annotations
 
 import math
+import subprocess
+import sys
+import textwrap
 
 import numpy as np
 import pytest
@@ -303,3 +306,36 @@ def test_terminated_clears_after_a_good_step(unzipped):
     f.step(0.5, t=1e-3)
     assert f.s.getBooleanStatus(fmi2Terminated) is False
     f.close()
+
+
+NULL_HOST = textwrap.dedent("""
+    import sys
+    from fmpy import extract, read_model_description
+    from fmpy.fmi2 import FMU2Slave
+    md = read_model_description(sys.argv[1])
+    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(sys.argv[1], unzipdir=sys.argv[2]),
+                  modelIdentifier="TubeKink", instanceName="null")
+    s.instantiate()
+    s.setupExperiment(startTime=0.0); s.enterInitializationMode(); s.exitInitializationMode()
+    lib, c = s.dll, s.component
+    for name in ("fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2SetInteger", "fmi2GetBoolean",
+                 "fmi2SetBoolean", "fmi2GetString", "fmi2SetString"):
+        print(name, getattr(lib, name)(c, None, 1, None))
+    print("fmi2GetRealStatus", lib.fmi2GetRealStatus(c, 2, None))
+    print("fmi2GetBooleanStatus", lib.fmi2GetBooleanStatus(c, 3, None))
+    print("fmi2DoStep on NULL", lib.fmi2DoStep(None, 0.0, 1e-3, 0))
+    s.setReal([0], [0.5]); s.doStep(0.0, 1e-3)
+    print("M", s.getReal([1])[0])
+    s.terminate(); s.freeInstance()
+""")
+
+
+def test_null_arrays_and_instances_are_errors_not_crashes(tubekink_fmu, tmp_path):
+    """Raw FMI calls with NULL arrays or a NULL instance (pythonfmu's wrapper would
+    dereference them): fmi2Error, and the instance goes on.  In a subprocess host."""
+    res = subprocess.run([sys.executable, "-c", NULL_HOST, str(tubekink_fmu), str(tmp_path / "x")],
+                         capture_output=True, text=True, timeout=120)
+    assert res.returncode == 0, res.stdout + res.stderr
+    lines = dict(line.rsplit(" ", 1) for line in res.stdout.splitlines() if not line.startswith("["))  # not fmpy's log
+    assert float(lines.pop("M")) == pytest.approx(fmu_reference([0.5])["M"][0], rel=1e-9)
+    assert len(lines) == 11 and set(lines.values()) == {str(FMI2_ERROR)}, lines

@@ -258,6 +258,11 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     Instance *g;
     int loaded;
 
+    if (!functions || (loggingOn && !functions->logger)) return NULL; /* nowhere to say why */
+    if (!instanceName) {
+        log_error(functions, NULL, "fmi2Instantiate: instanceName is NULL");
+        return NULL;
+    }
     if (fmuType != fmi2CoSimulation) {
         log_error(functions, instanceName, "fmi2Instantiate: TubeKink is a co-simulation FMU only");
         return NULL;
@@ -337,24 +342,36 @@ FORWARD(fmi2SetupExperiment, setupExperiment,
 FORWARD(fmi2EnterInitializationMode, enterInitializationMode, (fmi2Component c), (g->inner))
 FORWARD(fmi2ExitInitializationMode, exitInitializationMode, (fmi2Component c), (g->inner))
 FORWARD(fmi2Terminate, terminate, (fmi2Component c), (g->inner))
-FORWARD(fmi2GetReal, getReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Real v[]),
-        (g->inner, vr, n, v))
-FORWARD(fmi2GetInteger, getInteger, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Integer v[]),
-        (g->inner, vr, n, v))
-FORWARD(fmi2GetBoolean, getBoolean, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2Boolean v[]),
-        (g->inner, vr, n, v))
-FORWARD(fmi2GetString, getString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, fmi2String v[]),
-        (g->inner, vr, n, v))
-FORWARD(fmi2SetReal, setReal, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Real v[]),
-        (g->inner, vr, n, v))
-FORWARD(fmi2SetInteger, setInteger,
-        (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Integer v[]), (g->inner, vr, n, v))
-FORWARD(fmi2SetBoolean, setBoolean,
-        (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2Boolean v[]), (g->inner, vr, n, v))
-FORWARD(fmi2SetString, setString, (fmi2Component c, const fmi2ValueReference vr[], size_t n, const fmi2String v[]),
-        (g->inner, vr, n, v))
-FORWARD(fmi2GetRealStatus, getRealStatus, (fmi2Component c, const fmi2StatusKind s, fmi2Real *v),
-        (g->inner, s, v))
+/* The same for the get/set calls of n values: fmi2Error for NULL arrays (n > 0). */
+#define FORWARD_VALUES(fn, field, type)                                                    \
+    fmi2Status fn(fmi2Component c, const fmi2ValueReference vr[], size_t n, type v[])     \
+    {                                                                                        \
+        Instance *g = c;                                                                     \
+        if (!g) return fmi2Error;                                                            \
+        if (n > 0 && (!vr || !v)) {                                                          \
+            log_error(g->cb, g->name, #fn ": NULL value reference or value array");        \
+            return fmi2Error;                                                                \
+        }                                                                                    \
+        return api.field(g->inner, vr, n, v);                                                \
+    }
+
+FORWARD_VALUES(fmi2GetReal, getReal, fmi2Real)
+FORWARD_VALUES(fmi2GetInteger, getInteger, fmi2Integer)
+FORWARD_VALUES(fmi2GetBoolean, getBoolean, fmi2Boolean)
+FORWARD_VALUES(fmi2GetString, getString, fmi2String)
+FORWARD_VALUES(fmi2SetReal, setReal, const fmi2Real)
+FORWARD_VALUES(fmi2SetInteger, setInteger, const fmi2Integer)
+FORWARD_VALUES(fmi2SetBoolean, setBoolean, const fmi2Boolean)
+FORWARD_VALUES(fmi2SetString, setString, const fmi2String)
+#undef FORWARD_VALUES
+
+fmi2Status fmi2GetRealStatus(fmi2Component c, const fmi2StatusKind s, fmi2Real *value)
+{
+    Instance *g = c;
+
+    if (!g || !value) return fmi2Error;
+    return api.getRealStatus(g->inner, s, value);
+}
 #undef FORWARD
 
 fmi2Status fmi2Reset(fmi2Component c)
