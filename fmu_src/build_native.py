@@ -34,7 +34,7 @@ import zipfile
 from pathlib import Path
 from typing import Sequence
 
-from .build import PARTITIONS, STRAIGHT_TABLE_SLENDERNESS
+from .python.build import PARTITIONS, STRAIGHT_TABLE_SLENDERNESS
 from .model_description import LOG_CATEGORIES, content_guid, model_description
 from .variables import EVENT_INDICATORS
 

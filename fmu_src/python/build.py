@@ -1,0 +1,269 @@
+"""Build TubeKink.fmu: the kink joint law as an FMI 2.0 co-simulation FMU (pythonfmu).
+
+``build_fmu(out_dir)`` (behind ``tubefold build-fmu [--out DIR]``):
+
+1. builds the kink table of each partition with ``tubefold.kink.table.KinkTable``;
+2. stages the entry script ``tubekink_slave.py`` next to a private package
+   ``_tubekink_rt`` holding the slave (``slave.py``), copies of the modules of
+   :func:`runtime_modules` (tubefold's ``joint`` and what it imports, the geometry of
+   the straight domain, ``fmu_src/variables.py``) and the tables
+   (``tables/<partition>.npz``);
+3. runs pythonfmu's builder in a subprocess (it imports and instantiates the slave
+   class, and leaves the module in ``sys.modules`` and its folder on ``sys.path``: in the
+   calling process that would shadow the FMU's own copy when the FMU is later loaded);
+4. writes modelDescription.xml from ``fmu_src/variables.py`` (:mod:`fmu_src.model_description`;
+   the GUID from the content), renames pythonfmu's linux64 wrapper and puts ``guard.c``,
+   compiled with that GUID, in front of it; adds the README as the FMU's documentation;
+   packs the files in a fixed order with fixed time stamps and validates the result
+   with fmpy.
+
+The FMU needs only numpy (and the Python that loads it) at run time; see README.md.
+"""
+from __future__ import annotations
+
+import argparse
+import ast
+import html
+import io
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import xml.etree.ElementTree as ET
+import zipfile
+from pathlib import Path
+from typing import Iterable, Mapping
+
+from ..model_description import model_description, rewrite_model_description
+from ..variables import PARTITIONS
+
+__all__ = ["build_fmu", "assemble_fmu", "runtime_modules", "PARTITIONS", "FMU_NAME"]
+
+HERE = Path(__file__).resolve().parent
+SLAVE_SCRIPT = HERE / "tubekink_slave.py"  # the FMU's entry script (tiny)
+SLAVE_MODULE = HERE / "slave.py"  # the implementation, copied to _tubekink_rt/slave.py
+GUARD_SOURCE = HERE / "guard.c"  # binaries/linux64/TubeKink.so, in front of pythonfmu's wrapper
+MODEL_IDENTIFIER = "TubeKink"
+WRAPPED_LIBRARY = "TubeKink_pythonfmu.so"  # pythonfmu's linux64 wrapper, renamed (guard.c loads it)
+#: time stamp of every file in the FMU (the zip format cannot go earlier): identical
+#: builds give byte-identical FMUs
+ZIP_DATE = (1980, 1, 1, 0, 0, 0)
+README = HERE.parent / "README.md"
+FMU_NAME = "TubeKink.fmu"
+RUNTIME_PACKAGE = "_tubekink_rt"
+#: The straight partition's table ends where the kink region fills the half tube of
+#: this L/R0 (its moment grows without bound as phi -> pi/2); the FMU's straight domain
+#: is min(that end, straight_domain_end(L/R0)) of the tube at hand.
+STRAIGHT_TABLE_SLENDERNESS = 1.0e4
+#: third-party modules the runtime copies may import (besides the standard library)
+_ALLOWED_THIRD_PARTY = {"numpy"}
+
+
+def build_fmu(out_dir: str | Path = "dist", *, tolerance: float = 1e-9) -> Path:
+    """Build ``out_dir/TubeKink.fmu`` and return its path.
+
+    Builds one kink table per partition (``KinkTable.build(partition, tolerance)``),
+    packs it with the slave and tubefold's self-contained runtime modules, rewrites
+    and validates the modelDescription.xml.  Raises RuntimeError if pythonfmu fails or
+    ``fmpy validate`` reports a problem.
+    """
+    import tubefold
+    from tubefold.kink.geometry import straight_domain_end
+    from tubefold.kink.table import KinkTable
+
+    with tempfile.TemporaryDirectory(prefix="tubekink_tables_") as tmp:
+        tables = {}
+        for name in PARTITIONS:
+            path = Path(tmp) / f"{name}.npz"
+            phi_max = straight_domain_end(STRAIGHT_TABLE_SLENDERNESS) if name == "straight" else None
+            KinkTable.build(name, tolerance=tolerance, phi_max=phi_max).save(path)
+            tables[name] = path
+        return assemble_fmu(out_dir, tables=tables, runtime_modules=runtime_modules(), version=tubefold.__version__)
+
+
+def runtime_modules() -> dict[str, Path]:
+    """The modules the FMU's run-time package ``_tubekink_rt`` copies (file name -> source):
+    the joint law (tubefold.joint) and what it imports, the geometry of the straight
+    partition's domain, and the one table of FMU variables."""
+    import tubefold
+
+    package = Path(tubefold.__file__).resolve().parent
+    return {"joint.py": package / "joint.py", "piecewise.py": package / "piecewise.py",
+            "validation.py": package / "validation.py", "geometry.py": package / "kink" / "geometry.py",
+            "variables.py": HERE.parent / "variables.py"}
+
+
+def assemble_fmu(out_dir: str | Path, *, tables: Mapping[str, str | Path],
+                 runtime_modules: Mapping[str, str | Path], version: str | None = None) -> Path:
+    """Pack the slave, ``runtime_modules`` (file name -> source path; they become
+    ``_tubekink_rt.<name>``) and ``tables`` (partition name -> .npz) into
+    ``out_dir/TubeKink.fmu``; rewrite and validate its modelDescription.xml
+    (``version``: the model version written there, tubefold's)."""
+    out_dir = Path(out_dir)
+    missing = [p for p in PARTITIONS if p not in tables]
+    if missing:
+        raise ValueError(f"tables missing for partitions {missing}")
+    modules = [Path(name).stem for name in runtime_modules]
+    for name, src in runtime_modules.items():
+        _check_self_contained(Path(src), modules)
+
+    with tempfile.TemporaryDirectory(prefix="tubekink_build_") as tmp:
+        stage = Path(tmp) / "stage"
+        pkg = stage / RUNTIME_PACKAGE
+        (pkg / "tables").mkdir(parents=True)
+        shutil.copy2(SLAVE_SCRIPT, stage / SLAVE_SCRIPT.name)
+        (pkg / "__init__.py").write_text(
+            '"""Runtime copy of tubefold\'s self-contained modules and kink tables for TubeKink.fmu."""\n')
+        shutil.copy2(SLAVE_MODULE, pkg / "slave.py")
+        for name, src in runtime_modules.items():
+            shutil.copy2(src, pkg / name)
+        for name in PARTITIONS:
+            shutil.copy2(tables[name], pkg / "tables" / f"{name}.npz")
+
+        raw_dir = Path(tmp) / "raw"
+        cmd = [sys.executable, "-m", "pythonfmu", "build", "-f", str(stage / SLAVE_SCRIPT.name),
+               "-d", str(raw_dir), "--no-external-tool", "--handle-state", "--serialize-state", str(pkg)]
+        env = dict(os.environ, PYTHONDONTWRITEBYTECODE="1")
+        res = subprocess.run(cmd, cwd=tmp, env=env, capture_output=True, text=True)
+        raw = raw_dir / FMU_NAME
+        if res.returncode != 0 or not raw.is_file():
+            raise RuntimeError(f"pythonfmu build failed ({res.returncode}):\n{res.stdout}\n{res.stderr}")
+
+        out_dir.mkdir(parents=True, exist_ok=True)
+        target = out_dir / FMU_NAME
+        partial = out_dir / (FMU_NAME + ".part")
+        _rewrite_fmu(raw, partial, version, Path(tmp))
+        problems = _validate(partial)
+        if problems:
+            partial.unlink()
+            raise RuntimeError("fmpy validate reports problems in TubeKink.fmu:\n" + "\n".join(problems))
+        os.replace(partial, target)
+    return target
+
+
+def _rewrite_fmu(raw: Path, dest: Path, version: str | None, work: Path) -> None:
+    """pythonfmu's FMU ``raw`` -> ``dest``: the modelDescription rewritten with the GUID of
+    the content, pythonfmu's linux64 wrapper renamed to WRAPPED_LIBRARY behind the guard
+    (``guard.c``, compiled in ``work``), the README as documentation."""
+    with zipfile.ZipFile(raw) as zin:
+        files = {info.filename: zin.read(info.filename) for info in zin.infolist()
+                 if not info.is_dir() and "__pycache__" not in info.filename
+                 and not info.filename.endswith(".pyc")}
+    raw_md = files.pop("modelDescription.xml")
+    files[f"binaries/linux64/{WRAPPED_LIBRARY}"] = files.pop(f"binaries/linux64/{MODEL_IDENTIFIER}.so")
+    files[f"documentation/{GUARD_SOURCE.name}"] = GUARD_SOURCE.read_bytes()
+    text = README.read_text(encoding="utf-8")
+    files["documentation/README.md"] = text.encode("utf-8")
+    files["documentation/index.html"] = (
+        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>TubeKink</title></head>"
+        f"<body><pre>{html.escape(text)}</pre></body></html>\n").encode("utf-8")
+
+    tool = f"tubefold {version or '?'} build-fmu (PythonFMU {_version_of('pythonfmu')})"
+    rewrite_model_description(raw_md)  # raises ValueError if the slave and fmu_src.variables differ
+    src = ET.fromstring(raw_md)
+    md = model_description(
+        MODEL_IDENTIFIER, interfaces=("CoSimulation",), guid_content=_content(files),
+        description=src.get("description", ""), version=version or src.get("version", ""), generation_tool=tool,
+        # the FMU runs in a Python interpreter with numpy: the host's, or the libpython a
+        # native host preloads (README, "Native hosts")
+        co_simulation_flags={"needsExecutionTool": "true"},
+        log_categories={c.get("name"): c.get("description", "") for c in src.findall("LogCategories/Category")})
+    files["modelDescription.xml"] = md
+    guid = ET.fromstring(md).get("guid")
+    files[f"binaries/linux64/{MODEL_IDENTIFIER}.so"] = _compile_guard(guid, work).read_bytes()
+    with zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zout:
+        for name in sorted(files):
+            info = zipfile.ZipInfo(name, date_time=ZIP_DATE)
+            info.compress_type = zipfile.ZIP_DEFLATED
+            info.external_attr = 0o644 << 16
+            zout.writestr(info, files[name])
+
+
+def _content(files: Mapping[str, bytes]) -> list[bytes]:
+    """The FMU's files (but the modelDescription and guard.c's binary, which carry the
+    GUID) as the parts the GUID is made from: each file's name and bytes, a .npz by its
+    members (numpy stamps them with the time of saving).  Identical content gives the
+    same GUID; a changed table, source or variable changes it."""
+    parts = []
+    for name in sorted(files):
+        if name.endswith(".npz"):
+            with zipfile.ZipFile(io.BytesIO(files[name])) as npz:
+                for member in sorted(npz.namelist()):
+                    parts += [f"{name}/{member}".encode("utf-8"), npz.read(member)]
+        else:
+            parts += [name.encode("utf-8"), files[name]]
+    return parts
+
+
+def _compile_guard(guid: str, work: Path) -> Path:
+    """guard.c compiled into work/TubeKink.so for this GUID (C compiler: $CC, else gcc)."""
+    from ..build_native import compile_shared_library
+
+    return compile_shared_library([GUARD_SOURCE], work / f"{MODEL_IDENTIFIER}.so",
+                                  extra_flags=[f'-DTUBEKINK_GUID="{guid}"', "-ldl", "-lpthread"])
+
+
+def _validate(fmu: Path) -> list[str]:
+    from fmpy.validation import validate_fmu
+
+    return list(validate_fmu(str(fmu)))
+
+
+def _version_of(distribution: str) -> str:
+    try:
+        from importlib.metadata import version
+
+        return version(distribution)
+    except Exception:  # pragma: no cover
+        return "?"
+
+
+def _check_self_contained(path: Path, package: Iterable[str]) -> None:
+    """The FMU runs without tubefold: a runtime module may import only the standard
+    library, numpy and (relative imports) the other modules of the runtime package
+    ``package`` (module names).  A relative import inside a function may reach further:
+    it runs only when called, and the FMU calls no such function (JointLaw.from_tube);
+    tests/test_fmu_build.py checks that the running FMU imports nothing of tubefold."""
+    tree = ast.parse(path.read_text(encoding="utf-8"), filename=str(path))
+    allowed = set(package)
+
+    def visit(node: ast.AST, in_function: bool) -> None:
+        if isinstance(node, ast.Import):
+            bad = [a.name for a in node.names if not _importable(a.name)]
+        elif isinstance(node, ast.ImportFrom) and node.level == 0:
+            bad = [] if _importable(node.module or "") else [node.module or ""]
+        elif isinstance(node, ast.ImportFrom):
+            target = (node.module or "").split(".")[0]
+            names = [target] if target else [a.name for a in node.names]
+            bad = [] if in_function or (node.level == 1 and set(names) <= allowed) else \
+                ["." * node.level + (node.module or "")]
+        else:
+            bad = []
+        if bad:
+            raise RuntimeError(f"{path} imports {bad[0]!r}: a module copied into the FMU may import only "
+                               f"the standard library, {sorted(_ALLOWED_THIRD_PARTY)} and the runtime "
+                               f"modules {sorted(allowed)}")
+        inner = in_function or isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef, ast.Lambda))
+        for child in ast.iter_child_nodes(node):
+            visit(child, inner)
+
+    visit(tree, False)
+
+
+def _importable(module: str) -> bool:
+    top = module.split(".")[0]
+    return top in _ALLOWED_THIRD_PARTY or top in sys.stdlib_module_names
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(prog="tubefold build-fmu", description="Build TubeKink.fmu.")
+    parser.add_argument("--out", default="dist", help="output directory (default: dist)")
+    args = parser.parse_args(argv)
+    path = build_fmu(args.out)
+    print(path)
+    return 0
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())
