@@ -30,6 +30,7 @@ if str(ROOT) not in sys.path:
 
 from tubefold import KinkLaw, Tube  # noqa: E402
 from tubefold.classic import moment_factor_from_force  # noqa: E402
+from tubefold.deploy.fmu import FMU  # noqa: E402
 
 RADIUS, LENGTH = 0.03, 1.38  # the experiment, Sec. 2
 PRESSURES = (4905.0, 6900.0, 8800.0, 11000.0)  # Fig. 4
@@ -39,32 +40,22 @@ PHI_REG = 1e-3
 TOLERANCE = 1e-8
 
 
-def sweep(fmu, pressure: float, partition: str, phis: np.ndarray, dt: float = 0.1) -> dict:
-    """One FMU2Slave instance of the extracted FMU ``fmu`` = (model description,
-    directory); phi set point by point, one doStep each (quasi-static)."""
-    from fmpy.fmi2 import FMU2Slave
-
-    md, unzip = fmu
-    vr = {v.name: v.valueReference for v in md.modelVariables}
-    s = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier,
-                  instanceName=f"bend_{partition}_{pressure:g}")
-    s.instantiate()
-    s.setupExperiment(startTime=0.0)
-    s.enterInitializationMode()
-    s.setReal([vr["p"], vr["R0"], vr["L"], vr["phi_reg"], vr["phi"]],
-              [pressure, RADIUS, LENGTH, PHI_REG, float(phis[0])])
-    s.setInteger([vr["partition"]], [PARTITIONS[partition]])
-    s.exitInitializationMode()
+def sweep(fmu: FMU, pressure: float, partition: str, phis: np.ndarray, dt: float = 0.1) -> dict:
+    """One co-simulation instance of ``fmu``; phi set point by point, one doStep each
+    (quasi-static)."""
+    s = fmu.slave(f"bend_{partition}_{pressure:g}")
+    fmu.initialize(s, {"p": pressure, "R0": RADIUS, "L": LENGTH, "phi_reg": PHI_REG, "phi": float(phis[0])},
+                   {"partition": PARTITIONS[partition]})
+    vr_phi, vr_out = fmu.vrs("phi"), fmu.vrs("Q", "M_star", "Q_star")
     out = {k: np.empty(phis.size) for k in ("Q", "M_star", "Q_star")}
     t = 0.0
     for i, phi in enumerate(phis):
         s.doStep(t, dt)  # the chain is shortened slowly: one communication step per angle
         t += dt
-        s.setReal([vr["phi"]], [float(phi)])
-        q, m, qs = s.getReal([vr["Q"], vr["M_star"], vr["Q_star"]])
+        s.setReal(vr_phi, [float(phi)])
+        q, m, qs = s.getReal(vr_out)
         out["Q"][i], out["M_star"][i], out["Q_star"][i] = q, m, qs
-    s.terminate()
-    s.freeInstance()
+    FMU.release(s)
     out["phi"] = phis
     out["Q_star_measured"] = out["Q"] / (pressure * math.pi * RADIUS ** 2)  # Fig. 4
     out["M_star_eq2"] = moment_factor_from_force(out["Q_star_measured"], phis, LENGTH / RADIUS)  # Eq. (2)
@@ -72,18 +63,11 @@ def sweep(fmu, pressure: float, partition: str, phis: np.ndarray, dt: float = 0.
 
 
 def run(fmu_path: Path, points: int = 40) -> dict:
-    import shutil
-
-    from fmpy import extract, read_model_description
-
-    fmu = (read_model_description(str(fmu_path)), extract(str(fmu_path)))
-    try:
+    with FMU(fmu_path) as fmu:
         return _run(fmu, points)
-    finally:
-        shutil.rmtree(fmu[1], ignore_errors=True)
 
 
-def _run(fmu, points: int) -> dict:
+def _run(fmu: FMU, points: int) -> dict:
     results, worst = {}, 0.0
     tube = Tube(RADIUS, LENGTH, PRESSURES[1])
     laws = {name: KinkLaw(tube, name, method="exact") for name in PARTITIONS}
@@ -189,8 +173,8 @@ def main(argv=None) -> int:
         r = res["results"][(name, 6900.0)]
         i = int(np.flatnonzero(r["phi"] == 0.5)[0])
         print(f"  {name}, phi = 0.5: Q* = {r['Q_star_measured'][i]:.12f}, M* = {r['M_star'][i]:.12f} "
-              f"(docs/theory-notes.md: 0.05304380078767, 1.305145579886); M* by Eq. (2) from Q: "
-              f"{r['M_star_eq2'][i]:.6f}")
+              f"(the mpmath reference, tests/data/kink_reference.csv: 0.0530438007877, 1.3051455798909); "
+              f"M* by Eq. (2) from Q: {r['M_star_eq2'][i]:.6f}")
     if not args.no_plots:
         print(f"wrote {plot(res, out / 'bending_experiment.png')}")
     good = res["worst"] <= TOLERANCE

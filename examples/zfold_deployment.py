@@ -6,7 +6,7 @@ driven by TubeKink.fmu (one FMU instance per fold, through fmpy), with the check
                                         [--damping ZETA] ...
 
 The model, the joint law at phi = 0, the definition of "deployed" and the integrator are
-described in ``tubefold/zfold.py``.  In short: the paper's tube (R0 = 30 mm, 1.38 m,
+described in the package ``tubefold.deploy``.  In short: the paper's tube (R0 = 30 mm, 1.38 m,
 6900 Pa) in 6 rigid segments, the first clamped, no gravity, folded nearly flat
 (|phi| = pi/2 - 0.02, alternating); the regularization ramp of the FMU at phi = 0; a
 fold has deployed when its phi first reaches 0, the tube when the last fold has (the
@@ -31,7 +31,7 @@ the straight chain's inertia about the first fold (``ZFold.damping_coefficient``
 run then goes on after the deployment until the tube has settled straight: every
 |phi| <= 0.01 rad and the mechanical energy left, kinetic plus the folds' potential,
 below the potential of one fold at 0.01 rad, so that no fold can leave that band again
-(``tubefold.zfold.deploy``); it is capped at 60 time scales sqrt(J_chain / M_w), 24.6 s
+(``tubefold.deploy.master``); it is capped at 60 time scales sqrt(J_chain / M_w), 24.6 s
 for the default tube, and reports and fails if not settled by then.  The checks become:
 energy (kinetic + the dampers' work = p dV, 1e-3), settled, convergence of the
 deployment time on halving the step (and of the settling time, without --quick), the
@@ -57,7 +57,6 @@ takes longer); the tests use it.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import sys
@@ -70,19 +69,13 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # a source checkout without an installed tubefold
     sys.path.insert(0, str(ROOT))
 
-from tubefold import zfold as zf  # noqa: E402
+from tubefold import deploy as zf  # noqa: E402
+from tubefold.deploy.studies import (CONVERGENCE_TOL, ENERGY_TOL, PRESSURE_TOL,  # noqa: E402
+                                     REGULARIZATION_TOL, check_damped_deployment, check_deployment)
 
 #: communication steps [s]: the default run and --quick
 DEFAULT_STEP = 5e-5
 QUICK_STEP = 1e-4
-#: check thresholds
-ENERGY_TOL = 1e-3
-CONVERGENCE_TOL = 5e-3
-LIBRARY_TOL = 1e-6
-PRESSURE_TOL = 1e-3
-REGULARIZATION_TOL = 5e-3
-
-
 class ProgressBar:
     """A one-line progress bar on stderr (updated at most 10 times a second)."""
 
@@ -118,133 +111,6 @@ def get_fmu(path: str | None, out: Path) -> Path:
     fmu = build_fmu(out)
     print(f"built {fmu}")
     return fmu
-
-
-def study(z: zf.ZFold, fmu_path: Path, step: float, progress: bool = False) -> dict:
-    """The deployment through the FMU and the checks; returns the runs and the numbers."""
-
-    def bar(label):
-        return ProgressBar(label, progress)
-
-    out = {"zfold": z, "step": step}
-    with zf.TubeKinkFMU(fmu_path) as fmu:
-        make = fmu.joint_law
-        main = zf.run(z, make, step, progress=bar(f"FMU, h = {step:.3g} s"))
-        out["main"] = main
-        out["energy"] = main.energy()
-        # convergence: h, h/2, h/4 (h itself is the main run)
-        out["convergence"] = zf.convergence_study(z, make, step, levels=3, base=main,
-                                                  progress_for=lambda hk: bar(f"FMU, h = {hk:.3g} s"))
-        # the same run with the library law called directly
-        lib = zf.run(z, zf.LibraryJointLaw, step, progress=bar("library law"))
-        out["library"] = zf.compare_laws(main, lib)
-        out["library_run"] = lib
-        # pressure scaling, same step
-        out["pressure"] = zf.pressure_scaling(z, make, step, base=main, progress=bar("FMU, 2 p"))
-        # regularization width: phi_reg / 2 and 2 phi_reg
-        out["regularization"] = zf.regularization_study(z, make, step, base=main,
-                                                        progress=bar("FMU, phi_reg x 1/2 and x 2"))
-        # the fixed-step master without events, for comparison (first order at the jumps)
-        plain = [zf.run(z, make, step / 2 ** k, events=False).deploy_time for k in (0, 1)]
-        out["no_events"] = {"deploy_times": plain, "rel_change": abs(plain[1] - plain[0]) / plain[1]}
-    c = out
-    out["checks"] = {
-        "energy": c["energy"]["rel_error"] <= ENERGY_TOL,
-        "convergence": max(c["convergence"]["rel_changes"]) <= CONVERGENCE_TOL,
-        "library": c["library"]["deploy_time_rel_diff"] <= LIBRARY_TOL
-        and c["library"]["max_phi_diff_rad"] <= LIBRARY_TOL,
-        "pressure": c["pressure"]["rel_deviation"] <= PRESSURE_TOL,
-        "regularization": c["regularization"]["max_rel_change"] <= REGULARIZATION_TOL,
-    }
-    return out
-
-
-def _head(d: zf.Deployment, n: int) -> zf.Deployment:
-    """The first n points of a run (to compare a longer run with one that stopped earlier)."""
-    return dataclasses.replace(d, t=d.t[:n], psi=d.psi[:n], dpsi=d.dpsi[:n], moments=d.moments[:n])
-
-
-def study_damped(z: zf.ZFold, fmu_path: Path, step: float, progress: bool = False, quick: bool = False) -> dict:
-    """The damped deployment through the FMU, run until settled, and its checks.  With
-    ``quick`` the side runs stop at the deployment time and phi_reg is not varied."""
-
-    def bar(label):
-        return ProgressBar(label, progress)
-
-    out = {"zfold": z, "step": step, "quick": quick}
-    side = {"until": "deployed"} if quick else {}
-    with zf.TubeKinkFMU(fmu_path) as fmu:
-        make = fmu.joint_law
-        main = zf.run(z, make, step, progress=bar(f"FMU, h = {step:.3g} s"))
-        out["main"] = main
-        out["energy"] = main.energy()
-        # convergence: the deployment time at h, h/2 (and h/4), the settling time at h and h/2
-        # (--quick: the deployment time at h and h/2 only)
-        hs = [step, step / 2] if quick else [step, step / 2, step / 4]
-        runs = [main]
-        for k, hk in enumerate(hs[1:], start=1):
-            until = "settled" if (k == 1 and not quick) else "deployed"
-            runs.append(zf.run(z, make, hk, until=until, progress=bar(f"FMU, h = {hk:.3g} s")))
-        T = [r.deploy_time for r in runs]
-        diffs = [abs(T[k] - T[k + 1]) for k in range(len(T) - 1)]
-        conv = {"steps": hs, "deploy_times": T, "rel_changes": [x / T[k + 1] for k, x in enumerate(diffs)],
-                "orders": [math.log2(diffs[0] / diffs[1]) if diffs[0] > 0 and diffs[1] > 0 else float("nan")]
-                if len(diffs) > 1 else []}
-        if not quick:
-            conv["settle_times"] = [main.settle_time, runs[1].settle_time]
-            conv["settle_rel_change"] = abs(main.settle_time - runs[1].settle_time) / runs[1].settle_time
-        out["convergence"] = conv
-        # the library law called directly: the whole run, or up to the deployment time
-        lib = zf.run(z, zf.LibraryJointLaw, step, progress=bar("library law"), **side)
-        out["library"] = zf.compare_laws(_head(main, lib.t.size) if quick else main, lib)
-        out["library"]["settle_time_rel_diff"] = (float("nan") if quick else
-                                                  abs(lib.settle_time - main.settle_time) / main.settle_time)
-        out["library_run"] = lib
-        # pressure scaling: the damped chain scales exactly (c ~ sqrt(M_w) ~ sqrt(p) at fixed zeta)
-        d2p = zf.run(z.replace(pressure=2.0 * z.pressure), make, step, progress=bar("FMU, 2 p"), **side)
-        expected = 2.0 ** -0.5
-        pr = {"pressures": [z.pressure, 2.0 * z.pressure], "deploy_times": [main.deploy_time, d2p.deploy_time],
-              "expected": expected}
-        pr["ratio"] = d2p.deploy_time / main.deploy_time
-        pr["rel_deviation"] = abs(pr["ratio"] - expected) / expected
-        if not quick:
-            pr["settle_times"] = [main.settle_time, d2p.settle_time]
-            pr["settle_ratio"] = d2p.settle_time / main.settle_time
-            pr["settle_rel_deviation"] = abs(pr["settle_ratio"] - expected) / expected
-        out["pressure"] = pr
-        # regularization width: phi_reg / 2 and 2 phi_reg (whole runs; not with --quick)
-        if not quick:
-            reg = {"phi_reg": [], "deploy_times": [], "settle_times": [], "settled": []}
-            for f in (0.5, 1.0, 2.0):
-                r = main if f == 1.0 else zf.run(z.replace(phi_reg=z.phi_reg * f), make, step,
-                                                 progress=bar(f"FMU, phi_reg x {f:g}"))
-                reg["phi_reg"].append(z.phi_reg * f)
-                reg["deploy_times"].append(r.deploy_time)
-                reg["settle_times"].append(r.settle_time)
-                reg["settled"].append(r.settled)
-            # the root fold's half-swing at the end: the resolution of the settling time
-            p1 = main.phi[:, 0]
-            zc = main.t[1:][np.sign(p1[1:]) != np.sign(p1[:-1])]
-            reg["half_swing"] = float(zc[-1] - zc[-2]) if zc.size >= 2 else float("nan")
-            reg["max_rel_change"] = max(abs(x - main.deploy_time) / main.deploy_time for x in reg["deploy_times"])
-            reg["settle_max_rel_change"] = max(abs(x - main.settle_time) / main.settle_time
-                                               for x in reg["settle_times"])
-            out["regularization"] = reg
-    c = out
-    checks = {
-        "settled": main.settled,
-        "energy": c["energy"]["rel_error"] <= ENERGY_TOL,
-        "convergence": max(conv["rel_changes"]) <= CONVERGENCE_TOL
-        and (quick or conv["settle_rel_change"] <= CONVERGENCE_TOL),
-        "library": c["library"]["deploy_time_rel_diff"] <= LIBRARY_TOL
-        and c["library"]["max_phi_diff_rad"] <= LIBRARY_TOL
-        and (quick or c["library"]["settle_time_rel_diff"] <= LIBRARY_TOL),
-        "pressure": pr["rel_deviation"] <= PRESSURE_TOL and (quick or pr["settle_rel_deviation"] <= PRESSURE_TOL),
-    }
-    if not quick:  # the deployment time; the settling time only has to be reached (see report_damped)
-        checks["regularization"] = reg["max_rel_change"] <= REGULARIZATION_TOL and all(reg["settled"])
-    out["checks"] = checks
-    return out
 
 
 def _header(z: zf.ZFold) -> None:
@@ -607,12 +473,16 @@ def main(argv=None) -> int:
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     z = build_zfold(args)
     fmu = get_fmu(args.fmu, out)
-    if z.damping > 0.0:
-        res = study_damped(z, fmu, step, progress=progress, quick=args.quick)
-        report_damped(res)
-    else:
-        res = study(z, fmu, step, progress=progress)
-        report(res)
+    def bar(label):
+        return ProgressBar(label, progress)
+
+    with zf.FMU(fmu) as law:
+        if z.damping > 0.0:
+            res = check_damped_deployment(z, law, step, progress_for=bar, quick=args.quick)
+            report_damped(res)
+        else:
+            res = check_deployment(z, law, step, progress_for=bar)
+            report(res)
     d = res["main"]
     if not args.no_plots:
         for p in (plot_shapes(z, d, out / "zfold_shapes.png"), plot_histories(z, d, out / "zfold_histories.png")):

@@ -8,9 +8,9 @@ law (``KinkLaw(method="table")`` with the regularization ramp), h = 1e-4 s (the 
 
 For each: every fold's deploy time (first instant phi = 0), the deploy time, the
 settle time (damped only), the number of communication steps and the energy balance's
-relative error.  The file was first written by the master of tubefold 0.1.0
-(``tubefold/zfold.py``, before the deployment subpackage and its faster master); the
-tests check that the current master reproduces it.
+relative error.  The file in the repository was written by the master of tubefold 0.1.0
+(``tubefold/zfold.py`` at commit 90630f2, before the deployment subpackage and its
+faster master); tests/test_deploy.py checks that the current master reproduces it.
 
     python tests/reference/make_zfold_reference.py [--out tests/data/zfold_reference.json]
 """
@@ -25,7 +25,7 @@ ROOT = Path(__file__).resolve().parents[2]
 if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
-from tubefold import zfold as zf  # noqa: E402
+from tubefold import deploy  # noqa: E402
 
 STEP = 1e-4
 CASES = {
@@ -37,8 +37,7 @@ CASES = {
 
 
 def record(changes: dict) -> dict:
-    z = zf.ZFold(**changes)
-    d = zf.run(z, zf.LibraryJointLaw, STEP)
+    d = deploy.run(deploy.ZFold(**changes), "library", STEP)
     return {
         "zfold": changes,
         "law": "library",

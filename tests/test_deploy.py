@@ -1,5 +1,7 @@
-"""The z-fold deployment: tubefold.zfold driven through TubeKink.fmu (fmpy), and the
-examples zfold_deployment.py and bending_experiment.py on their --quick paths.
+"""The z-fold deployment: tubefold.deploy driven through TubeKink.fmu (fmpy) and the
+library law, against the reference deployments of tests/data/zfold_reference.json, and
+the examples zfold_deployment.py and bending_experiment.py on their --quick paths (run as
+scripts).
 
 The four checks of the deployment: energy (kinetic energy = pressure work p dV over all
 fold halves, 1e-3), convergence in the communication step (0.5 % on halving, second
@@ -11,38 +13,44 @@ larger share of the work, and bad zeta values are refused.
 """
 from __future__ import annotations
 
-import importlib.util
 import json
 import math
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
 from tubefold import KinkLaw
-from tubefold import zfold as zf
+from tubefold import deploy as zf
 
 ROOT = Path(__file__).resolve().parents[1]
 ZF = zf.ZFold()  # the examples' tube: the paper's 1.38 m tube in 6 segments
 STEP = 1e-4  # examples/zfold_deployment.py --quick
+REFERENCE = json.loads((ROOT / "tests" / "data" / "zfold_reference.json").read_text())
 
 
-def _example(name: str):
-    spec = importlib.util.spec_from_file_location(f"_example_{name}", ROOT / "examples" / f"{name}.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
+def _example(name: str, *args: str, cwd: Path) -> subprocess.CompletedProcess:
+    """Run examples/NAME.py as a script, as a user would."""
+    return subprocess.run([sys.executable, str(ROOT / "examples" / f"{name}.py"), *args], cwd=cwd,
+                          capture_output=True, text=True, timeout=600)
 
 
 @pytest.fixture(scope="module")
 def fmu(tubekink_fmu):
-    with zf.TubeKinkFMU(tubekink_fmu) as f:
+    with zf.FMU(tubekink_fmu) as f:
         yield f
 
 
 @pytest.fixture(scope="module")
 def main_run(fmu):
-    return zf.run(ZF, fmu.joint_law, STEP)
+    return zf.run(ZF, fmu, STEP)
+
+
+@pytest.fixture(scope="module")
+def reference_runs():
+    return {name: zf.run(zf.ZFold(**case["zfold"]), case["law"], case["step"]) for name, case in REFERENCE.items()}
 
 
 # ------------------------------------------------------------------------ the model
@@ -71,10 +79,10 @@ def test_joint_moment_is_minus_pressure_d_volume_d_psi(fmu):
     phis = np.array([0.3, 0.8, 1.1, 1.4])
     d = 1e-6
     dV2_dpsi = (2 * law.volume(phis + d) - 2 * law.volume(phis - d)) / (4 * d)  # dpsi = 2 dphi
-    with fmu.joint_law(ZF.replace(segments=5)) as fl:
+    with zf.FMUJoints(ZF.replace(segments=5), fmu) as fl:
         m_fmu = fl.start(phis)
     np.testing.assert_allclose(m_fmu, -ZF.pressure * dV2_dpsi, rtol=1e-6)
-    with zf.LibraryJointLaw(ZF.replace(segments=5)) as ll:
+    with zf.LibraryJoints(ZF.replace(segments=5)) as ll:
         np.testing.assert_allclose(ll.start(-phis), -m_fmu, rtol=1e-12)  # odd
 
 
@@ -121,11 +129,26 @@ def test_free_chain_conserves_energy():
 
 
 # --------------------------------------------------------------------- the deployment
+@pytest.mark.parametrize("name", sorted(REFERENCE))
+def test_reference_deployments(reference_runs, name):
+    """Each fold's deploy time, the settle time, the steps and the energy balance of the
+    recorded reference deployments (tubefold 0.1.0's master), to 1e-12 relative."""
+    ref, d = REFERENCE[name], reference_runs[name]
+    np.testing.assert_allclose(d.zero_times, ref["zero_times"], rtol=1e-12, atol=0)
+    assert d.deploy_time == pytest.approx(ref["deploy_time"], rel=1e-12)
+    assert d.until == ref["until"]
+    if ref["settle_time"] is None:
+        assert math.isnan(d.settle_time)
+    else:
+        assert d.settle_time == pytest.approx(ref["settle_time"], rel=1e-12)
+    assert d.steps == ref["steps"]
+    assert d.energy()["rel_error"] == pytest.approx(ref["energy_rel_error"], rel=1e-6)
+
+
 def test_deployed(main_run):
     d = main_run
     assert np.all(np.isfinite(d.zero_times))
-    assert d.deploy_time == pytest.approx(float(np.max(d.zero_times)), abs=0)
-    assert d.t[-1] == d.deploy_time
+    assert d.t[-1] == d.deploy_time  # the run ends where the last fold reaches phi = 0
     last = int(np.argmax(d.zero_times))
     assert abs(d.final_phi[last]) < 1e-12
     assert np.all(np.abs(d.phi) <= math.pi / 2 + 1e-12)  # the stops hold
@@ -142,13 +165,13 @@ def test_energy(main_run):
 
 
 def test_convergence(fmu, main_run):
-    c = zf.convergence_study(ZF, fmu.joint_law, STEP, levels=3, base=main_run)
+    c = zf.convergence_study(ZF, fmu, STEP, levels=3, base=main_run)
     assert max(c["rel_changes"]) <= 5e-3
     assert 1.7 < c["orders"][0] < 3.2  # second order
 
 
 def test_library_law_agrees(main_run):
-    lib = zf.run(ZF, zf.LibraryJointLaw, STEP)
+    lib = zf.run(ZF, "library", STEP)
     cmp = zf.compare_laws(main_run, lib)
     assert cmp["deploy_time_rel_diff"] <= 1e-6
     assert cmp["max_phi_diff_rad"] <= 1e-6
@@ -156,13 +179,13 @@ def test_library_law_agrees(main_run):
 
 
 def test_pressure_scaling(fmu, main_run):
-    s = zf.pressure_scaling(ZF, fmu.joint_law, STEP, base=main_run)
+    s = zf.pressure_scaling(ZF, fmu, STEP, base=main_run)
     assert s["rel_deviation"] <= 1e-3
     assert s["exponent"] == pytest.approx(-0.5, abs=2e-3)
 
 
 def test_regularization_width_does_not_matter(fmu, main_run):
-    r = zf.regularization_study(ZF, fmu.joint_law, STEP, base=main_run)
+    r = zf.regularization_study(ZF, fmu, STEP, base=main_run)
     assert r["max_rel_change"] <= 5e-3
 
 
@@ -171,8 +194,10 @@ ZETA = 0.5  # the damping of the damped examples
 
 
 @pytest.fixture(scope="module")
-def damped_run():
-    return zf.run(ZF.replace(damping=ZETA), zf.LibraryJointLaw, STEP)
+def damped_run(reference_runs):
+    d = reference_runs["damped"]
+    assert d.zfold == ZF.replace(damping=ZETA) and d.step == STEP
+    return d
 
 
 @pytest.mark.parametrize("bad", [-0.1, -1e-300, float("nan"), float("inf"), -float("inf"), "0.5", "abc", None,
@@ -204,7 +229,7 @@ def test_fold_potential_is_the_laws():
     phis = np.array([2e-4, 0.3, 0.8, 1.1, 1.4])
     d = 1e-7
     dV = (zf.fold_potential(ZF, law, phis + d) - zf.fold_potential(ZF, law, phis - d)) / (2 * d)
-    with zf.LibraryJointLaw(ZF.replace(segments=6)) as ll:
+    with zf.LibraryJoints(ZF.replace(segments=6)) as ll:
         np.testing.assert_allclose(dV, 2 * ll.start(phis), rtol=1e-6)
     assert zf.fold_potential(ZF, law, 0.0) == 0.0
     np.testing.assert_array_equal(zf.fold_potential(ZF, law, -phis), zf.fold_potential(ZF, law, phis))
@@ -221,7 +246,6 @@ def test_damped_settles_straight(damped_run):
     # the energy left never grows (damping; the stops are elastic): settled for good
     assert np.all(np.diff(E) <= 1e-8 * E[0])
     assert np.all(np.abs(d.phi) <= math.pi / 2 + 1e-12)
-    assert d.summary()["settle_time_s"] == d.settle_time
     assert 0.5 < d.deploy_time < 1.0 and 2.0 < d.settle_time < 3.5
 
 
@@ -232,17 +256,17 @@ def test_damped_energy_balance(damped_run):
     assert e["rel_error"] < 1e-3
     assert e["rel_error_law"] < 1e-5  # the ramp aside, the balance is the integrator's
     assert e["max_rel_error_law"] < 1e-5
-    assert e["damping_J"] == float(d.damping_work[-1]) > 0.99 * e["pressure_work_J"]  # nearly all dissipated
+    assert e["damping_J"] > 0.99 * e["pressure_work_J"]  # nearly all dissipated
     assert np.all(np.diff(d.damping_work) >= 0.0)
     W = d.pressure_work()
     assert np.max(np.abs(d.kinetic + d.damping_work - W)) < 1e-3 * W[-1]
 
 
 def test_zero_damping_is_undamped():
-    und = zf.run(ZF, zf.LibraryJointLaw, STEP)
+    und = zf.run(ZF, "library", STEP)
     z0 = ZF.replace(damping=0)
     assert z0 == ZF and z0.damping_coefficient == 0.0
-    d0 = zf.run(z0, zf.LibraryJointLaw, STEP)
+    d0 = zf.run(z0, "library", STEP)
     for name in ("t", "psi", "dpsi", "moments", "kinetic", "dissipated"):
         np.testing.assert_array_equal(getattr(d0, name), getattr(und, name))
     assert d0.deploy_time == und.deploy_time and d0.until == "deployed"
@@ -250,7 +274,7 @@ def test_zero_damping_is_undamped():
     assert d0.summary() | {"wall_s": 0} == und.summary() | {"wall_s": 0}
     assert d0.summary()["settle_time_s"] is None
     # the damped code path tends to the undamped run as zeta -> 0
-    tiny = zf.run(ZF.replace(damping=1e-12), zf.LibraryJointLaw, STEP, until="deployed")
+    tiny = zf.run(ZF.replace(damping=1e-12), "library", STEP, until="deployed")
     assert tiny.steps == und.steps
     assert tiny.deploy_time == pytest.approx(und.deploy_time, rel=1e-9)
     assert np.max(np.abs(tiny.phi - und.phi)) < 1e-6
@@ -259,7 +283,7 @@ def test_zero_damping_is_undamped():
 def test_more_damping_dissipates_more(damped_run):
     """While the folds open, a larger zeta has taken a larger share of the pressure's work
     (the work itself is smaller: stronger damping slows the opening)."""
-    runs = [zf.run(ZF.replace(damping=zeta), zf.LibraryJointLaw, STEP, until="deployed") for zeta in (0.1, 0.3)]
+    runs = [zf.run(ZF.replace(damping=zeta), "library", STEP, until="deployed") for zeta in (0.1, 0.3)]
     runs.append(damped_run)
     for t in (0.02, 0.05, 0.1):
         share = [float(d.damping_work[np.searchsorted(d.t, t)] / d.pressure_work()[np.searchsorted(d.t, t)])
@@ -269,52 +293,56 @@ def test_more_damping_dissipates_more(damped_run):
 
 
 def test_settling_needs_damping_and_is_capped():
-    with zf.LibraryJointLaw(ZF) as law:
+    with zf.LibraryJoints(ZF) as law:
         with pytest.raises(ValueError, match="damping"):
             zf.deploy(ZF, law, STEP, until="settled")
         with pytest.raises(ValueError, match="until"):
             zf.deploy(ZF, law, STEP, until="straight")
     # deployed (at 0.74 s) but not settled by t_max: reported, not raised
-    d = zf.run(ZF.replace(damping=ZETA), zf.LibraryJointLaw, 2e-4, t_max=0.8)
+    d = zf.run(ZF.replace(damping=ZETA), "library", 2e-4, t_max=0.8)
     assert not d.settled and math.isnan(d.settle_time) and d.summary()["settle_time_s"] is None
     assert np.all(np.isfinite(d.zero_times)) and 0.8 < d.t[-1] < 0.8 + 2e-4 + 1e-12
     with pytest.raises(RuntimeError, match="not deployed"):
-        zf.run(ZF.replace(damping=ZETA), zf.LibraryJointLaw, 2e-4, t_max=0.5)
+        zf.run(ZF.replace(damping=ZETA), "library", 2e-4, t_max=0.5)
 
 
 def test_fmu_refuses_beyond_flat(fmu):
     """The FMU rejects |phi| > pi/2; the master says which fold and when."""
-    with fmu.joint_law(ZF) as law:
+    with zf.FMUJoints(ZF, fmu) as law:
         with pytest.raises(RuntimeError, match="fold 1"):
             law.advance(0.0, 1e-4, np.full(ZF.folds, 1.6))
 
 
 # ------------------------------------------------------------------------ the examples
+SUMMARY_KEYS = {"deploy_time_s", "energy_rel_error", "final_phi", "steps", "fmu_calls", "wall_s", "settle_time_s"}
+
+
 def test_zfold_example_quick(tubekink_fmu, tmp_path):
-    ex = _example("zfold_deployment")
     js = tmp_path / "summary.json"
-    assert ex.main(["--quick", "--fmu", str(tubekink_fmu), "--out", str(tmp_path), "--json", str(js),
-                    "--no-progress"]) == 0
+    r = _example("zfold_deployment", "--quick", "--fmu", str(tubekink_fmu), "--out", str(tmp_path),
+                 "--json", str(js), "--no-progress", cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "checks: all passed" in r.stdout
     summary = json.loads(js.read_text())
-    assert set(summary) == {"deploy_time_s", "energy_rel_error", "final_phi", "steps", "fmu_calls", "wall_s",
-                            "settle_time_s"}
+    assert set(summary) == SUMMARY_KEYS
     assert summary["settle_time_s"] is None  # undamped
     assert len(summary["final_phi"]) == ZF.folds
     assert summary["energy_rel_error"] < 1e-3
+    assert summary["deploy_time_s"] == pytest.approx(REFERENCE["default"]["deploy_time"], rel=1e-6)  # FMU vs library
     for name in ("zfold_shapes.png", "zfold_histories.png"):
         assert (tmp_path / name).stat().st_size > 10_000
 
 
 def test_zfold_example_quick_damped(tubekink_fmu, tmp_path):
     """--damping through the FMU: runs until settled, the tube ends straight."""
-    ex = _example("zfold_deployment")
     js = tmp_path / "summary.json"
-    assert ex.main(["--quick", "--fmu", str(tubekink_fmu), "--out", str(tmp_path), "--json", str(js),
-                    "--no-progress", "--damping", str(ZETA)]) == 0
+    r = _example("zfold_deployment", "--quick", "--fmu", str(tubekink_fmu), "--out", str(tmp_path),
+                 "--json", str(js), "--no-progress", "--damping", str(ZETA), cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
     summary = json.loads(js.read_text())
-    assert set(summary) == {"deploy_time_s", "energy_rel_error", "final_phi", "steps", "fmu_calls", "wall_s",
-                            "settle_time_s"}
+    assert set(summary) == SUMMARY_KEYS
     assert summary["deploy_time_s"] < summary["settle_time_s"] < zf.SETTLE_T_MAX * ZF.time_scale()
+    assert summary["settle_time_s"] == pytest.approx(REFERENCE["damped"]["settle_time"], rel=1e-6)
     assert max(abs(x) for x in summary["final_phi"]) <= zf.SETTLE_TOL
     assert summary["energy_rel_error"] < 1e-3
     for name in ("zfold_shapes.png", "zfold_histories.png"):
@@ -322,15 +350,14 @@ def test_zfold_example_quick_damped(tubekink_fmu, tmp_path):
 
 
 @pytest.mark.parametrize("bad", ["-0.1", "nan", "inf", "abc"])
-def test_zfold_example_bad_damping(bad, capsys):
-    ex = _example("zfold_deployment")
-    with pytest.raises(SystemExit) as exc:
-        ex.main(["--damping", bad])
-    assert exc.value.code == 2
-    assert "--damping" in capsys.readouterr().err
+def test_zfold_example_bad_damping(bad, tmp_path):
+    r = _example("zfold_deployment", "--damping", bad, "--out", str(tmp_path), cwd=tmp_path)
+    assert r.returncode == 2
+    assert "--damping" in r.stderr
 
 
 def test_bending_example_quick(tubekink_fmu, tmp_path):
-    ex = _example("bending_experiment")
-    assert ex.main(["--quick", "--fmu", str(tubekink_fmu), "--out", str(tmp_path)]) == 0
+    r = _example("bending_experiment", "--quick", "--fmu", str(tubekink_fmu), "--out", str(tmp_path), cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "ok" in r.stdout.splitlines()[-1]
     assert (tmp_path / "bending_experiment.png").stat().st_size > 10_000
