@@ -6,7 +6,7 @@ regularization of TubeKink.fmu (``docs/theory.md §9``): for ``|phi| < phi_reg``
 chord ``M(phi_reg) phi / phi_reg``.  The deployment does not depend on ``phi_reg``
 (:func:`tubefold.deploy.studies.regularization_study`).
 
-* :class:`LibraryJoints`: the library's law (``KinkLaw(method="table")``) called directly;
+* :class:`LibraryJoints`: the library's law (:class:`tubefold.joint.JointLaw`) called directly;
 * :class:`FMUJoints`: one co-simulation instance of TubeKink.fmu (or TubeKinkNative.fmu)
   per fold, through fmpy (:class:`tubefold.deploy.fmu.FMU`).
 """
@@ -14,20 +14,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from ..kink.law import PARTITIONS, KinkLaw, crossover_angle
+from ..joint import JointLaw
+from ..kink.law import PARTITIONS
 from .fmu import FMU
 from .model import ZFold
 
-__all__ = ["FoldJoints", "LibraryJoints", "FMUJoints"]
-
-
-def _positive_breakpoints(partition: str, phi_reg: float) -> tuple[float, ...]:
-    """The positive phi where the regularized law is not smooth: the ramp's end phi_reg
-    and the jumps of M* (phi = 1; the crossover angle for the minimum-energy partition)."""
-    pts = [phi_reg, 1.0]
-    if partition == "minimum-energy":
-        pts.append(crossover_angle())
-    return tuple(sorted(pts))
+__all__ = ["FoldJoints", "LibraryJoints", "FMUJoints", "fold_law"]
 
 
 class FoldJoints:
@@ -36,19 +28,18 @@ class FoldJoints:
     ``start(phi)`` gives M [N m] of each fold at t = 0; ``advance(t, h, phi)`` moves the
     laws from t to t + h and gives M at ``phi`` (the folds' angles at t + h [rad]);
     ``reread(phi)`` gives M at other angles at the same communication point.
-    ``breakpoints``: the sorted signed phi where a law or its slope jumps (the master
-    ends a step there).  ``calls`` counts the FMI calls (0 for the library).  A context
+    ``breakpoints``: the sorted signed phi [rad] where a law or its slope jumps (the
+    master ends a step there).  ``calls`` counts the FMI calls (0 for the library).  A context
     manager: ``close()`` frees what it holds.
     """
 
     name = "law"
     calls = 0
 
-    def __init__(self, zfold: ZFold) -> None:
+    def __init__(self, zfold: ZFold, breakpoints: tuple[float, ...]) -> None:
         self.zfold = zfold
         self.folds = zfold.folds
-        pos = _positive_breakpoints(zfold.partition, zfold.phi_reg)
-        self.breakpoints: tuple[float, ...] = tuple(sorted([-b for b in pos] + list(pos)))
+        self.breakpoints = tuple(sorted(breakpoints))
 
     def start(self, phi: np.ndarray) -> np.ndarray:
         raise NotImplementedError
@@ -69,26 +60,26 @@ class FoldJoints:
         self.close()
 
 
+def fold_law(zfold: ZFold) -> JointLaw:
+    """The library's joint law of one fold of ``zfold`` (its tube L = L_seg, partition,
+    phi_reg; domain as ``KinkLaw(method="table")``)."""
+    return JointLaw.from_tube(zfold.fold_tube, zfold.partition, zfold.phi_reg)
+
+
 class LibraryJoints(FoldJoints):
-    """The joint law from ``KinkLaw(method="table")`` called directly, with the FMU's
-    ramp for |phi| < phi_reg."""
+    """The library's joint law (:class:`tubefold.joint.JointLaw`, its table and the ramp
+    below phi_reg) called directly, its moment only; the breakpoints are the law's."""
 
     name = "library"
 
     def __init__(self, zfold: ZFold) -> None:
-        super().__init__(zfold)
-        self.law = KinkLaw(zfold.fold_tube, zfold.partition, method="table")
-        self._phi_reg = zfold.phi_reg
-        self._slope = self.law.moment(float(zfold.phi_reg)) / zfold.phi_reg
-
-    def moment(self, phi: float) -> float:
-        """M(phi) [N m] of one fold, odd, the ramp below phi_reg."""
-        x = abs(phi)
-        m = self._slope * x if x < self._phi_reg else self.law.moment(x)
-        return -m if phi < 0.0 else m
+        self.law = fold_law(zfold)
+        super().__init__(zfold, self.law.breakpoints)
+        self._moment = self.law.moment
 
     def _eval(self, phi):
-        return np.array([self.moment(float(p)) for p in phi])
+        m = self._moment
+        return np.array([m(p) for p in phi.tolist()])
 
     def start(self, phi):
         return self._eval(phi)
@@ -114,7 +105,7 @@ class FMUJoints(FoldJoints):
     name = "FMU"
 
     def __init__(self, zfold: ZFold, fmu: FMU, owns_fmu: bool = False) -> None:
-        super().__init__(zfold)
+        super().__init__(zfold, fold_law(zfold).breakpoints)
         self.fmu = fmu
         self._owns_fmu = owns_fmu
         self._label = fmu.path.name
