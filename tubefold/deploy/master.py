@@ -67,8 +67,6 @@ EVENT_NUDGE = 1e-12
 SETTLE_TOL = 0.01
 #: The simulated time a damped run may take to settle, in units of ZFold.time_scale().
 SETTLE_T_MAX = 60.0
-#: Relative tolerance of the fixed-point iteration for the velocities.
-_FIXED_POINT_TOL = 1e-15
 
 
 def _first_crossing(c0: float, c1: float, c2: float, side: float, s_min: float = 1e-12):
@@ -153,24 +151,40 @@ class _Events:
         return approach, depart
 
 
-def _velocities(chain, S, v, a, hh, Mth, Minv, B, Q, c_damp: float, iterations: int):
-    """dpsi1 by the trapezoidal rule, fixed point for the centripetal terms; the dampers'
-    moment -c dpsi1 implicit: (I + h/2 c Mpsi^-1) v1 = v + h/2 (a + Mpsi^-1 (-M1 - S' B w^2))."""
-    v1 = v + hh * a
-    K = None
-    if c_damp != 0.0:
-        Mpsi = S.T @ Mth @ S
-        K = np.linalg.solve(Mpsi + (0.5 * hh * c_damp) * np.eye(S.shape[0]), Mpsi)
-    for _ in range(iterations):
-        w = np.cumsum(v1)
-        v1_new = v + 0.5 * hh * (a + chain.relative(Minv @ (Q - B @ (w * w))))
-        if K is not None:
-            v1_new = K @ v1_new
-        done = np.max(np.abs(v1_new - v1)) <= _FIXED_POINT_TOL * (1.0 + np.max(np.abs(v1_new)))
-        v1 = v1_new
-        if done:
-            break
-    return v1
+class _Bracket:
+    """The fast test that a step crosses no level: each fold's nearest levels below and
+    above (from the sides of :class:`_Events`); a step whose position polynomial stays
+    more than ``margin`` inside them crosses none.  The polynomial over the step lies
+    within ``[min(phi, phi1) - e, max(phi, phi1) + e]``, ``e = |c2| / 4`` its largest
+    distance from its chord (c2 = h^2/2 ddphi; the largest over the folds is used).  Anything closer goes to the exact test
+    (:meth:`_Events.first`), so both decide alike."""
+
+    margin = 1e-9  # [rad], far above the rounding of the exact test's coefficients
+
+    def __init__(self, ev: _Events, n: int) -> None:
+        self.ev = ev
+        self.lower, self.upper = np.empty(n), np.empty(n)
+        self._lo, self._hi = np.empty(n), np.empty(n)
+        self.refresh()
+
+    def refresh(self) -> None:
+        """The brackets from the events' sides (after a side changed)."""
+        k = np.count_nonzero(self.ev.side > 0.0, axis=0)
+        np.take(self.ev.levels, k - 1, out=self.lower)
+        np.take(self.ev.levels, k, out=self.upper)
+
+    def clear(self, phi: np.ndarray, phi1: np.ndarray, a: np.ndarray, h: float) -> bool:
+        """Whether no fold comes within ``margin`` of its brackets over the step (a: the
+        relative accelerations, ddphi = a / 2)."""
+        lo, hi = self._lo, self._hi
+        np.minimum(phi, phi1, out=lo)
+        np.maximum(phi, phi1, out=hi)
+        np.subtract(lo, self.lower, out=lo)
+        np.subtract(self.upper, hi, out=hi)
+        np.minimum(lo, hi, out=lo)
+        np.abs(a, out=hi)
+        e = 0.0625 * h * h * max(hi.tolist())  # |c2| / 4 = h^2 |ddphi| / 8 = h^2 |a| / 16
+        return min(lo.tolist()) > e + self.margin
 
 
 def _impact(S, Mth, v1: np.ndarray, j: int, restitution: float):
@@ -187,20 +201,35 @@ def _impact(S, Mth, v1: np.ndarray, j: int, restitution: float):
 
 
 class _Record:
-    """The histories at every communication point."""
+    """The histories at every communication point, in arrays grown by doubling."""
 
-    def __init__(self, psi, v, M) -> None:
-        self.t, self.psi, self.v, self.M = [0.0], [psi.copy()], [v.copy()], [M.copy()]
-        self.T, self.lost, self.damped = [0.0], [0.0], [0.0]
+    def __init__(self, psi, v, M, capacity: int = 4096) -> None:
+        n = psi.size
+        self.size = 0
+        self.t = np.empty(capacity)
+        self.psi, self.v, self.M = np.empty((capacity, n)), np.empty((capacity, n)), np.empty((capacity, n))
+        self.lost, self.damped = np.empty(capacity), np.empty(capacity)
+        self.add(0.0, psi, v, M, 0.0, 0.0)
 
-    def add(self, t, psi, v, M, T, lost, damped) -> None:
-        self.t.append(t)
-        self.psi.append(psi.copy())
-        self.v.append(v.copy())
-        self.M.append(M.copy())
-        self.T.append(T)
-        self.lost.append(lost)
-        self.damped.append(damped)
+    def add(self, t, psi, v, M, lost, damped) -> None:
+        i = self.size
+        if i == self.t.size:
+            for name in ("t", "psi", "v", "M", "lost", "damped"):
+                old = getattr(self, name)
+                grown = np.empty((2 * old.shape[0],) + old.shape[1:])
+                grown[:i] = old
+                setattr(self, name, grown)
+        self.t[i] = t
+        self.psi[i] = psi
+        self.v[i] = v
+        self.M[i] = M
+        self.lost[i] = lost
+        self.damped[i] = damped
+        self.size = i + 1
+
+    def arrays(self) -> dict:
+        n = self.size
+        return {name: getattr(self, name)[:n].copy() for name in ("t", "psi", "v", "M", "lost", "damped")}
 
 
 class _Settling:
@@ -237,6 +266,100 @@ def _check_until(until: Optional[str], c_damp: float) -> str:
     return until
 
 
+class _Stepper:
+    """The velocity and acceleration solve of one step, in the absolute angles' rates
+    omega = cumsum(dpsi) and accelerations alpha, in preallocated arrays.
+
+    Trapezoidal rule ``omega1 = omega + h/2 (alpha + alpha1)`` with ``M alpha1 = Q1 -
+    B omega1^2 - c D omega1`` (D = S^-T S^-1: the dampers' moment -c dpsi on the
+    absolute angles), so ``(M + h/2 c D) omega1 = M (omega + h/2 alpha) + h/2 (Q1 - B
+    omega1^2)``: omega1 = c0 - (h/2) K B omega1^2 with K = (M + h/2 c D)^-1 (M^-1
+    undamped), by ``iterations`` fixed-point iterations from omega + h alpha (each one
+    gains a factor of about h |K B omega|, 1e-3 .. 1e-2 at h = 1e-4 s for the default
+    tube: four leave about 1e-11 of omega1).
+    """
+
+    def __init__(self, chain, c_damp: float, iterations: int) -> None:
+        self.terms = chain.terms_workspace()
+        n = self.terms.n
+        self.n, self.c, self.iterations = n, c_damp, iterations
+        S = np.tril(np.ones((n, n)))
+        Si = np.linalg.inv(S)
+        self.D = Si.T @ Si  # tridiagonal
+        self.c0, self.w1, self.sq, self.tmp = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+        self.Ch, self.K = np.empty((n, n)), np.empty((n, n))
+
+    def velocities(self, w: np.ndarray, alpha: np.ndarray, hh: float) -> np.ndarray:
+        """omega1 (the stepper's buffer) for the terms at the step's end."""
+        T = self.terms
+        c0, w1, sq, tmp, Ch = self.c0, self.w1, self.sq, self.tmp, self.Ch
+        half = 0.5 * hh
+        if self.c == 0.0:
+            np.add(alpha, T.y, out=c0)
+            np.multiply(c0, half, out=c0)
+            np.add(c0, w, out=c0)
+            np.multiply(T.C, half, out=Ch)
+        else:
+            K = self.K
+            np.multiply(self.D, half * self.c, out=K)
+            np.add(K, T.M, out=K)
+            K[:] = np.linalg.inv(K)
+            np.multiply(alpha, half, out=tmp)
+            np.add(tmp, w, out=tmp)
+            T.M.dot(tmp, out=sq)
+            np.multiply(T.Q, half, out=tmp)
+            np.add(sq, tmp, out=sq)
+            K.dot(sq, out=c0)
+            K.dot(T.B, out=Ch)
+            np.multiply(Ch, half, out=Ch)
+        np.multiply(alpha, hh, out=w1)
+        np.add(w1, w, out=w1)
+        for _ in range(self.iterations):
+            np.multiply(w1, w1, out=sq)
+            Ch.dot(sq, out=tmp)
+            np.subtract(c0, tmp, out=w1)
+        return w1
+
+    def accelerations(self, w1: np.ndarray, v1: np.ndarray, M_dep: np.ndarray, same_moments: bool,
+                      out: np.ndarray) -> np.ndarray:
+        """alpha1 = M^-1 (generalized(-M_dep - c v1) - B omega1^2) into ``out``
+        (``same_moments``: M_dep is the step's M1, whose M^-1 Q is at hand)."""
+        T = self.terms
+        if self.c != 0.0:
+            np.multiply(v1, self.c, out=self.tmp)
+            np.add(self.tmp, M_dep, out=self.tmp)
+            T.set_fold_moments(self.tmp)
+            T.Minv.dot(T.Q, out=T.y)
+        elif not same_moments:
+            T.set_fold_moments(M_dep)
+            T.Minv.dot(T.Q, out=T.y)
+        np.multiply(w1, w1, out=self.sq)
+        T.C.dot(self.sq, out=out)
+        np.subtract(T.y, out, out=out)
+        return out
+
+
+def _relative(x: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """Absolute angles' rates or accelerations -> the relative ones, into ``out``."""
+    out[0] = x[0]
+    np.subtract(x[1:], x[:-1], out=out[1:])
+    return out
+
+
+def _kinetic(chain, psi: np.ndarray, dpsi: np.ndarray, chunk: int = 2048) -> np.ndarray:
+    """T = 1/2 omega' M_theta(psi) omega [J] at every recorded point (in chunks)."""
+    A, J = chain.coupling, chain.inertias[1:]
+    out = np.empty(psi.shape[0])
+    for i in range(0, psi.shape[0], chunk):
+        th = np.cumsum(psi[i:i + chunk], axis=1)
+        w = np.cumsum(dpsi[i:i + chunk], axis=1)
+        cs, sn = np.cos(th), np.sin(th)
+        wc, ws = w * cs, w * sn
+        out[i:i + chunk] = 0.5 * (np.einsum("ka,ab,kb->k", wc, A, wc) + np.einsum("ka,ab,kb->k", ws, A, ws)
+                                  + (w * w) @ J)
+    return out
+
+
 def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
            t_max: Optional[float] = None, progress: Optional[Callable[[float, float], None]] = None,
            progress_every: int = 500, iterations: int = 4, until: Optional[str] = None,
@@ -249,6 +372,7 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
     phi = 0 always are).  ``t_max`` [s]: a run that has not deployed by then raises
     RuntimeError; one that has deployed but not settled stops there with ``settle_time``
     nan (default 20 ``time_scale()`` to deploy, ``SETTLE_T_MAX`` of them to settle).
+    ``iterations``: the fixed-point iterations for the velocities each step.
     ``progress(fraction, t)`` is called every ``progress_every`` steps."""
     h = check_positive("step", step)
     chain = zfold.chain()
@@ -269,71 +393,109 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
     M = law.start(0.5 * psi)
     a = chain.accelerations(psi, v, -M)
     ev = _Events(law, events, 0.5 * psi)
+    bracket = _Bracket(ev, nf)
+    stepper = _Stepper(chain, c_damp, iterations)
+    terms = stepper.terms
+    w, alpha = np.cumsum(v), np.cumsum(a)
+    alpha1 = np.empty(nf)
+    psi1, phi, phi1 = np.empty(nf), 0.5 * psi, np.empty(nf)
+    v1, a1, tmp = np.empty(nf), np.empty(nf), np.empty(nf)
     zero_times = np.full(nf, np.nan)
+    undeployed = nf
     impacts, dissipated, damped = 0, 0.0, 0.0
     settle_time = math.nan
     rec = _Record(psi, v, M)
     t, steps, event_steps = 0.0, 0, 0
     wall0 = time.perf_counter()
-    while np.isnan(zero_times).any() or (settling and math.isnan(settle_time)):
+    while undeployed or (settling and math.isnan(settle_time)):
         if t > t_max:
-            if not np.isnan(zero_times).any():
+            if not undeployed:
                 break  # deployed, not settled by t_max: settle_time stays nan
             raise RuntimeError(f"not deployed by t = {t_max!r} s: folds {np.flatnonzero(np.isnan(zero_times)) + 1} "
                                f"have not reached phi = 0 (phi = {0.5 * psi})")
-        s, hits = ev.first(0.5 * psi, 0.5 * v, 0.5 * a, h)
-        hh = s * h if hits else h
-        psi1 = psi + hh * v + 0.5 * hh * hh * a
-        phi1 = 0.5 * psi1
+        # positions at the end of a full step, psi + h v + h^2/2 a
+        hh = h
+        np.multiply(v, hh, out=psi1)
+        np.multiply(a, 0.5 * hh * hh, out=tmp)
+        np.add(psi, psi1, out=psi1)
+        np.add(psi1, tmp, out=psi1)
+        np.multiply(psi1, 0.5, out=phi1)
+        hits = []
+        if not bracket.clear(phi, phi1, a, hh):
+            s, hits = ev.first(phi, 0.5 * v, 0.5 * a, h)
+            if hits:
+                hh = s * h
+                np.multiply(v, hh, out=psi1)
+                np.multiply(a, 0.5 * hh * hh, out=tmp)
+                np.add(psi, psi1, out=psi1)
+                np.add(psi1, tmp, out=psi1)
+                np.multiply(psi1, 0.5, out=phi1)
+            else:
+                np.clip(phi1, -HALF_PI, HALF_PI, out=phi1)  # rounding only: the stops are located
+            bracket.refresh()
         if hits:
             approach, depart = ev.sides_of(hits, phi1)
             M1 = law.advance(t, hh, approach)
         else:
-            np.clip(phi1, -HALF_PI, HALF_PI, out=phi1)  # rounding only: the stops are located
             M1 = law.advance(t, hh, phi1)
-        Mth, Minv, B = chain.terms(psi1)
-        Q = chain.generalized(-M1)
-        v1 = _velocities(chain, S, v, a, hh, Mth, Minv, B, Q, c_damp, iterations)
+        terms.update(psi1)
+        terms.set_fold_moments(M1)
+        terms.solve()
+        w1 = stepper.velocities(w, alpha, hh)
+        _relative(w1, v1)
         if c_damp != 0.0:  # the dampers' work over the step, by the same trapezoidal rule
-            damped += 0.5 * hh * c_damp * (float(v @ v) + float(v1 @ v1))
+            damped += 0.5 * hh * c_damp * (float(np.dot(v, v)) + float(np.dot(v1, v1)))
         t += hh
         M_dep = M1
         if hits:
             event_steps += 1
+            impacted = False
             for r, j in hits:
                 if ev.is_stop[r]:
-                    v1, lost = _impact(S, Mth, v1, j, e_rest)
+                    v_new, lost = _impact(S, terms.M, v1, j, e_rest)
+                    v1[:] = v_new
                     dissipated += lost
                     impacts += 1
+                    impacted = True
                 else:
                     ev.side[r, j] = -ev.side[r, j]
                     if r == ev.zero_row and np.isnan(zero_times[j]):
                         zero_times[j] = t
+                        undeployed -= 1
+            if impacted:
+                np.cumsum(v1, out=w1)
+            bracket.refresh()
             M_dep = law.reread(depart)
-        w = np.cumsum(v1)
-        tau_dep = -M_dep if c_damp == 0.0 else -M_dep - c_damp * v1
-        a1 = chain.relative(Minv @ (chain.generalized(tau_dep) - B @ (w * w)))
-        psi, v, a = psi1, v1, a1
+        stepper.accelerations(w1, v1, M_dep, not hits, alpha1)
+        _relative(alpha1, a1)
+        psi, psi1 = psi1, psi
+        phi, phi1 = phi1, phi
+        v, v1 = v1, v
+        a, a1 = a1, a
+        w[:] = w1  # w1 is the stepper's buffer
+        alpha, alpha1 = alpha1, alpha
         steps += 1
-        T1 = 0.5 * float(w @ Mth @ w)
-        rec.add(t, psi, v, M1, T1, dissipated, damped)
-        deployed = not np.isnan(zero_times).any()
-        if settling and deployed and math.isnan(settle_time) and settling.settled(T1, psi):
-            settle_time = t
+        rec.add(t, psi, v, M1, dissipated, damped)
+        if settling and not undeployed and math.isnan(settle_time):
+            T1 = 0.5 * float(np.dot(w, terms.M @ w))
+            if settling.settled(T1, psi):
+                settle_time = t
         if progress is not None and steps % progress_every == 0:
             frac = np.where(np.isnan(zero_times), 1.0 - np.minimum(np.abs(0.5 * psi) / zfold.phi0, 1.0), 1.0)
             frac = float(np.mean(frac))
             if settling:  # half for deploying, half for the energy's fall to the band's
-                frac = 0.5 * frac + 0.5 * (settling.fall(T1, psi) if deployed else 0.0)
+                T1 = 0.5 * float(np.dot(w, terms.M @ w))
+                frac = 0.5 * frac + 0.5 * (settling.fall(T1, psi) if not undeployed else 0.0)
             progress(frac, t)
     wall = time.perf_counter() - wall0
     if progress is not None:
         progress(1.0, t)
-    return Deployment(zfold=zfold, law_name=law.name, step=h, events=events, t=np.array(rec.t),
-                      psi=np.array(rec.psi), dpsi=np.array(rec.v), moments=np.array(rec.M),
-                      kinetic=np.array(rec.T), dissipated=np.array(rec.lost), damping_work=np.array(rec.damped),
-                      deploy_time=float(np.max(zero_times)), settle_time=settle_time, settle_tol=tol,
-                      until=until, zero_times=zero_times, steps=steps, event_steps=event_steps,
+    hist = rec.arrays()
+    return Deployment(zfold=zfold, law_name=law.name, step=h, events=events, t=hist["t"],
+                      psi=hist["psi"], dpsi=hist["v"], moments=hist["M"],
+                      kinetic=_kinetic(chain, hist["psi"], hist["v"]), dissipated=hist["lost"],
+                      damping_work=hist["damped"], deploy_time=float(np.max(zero_times)), settle_time=settle_time,
+                      settle_tol=tol, until=until, zero_times=zero_times, steps=steps, event_steps=event_steps,
                       impacts=impacts, fmu_calls=int(law.calls), wall_s=wall)
 
 
