@@ -3,7 +3,11 @@ driven by TubeKink.fmu (one FMU instance per fold, through fmpy), with the check
 
     python examples/zfold_deployment.py [--quick] [--fmu dist/TubeKink.fmu] [--out dist/zfold]
                                         [--json PATH] [--gif] [--step H] [--segments N]
-                                        [--damping ZETA] ...
+                                        [--damping ZETA] [--interface model-exchange] ...
+
+``--interface model-exchange`` drives TubeKinkNative.fmu through model exchange instead
+(built into --out unless --fmu names it): the breakpoints come from its event
+indicators and its branch is switched in event mode (``tubefold.deploy.MEJoints``).
 
 The model, the joint law at phi = 0, the definition of "deployed" and the integrator are
 described in the package ``tubefold.deploy``.  In short: the paper's tube (R0 = 30 mm, 1.38 m,
@@ -19,7 +23,7 @@ checks:
   relative error below 1e-3 at the default step;
 * convergence: halving the communication step changes the deployment time by at most
   0.5 % (observed order printed);
-* the same deployment with the library law (KinkLaw, method="table") called directly
+* the same deployment with the library law (tubefold.joint.JointLaw) called directly
   agrees within 1e-6;
 * pressure: the deployment time scales as p^(-1/2) (M ~ p, masses fixed);
 * and that the deployment time does not depend on the regularization width phi_reg
@@ -101,14 +105,15 @@ class ProgressBar:
             self._shown = False
 
 
-def get_fmu(path: str | None, out: Path) -> Path:
+def get_fmu(path: str | None, out: Path, native: bool) -> Path:
+    """--fmu, or TubeKink.fmu (TubeKinkNative.fmu when ``native``) built into ``out``."""
     if path:
         return Path(path)
     try:
-        from tubefold.fmu_src.build import build_fmu
+        from tubefold.fmu_src import build, build_native
     except ImportError:  # a source checkout: fmu_src/ next to tubefold/
-        from fmu_src.build import build_fmu
-    fmu = build_fmu(out)
+        from fmu_src import build, build_native
+    fmu = build_native.build_native_fmu(out) if native else build.build_fmu(out)
     print(f"built {fmu}")
     return fmu
 
@@ -134,7 +139,7 @@ def report_damped(res: dict) -> None:
           f"N m s/rad with zeta = {z.damping:g}, k = M_w/(pi/2) = {z.joint_stiffness:.4f} N m/rad, J_1 = "
           f"{z.fold_inertia:.4e} kg m^2 (the straight chain about fold 1); the last fold (J = {J_last:.3e}) "
           f"sees zeta = {z.damping_coefficient / (2 * math.sqrt(z.joint_stiffness * J_last)):.3g}")
-    print(f"deployment through TubeKink.fmu (fmpy, {z.folds} instances), communication step h = {res['step']:g} s:")
+    print(f"deployment through {res['label']} (fmpy, {z.folds} instances), communication step h = {res['step']:g} s:")
     print(f"  deploy time {d.deploy_time:.6f} s (every fold has reached phi = 0; folds reach it at "
           + ", ".join(f"{x:.4f}" for x in d.zero_times) + " s)")
     E = d.mechanical_energy()[-1]
@@ -170,7 +175,7 @@ def report_damped(res: dict) -> None:
     print(line + f" (tolerance {CONVERGENCE_TOL:g})  [{ok[ch['convergence']]}]")
     lib = res["library"]
     span = "up to the deployment time" if quick else "the whole run"
-    print(f"library law (KinkLaw, method='table') instead of the FMU, {span}: deploy time differs by "
+    print(f"library law (tubefold.joint.JointLaw) instead of the FMU, {span}: deploy time differs by "
           f"{lib['deploy_time_rel_diff']:.1e} (relative)"
           + ("" if quick else f", settle time by {lib['settle_time_rel_diff']:.1e}")
           + f", phi by at most {lib['max_phi_diff_rad']:.1e} rad, M by {lib['max_moment_rel_diff']:.1e}  "
@@ -203,7 +208,7 @@ def report(res: dict) -> None:
     ok = {True: "ok", False: "FAILED"}
     ch = res["checks"]
     _header(z)
-    print(f"deployment through TubeKink.fmu (fmpy, {z.folds} instances), communication step h = {res['step']:g} s:")
+    print(f"deployment through {res['label']} (fmpy, {z.folds} instances), communication step h = {res['step']:g} s:")
     print(f"  deploy time {d.deploy_time:.6f} s (every fold has reached phi = 0; folds reach it at "
           + ", ".join(f"{x:.4f}" for x in d.zero_times) + " s)")
     print("  final phi [rad]: " + ", ".join(f"{x:+.4f}" for x in d.final_phi)
@@ -225,7 +230,7 @@ def report(res: dict) -> None:
     print(f"  (without events at the law's jumps and kinks: {ne['deploy_times'][0]:.6f} s, "
           f"{ne['deploy_times'][1]:.6f} s at h/2, change {ne['rel_change']:.2e})")
     lib = res["library"]
-    print(f"library law (KinkLaw, method='table') instead of the FMU: deploy time differs by "
+    print(f"library law (tubefold.joint.JointLaw) instead of the FMU: deploy time differs by "
           f"{lib['deploy_time_rel_diff']:.1e} (relative), phi by at most {lib['max_phi_diff_rad']:.1e} rad, "
           f"M by {lib['max_moment_rel_diff']:.1e}  [{ok[ch['library']]}]")
     p = res["pressure"]
@@ -285,7 +290,7 @@ def _snapshot_times(d: zf.Deployment, panels: int) -> np.ndarray:
                            np.linspace(d.deploy_time, d.t[-1], panels // 2 + 1)[1:]])
 
 
-def plot_shapes(z: zf.ZFold, d: zf.Deployment, path: Path, panels: int = 8) -> Path:
+def plot_shapes(z: zf.ZFold, d: zf.Deployment, path: Path, label: str, panels: int = 8) -> Path:
     plt = _pyplot()
     lims = _limits(z, d)
     colors = plt.get_cmap("viridis")(np.linspace(0.05, 0.9, z.segments))
@@ -313,7 +318,7 @@ def plot_shapes(z: zf.ZFold, d: zf.Deployment, path: Path, panels: int = 8) -> P
         ax.set_xlabel("x [m]")
     for ax in axes[:, 0]:
         ax.set_ylabel("y [m]")
-    title = (f"z-fold deployment through TubeKink.fmu: {z.segments} segments x {z.segment_length} m, "
+    title = (f"z-fold deployment through {label}: {z.segments} segments x {z.segment_length} m, "
              f"R0 = {1e3 * z.radius:g} mm, p = {z.pressure:g} Pa, {z.partition} partition "
              f"(o fold, filled once it has reached phi = 0; segment 1 clamped)")
     if damped:
@@ -394,7 +399,7 @@ def plot_histories(z: zf.ZFold, d: zf.Deployment, path: Path) -> Path:
     return path
 
 
-def write_gif(z: zf.ZFold, d: zf.Deployment, path: Path, frames: int = 90) -> Path:
+def write_gif(z: zf.ZFold, d: zf.Deployment, path: Path, label: str, frames: int = 90) -> Path:
     plt = _pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
@@ -409,7 +414,7 @@ def write_gif(z: zf.ZFold, d: zf.Deployment, path: Path, frames: int = 90) -> Pa
         ax.clear()
         i = int(np.argmin(np.abs(d.t - times[k])))
         _draw(ax, z, d.psi[i], d.zero_times <= d.t[i] + 1e-15, lims, colors)
-        ax.set_title(f"z-fold deployment through TubeKink.fmu, t = {1e3 * d.t[i]:6.1f} ms", fontsize=9)
+        ax.set_title(f"z-fold deployment through {label}, t = {1e3 * d.t[i]:6.1f} ms", fontsize=9)
         return []
 
     anim = FuncAnimation(fig, frame, frames=frames)
@@ -437,7 +442,11 @@ def parser() -> argparse.ArgumentParser:
     d = zf.ZFold()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help=f"coarser step ({QUICK_STEP:g} s), no GIF: a few seconds")
-    ap.add_argument("--fmu", default=None, help="an existing TubeKink.fmu (default: build one into --out)")
+    ap.add_argument("--fmu", default=None, help="an existing TubeKink.fmu or TubeKinkNative.fmu (default: build "
+                    "TubeKink.fmu, or TubeKinkNative.fmu with --interface model-exchange, into --out)")
+    ap.add_argument("--interface", default="co-simulation", choices=zf.INTERFACES,
+                    help="drive the FMU through co-simulation (default) or model exchange (TubeKinkNative.fmu: "
+                         "breakpoints from its event indicators, branch switched in event mode)")
     ap.add_argument("--out", default="dist/zfold", help="output directory (default %(default)s)")
     ap.add_argument("--json", default=None, metavar="PATH", help="write a JSON summary to PATH")
     ap.add_argument("--gif", action="store_true", help="also write an animated GIF")
@@ -472,23 +481,31 @@ def main(argv=None) -> int:
     step = args.step if args.step is not None else (QUICK_STEP if args.quick else DEFAULT_STEP)
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     z = build_zfold(args)
-    fmu = get_fmu(args.fmu, out)
+    fmu = get_fmu(args.fmu, out, native=args.interface == "model-exchange")
     def bar(label):
         return ProgressBar(label, progress)
 
-    with zf.FMU(fmu) as law:
+    with zf.FMU(fmu) as opened:
+        kind = zf.FMUJoints if args.interface == "co-simulation" else zf.MEJoints
+
+        def law(zfold):
+            return kind(zfold, opened)
+
+        label = f"{fmu.name} ({args.interface})"
         if z.damping > 0.0:
             res = check_damped_deployment(z, law, step, progress_for=bar, quick=args.quick)
+            res["label"] = label
             report_damped(res)
         else:
             res = check_deployment(z, law, step, progress_for=bar)
+            res["label"] = label
             report(res)
     d = res["main"]
     if not args.no_plots:
-        for p in (plot_shapes(z, d, out / "zfold_shapes.png"), plot_histories(z, d, out / "zfold_histories.png")):
+        for p in (plot_shapes(z, d, out / "zfold_shapes.png", label), plot_histories(z, d, out / "zfold_histories.png")):
             print(f"wrote {p}")
         if args.gif and not args.quick:
-            print(f"wrote {write_gif(z, d, out / 'zfold_deployment.gif')}")
+            print(f"wrote {write_gif(z, d, out / 'zfold_deployment.gif', label)}")
     if args.json:
         path = Path(args.json)
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -313,6 +313,56 @@ def test_fmu_refuses_beyond_flat(fmu):
             law.advance(0.0, 1e-4, np.full(ZF.folds, 1.6))
 
 
+# ------------------------------------------------------- TubeKinkNative.fmu, model exchange
+@pytest.fixture(scope="module")
+def native(native_fmu):
+    with zf.FMU(native_fmu) as f:
+        yield f
+
+
+@pytest.mark.parametrize("partition", ["minimum-energy", "wrinkled"])
+def test_me_learns_the_breakpoints(native, partition):
+    """The model-exchange joints take the breakpoints from the FMU's event indicators:
+    they are the library law's (+-phi_reg, +-1, +-crossover for minimum-energy)."""
+    z = ZF.replace(partition=partition)
+    with zf.MEJoints(z, native) as me:
+        learned = me.breakpoints
+    want = zf.fold_law(z).breakpoints
+    assert len(learned) == len(want) == (6 if partition == "minimum-energy" else 4)
+    np.testing.assert_allclose(learned, want, rtol=0, atol=1e-15)
+
+
+@pytest.mark.parametrize("changes", [{}, {"damping": ZETA}], ids=["undamped", "damped"])
+def test_me_deploys_as_cosimulation(native, changes):
+    """Model exchange (event indicators watched, branch switched in event mode) deploys
+    the tube as co-simulation does: each fold's deploy time within 1e-9 relative."""
+    z = ZF.replace(**changes)
+    cs = zf.run(z, native, STEP, until="deployed")
+    with zf.MEJoints(z, native) as me:
+        d = zf.deploy(z, me, STEP, until="deployed")
+        switches = me.switches
+    np.testing.assert_allclose(d.zero_times, cs.zero_times, rtol=1e-9, atol=0)
+    assert d.deploy_time == pytest.approx(cs.deploy_time, rel=1e-9) and d.steps == cs.steps
+    assert switches >= 2 * z.folds  # every fold has crossed +-phi_reg and more, in event mode
+    assert d.law_name != cs.law_name
+
+
+def test_me_passes_over_breakpoints_as_cosimulation(native):
+    """events=False: the master strides over the breakpoints; the adapter sees the
+    indicators change sign within the step and switches the branch, as co-simulation
+    follows phi."""
+    cs = zf.run(ZF, native, STEP, events=False)
+    me = zf.run(ZF, native, STEP, events=False, interface="model-exchange")
+    assert me.deploy_time == pytest.approx(cs.deploy_time, rel=1e-9)
+
+
+def test_me_needs_event_indicators(fmu):
+    with pytest.raises(ValueError, match="model-exchange"):
+        zf.MEJoints(ZF, fmu)  # TubeKink.fmu: co-simulation only
+    with pytest.raises(ValueError, match="interface"):
+        zf.run(ZF, fmu, STEP, interface="cs")
+
+
 # ------------------------------------------------------------------------ the examples
 SUMMARY_KEYS = {"deploy_time_s", "energy_rel_error", "final_phi", "steps", "fmu_calls", "wall_s", "settle_time_s"}
 
@@ -347,6 +397,18 @@ def test_zfold_example_quick_damped(tubekink_fmu, tmp_path):
     assert summary["energy_rel_error"] < 1e-3
     for name in ("zfold_shapes.png", "zfold_histories.png"):
         assert (tmp_path / name).stat().st_size > 10_000
+
+
+def test_zfold_example_model_exchange(native_fmu, tmp_path):
+    """--interface model-exchange through TubeKinkNative.fmu: the checks pass and the
+    deployment is the co-simulation's (the library's: the same tables)."""
+    js = tmp_path / "summary.json"
+    r = _example("zfold_deployment", "--quick", "--interface", "model-exchange", "--fmu", str(native_fmu),
+                 "--out", str(tmp_path), "--json", str(js), "--no-progress", "--no-plots", cwd=tmp_path)
+    assert r.returncode == 0, r.stdout + r.stderr
+    assert "TubeKinkNative.fmu (model-exchange)" in r.stdout and "checks: all passed" in r.stdout
+    summary = json.loads(js.read_text())
+    assert summary["deploy_time_s"] == pytest.approx(REFERENCE["default"]["deploy_time"], rel=1e-9)
 
 
 @pytest.mark.parametrize("bad", ["-0.1", "nan", "inf", "abc"])

@@ -8,9 +8,14 @@ chord ``M(phi_reg) phi / phi_reg``.  The deployment does not depend on ``phi_reg
 
 * :class:`LibraryJoints`: the library's law (:class:`tubefold.joint.JointLaw`) called directly;
 * :class:`FMUJoints`: one co-simulation instance of TubeKink.fmu (or TubeKinkNative.fmu)
-  per fold, through fmpy (:class:`tubefold.deploy.fmu.FMU`).
+  per fold, through fmpy (:class:`tubefold.deploy.fmu.FMU`);
+* :class:`MEJoints`: one model-exchange instance of TubeKinkNative.fmu per fold, its
+  breakpoints learned from the FMU's event indicators and its branch switched in event
+  mode where an indicator changes sign.
 """
 from __future__ import annotations
+
+import ctypes
 
 import numpy as np
 
@@ -19,7 +24,7 @@ from ..kink.law import PARTITIONS
 from .fmu import FMU
 from .model import ZFold
 
-__all__ = ["FoldJoints", "LibraryJoints", "FMUJoints", "fold_law"]
+__all__ = ["FoldJoints", "LibraryJoints", "FMUJoints", "MEJoints", "fold_law"]
 
 
 class FoldJoints:
@@ -91,7 +96,40 @@ class LibraryJoints(FoldJoints):
         return self._eval(phi)
 
 
-class FMUJoints(FoldJoints):
+class _FMUFolds(FoldJoints):
+    """What both FMU adapters share: one instance per fold of ``fmu`` in ``instances``,
+    its start values, reading again at the last communication point, closing."""
+
+    def _open(self, fmu: FMU, owns_fmu: bool) -> None:
+        self.fmu = fmu
+        self._owns_fmu = owns_fmu
+        self._label = fmu.path.name
+        self.calls = 0
+        self.instances: list = []
+        self._closed = False
+        self._t = 0.0
+
+    def _initialize(self, instance, zfold: ZFold, phi: float) -> None:
+        """The parameters of ``zfold``'s fold tube and the start angle, then out of initialization."""
+        self.fmu.initialize(instance, {"p": zfold.pressure, "R0": zfold.radius, "L": zfold.segment_length,
+                                       "phi_reg": zfold.phi_reg, "phi": phi},
+                            {"partition": PARTITIONS.index(zfold.partition)})
+
+    def reread(self, phi):
+        return self._reads(phi, self._t)
+
+    def close(self) -> None:
+        if not self._closed:
+            self._closed = True
+            try:
+                for s in self.instances:
+                    FMU.release(s)
+            finally:
+                if self._owns_fmu:
+                    self.fmu.close()
+
+
+class FMUJoints(_FMUFolds):
     """One co-simulation instance (fmpy ``FMU2Slave``) of TubeKink.fmu per fold.
 
     Parameters set before initialization: p, R0, L = L_seg, partition, phi_reg; phi
@@ -105,23 +143,15 @@ class FMUJoints(FoldJoints):
     name = "FMU"
 
     def __init__(self, zfold: ZFold, fmu: FMU, owns_fmu: bool = False) -> None:
+        self._open(fmu, owns_fmu)
         super().__init__(zfold, fold_law(zfold).breakpoints)
-        self.fmu = fmu
-        self._owns_fmu = owns_fmu
-        self._label = fmu.path.name
         self._vr_phi, self._vr_out = fmu.vrs("phi"), fmu.vrs("phi", "M")
-        self.calls = 0
-        self.slaves = []
-        self._closed = False
-        self._t = 0.0
         phi0 = zfold.initial_phi()
         try:
             for j in range(self.folds):
                 s = fmu.slave(f"fold{j + 1}_{fmu.instances + 1}")
-                self.slaves.append(s)
-                fmu.initialize(s, {"p": zfold.pressure, "R0": zfold.radius, "L": zfold.segment_length,
-                                   "phi_reg": zfold.phi_reg, "phi": float(phi0[j])},
-                               {"partition": PARTITIONS.index(zfold.partition)})
+                self.instances.append(s)
+                self._initialize(s, zfold, float(phi0[j]))
         except Exception:
             self.close()
             raise
@@ -135,7 +165,7 @@ class FMUJoints(FoldJoints):
 
     def _reads(self, phi, t: float) -> np.ndarray:
         out = np.empty(self.folds)
-        for j, s in enumerate(self.slaves):
+        for j, s in enumerate(self.instances):
             x = float(phi[j])
             s.setReal(self._vr_phi, [x])
             out[j] = self._read(j, s, x, t)
@@ -150,7 +180,7 @@ class FMUJoints(FoldJoints):
 
         out = np.empty(self.folds)
         vphi = self._vr_phi
-        for j, s in enumerate(self.slaves):
+        for j, s in enumerate(self.instances):
             x = float(phi[j])
             s.setReal(vphi, [x])
             try:
@@ -163,15 +193,127 @@ class FMUJoints(FoldJoints):
         self._t = t + h
         return out
 
-    def reread(self, phi):
-        return self._reads(phi, self._t)
 
-    def close(self) -> None:
-        if not self._closed:
-            self._closed = True
-            try:
-                for s in self.slaves:
-                    FMU.release(s)
-            finally:
-                if self._owns_fmu:
-                    self.fmu.close()
+class MEJoints(_FMUFolds):
+    """One model-exchange instance (fmpy ``FMU2Model``) of TubeKinkNative.fmu per fold.
+
+    The FMU has no continuous states; its outputs depend on the input phi and on the
+    active branch of the law, a discrete state that changes only in event mode.  Its
+    event indicators are affine in phi and vanish at the law's breakpoints (z = phi - b
+    or -phi - b).  The adapter
+
+    * learns the breakpoints from them at initialization: each indicator read at
+      phi = 0 and at ``PROBE`` [rad] gives its slope and its root, refined by one Newton
+      step at the root (indicators that do not change are unused); so the master, which
+      locates where a fold's position polynomial over the step reaches a breakpoint (its
+      exact root), ends its steps where an indicator changes sign;
+    * per step: fmi2SetTime(t + h), fmi2SetReal(phi), fmi2GetReal(M) in continuous-time
+      mode (the active branch), then fmi2GetEventIndicators: where one has changed sign
+      (at an event the master reads the law again just beyond the breakpoint, or the
+      master passed over one with ``events=False``), fmi2EnterEventMode,
+      fmi2NewDiscreteStates until no new ones are needed, fmi2EnterContinuousTimeMode,
+      and M read again on the branch entered; then fmi2CompletedIntegratorStep.
+
+    So M is the law at phi on the branch phi is in, as in co-simulation.  ``switches``
+    counts the branch switches.  ``owns_fmu``: close ``fmu`` with the joints.
+    """
+
+    name = "FMU (model exchange)"
+    #: The second angle [rad] at which the indicators are read to learn their slopes.
+    PROBE = 0.5
+
+    def __init__(self, zfold: ZFold, fmu: FMU, owns_fmu: bool = False) -> None:
+        self._open(fmu, owns_fmu)
+        nz = int(fmu.model_description.numberOfEventIndicators or 0)
+        if fmu.me_identifier is None or nz == 0:
+            if owns_fmu:
+                fmu.close()
+            raise ValueError(f"{self._label} has no model-exchange interface with event indicators")
+        self._vr_phi, self._vr_m = fmu.vrs("phi"), fmu.vrs("M")
+        self.switches = 0  # branch switches in event mode
+        self._z = np.empty(nz)
+        self._zp = self._z.ctypes.data_as(ctypes.POINTER(ctypes.c_double))
+        self._nz = nz
+        self._signs: list[list[bool]] = []
+        phi0 = zfold.initial_phi()
+        try:
+            for j in range(zfold.folds):
+                m = fmu.model(f"fold{j + 1}_{fmu.instances + 1}")
+                self.instances.append(m)
+                self._initialize(m, zfold, float(phi0[j]))  # now in event mode
+                if j == 0:
+                    breakpoints = self._learn_breakpoints(m)
+                m.setReal(self._vr_phi, [float(phi0[j])])
+                self._discrete_states(m)
+                m.enterContinuousTimeMode()
+                self._signs.append(self._indicator_signs(m))
+        except Exception:
+            self.close()
+            raise
+        super().__init__(zfold, breakpoints)
+
+    def _indicators(self, m) -> np.ndarray:
+        m.getEventIndicators(self._zp, self._nz)
+        return self._z
+
+    def _indicator_signs(self, m) -> list[bool]:
+        return (self._indicators(m) > 0.0).tolist()
+
+    def _learn_breakpoints(self, m) -> tuple[float, ...]:
+        """The roots of the event indicators (affine in phi), read in event mode."""
+        def at(x):
+            m.setReal(self._vr_phi, [x])
+            return self._indicators(m).copy()
+
+        z0, z1 = at(0.0), at(self.PROBE)
+        roots = []
+        for i in range(self._nz):
+            slope = (z1[i] - z0[i]) / self.PROBE
+            if slope == 0.0:
+                continue  # an unused indicator
+            r = -z0[i] / slope
+            r -= at(r)[i] / slope  # one Newton step at the root
+            roots.append(float(r))
+        return tuple(sorted(roots))
+
+    @staticmethod
+    def _discrete_states(m) -> None:
+        while m.newDiscreteStates()[0]:
+            pass
+
+    def _moment(self, j: int, m, x: float, t: float) -> float:
+        from fmpy.fmi1 import FMICallException
+
+        try:
+            m.setReal(self._vr_phi, [x])
+            value = m.getReal(self._vr_m)[0]
+            signs = self._indicator_signs(m)
+            self.calls += 3
+            if signs != self._signs[j]:  # a breakpoint passed: the branch beyond it
+                m.enterEventMode()
+                self._discrete_states(m)
+                m.enterContinuousTimeMode()
+                value = m.getReal(self._vr_m)[0]
+                self._signs[j] = signs
+                self.switches += 1
+                self.calls += 4
+        except FMICallException as exc:
+            raise RuntimeError(f"{self._label} (model exchange) of fold {j + 1} refused phi = {x!r} rad "
+                               f"at t = {t!r} s: {exc}") from exc
+        return value
+
+    def _reads(self, phi, t: float) -> np.ndarray:
+        return np.array([self._moment(j, m, x, t) for j, (m, x) in enumerate(zip(self.instances, phi.tolist()))])
+
+    def start(self, phi):
+        return self._reads(phi, 0.0)
+
+    def advance(self, t, h, phi):
+        self._t = t + h
+        for m in self.instances:
+            m.setTime(self._t)
+        out = self._reads(phi, self._t)
+        for m in self.instances:
+            m.completedIntegratorStep()
+        self.calls += 2 * self.folds
+        return out

@@ -55,11 +55,11 @@ import numpy as np
 from ..kink.law import KinkLaw
 from ..validation import check_positive
 from .fmu import FMU
-from .joints import FMUJoints, FoldJoints, LibraryJoints
+from .joints import FMUJoints, FoldJoints, LibraryJoints, MEJoints
 from .model import HALF_PI, ZFold
 from .results import Deployment, fold_potential
 
-__all__ = ["deploy", "run", "joints_for", "LawChoice", "EVENT_NUDGE", "SETTLE_TOL", "SETTLE_T_MAX"]
+__all__ = ["deploy", "run", "joints_for", "LawChoice", "INTERFACES", "EVENT_NUDGE", "SETTLE_TOL", "SETTLE_T_MAX"]
 
 #: One-sided evaluation of the law at an event: phi = breakpoint +- this [rad].
 EVENT_NUDGE = 1e-12
@@ -502,31 +502,38 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
 #: A law choice for :func:`run`: "library", an open :class:`FMU`, the path of an .fmu,
 #: or a factory ``ZFold -> FoldJoints``.
 LawChoice = Union[str, Path, FMU, Callable[[ZFold], FoldJoints]]
+#: The FMI interfaces an FMU law may be driven through.
+INTERFACES = ("co-simulation", "model-exchange")
 
 
-def joints_for(zfold: ZFold, law: LawChoice) -> FoldJoints:
-    """The fold joints of ``zfold`` for a law choice (see :data:`LawChoice`).  A path
-    opens the FMU for these joints only (closed with them); pass an :class:`FMU` to
-    extract it once for many runs."""
+def joints_for(zfold: ZFold, law: LawChoice, interface: str = "co-simulation") -> FoldJoints:
+    """The fold joints of ``zfold`` for a law choice (see :data:`LawChoice`); an FMU is
+    driven through ``interface`` ("co-simulation": :class:`FMUJoints`, "model-exchange":
+    :class:`MEJoints`).  A path opens the FMU for these joints only (closed with them);
+    pass an :class:`FMU` to extract it once for many runs."""
+    if interface not in INTERFACES:
+        raise ValueError(f"interface must be one of {', '.join(INTERFACES)}; got {interface!r}")
+    kind = FMUJoints if interface == "co-simulation" else MEJoints
     if isinstance(law, FMU):
-        return FMUJoints(zfold, law)
+        return kind(zfold, law)
     if isinstance(law, str) and law == "library":
         return LibraryJoints(zfold)
     if isinstance(law, (str, Path)):
         if Path(law).suffix != ".fmu":
             raise ValueError(f"law must be 'library', an .fmu path, an FMU or a factory; got {law!r}")
-        return FMUJoints(zfold, FMU(law), owns_fmu=True)
+        return kind(zfold, FMU(law), owns_fmu=True)
     if callable(law):
         return law(zfold)
     raise ValueError(f"law must be 'library', an .fmu path, an FMU or a factory; got {law!r}")
 
 
 def run(zfold: ZFold, law: LawChoice = "library", step: float = 1e-4, *, until: Optional[str] = None,
-        **kw) -> Deployment:
+        interface: str = "co-simulation", **kw) -> Deployment:
     """One deployment case: ``zfold`` with the law ``law`` ("library": the library's
-    table; an :class:`FMU` or .fmu path: one co-simulation instance per fold; or a
-    factory ``ZFold -> FoldJoints``), communication step ``step`` [s], run until
-    ``until`` ("deployed" or "settled"; default: settled when damped); the other keywords
-    go to :func:`deploy`.  The joints are closed afterwards."""
-    with joints_for(zfold, law) as joints:
+    table; an :class:`FMU` or .fmu path: one instance per fold, driven through
+    ``interface``, "co-simulation" or "model-exchange"; or a factory ``ZFold ->
+    FoldJoints``), communication step ``step`` [s], run until ``until`` ("deployed" or
+    "settled"; default: settled when damped); the other keywords go to :func:`deploy`.
+    The joints are closed afterwards."""
+    with joints_for(zfold, law, interface) as joints:
         return deploy(zfold, joints, step, until=until, **kw)
