@@ -491,7 +491,7 @@ def main(argv=None) -> int:
         def law(zfold):
             return kind(zfold, opened)
 
-        label = f"{fmu.name} ({args.interface})"
+        label = f"{fmu.name} by {args.interface}"
         if z.damping > 0.0:
             res = check_damped_deployment(z, law, step, progress_for=bar, quick=args.quick)
             res["label"] = label

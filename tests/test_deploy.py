@@ -356,6 +356,12 @@ def test_me_passes_over_breakpoints_as_cosimulation(native):
     assert me.deploy_time == pytest.approx(cs.deploy_time, rel=1e-9)
 
 
+@pytest.mark.parametrize("bad", ["kinklaw", "TubeKink.zip", 3.0, None])
+def test_bad_law_choice(bad):
+    with pytest.raises(ValueError, match="law must be"):
+        zf.run(ZF, bad, STEP)
+
+
 def test_me_needs_event_indicators(fmu):
     with pytest.raises(ValueError, match="model-exchange"):
         zf.MEJoints(ZF, fmu)  # TubeKink.fmu: co-simulation only
@@ -406,7 +412,7 @@ def test_zfold_example_model_exchange(native_fmu, tmp_path):
     r = _example("zfold_deployment", "--quick", "--interface", "model-exchange", "--fmu", str(native_fmu),
                  "--out", str(tmp_path), "--json", str(js), "--no-progress", "--no-plots", cwd=tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
-    assert "TubeKinkNative.fmu (model-exchange)" in r.stdout and "checks: all passed" in r.stdout
+    assert "TubeKinkNative.fmu by model-exchange" in r.stdout and "checks: all passed" in r.stdout
     summary = json.loads(js.read_text())
     assert summary["deploy_time_s"] == pytest.approx(REFERENCE["default"]["deploy_time"], rel=1e-9)
 
