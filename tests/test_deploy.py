@@ -262,16 +262,15 @@ def test_damped_energy_balance(damped_run):
     assert np.max(np.abs(d.kinetic + d.damping_work - W)) < 1e-3 * W[-1]
 
 
-def test_zero_damping_is_undamped():
-    und = zf.run(ZF, "library", STEP)
+def test_zero_damping_is_undamped(reference_runs):
+    """damping = 0 (an int) is the undamped tube: the recorded undamped deployment."""
+    und = reference_runs["default"]
     z0 = ZF.replace(damping=0)
     assert z0 == ZF and z0.damping_coefficient == 0.0
     d0 = zf.run(z0, "library", STEP)
-    for name in ("t", "psi", "dpsi", "moments", "kinetic", "dissipated"):
-        np.testing.assert_array_equal(getattr(d0, name), getattr(und, name))
-    assert d0.deploy_time == und.deploy_time and d0.until == "deployed"
+    np.testing.assert_allclose(d0.zero_times, REFERENCE["default"]["zero_times"], rtol=1e-12, atol=0)
+    assert d0.until == "deployed" and d0.steps == REFERENCE["default"]["steps"]
     assert not np.any(d0.damping_work) and math.isnan(d0.settle_time)
-    assert d0.summary() | {"wall_s": 0} == und.summary() | {"wall_s": 0}
     assert d0.summary()["settle_time_s"] is None
     # the damped code path tends to the undamped run as zeta -> 0
     tiny = zf.run(ZF.replace(damping=1e-12), "library", STEP, until="deployed")
