@@ -10,7 +10,9 @@ For each: every fold's deploy time (first instant phi = 0), the deploy time, the
 settle time (damped only), the number of communication steps and the energy balance's
 relative error.  The file in the repository was written by the master of tubefold 0.1.0
 (``tubefold/zfold.py`` at commit 90630f2, before the deployment subpackage and its
-faster master); tests/test_deploy.py checks that the current master reproduces it.
+faster master); tests/test_deploy.py checks that the current master reproduces it (to
+1e-12 relative in every deploy time; rerun now, the script writes the current master's
+numbers, which differ from the file's by rounding, below 3e-14).
 
     python tests/reference/make_zfold_reference.py [--out tests/data/zfold_reference.json]
 """
