@@ -110,34 +110,37 @@ class _Events:
             raise ValueError("phi0 is at a breakpoint of the law; move it")
         self.side = np.where(phi0[None, :] > self.levels[:, None], 1.0, -1.0)
 
-    def first(self, phi: np.ndarray, dphi: np.ndarray, ddphi: np.ndarray, h: float):
+    def first(self, phi: np.ndarray, dphi: np.ndarray, ddphi: np.ndarray, h: float, folds, slack: float):
         """The fraction s of the step h at which the first located crossing happens and
         the (level, fold) pairs that cross there (s = 1 and [] if none); the levels that
-        are not located are passed over (their side flips)."""
-        side = self.side
-        c0 = phi[None, :] - self.levels[:, None]
-        c1 = np.broadcast_to(h * dphi, c0.shape)
-        c2 = np.broadcast_to(0.5 * h * h * ddphi, c0.shape)
-        g1 = side * (c0 + c1 + c2)
-        with np.errstate(divide="ignore", invalid="ignore"):
-            se = np.where(c2 != 0.0, -c1 / (2.0 * c2), -1.0)
-            gmin = side * (c0 - c1 * c1 / (4.0 * c2))
-        cand = (g1 < 0.0) | ((se > 0.0) & (se < 1.0) & (gmin < 0.0))
-        if not cand.any():
-            return 1.0, []
+        are not located are passed over (their side flips).  Only the ``folds`` given
+        and the levels within ``slack`` of each one's range over the step
+        (:meth:`_Bracket.near`) are tested: no other can be crossed."""
+        levels, side, located = self.levels.tolist(), self.side, self.located
+        half_hh = 0.5 * h * h
         found = []
-        for r, j in zip(*np.nonzero(cand)):
-            s = _first_crossing(c0[r, j], c1[r, j], c2[r, j], side[r, j])
-            if s is not None:
-                found.append((s, r, j))
-        for s, r, j in found:
-            if not self.located[r]:
+        for j, lo, hi in folds:
+            p, c1, c2 = float(phi[j]), h * float(dphi[j]), half_hh * float(ddphi[j])
+            sides = side[:, j].tolist()
+            for r, lev in enumerate(levels):
+                if not lo - slack <= lev <= hi + slack:
+                    continue
+                c0, sd = p - lev, sides[r]
+                g1 = sd * (c0 + c1 + c2)
+                vertex = c2 != 0.0 and 0.0 < -c1 / (2.0 * c2) < 1.0 and sd * (c0 - c1 * c1 / (4.0 * c2)) < 0.0
+                if g1 < 0.0 or vertex:
+                    x = _first_crossing(c0, c1, c2, sd)
+                    if x is not None:
+                        found.append((r, j, x))
+        found.sort()  # level by level, then fold by fold
+        for r, j, x in found:
+            if not located[r]:
                 side[r, j] = -side[r, j]
-        found = [f for f in found if self.located[f[1]]]
+        found = [(x, r, j) for r, j, x in found if located[r]]
         if not found:
             return 1.0, []
         s_first = min(f[0] for f in found)
-        return s_first, [(r, j) for s, r, j in found if s <= s_first * (1.0 + 1e-9) + 1e-15]
+        return s_first, [(r, j) for x, r, j in found if x <= s_first * (1.0 + 1e-9) + 1e-15]
 
     def sides_of(self, hits, phi1: np.ndarray):
         """phi at the end of an event step: on the side each hit fold came from
@@ -156,15 +159,17 @@ class _Bracket:
     above (from the sides of :class:`_Events`); a step whose position polynomial stays
     more than ``margin`` inside them crosses none.  The polynomial over the step lies
     within ``[min(phi, phi1) - e, max(phi, phi1) + e]``, ``e = |c2| / 4`` its largest
-    distance from its chord (c2 = h^2/2 ddphi; the largest over the folds is used).  Anything closer goes to the exact test
-    (:meth:`_Events.first`), so both decide alike."""
+    distance from its chord (c2 = h^2/2 ddphi; the largest over the folds is used).
+    The folds that come closer, and only the levels near their range, go to the exact
+    test (:meth:`_Events.first`): no other fold or level can be crossed, so the outcome
+    is the exact test's on all of them."""
 
     margin = 1e-9  # [rad], far above the rounding of the exact test's coefficients
 
     def __init__(self, ev: _Events, n: int) -> None:
         self.ev = ev
         self.lower, self.upper = np.empty(n), np.empty(n)
-        self._lo, self._hi = np.empty(n), np.empty(n)
+        self._lo, self._hi, self._d, self._e = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
         self.refresh()
 
     def refresh(self) -> None:
@@ -173,18 +178,23 @@ class _Bracket:
         np.take(self.ev.levels, k - 1, out=self.lower)
         np.take(self.ev.levels, k, out=self.upper)
 
-    def clear(self, phi: np.ndarray, phi1: np.ndarray, a: np.ndarray, h: float) -> bool:
-        """Whether no fold comes within ``margin`` of its brackets over the step (a: the
-        relative accelerations, ddphi = a / 2)."""
-        lo, hi = self._lo, self._hi
+    def near(self, phi: np.ndarray, phi1: np.ndarray, a: np.ndarray, h: float):
+        """The folds that may come within ``margin`` of their brackets over the step (a:
+        the relative accelerations, ddphi = a / 2), as (fold, min, max of phi and phi1),
+        and the slack e + margin around that range; ([], slack) if none."""
+        lo, hi, d = self._lo, self._hi, self._d
         np.minimum(phi, phi1, out=lo)
         np.maximum(phi, phi1, out=hi)
-        np.subtract(lo, self.lower, out=lo)
-        np.subtract(self.upper, hi, out=hi)
-        np.minimum(lo, hi, out=lo)
-        np.abs(a, out=hi)
-        e = 0.0625 * h * h * max(hi.tolist())  # |c2| / 4 = h^2 |ddphi| / 8 = h^2 |a| / 16
-        return min(lo.tolist()) > e + self.margin
+        np.subtract(lo, self.lower, out=d)
+        np.subtract(self.upper, hi, out=self._e)
+        np.minimum(d, self._e, out=d)
+        np.abs(a, out=self._e)
+        slack = 0.0625 * h * h * max(self._e.tolist()) + self.margin  # |c2| / 4 = h^2 |a| / 16
+        dist = d.tolist()
+        if min(dist) > slack:
+            return [], slack
+        lo_l, hi_l = lo.tolist(), hi.tolist()
+        return [(j, lo_l[j], hi_l[j]) for j, x in enumerate(dist) if x <= slack], slack
 
 
 def _impact(S, Mth, v1: np.ndarray, j: int, restitution: float):
@@ -421,8 +431,9 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
         np.add(psi1, tmp, out=psi1)
         np.multiply(psi1, 0.5, out=phi1)
         hits = []
-        if not bracket.clear(phi, phi1, a, hh):
-            s, hits = ev.first(phi, 0.5 * v, 0.5 * a, h)
+        near, slack = bracket.near(phi, phi1, a, hh)
+        if near:
+            s, hits = ev.first(phi, 0.5 * v, 0.5 * a, h, near, slack)
             if hits:
                 hh = s * h
                 np.multiply(v, hh, out=psi1)
