@@ -1,56 +1,60 @@
 """The z-fold master's cost per communication step and fold, against one scalar table
 evaluation of the joint law, measured side by side in this process.
 
-    python benchmarks/master_cost.py [--segments 3 6 10 20] [--repeat 3] [--damped]
+    python benchmarks/master_cost.py [--segments 3 6 10 20] [--repeat 5] [--damped]
+                                     [--baseline DIR]
 
 For each segment count: one deployment of the default tube (library law, h = 1e-4 s,
 undamped until deployed; ``--damped``: zeta = 0.5 until settled as well): the wall time
 of its step loop (``Deployment.wall_s``: from the first step to the last, without
 building the law) / (steps x folds) is the cost per fold-step, which includes the law's
-own evaluations (one per fold and step, two more per fold at an event).  The reference is one scalar call of the law's moment at a
-Python float, ``JointLaw.moment(phi)``, timed over angles spread across [0.01, 1.5] rad
-(every interval of the table) just before and just after each deployment.  Printed:
-both costs and their ratio (target: at most 10 at the default 6 segments), from the
-round (of ``--repeat``) with the smallest ratio, so that load from other processes
-cancels in part; the ratio is what the targets are about.
+own evaluations (one per fold and step, two more per fold at an event).  The reference
+is one scalar call of ``JointLaw.moment(phi)`` at a Python float, timed over angles
+spread across [0.01, 1.5] rad (every interval of the table) just before and just after
+each deployment.  Printed: both costs and their ratio (target: at most 10 at the default
+6 segments), from the round (of ``--repeat``) with the smallest ratio, so that load from
+other processes cancels in part; the ratio is what the targets are about.
 
-Run against tubefold 0.1.0 (which had ``tubefold.zfold`` and no ``tubefold.joint``) it
-times that master and ``KinkLaw(method="table").moment`` instead: put a copy of its
-``tubefold/`` on PYTHONPATH (``PYTHONPATH=/path/to/old python benchmarks/master_cost.py``).
+``--baseline DIR``: DIR holds an older ``tubefold/`` package whose master is
+``tubefold.zfold`` (tubefold 0.1.0, e.g. a checkout of it); it is loaded beside this one
+(as the package ``tubefold_baseline``) and its deployment is timed in the same rounds,
+against the same ``JointLaw.moment``.
 """
 from __future__ import annotations
 
 import argparse
+import importlib.util
 import sys
 import timeit
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:
-    sys.path.append(str(ROOT))  # appended: a PYTHONPATH copy of an older tubefold comes first
+    sys.path.insert(0, str(ROOT))
 
 import numpy as np  # noqa: E402
 
+from tubefold import deploy  # noqa: E402
+from tubefold.joint import JointLaw  # noqa: E402
 
-def _api():
-    """(ZFold, run_one(zfold) -> Deployment, scalar moment function factory, label)."""
-    try:
-        from tubefold import deploy
-        from tubefold.joint import JointLaw
-    except ImportError:  # tubefold 0.1.0
-        from tubefold import KinkLaw
-        from tubefold import zfold
 
-        def law_for(z):
-            return KinkLaw(z.fold_tube, z.partition, method="table").moment
+def baseline_runner(directory: Path):
+    """run_one(zfold) -> its Deployment, through ``directory/tubefold/zfold.py``."""
+    init = Path(directory) / "tubefold" / "__init__.py"
+    if not init.is_file():
+        raise SystemExit(f"--baseline {directory}: no tubefold/__init__.py there")
+    spec = importlib.util.spec_from_file_location("tubefold_baseline", init,
+                                                  submodule_search_locations=[str(init.parent)])
+    package = importlib.util.module_from_spec(spec)
+    sys.modules["tubefold_baseline"] = package
+    spec.loader.exec_module(package)
+    import tubefold_baseline.zfold as old  # noqa: E402  (registered just above)
 
-        return zfold.ZFold, lambda z: zfold.run(z, zfold.LibraryJointLaw, 1e-4), law_for, \
-            "tubefold.zfold (0.1.0) vs KinkLaw(table).moment"
+    def run_one(z):
+        oz = old.ZFold(segments=z.segments, damping=z.damping)
+        return old.run(oz, old.LibraryJointLaw, 1e-4)
 
-    def law_for(z):
-        return JointLaw.from_tube(z.fold_tube, z.partition, z.phi_reg).moment
-
-    return deploy.ZFold, lambda z: deploy.run(z, "library", 1e-4), law_for, "tubefold.deploy vs JointLaw.moment"
+    return run_one
 
 
 def law_cost(moment, rounds: int = 5) -> float:
@@ -65,18 +69,19 @@ def law_cost(moment, rounds: int = 5) -> float:
     return min(timeit.repeat(calls, number=n, repeat=rounds)) / (n * len(phis))
 
 
-def measure(run_one, moment, z, repeat: int) -> tuple[float, float, int]:
-    """(master seconds per fold-step, law seconds per call, steps) of the round with the
-    smallest ratio: each round times the law, one deployment of ``z`` (its step loop,
-    ``Deployment.wall_s``) and the law again, so that both see the same load."""
-    best = None
+def measure(runners: dict, moment, z, repeat: int) -> dict:
+    """For each runner: (seconds per fold-step, law seconds per call, steps) of its round
+    with the smallest ratio; a round times the law, one deployment of each runner and
+    the law again, so that they all see about the same load."""
+    best: dict = {}
     for _ in range(repeat):
-        law_before = law_cost(moment)
-        d = run_one(z)
-        law = 0.5 * (law_before + law_cost(moment))
-        cost = d.wall_s / (d.steps * z.folds)
-        if best is None or cost / law < best[0] / best[1]:
-            best = (cost, law, d.steps)
+        for name, run_one in runners.items():
+            law_before = law_cost(moment)
+            d = run_one(z)
+            law = 0.5 * (law_before + law_cost(moment))
+            cost = d.wall_s / (d.steps * z.folds)
+            if name not in best or cost / law < best[name][0] / best[name][1]:
+                best[name] = (cost, law, d.steps)
     return best
 
 
@@ -85,14 +90,20 @@ def main(argv=None) -> int:
     ap.add_argument("--segments", type=int, nargs="+", default=[3, 6, 10, 20])
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--damped", action="store_true", help="zeta = 0.5, run until settled")
+    ap.add_argument("--baseline", type=Path, default=None, metavar="DIR",
+                    help="also time the master of an older tubefold/ in DIR (tubefold.zfold)")
     args = ap.parse_args(argv)
-    ZFold, run_one, law_for, label = _api()
-    print(f"{label}; library law, h = 1e-4 s, {'damped zeta = 0.5, until settled' if args.damped else 'undamped'}")
-    print(f"{'segments':>8s} {'steps':>7s} {'us/fold-step':>13s} {'law us/call':>12s} {'ratio':>7s}")
+    runners = {"tubefold.deploy": lambda z: deploy.run(z, "library", 1e-4)}
+    if args.baseline is not None:
+        runners["baseline"] = baseline_runner(args.baseline)
+    print(f"library law, h = 1e-4 s, {'damped zeta = 0.5, until settled' if args.damped else 'undamped'}; "
+          f"law: JointLaw.moment")
+    print(f"{'master':>16s} {'segments':>8s} {'steps':>7s} {'us/fold-step':>13s} {'law us/call':>12s} {'ratio':>7s}")
     for n in args.segments:
-        z = ZFold(segments=n, damping=0.5 if args.damped else 0.0)
-        cost, law, steps = measure(run_one, law_for(z), z, args.repeat)
-        print(f"{n:8d} {steps:7d} {cost * 1e6:13.2f} {law * 1e6:12.3f} {cost / law:7.1f}")
+        z = deploy.ZFold(segments=n, damping=0.5 if args.damped else 0.0)
+        moment = JointLaw.from_tube(z.fold_tube, z.partition, z.phi_reg).moment
+        for name, (cost, law, steps) in measure(runners, moment, z, args.repeat).items():
+            print(f"{name:>16s} {n:8d} {steps:7d} {cost * 1e6:13.2f} {law * 1e6:12.3f} {cost / law:7.1f}")
     return 0
 
 
