@@ -32,7 +32,8 @@ class FoldJoints:
 
     ``start(phi)`` gives M [N m] of each fold at t = 0; ``advance(t, h, phi)`` moves the
     laws from t to t + h and gives M at ``phi`` (the folds' angles at t + h [rad]);
-    ``reread(phi)`` gives M at other angles at the same communication point.
+    ``reread(phi)`` gives M at other angles at the same communication point.  phi: an
+    array or a list of floats; M: a list or an array of floats, one per fold.
     ``breakpoints``: the sorted signed phi [rad] where a law or its slope jumps (the
     master ends a step there).  ``calls`` counts the FMI calls (0 for the library).  A context
     manager: ``close()`` frees what it holds.
@@ -65,6 +66,14 @@ class FoldJoints:
         self.close()
 
 
+def _floats(phi) -> list:
+    """The angles ``phi`` (an array, a list of Python floats as the master passes, or
+    another sequence) as a list of Python floats."""
+    if type(phi) is list:
+        return phi
+    return phi.tolist() if isinstance(phi, np.ndarray) else [float(x) for x in phi]
+
+
 def fold_law(zfold: ZFold) -> JointLaw:
     """The library's joint law of one fold of ``zfold`` (its tube L = L_seg, partition,
     phi_reg; domain as ``KinkLaw(method="table")``)."""
@@ -82,9 +91,9 @@ class LibraryJoints(FoldJoints):
         super().__init__(zfold, self.law.breakpoints)
         self._moment = self.law.moment
 
-    def _eval(self, phi):
+    def _eval(self, phi) -> list:
         m = self._moment
-        return np.array([m(p) for p in phi.tolist()])
+        return [m(p) for p in _floats(phi)]
 
     def start(self, phi):
         return self._eval(phi)
@@ -303,7 +312,7 @@ class MEJoints(_FMUFolds):
         return value
 
     def _reads(self, phi, t: float) -> np.ndarray:
-        return np.array([self._moment(j, m, x, t) for j, (m, x) in enumerate(zip(self.instances, phi.tolist()))])
+        return [self._moment(j, m, x, t) for j, (m, x) in enumerate(zip(self.instances, _floats(phi)))]
 
     def start(self, phi):
         return self._reads(phi, 0.0)

@@ -56,6 +56,7 @@ from ..kink.law import KinkLaw
 from ..validation import check_positive
 from .fmu import FMU
 from .joints import FMUJoints, FoldJoints, LibraryJoints, MEJoints
+from .kernel import ChainKernel
 from .model import HALF_PI, ZFold
 from .results import Deployment, fold_potential
 
@@ -101,6 +102,7 @@ class _Events:
     def __init__(self, joints: FoldJoints, events: bool, phi0: np.ndarray) -> None:
         law_levels = sorted({0.0, *joints.breakpoints})
         self.levels = np.array([-HALF_PI, *law_levels, HALF_PI])
+        self.level_list = self.levels.tolist()
         kind = ["stop"] + ["law"] * len(law_levels) + ["stop"]
         self.zero_row = 1 + law_levels.index(0.0)
         kind[self.zero_row] = "zero"
@@ -116,7 +118,7 @@ class _Events:
         are not located are passed over (their side flips).  Only the ``folds`` given
         and the levels within ``slack`` of each one's range over the step
         (:meth:`_Bracket.near`) are tested: no other can be crossed."""
-        levels, side, located = self.levels.tolist(), self.side, self.located
+        levels, side, located = self.level_list, self.side, self.located
         half_hh = 0.5 * h * h
         found = []
         for j, lo, hi in folds:
@@ -142,15 +144,15 @@ class _Events:
         s_first = min(f[0] for f in found)
         return s_first, [(r, j) for x, r, j in found if x <= s_first * (1.0 + 1e-9) + 1e-15]
 
-    def sides_of(self, hits, phi1: np.ndarray):
+    def sides_of(self, hits, phi1: list):
         """phi at the end of an event step: on the side each hit fold came from
         (``approach``, to finish the step) and on the side it goes to (``depart``: the
         other side of a law level, back inside at a stop)."""
         approach, depart = phi1.copy(), phi1.copy()
         for r, j in hits:
-            s = self.side[r, j]
-            approach[j] = self.levels[r] + s * EVENT_NUDGE
-            depart[j] = self.levels[r] + (s if self.is_stop[r] else -s) * EVENT_NUDGE
+            s, level = float(self.side[r, j]), self.level_list[r]
+            approach[j] = level + s * EVENT_NUDGE
+            depart[j] = level + (s if self.is_stop[r] else -s) * EVENT_NUDGE
         return approach, depart
 
 
@@ -166,40 +168,34 @@ class _Bracket:
 
     margin = 1e-9  # [rad], far above the rounding of the exact test's coefficients
 
-    def __init__(self, ev: _Events, n: int) -> None:
+    def __init__(self, ev: _Events) -> None:
         self.ev = ev
-        self.lower, self.upper = np.empty(n), np.empty(n)
-        self._lo, self._hi, self._d, self._e = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
         self.refresh()
 
     def refresh(self) -> None:
         """The brackets from the events' sides (after a side changed)."""
         k = np.count_nonzero(self.ev.side > 0.0, axis=0)
-        np.take(self.ev.levels, k - 1, out=self.lower)
-        np.take(self.ev.levels, k, out=self.upper)
+        self.lower = self.ev.levels[k - 1].tolist()
+        self.upper = self.ev.levels[k].tolist()
 
-    def near(self, phi: np.ndarray, phi1: np.ndarray, a: np.ndarray, h: float):
+    def near(self, phi: list, phi1: list, a: list, h: float):
         """The folds that may come within ``margin`` of their brackets over the step (a:
         the relative accelerations, ddphi = a / 2), as (fold, min, max of phi and phi1),
         and the slack e + margin around that range; ([], slack) if none."""
-        lo, hi, d = self._lo, self._hi, self._d
-        np.minimum(phi, phi1, out=lo)
-        np.maximum(phi, phi1, out=hi)
-        np.subtract(lo, self.lower, out=d)
-        np.subtract(self.upper, hi, out=self._e)
-        np.minimum(d, self._e, out=d)
-        np.abs(a, out=self._e)
-        slack = 0.0625 * h * h * max(self._e.tolist()) + self.margin  # |c2| / 4 = h^2 |a| / 16
-        dist = d.tolist()
-        if min(dist) > slack:
-            return [], slack
-        lo_l, hi_l = lo.tolist(), hi.tolist()
-        return [(j, lo_l[j], hi_l[j]) for j, x in enumerate(dist) if x <= slack], slack
+        slack = 0.0625 * h * h * max(map(abs, a)) + self.margin  # |c2| / 4 = h^2 |a| / 16
+        near = []
+        for j, (p0, p1, low, up) in enumerate(zip(phi, phi1, self.lower, self.upper)):
+            lo, hi = (p0, p1) if p0 <= p1 else (p1, p0)
+            if lo - low <= slack or up - hi <= slack:
+                near.append((j, lo, hi))
+        return near, slack
 
 
-def _impact(S, Mth, v1: np.ndarray, j: int, restitution: float):
+def _impact(Mth: np.ndarray, v1: np.ndarray, j: int, restitution: float):
     """Newton impact of fold j at its stop: its relative rate reversed (times the
-    restitution) by an impulse on that fold; the rates after and the energy lost."""
+    restitution) by an impulse on that fold; the rates after and the energy lost
+    (Mth: the mass matrix in the absolute angles)."""
+    S = np.tril(np.ones(Mth.shape))
     Mpsi = S.T @ Mth @ S
     col = np.linalg.solve(Mpsi, np.eye(S.shape[0])[j])
     lam = -(1.0 + restitution) * v1[j] / col[j]
@@ -211,35 +207,26 @@ def _impact(S, Mth, v1: np.ndarray, j: int, restitution: float):
 
 
 class _Record:
-    """The histories at every communication point, in arrays grown by doubling."""
+    """The histories at every communication point, in lists (arrays at the end)."""
 
-    def __init__(self, psi, v, M, capacity: int = 4096) -> None:
-        n = psi.size
-        self.size = 0
-        self.t = np.empty(capacity)
-        self.psi, self.v, self.M = np.empty((capacity, n)), np.empty((capacity, n)), np.empty((capacity, n))
-        self.lost, self.damped = np.empty(capacity), np.empty(capacity)
+    def __init__(self, psi: list, v: list, M: list) -> None:
+        self.t, self.lost, self.damped = [], [], []
+        self.psi, self.v, self.M = [], [], []
         self.add(0.0, psi, v, M, 0.0, 0.0)
 
-    def add(self, t, psi, v, M, lost, damped) -> None:
-        i = self.size
-        if i == self.t.size:
-            for name in ("t", "psi", "v", "M", "lost", "damped"):
-                old = getattr(self, name)
-                grown = np.empty((2 * old.shape[0],) + old.shape[1:])
-                grown[:i] = old
-                setattr(self, name, grown)
-        self.t[i] = t
-        self.psi[i] = psi
-        self.v[i] = v
-        self.M[i] = M
-        self.lost[i] = lost
-        self.damped[i] = damped
-        self.size = i + 1
+    def add(self, t: float, psi: list, v: list, M, lost: float, damped: float) -> None:
+        self.t.append(t)
+        self.psi.extend(psi)
+        self.v.extend(v)
+        self.M.extend(M)
+        self.lost.append(lost)
+        self.damped.append(damped)
 
     def arrays(self) -> dict:
-        n = self.size
-        return {name: getattr(self, name)[:n].copy() for name in ("t", "psi", "v", "M", "lost", "damped")}
+        k = len(self.t)
+        out = {name: np.array(getattr(self, name), dtype=float) for name in ("t", "lost", "damped")}
+        out.update({name: np.array(getattr(self, name), dtype=float).reshape(k, -1) for name in ("psi", "v", "M")})
+        return out
 
 
 class _Settling:
@@ -252,12 +239,13 @@ class _Settling:
         self.e_band = float(fold_potential(zfold, self.law, tol))
         self.e_start = float(np.sum(fold_potential(zfold, self.law, zfold.initial_phi())))
 
-    def energy(self, T: float, psi: np.ndarray) -> float:
-        return T + float(np.sum(fold_potential(self.zfold, self.law, 0.5 * psi)))
+    def energy(self, T: float, psi) -> float:
+        """T + sum_j V(phi_j) [J] (T [J], psi the folds' relative angles [rad])."""
+        return T + float(np.sum(fold_potential(self.zfold, self.law, 0.5 * np.asarray(psi))))
 
-    def settled(self, T: float, psi: np.ndarray) -> bool:
-        return T <= self.e_band and bool(np.all(np.abs(psi) <= 2.0 * self.tol)) \
-            and self.energy(T, psi) <= self.e_band
+    def settled(self, T: float, psi: list) -> bool:
+        band = 2.0 * self.tol
+        return T <= self.e_band and all(-band <= x <= band for x in psi) and self.energy(T, psi) <= self.e_band
 
     def fall(self, T: float, psi: np.ndarray) -> float:
         """How far the energy has fallen from the start to the band, in [0, 1] (log scale)."""
@@ -276,84 +264,32 @@ def _check_until(until: Optional[str], c_damp: float) -> str:
     return until
 
 
-class _Stepper:
-    """The velocity and acceleration solve of one step, in the absolute angles' rates
-    omega = cumsum(dpsi) and accelerations alpha, in preallocated arrays.
-
-    Trapezoidal rule ``omega1 = omega + h/2 (alpha + alpha1)`` with ``M alpha1 = Q1 -
-    B omega1^2 - c D omega1`` (D = S^-T S^-1: the dampers' moment -c dpsi on the
-    absolute angles), so ``(M + h/2 c D) omega1 = M (omega + h/2 alpha) + h/2 (Q1 - B
-    omega1^2)``: omega1 = c0 - (h/2) K B omega1^2 with K = (M + h/2 c D)^-1 (M^-1
-    undamped), by ``iterations`` fixed-point iterations from omega + h alpha (each one
-    gains a factor of about h |K B omega|, 1e-3 .. 1e-2 at h = 1e-4 s for the default
-    tube: four leave about 1e-11 of omega1).
-    """
-
-    def __init__(self, chain, c_damp: float, iterations: int) -> None:
-        self.terms = chain.terms_workspace()
-        n = self.terms.n
-        self.n, self.c, self.iterations = n, c_damp, iterations
-        S = np.tril(np.ones((n, n)))
-        Si = np.linalg.inv(S)
-        self.D = Si.T @ Si  # tridiagonal
-        self.c0, self.w1, self.sq, self.tmp = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
-        self.Ch, self.K = np.empty((n, n)), np.empty((n, n))
-
-    def velocities(self, w: np.ndarray, alpha: np.ndarray, hh: float) -> np.ndarray:
-        """omega1 (the stepper's buffer) for the terms at the step's end."""
-        T = self.terms
-        c0, w1, sq, tmp, Ch = self.c0, self.w1, self.sq, self.tmp, self.Ch
-        half = 0.5 * hh
-        if self.c == 0.0:
-            np.add(alpha, T.y, out=c0)
-            np.multiply(c0, half, out=c0)
-            np.add(c0, w, out=c0)
-            np.multiply(T.C, half, out=Ch)
-        else:
-            K = self.K
-            np.multiply(self.D, half * self.c, out=K)
-            np.add(K, T.M, out=K)
-            K[:] = np.linalg.inv(K)
-            np.multiply(alpha, half, out=tmp)
-            np.add(tmp, w, out=tmp)
-            T.M.dot(tmp, out=sq)
-            np.multiply(T.Q, half, out=tmp)
-            np.add(sq, tmp, out=sq)
-            K.dot(sq, out=c0)
-            K.dot(T.B, out=Ch)
-            np.multiply(Ch, half, out=Ch)
-        np.multiply(alpha, hh, out=w1)
-        np.add(w1, w, out=w1)
-        for _ in range(self.iterations):
-            np.multiply(w1, w1, out=sq)
-            Ch.dot(sq, out=tmp)
-            np.subtract(c0, tmp, out=w1)
-        return w1
-
-    def accelerations(self, w1: np.ndarray, v1: np.ndarray, M_dep: np.ndarray, same_moments: bool,
-                      out: np.ndarray) -> np.ndarray:
-        """alpha1 = M^-1 (generalized(-M_dep - c v1) - B omega1^2) into ``out``
-        (``same_moments``: M_dep is the step's M1, whose M^-1 Q is at hand)."""
-        T = self.terms
-        if self.c != 0.0:
-            np.multiply(v1, self.c, out=self.tmp)
-            np.add(self.tmp, M_dep, out=self.tmp)
-            T.set_fold_moments(self.tmp)
-            T.Minv.dot(T.Q, out=T.y)
-        elif not same_moments:
-            T.set_fold_moments(M_dep)
-            T.Minv.dot(T.Q, out=T.y)
-        np.multiply(w1, w1, out=self.sq)
-        T.C.dot(self.sq, out=out)
-        np.subtract(T.y, out, out=out)
-        return out
-
-
-def _relative(x: np.ndarray, out: np.ndarray) -> np.ndarray:
+def _relative(x: list, out: list) -> list:
     """Absolute angles' rates or accelerations -> the relative ones, into ``out``."""
-    out[0] = x[0]
-    np.subtract(x[1:], x[:-1], out=out[1:])
+    prev = 0.0
+    for i, xi in enumerate(x):
+        out[i] = xi - prev
+        prev = xi
     return out
+
+
+def _generalized(moments, out: list) -> list:
+    """Q = generalized(-moments): the folds' moments M acting as tau = -M on the pair,
+    Q_a = -M_a + M_{a+1} on the absolute angles [N m] (PlanarChain.generalized)."""
+    n = len(out)
+    for i in range(n - 1):
+        out[i] = -moments[i] + moments[i + 1]
+    out[n - 1] = -moments[n - 1]
+    return out
+
+
+def _positions(psi: list, v: list, a: list, hh: float, psi1: list, phi1: list) -> None:
+    """psi1 = psi + hh v + hh^2/2 a and phi1 = psi1 / 2 at the end of a step hh [s]."""
+    half_hh2 = 0.5 * hh * hh
+    for i in range(len(psi)):
+        x = psi[i] + v[i] * hh + a[i] * half_hh2
+        psi1[i] = x
+        phi1[i] = 0.5 * x
 
 
 def _kinetic(chain, psi: np.ndarray, dpsi: np.ndarray, chunk: int = 2048) -> np.ndarray:
@@ -368,6 +304,18 @@ def _kinetic(chain, psi: np.ndarray, dpsi: np.ndarray, chunk: int = 2048) -> np.
         out[i:i + chunk] = 0.5 * (np.einsum("ka,ab,kb->k", wc, A, wc) + np.einsum("ka,ab,kb->k", ws, A, ws)
                                   + (w * w) @ J)
     return out
+
+
+def _progress(zfold: ZFold, settling: Optional[_Settling], zero_times: list, psi: list, T: float,
+              undeployed: int) -> float:
+    """The fraction of the run done: the folds' approach to phi = 0 (deployed ones count 1);
+    damped, half for that and half for the energy's fall to the band (T: kinetic energy [J])."""
+    folds = [1.0 if not math.isnan(tz) else 1.0 - min(abs(0.5 * x) / zfold.phi0, 1.0)
+             for tz, x in zip(zero_times, psi)]
+    frac = sum(folds) / len(folds)
+    if settling:
+        frac = 0.5 * frac + 0.5 * (settling.fall(T, psi) if not undeployed else 0.0)
+    return frac
 
 
 def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
@@ -395,26 +343,23 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
     settling = _Settling(zfold, tol) if until == "settled" else None
     if t_max is None:
         t_max = (SETTLE_T_MAX if settling else 20.0) * zfold.time_scale()
-    S = np.tril(np.ones((nf, nf)))
     e_rest = zfold.stop_restitution
 
-    psi = 2.0 * zfold.initial_phi()
-    v = np.zeros(nf)
-    M = law.start(0.5 * psi)
-    a = chain.accelerations(psi, v, -M)
-    ev = _Events(law, events, 0.5 * psi)
-    bracket = _Bracket(ev, nf)
-    stepper = _Stepper(chain, c_damp, iterations)
-    terms = stepper.terms
-    w, alpha = np.cumsum(v), np.cumsum(a)
-    alpha1 = np.empty(nf)
-    psi1, phi, phi1 = np.empty(nf), 0.5 * psi, np.empty(nf)
-    v1, a1, tmp = np.empty(nf), np.empty(nf), np.empty(nf)
-    zero_times = np.full(nf, np.nan)
+    psi0 = 2.0 * zfold.initial_phi()
+    M = np.asarray(law.start(0.5 * psi0), dtype=float)
+    a0 = chain.accelerations(psi0, np.zeros(nf), -M)
+    ev = _Events(law, events, 0.5 * psi0)
+    bracket = _Bracket(ev)
+    kernel = ChainKernel(chain, c_damp)
+    psi, v, a = psi0.tolist(), [0.0] * nf, a0.tolist()
+    w, alpha = [0.0] * nf, np.cumsum(a0).tolist()
+    psi1, phi, phi1 = [0.0] * nf, [0.5 * x for x in psi], [0.0] * nf
+    v1, a1, Q, Q_dep = [0.0] * nf, [0.0] * nf, [0.0] * nf, [0.0] * nf
+    zero_times = [math.nan] * nf
     undeployed = nf
     impacts, dissipated, damped = 0, 0.0, 0.0
     settle_time = math.nan
-    rec = _Record(psi, v, M)
+    rec = _Record(psi, v, M.tolist())
     t, steps, event_steps = 0.0, 0, 0
     wall0 = time.perf_counter()
     while undeployed or (settling and math.isnan(settle_time)):
@@ -422,40 +367,29 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
             if not undeployed:
                 break  # deployed, not settled by t_max: settle_time stays nan
             raise RuntimeError(f"not deployed by t = {t_max!r} s: folds {np.flatnonzero(np.isnan(zero_times)) + 1} "
-                               f"have not reached phi = 0 (phi = {0.5 * psi})")
-        # positions at the end of a full step, psi + h v + h^2/2 a
+                               f"have not reached phi = 0 (phi = {np.multiply(psi, 0.5)})")
         hh = h
-        np.multiply(v, hh, out=psi1)
-        np.multiply(a, 0.5 * hh * hh, out=tmp)
-        np.add(psi, psi1, out=psi1)
-        np.add(psi1, tmp, out=psi1)
-        np.multiply(psi1, 0.5, out=phi1)
+        _positions(psi, v, a, hh, psi1, phi1)  # the end of a full step
         hits = []
         near, slack = bracket.near(phi, phi1, a, hh)
         if near:
-            s, hits = ev.first(phi, 0.5 * v, 0.5 * a, h, near, slack)
+            s, hits = ev.first(phi, [0.5 * x for x in v], [0.5 * x for x in a], h, near, slack)
             if hits:
                 hh = s * h
-                np.multiply(v, hh, out=psi1)
-                np.multiply(a, 0.5 * hh * hh, out=tmp)
-                np.add(psi, psi1, out=psi1)
-                np.add(psi1, tmp, out=psi1)
-                np.multiply(psi1, 0.5, out=phi1)
+                _positions(psi, v, a, hh, psi1, phi1)
             else:
-                np.clip(phi1, -HALF_PI, HALF_PI, out=phi1)  # rounding only: the stops are located
+                phi1 = [min(max(x, -HALF_PI), HALF_PI) for x in phi1]  # rounding only: the stops are located
             bracket.refresh()
         if hits:
             approach, depart = ev.sides_of(hits, phi1)
             M1 = law.advance(t, hh, approach)
         else:
             M1 = law.advance(t, hh, phi1)
-        terms.update(psi1)
-        terms.set_fold_moments(M1)
-        terms.solve()
-        w1 = stepper.velocities(w, alpha, hh)
+        kernel.configure(psi1)
+        w1 = kernel.velocities(w, alpha, _generalized(M1, Q), hh, iterations)
         _relative(w1, v1)
         if c_damp != 0.0:  # the dampers' work over the step, by the same trapezoidal rule
-            damped += 0.5 * hh * c_damp * (float(np.dot(v, v)) + float(np.dot(v1, v1)))
+            damped += 0.5 * hh * c_damp * (sum([x * x for x in v]) + sum([x * x for x in v1]))
         t += hh
         M_dep = M1
         if hits:
@@ -463,41 +397,41 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
             impacted = False
             for r, j in hits:
                 if ev.is_stop[r]:
-                    v_new, lost = _impact(S, terms.M, v1, j, e_rest)
-                    v1[:] = v_new
+                    v_new, lost = _impact(chain.mass_matrix_theta(np.array(psi1)), np.array(v1), j, e_rest)
+                    v1[:] = v_new.tolist()
                     dissipated += lost
                     impacts += 1
                     impacted = True
                 else:
                     ev.side[r, j] = -ev.side[r, j]
-                    if r == ev.zero_row and np.isnan(zero_times[j]):
+                    if r == ev.zero_row and math.isnan(zero_times[j]):
                         zero_times[j] = t
                         undeployed -= 1
             if impacted:
-                np.cumsum(v1, out=w1)
+                w1[:] = np.cumsum(v1).tolist()
             bracket.refresh()
             M_dep = law.reread(depart)
-        stepper.accelerations(w1, v1, M_dep, not hits, alpha1)
+        if c_damp != 0.0:  # the dampers' moments c dpsi1 beside the law's
+            q_end = _generalized([m + c_damp * x for m, x in zip(M_dep, v1)], Q_dep)
+        elif M_dep is not M1:
+            q_end = _generalized(M_dep, Q_dep)
+        else:
+            q_end = Q
+        alpha1 = kernel.accelerations(w1, q_end)
         _relative(alpha1, a1)
         psi, psi1 = psi1, psi
         phi, phi1 = phi1, phi
         v, v1 = v1, v
         a, a1 = a1, a
-        w[:] = w1  # w1 is the stepper's buffer
-        alpha, alpha1 = alpha1, alpha
+        w[:] = w1  # w1 and alpha1 are the kernel's lists
+        alpha[:] = alpha1
         steps += 1
         rec.add(t, psi, v, M1, dissipated, damped)
         if settling and not undeployed and math.isnan(settle_time):
-            T1 = 0.5 * float(np.dot(w, terms.M @ w))
-            if settling.settled(T1, psi):
+            if settling.settled(kernel.kinetic_energy(w), psi):
                 settle_time = t
         if progress is not None and steps % progress_every == 0:
-            frac = np.where(np.isnan(zero_times), 1.0 - np.minimum(np.abs(0.5 * psi) / zfold.phi0, 1.0), 1.0)
-            frac = float(np.mean(frac))
-            if settling:  # half for deploying, half for the energy's fall to the band's
-                T1 = 0.5 * float(np.dot(w, terms.M @ w))
-                frac = 0.5 * frac + 0.5 * (settling.fall(T1, psi) if not undeployed else 0.0)
-            progress(frac, t)
+            progress(_progress(zfold, settling, zero_times, psi, kernel.kinetic_energy(w), undeployed), t)
     wall = time.perf_counter() - wall0
     if progress is not None:
         progress(1.0, t)
@@ -506,7 +440,7 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
                       psi=hist["psi"], dpsi=hist["v"], moments=hist["M"],
                       kinetic=_kinetic(chain, hist["psi"], hist["v"]), dissipated=hist["lost"],
                       damping_work=hist["damped"], deploy_time=float(np.max(zero_times)), settle_time=settle_time,
-                      settle_tol=tol, until=until, zero_times=zero_times, steps=steps, event_steps=event_steps,
+                      settle_tol=tol, until=until, zero_times=np.array(zero_times), steps=steps, event_steps=event_steps,
                       impacts=impacts, fmu_calls=int(law.calls), wall_s=wall)
 
 

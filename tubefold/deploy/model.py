@@ -76,7 +76,7 @@ from ..kink.law import PARTITIONS, KinkLaw
 from ..tube import Tube
 from ..validation import check_positive
 
-__all__ = ["ZFold", "PlanarChain", "ChainTerms", "check_damping_ratio", "DEFAULT_AREAL_DENSITY", "HALF_PI"]
+__all__ = ["ZFold", "PlanarChain", "check_damping_ratio", "DEFAULT_AREAL_DENSITY", "HALF_PI"]
 
 HALF_PI = 0.5 * math.pi
 #: Wall areal density [kg/m^2]: 0.25 mm urethane-coated fabric (the paper's tube,
@@ -256,9 +256,15 @@ class PlanarChain:
         self._A = A
         self._J = J[1:]
 
-    def terms_workspace(self) -> "ChainTerms":
-        """Preallocated mass-matrix terms of this chain, updated in place (:class:`ChainTerms`)."""
-        return ChainTerms(self)
+    def coupling_generators(self) -> tuple[list[float], list[float]]:
+        """(l, k) with ``A[a, b] = l_a k_b`` for a < b (A: :attr:`coupling`): the
+        moving segments a < b couple through the segments from b on, ``A[a, b] = sum_k
+        m_k c[k, a] c[k, b] = L_a L_b mu_b`` with ``mu_b = m_b / 2 + sum_{k>b} m_k +
+        m_tip`` (c[k, a] = L_a for a < k, L_k / 2 for a = k); so l = L [m], k = L mu
+        [kg m]."""
+        L, m = self.lengths[1:], self.masses[1:]
+        beyond = np.concatenate([np.cumsum(m[::-1])[::-1][1:], [0.0]]) + self.tip_mass
+        return L.tolist(), (L * (0.5 * m + beyond)).tolist()
 
     @staticmethod
     def absolute(psi: np.ndarray) -> np.ndarray:
@@ -320,64 +326,3 @@ class PlanarChain:
         th = np.concatenate([[0.0], np.cumsum(psi)])
         steps = self.lengths[:, None] * np.column_stack([np.cos(th), np.sin(th)])
         return np.vstack([[0.0, 0.0], np.cumsum(steps, axis=0)])
-
-
-
-
-class ChainTerms:
-    """The mass-matrix terms of a :class:`PlanarChain` at one configuration, in
-    preallocated arrays updated in place (one communication step of the master allocates
-    nothing here).
-
-    After :meth:`update` (psi [rad]): ``theta`` the absolute angles, ``M`` the mass
-    matrix M_theta [kg m^2], ``B`` the centripetal matrix B[a, b] = A[a, b]
-    sin(theta_a - theta_b), so that M ddtheta + B dtheta^2 = Q.  :meth:`set_fold_moments`
-    puts Q = generalized(-M) of the folds' moments in ``Q``; :meth:`solve` gives
-    ``Minv``, ``C = M^-1 B`` and ``y = M^-1 Q``.  cos and sin of all the angle differences
-    come from one product of the 2n x 2 matrix [[cos, sin], [sin, -cos]] of theta with
-    its upper half transposed, and [M; B] are one array.
-    """
-
-    def __init__(self, chain: PlanarChain) -> None:
-        n = chain.dof
-        self.n = n
-        self._AA = np.vstack([chain.coupling, chain.coupling])
-        self._J = chain.inertias[1:].copy()
-        self.theta = np.empty(n)
-        self._V = np.empty((2, 2 * n))  # transposed: [[cos, sin], [sin, -cos]] of theta
-        self._G = np.empty((2 * n, n))  # [cos(theta_a - theta_b); sin(theta_a - theta_b)]
-        self._MB = np.empty((2 * n, n))  # [M; B]
-        self.M, self.B = self._MB[:n], self._MB[n:]
-        self._diag = self._MB.reshape(-1)[:: n + 1][:n]  # a view of M's diagonal
-        self.Q = np.empty(n)
-        self.Minv, self.C, self.y = np.empty((n, n)), np.empty((n, n)), np.empty(n)
-
-    def update(self, psi: np.ndarray) -> None:
-        """theta, M and B at the relative angles ``psi``."""
-        n, V = self.n, self._V
-        np.add.accumulate(psi, out=self.theta)
-        np.cos(self.theta, out=V[0, :n])
-        np.sin(self.theta, out=V[1, :n])
-        V[0, n:] = V[1, :n]
-        np.negative(V[0, :n], out=V[1, n:])
-        V.T.dot(V[:, :n], out=self._G)
-        np.multiply(self._AA, self._G, out=self._MB)
-        np.add(self._diag, self._J, out=self._diag)
-
-    def set_moments(self, tau: np.ndarray) -> None:
-        """Q = generalized(tau): Q_a = tau_a - tau_{a+1} [N m]."""
-        Q = self.Q
-        Q[:] = tau
-        np.subtract(Q[:-1], tau[1:], out=Q[:-1])
-
-    def set_fold_moments(self, moments: np.ndarray) -> None:
-        """Q = generalized(-moments), the folds' law moments M acting as tau = -M [N m]."""
-        Q = self.Q
-        np.negative(moments, out=Q)
-        np.add(Q[:-1], moments[1:], out=Q[:-1])
-
-    def solve(self) -> None:
-        """Minv = M^-1, C = M^-1 B and y = M^-1 Q."""
-        self.Minv[:] = np.linalg.inv(self.M)
-        self.Minv.dot(self.B, out=self.C)
-        self.Minv.dot(self.Q, out=self.y)

@@ -1,0 +1,201 @@
+"""The mechanics of one communication step of the z-fold master, in Python floats and
+O(n) operations for n folds (no numpy call, no allocation per step).
+
+The chain (:class:`~tubefold.deploy.model.PlanarChain`, ``docs/theory.md §10``) in the
+absolute angles theta of its moving segments: ``M ddtheta + B dtheta^2 = Q`` with
+``M[a, b] = A[a, b] cos(theta_a - theta_b) + J_a delta_ab`` and ``B[a, b] = A[a, b]
+sin(theta_a - theta_b)``.  Its coupling A is of rank one on either side of the diagonal
+(:meth:`~tubefold.deploy.model.PlanarChain.coupling_generators`): ``A[a, b] = l_a k_b``
+for a < b.  With ``cos(x - y) = cos x cos y + sin x sin y`` (and sin likewise), for i > j
+
+    M[i, j] = p_i . q_j                       p_i = k_i (cos theta_i, sin theta_i)
+    B[i, j] = ps_i qc_j - pc_i qs_j           q_j = l_j (cos theta_j, sin theta_j)
+
+(p = (pc, ps), q = (qc, qs)); B is antisymmetric and M's diagonal ``A[a, a] + J_a`` does
+not change.  So ``B x`` is four running sums (:meth:`ChainKernel.solve_minus_b`), and M,
+and the matrix ``K = M + eps D`` of the damped velocity solve (D = S^-T S^-1, tridiagonal:
+2 on the diagonal, 1 at its end, -1 beside it) are quasiseparable: for i > j,
+``K[i, j] = p'_i . Phi(i, j) q'_j`` with the 3-vectors ``p'_i = (p_i, 1)``,
+``q'_j = (q_j, -eps)``, ``Phi(j + 1, j) = I`` and ``Phi(i, j) = T = diag(1, 1, 0)`` for
+i > j + 1.  Their LDL^T factorization has the same form (derived here; the recursion is
+that of the Cholesky factor of a semiseparable matrix, e.g. Vandebril, Van Barel and
+Mastronardi, *Matrix Computations and Semiseparable Matrices*, vol. 1, ch. 4):
+``L[i, j] = p'_i . Phi(i, j) g_j`` with, from P_0 = 0,
+
+    D_j     = K[j, j] - p'_j . P_j p'_j
+    g_j     = (q'_j - T P_j p'_j) / D_j
+    P_{j+1} = T P_j T + D_j g_j g_j^T
+
+(from ``D_j = K[j, j] - sum_{k<j} D_k L[j, k]^2`` and ``L[i, j] D_j = K[i, j] -
+sum_{k<j} L[i, k] D_k L[j, k]``, using ``Phi(i, k) = Phi(i, j) T Phi(j, k)`` for
+i > j > k), and ``L z = f``, ``L^T x = z / D`` are one forward and one backward sweep
+with running 3-vectors (``r_{i+1} = T r_i + g_i z_i``, ``s_{j-1} = T s_j + p'_j x_j``).
+"""
+from __future__ import annotations
+
+import math
+from typing import List
+
+from .model import PlanarChain
+
+__all__ = ["ChainKernel", "Factor"]
+
+Floats = List[float]
+
+
+class Factor:
+    """The LDL^T factors of M + eps D at one configuration (:meth:`ChainKernel.factor`):
+    ``D`` the pivots [kg m^2], ``g0, g1, g2`` the generators of L."""
+
+    def __init__(self, n: int) -> None:
+        self.D, self.g0, self.g1, self.g2 = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
+
+
+class ChainKernel:
+    """The terms of one step of :class:`~tubefold.deploy.model.PlanarChain` ``chain`` with
+    viscous dampers ``c_damp`` [N m s/rad] at every fold, in preallocated lists.
+
+    :meth:`configure` (relative angles psi [rad]) sets the generators p, q at theta;
+    :meth:`velocities` solves the step's trapezoidal rule for the absolute rates,
+    :meth:`accelerations` the equations of motion for the absolute accelerations,
+    :meth:`kinetic_energy` gives T [J].  Angles [rad], rates [rad/s], accelerations
+    [rad/s^2], moments [N m].
+    """
+
+    def __init__(self, chain: PlanarChain, c_damp: float) -> None:
+        n = chain.dof
+        self.n, self.c = n, float(c_damp)
+        self.l, self.k = chain.coupling_generators()
+        self.diag = (chain.coupling.diagonal() + chain.inertias[1:]).tolist()  # M[a, a] [kg m^2]
+        self.dtri = [2.0] * (n - 1) + [1.0]  # D[a, a]; D[a, a -+ 1] = -1
+        self.pc, self.ps, self.qc, self.qs = [0.0] * n, [0.0] * n, [0.0] * n, [0.0] * n
+        self.m_factor = Factor(n)
+        self.k_factor = Factor(n) if self.c != 0.0 else self.m_factor
+        self._kdiag = [0.0] * n
+        self.base, self.rhs, self.sq = [0.0] * n, [0.0] * n, [0.0] * n
+        self.z, self.u, self.v = [0.0] * n, [0.0] * n, [0.0] * n
+        self.w1, self.alpha1, self.zeros = [0.0] * n, [0.0] * n, [0.0] * n
+
+    def configure(self, psi: Floats) -> None:
+        """The generators p, q at the relative angles ``psi``, and M's factors."""
+        l, k, pc, ps, qc, qs = self.l, self.k, self.pc, self.ps, self.qc, self.qs
+        th = 0.0
+        for i in range(self.n):
+            th += psi[i]
+            c, s = math.cos(th), math.sin(th)
+            pc[i], ps[i], qc[i], qs[i] = k[i] * c, k[i] * s, l[i] * c, l[i] * s
+        self.factor(self.diag, 0.0, self.m_factor)
+
+    def factor(self, diag: Floats, eps: float, out: Factor) -> None:
+        """LDL^T of M + eps D (``diag``: its diagonal) into ``out`` (module docstring)."""
+        pc, ps, qc, qs = self.pc, self.ps, self.qc, self.qs
+        D, g0, g1, g2 = out.D, out.g0, out.g1, out.g2
+        e = -eps
+        P00 = P01 = P11 = 0.0  # P_j's upper 2 x 2 block
+        R0 = R1 = R2 = 0.0  # P_j's third row
+        for j in range(self.n):
+            a, b = pc[j], ps[j]
+            u0 = P00 * a + P01 * b + R0  # P_j p'_j
+            u1 = P01 * a + P11 * b + R1
+            u2 = R0 * a + R1 * b + R2
+            dj = diag[j] - (a * u0 + b * u1 + u2)
+            x0, x1, x2 = (qc[j] - u0) / dj, (qs[j] - u1) / dj, e / dj
+            D[j], g0[j], g1[j], g2[j] = dj, x0, x1, x2
+            P00 += dj * x0 * x0
+            P01 += dj * x0 * x1
+            P11 += dj * x1 * x1
+            t = dj * x2
+            R0, R1, R2 = t * x0, t * x1, t * x2
+
+    def _suffix_sums(self, sq: Floats) -> None:
+        """u_i, v_i = sum_{j>i} (pc_j, ps_j) sq_j, the backward half of B sq."""
+        pc, ps, u, v = self.pc, self.ps, self.u, self.v
+        su = sv = 0.0
+        for i in range(self.n - 1, -1, -1):
+            u[i], v[i] = su, sv
+            su += pc[i] * sq[i]
+            sv += ps[i] * sq[i]
+
+    def solve_minus_b(self, f: Floats, scale: float, fac: Factor, base: Floats, out: Floats,
+                      square: bool) -> None:
+        """``out = base + (M + eps D)^-1 (f - scale B sq)`` for the factors ``fac``, with
+        ``self.sq`` and its suffix sums (:meth:`_suffix_sums`) given; ``square``: then
+        ``self.sq = out^2`` and its suffix sums, for the next call."""
+        n, pc, ps, qc, qs = self.n, self.pc, self.ps, self.qc, self.qs
+        D, g0, g1, g2 = fac.D, fac.g0, fac.g1, fac.g2
+        sq, z, u, v = self.sq, self.z, self.u, self.v
+        X = Y = r0 = r1 = r2 = 0.0
+        for i in range(n):  # f - scale B sq, and L z = it
+            bsq = ps[i] * X - pc[i] * Y + qs[i] * u[i] - qc[i] * v[i]
+            zi = f[i] - scale * bsq - (pc[i] * r0 + ps[i] * r1 + r2)
+            z[i] = zi
+            r0 += g0[i] * zi
+            r1 += g1[i] * zi
+            r2 = g2[i] * zi
+            X += qc[i] * sq[i]
+            Y += qs[i] * sq[i]
+        s0 = s1 = s2 = su = sv = 0.0
+        for j in range(n - 1, -1, -1):  # L^T x = z / D
+            xj = z[j] / D[j] - (g0[j] * s0 + g1[j] * s1 + g2[j] * s2)
+            s0 += pc[j] * xj
+            s1 += ps[j] * xj
+            s2 = xj
+            y = base[j] + xj
+            out[j] = y
+            if square:
+                sq[j] = y * y
+                u[j], v[j] = su, sv
+                su += pc[j] * sq[j]
+                sv += ps[j] * sq[j]
+
+    def velocities(self, w: Floats, alpha: Floats, Q: Floats, hh: float, iterations: int) -> Floats:
+        """omega1 (the kernel's list ``w1``) after a step hh [s] from the rates ``w`` and
+        accelerations ``alpha``, Q the generalized law moments at its end.
+
+        Trapezoidal rule ``omega1 = omega + hh/2 (alpha + alpha1)`` with ``M alpha1 = Q -
+        B omega1^2 - c D omega1``: with base = omega + hh/2 alpha and eps = hh/2 c,
+        ``omega1 = base + K (hh/2 (Q - B omega1^2) - eps D base)``, K = (M + eps D)^-1,
+        by ``iterations`` fixed-point iterations from omega + hh alpha (each gains a
+        factor of about hh |K B omega|)."""
+        n, base, rhs, sq, w1 = self.n, self.base, self.rhs, self.sq, self.w1
+        half = 0.5 * hh
+        for i in range(n):
+            base[i] = w[i] + half * alpha[i]
+            x = w[i] + hh * alpha[i]
+            w1[i] = x
+            sq[i] = x * x
+        if self.c == 0.0:
+            for i in range(n):
+                rhs[i] = half * Q[i]
+        else:
+            eps = half * self.c
+            kd, dt = self._kdiag, self.dtri
+            for i in range(n):
+                kd[i] = self.diag[i] + eps * dt[i]
+                db = dt[i] * base[i] - (base[i - 1] if i > 0 else 0.0) - (base[i + 1] if i < n - 1 else 0.0)
+                rhs[i] = half * Q[i] - eps * db
+            self.factor(kd, eps, self.k_factor)
+        self._suffix_sums(sq)
+        for _ in range(iterations):
+            self.solve_minus_b(rhs, half, self.k_factor, base, w1, True)
+        return w1
+
+    def accelerations(self, w1: Floats, Q: Floats) -> Floats:
+        """alpha1 = M^-1 (Q - B omega1^2) (the kernel's list ``alpha1``) at the rates ``w1``."""
+        sq = self.sq
+        for i in range(self.n):
+            sq[i] = w1[i] * w1[i]
+        self._suffix_sums(sq)
+        self.solve_minus_b(Q, 1.0, self.m_factor, self.zeros, self.alpha1, False)
+        return self.alpha1
+
+    def kinetic_energy(self, w: Floats) -> float:
+        """T = 1/2 omega' M omega [J] at the configuration set."""
+        pc, ps, qc, qs, diag = self.pc, self.ps, self.qc, self.qs, self.diag
+        X = Y = acc = 0.0
+        for i in range(self.n):
+            wi = w[i]
+            acc += wi * (0.5 * diag[i] * wi + pc[i] * X + ps[i] * Y)
+            X += qc[i] * wi
+            Y += qs[i] * wi
+        return acc
