@@ -3,10 +3,14 @@ driven by TubeKink.fmu (one FMU instance per fold, through fmpy), with the check
 
     python examples/zfold_deployment.py [--quick] [--fmu dist/TubeKink.fmu] [--out dist/zfold]
                                         [--json PATH] [--gif] [--step H] [--segments N]
-                                        [--damping ZETA] ...
+                                        [--damping ZETA] [--interface model-exchange] ...
+
+``--interface model-exchange`` drives TubeKinkNative.fmu through model exchange instead
+(built into --out unless --fmu names it): the breakpoints come from its event
+indicators and its branch is switched in event mode (``tubefold.deploy.MEJoints``).
 
 The model, the joint law at phi = 0, the definition of "deployed" and the integrator are
-described in ``tubefold/zfold.py``.  In short: the paper's tube (R0 = 30 mm, 1.38 m,
+described in the package ``tubefold.deploy``.  In short: the paper's tube (R0 = 30 mm, 1.38 m,
 6900 Pa) in 6 rigid segments, the first clamped, no gravity, folded nearly flat
 (|phi| = pi/2 - 0.02, alternating); the regularization ramp of the FMU at phi = 0; a
 fold has deployed when its phi first reaches 0, the tube when the last fold has (the
@@ -19,7 +23,7 @@ checks:
   relative error below 1e-3 at the default step;
 * convergence: halving the communication step changes the deployment time by at most
   0.5 % (observed order printed);
-* the same deployment with the library law (KinkLaw, method="table") called directly
+* the same deployment with the library law (tubefold.joint.JointLaw) called directly
   agrees within 1e-6;
 * pressure: the deployment time scales as p^(-1/2) (M ~ p, masses fixed);
 * and that the deployment time does not depend on the regularization width phi_reg
@@ -31,7 +35,7 @@ the straight chain's inertia about the first fold (``ZFold.damping_coefficient``
 run then goes on after the deployment until the tube has settled straight: every
 |phi| <= 0.01 rad and the mechanical energy left, kinetic plus the folds' potential,
 below the potential of one fold at 0.01 rad, so that no fold can leave that band again
-(``tubefold.zfold.deploy``); it is capped at 60 time scales sqrt(J_chain / M_w), 24.6 s
+(``tubefold.deploy.master``); it is capped at 60 time scales sqrt(J_chain / M_w), 24.6 s
 for the default tube, and reports and fails if not settled by then.  The checks become:
 energy (kinetic + the dampers' work = p dV, 1e-3), settled, convergence of the
 deployment time on halving the step (and of the settling time, without --quick), the
@@ -57,7 +61,6 @@ takes longer); the tests use it.
 from __future__ import annotations
 
 import argparse
-import dataclasses
 import json
 import math
 import sys
@@ -70,19 +73,13 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # a source checkout without an installed tubefold
     sys.path.insert(0, str(ROOT))
 
-from tubefold import zfold as zf  # noqa: E402
+from tubefold import deploy as zf  # noqa: E402
+from tubefold.deploy.studies import (CONVERGENCE_TOL, ENERGY_TOL, PRESSURE_TOL,  # noqa: E402
+                                     REGULARIZATION_TOL, check_damped_deployment, check_deployment)
 
 #: communication steps [s]: the default run and --quick
 DEFAULT_STEP = 5e-5
 QUICK_STEP = 1e-4
-#: check thresholds
-ENERGY_TOL = 1e-3
-CONVERGENCE_TOL = 5e-3
-LIBRARY_TOL = 1e-6
-PRESSURE_TOL = 1e-3
-REGULARIZATION_TOL = 5e-3
-
-
 class ProgressBar:
     """A one-line progress bar on stderr (updated at most 10 times a second)."""
 
@@ -108,143 +105,19 @@ class ProgressBar:
             self._shown = False
 
 
-def get_fmu(path: str | None, out: Path) -> Path:
+def get_fmu(path: str | None, out: Path, native: bool) -> Path:
+    """--fmu, or TubeKink.fmu (TubeKinkNative.fmu when ``native``) built into ``out``."""
     if path:
         return Path(path)
     try:
-        from tubefold.fmu_src.python.build import build_fmu
+        from tubefold.fmu_src import build_native
+        from tubefold.fmu_src.python import build
     except ImportError:  # a source checkout: fmu_src/ next to tubefold/
-        from fmu_src.python.build import build_fmu
-    fmu = build_fmu(out)
+        from fmu_src import build_native
+        from fmu_src.python import build
+    fmu = build_native.build_native_fmu(out) if native else build.build_fmu(out)
     print(f"built {fmu}")
     return fmu
-
-
-def study(z: zf.ZFold, fmu_path: Path, step: float, progress: bool = False) -> dict:
-    """The deployment through the FMU and the checks; returns the runs and the numbers."""
-
-    def bar(label):
-        return ProgressBar(label, progress)
-
-    out = {"zfold": z, "step": step}
-    with zf.TubeKinkFMU(fmu_path) as fmu:
-        make = fmu.joint_law
-        main = zf.run(z, make, step, progress=bar(f"FMU, h = {step:.3g} s"))
-        out["main"] = main
-        out["energy"] = main.energy()
-        # convergence: h, h/2, h/4 (h itself is the main run)
-        out["convergence"] = zf.convergence_study(z, make, step, levels=3, base=main,
-                                                  progress_for=lambda hk: bar(f"FMU, h = {hk:.3g} s"))
-        # the same run with the library law called directly
-        lib = zf.run(z, zf.LibraryJointLaw, step, progress=bar("library law"))
-        out["library"] = zf.compare_laws(main, lib)
-        out["library_run"] = lib
-        # pressure scaling, same step
-        out["pressure"] = zf.pressure_scaling(z, make, step, base=main, progress=bar("FMU, 2 p"))
-        # regularization width: phi_reg / 2 and 2 phi_reg
-        out["regularization"] = zf.regularization_study(z, make, step, base=main,
-                                                        progress=bar("FMU, phi_reg x 1/2 and x 2"))
-        # the fixed-step master without events, for comparison (first order at the jumps)
-        plain = [zf.run(z, make, step / 2 ** k, events=False).deploy_time for k in (0, 1)]
-        out["no_events"] = {"deploy_times": plain, "rel_change": abs(plain[1] - plain[0]) / plain[1]}
-    c = out
-    out["checks"] = {
-        "energy": c["energy"]["rel_error"] <= ENERGY_TOL,
-        "convergence": max(c["convergence"]["rel_changes"]) <= CONVERGENCE_TOL,
-        "library": c["library"]["deploy_time_rel_diff"] <= LIBRARY_TOL
-        and c["library"]["max_phi_diff_rad"] <= LIBRARY_TOL,
-        "pressure": c["pressure"]["rel_deviation"] <= PRESSURE_TOL,
-        "regularization": c["regularization"]["max_rel_change"] <= REGULARIZATION_TOL,
-    }
-    return out
-
-
-def _head(d: zf.Deployment, n: int) -> zf.Deployment:
-    """The first n points of a run (to compare a longer run with one that stopped earlier)."""
-    return dataclasses.replace(d, t=d.t[:n], psi=d.psi[:n], dpsi=d.dpsi[:n], moments=d.moments[:n])
-
-
-def study_damped(z: zf.ZFold, fmu_path: Path, step: float, progress: bool = False, quick: bool = False) -> dict:
-    """The damped deployment through the FMU, run until settled, and its checks.  With
-    ``quick`` the side runs stop at the deployment time and phi_reg is not varied."""
-
-    def bar(label):
-        return ProgressBar(label, progress)
-
-    out = {"zfold": z, "step": step, "quick": quick}
-    side = {"until": "deployed"} if quick else {}
-    with zf.TubeKinkFMU(fmu_path) as fmu:
-        make = fmu.joint_law
-        main = zf.run(z, make, step, progress=bar(f"FMU, h = {step:.3g} s"))
-        out["main"] = main
-        out["energy"] = main.energy()
-        # convergence: the deployment time at h, h/2 (and h/4), the settling time at h and h/2
-        # (--quick: the deployment time at h and h/2 only)
-        hs = [step, step / 2] if quick else [step, step / 2, step / 4]
-        runs = [main]
-        for k, hk in enumerate(hs[1:], start=1):
-            until = "settled" if (k == 1 and not quick) else "deployed"
-            runs.append(zf.run(z, make, hk, until=until, progress=bar(f"FMU, h = {hk:.3g} s")))
-        T = [r.deploy_time for r in runs]
-        diffs = [abs(T[k] - T[k + 1]) for k in range(len(T) - 1)]
-        conv = {"steps": hs, "deploy_times": T, "rel_changes": [x / T[k + 1] for k, x in enumerate(diffs)],
-                "orders": [math.log2(diffs[0] / diffs[1]) if diffs[0] > 0 and diffs[1] > 0 else float("nan")]
-                if len(diffs) > 1 else []}
-        if not quick:
-            conv["settle_times"] = [main.settle_time, runs[1].settle_time]
-            conv["settle_rel_change"] = abs(main.settle_time - runs[1].settle_time) / runs[1].settle_time
-        out["convergence"] = conv
-        # the library law called directly: the whole run, or up to the deployment time
-        lib = zf.run(z, zf.LibraryJointLaw, step, progress=bar("library law"), **side)
-        out["library"] = zf.compare_laws(_head(main, lib.t.size) if quick else main, lib)
-        out["library"]["settle_time_rel_diff"] = (float("nan") if quick else
-                                                  abs(lib.settle_time - main.settle_time) / main.settle_time)
-        out["library_run"] = lib
-        # pressure scaling: the damped chain scales exactly (c ~ sqrt(M_w) ~ sqrt(p) at fixed zeta)
-        d2p = zf.run(z.replace(pressure=2.0 * z.pressure), make, step, progress=bar("FMU, 2 p"), **side)
-        expected = 2.0 ** -0.5
-        pr = {"pressures": [z.pressure, 2.0 * z.pressure], "deploy_times": [main.deploy_time, d2p.deploy_time],
-              "expected": expected}
-        pr["ratio"] = d2p.deploy_time / main.deploy_time
-        pr["rel_deviation"] = abs(pr["ratio"] - expected) / expected
-        if not quick:
-            pr["settle_times"] = [main.settle_time, d2p.settle_time]
-            pr["settle_ratio"] = d2p.settle_time / main.settle_time
-            pr["settle_rel_deviation"] = abs(pr["settle_ratio"] - expected) / expected
-        out["pressure"] = pr
-        # regularization width: phi_reg / 2 and 2 phi_reg (whole runs; not with --quick)
-        if not quick:
-            reg = {"phi_reg": [], "deploy_times": [], "settle_times": [], "settled": []}
-            for f in (0.5, 1.0, 2.0):
-                r = main if f == 1.0 else zf.run(z.replace(phi_reg=z.phi_reg * f), make, step,
-                                                 progress=bar(f"FMU, phi_reg x {f:g}"))
-                reg["phi_reg"].append(z.phi_reg * f)
-                reg["deploy_times"].append(r.deploy_time)
-                reg["settle_times"].append(r.settle_time)
-                reg["settled"].append(r.settled)
-            # the root fold's half-swing at the end: the resolution of the settling time
-            p1 = main.phi[:, 0]
-            zc = main.t[1:][np.sign(p1[1:]) != np.sign(p1[:-1])]
-            reg["half_swing"] = float(zc[-1] - zc[-2]) if zc.size >= 2 else float("nan")
-            reg["max_rel_change"] = max(abs(x - main.deploy_time) / main.deploy_time for x in reg["deploy_times"])
-            reg["settle_max_rel_change"] = max(abs(x - main.settle_time) / main.settle_time
-                                               for x in reg["settle_times"])
-            out["regularization"] = reg
-    c = out
-    checks = {
-        "settled": main.settled,
-        "energy": c["energy"]["rel_error"] <= ENERGY_TOL,
-        "convergence": max(conv["rel_changes"]) <= CONVERGENCE_TOL
-        and (quick or conv["settle_rel_change"] <= CONVERGENCE_TOL),
-        "library": c["library"]["deploy_time_rel_diff"] <= LIBRARY_TOL
-        and c["library"]["max_phi_diff_rad"] <= LIBRARY_TOL
-        and (quick or c["library"]["settle_time_rel_diff"] <= LIBRARY_TOL),
-        "pressure": pr["rel_deviation"] <= PRESSURE_TOL and (quick or pr["settle_rel_deviation"] <= PRESSURE_TOL),
-    }
-    if not quick:  # the deployment time; the settling time only has to be reached (see report_damped)
-        checks["regularization"] = reg["max_rel_change"] <= REGULARIZATION_TOL and all(reg["settled"])
-    out["checks"] = checks
-    return out
 
 
 def _header(z: zf.ZFold) -> None:
@@ -268,7 +141,7 @@ def report_damped(res: dict) -> None:
           f"N m s/rad with zeta = {z.damping:g}, k = M_w/(pi/2) = {z.joint_stiffness:.4f} N m/rad, J_1 = "
           f"{z.fold_inertia:.4e} kg m^2 (the straight chain about fold 1); the last fold (J = {J_last:.3e}) "
           f"sees zeta = {z.damping_coefficient / (2 * math.sqrt(z.joint_stiffness * J_last)):.3g}")
-    print(f"deployment through TubeKink.fmu (fmpy, {z.folds} instances), communication step h = {res['step']:g} s:")
+    print(f"deployment through {res['label']} (fmpy, {z.folds} instances), communication step h = {res['step']:g} s:")
     print(f"  deploy time {d.deploy_time:.6f} s (every fold has reached phi = 0; folds reach it at "
           + ", ".join(f"{x:.4f}" for x in d.zero_times) + " s)")
     E = d.mechanical_energy()[-1]
@@ -304,7 +177,7 @@ def report_damped(res: dict) -> None:
     print(line + f" (tolerance {CONVERGENCE_TOL:g})  [{ok[ch['convergence']]}]")
     lib = res["library"]
     span = "up to the deployment time" if quick else "the whole run"
-    print(f"library law (KinkLaw, method='table') instead of the FMU, {span}: deploy time differs by "
+    print(f"library law (tubefold.joint.JointLaw) instead of the FMU, {span}: deploy time differs by "
           f"{lib['deploy_time_rel_diff']:.1e} (relative)"
           + ("" if quick else f", settle time by {lib['settle_time_rel_diff']:.1e}")
           + f", phi by at most {lib['max_phi_diff_rad']:.1e} rad, M by {lib['max_moment_rel_diff']:.1e}  "
@@ -337,7 +210,7 @@ def report(res: dict) -> None:
     ok = {True: "ok", False: "FAILED"}
     ch = res["checks"]
     _header(z)
-    print(f"deployment through TubeKink.fmu (fmpy, {z.folds} instances), communication step h = {res['step']:g} s:")
+    print(f"deployment through {res['label']} (fmpy, {z.folds} instances), communication step h = {res['step']:g} s:")
     print(f"  deploy time {d.deploy_time:.6f} s (every fold has reached phi = 0; folds reach it at "
           + ", ".join(f"{x:.4f}" for x in d.zero_times) + " s)")
     print("  final phi [rad]: " + ", ".join(f"{x:+.4f}" for x in d.final_phi)
@@ -359,7 +232,7 @@ def report(res: dict) -> None:
     print(f"  (without events at the law's jumps and kinks: {ne['deploy_times'][0]:.6f} s, "
           f"{ne['deploy_times'][1]:.6f} s at h/2, change {ne['rel_change']:.2e})")
     lib = res["library"]
-    print(f"library law (KinkLaw, method='table') instead of the FMU: deploy time differs by "
+    print(f"library law (tubefold.joint.JointLaw) instead of the FMU: deploy time differs by "
           f"{lib['deploy_time_rel_diff']:.1e} (relative), phi by at most {lib['max_phi_diff_rad']:.1e} rad, "
           f"M by {lib['max_moment_rel_diff']:.1e}  [{ok[ch['library']]}]")
     p = res["pressure"]
@@ -419,7 +292,7 @@ def _snapshot_times(d: zf.Deployment, panels: int) -> np.ndarray:
                            np.linspace(d.deploy_time, d.t[-1], panels // 2 + 1)[1:]])
 
 
-def plot_shapes(z: zf.ZFold, d: zf.Deployment, path: Path, panels: int = 8) -> Path:
+def plot_shapes(z: zf.ZFold, d: zf.Deployment, path: Path, label: str, panels: int = 8) -> Path:
     plt = _pyplot()
     lims = _limits(z, d)
     colors = plt.get_cmap("viridis")(np.linspace(0.05, 0.9, z.segments))
@@ -447,7 +320,7 @@ def plot_shapes(z: zf.ZFold, d: zf.Deployment, path: Path, panels: int = 8) -> P
         ax.set_xlabel("x [m]")
     for ax in axes[:, 0]:
         ax.set_ylabel("y [m]")
-    title = (f"z-fold deployment through TubeKink.fmu: {z.segments} segments x {z.segment_length} m, "
+    title = (f"z-fold deployment through {label}: {z.segments} segments x {z.segment_length} m, "
              f"R0 = {1e3 * z.radius:g} mm, p = {z.pressure:g} Pa, {z.partition} partition "
              f"(o fold, filled once it has reached phi = 0; segment 1 clamped)")
     if damped:
@@ -528,7 +401,7 @@ def plot_histories(z: zf.ZFold, d: zf.Deployment, path: Path) -> Path:
     return path
 
 
-def write_gif(z: zf.ZFold, d: zf.Deployment, path: Path, frames: int = 90) -> Path:
+def write_gif(z: zf.ZFold, d: zf.Deployment, path: Path, label: str, frames: int = 90) -> Path:
     plt = _pyplot()
     from matplotlib.animation import FuncAnimation, PillowWriter
 
@@ -543,7 +416,7 @@ def write_gif(z: zf.ZFold, d: zf.Deployment, path: Path, frames: int = 90) -> Pa
         ax.clear()
         i = int(np.argmin(np.abs(d.t - times[k])))
         _draw(ax, z, d.psi[i], d.zero_times <= d.t[i] + 1e-15, lims, colors)
-        ax.set_title(f"z-fold deployment through TubeKink.fmu, t = {1e3 * d.t[i]:6.1f} ms", fontsize=9)
+        ax.set_title(f"z-fold deployment through {label}, t = {1e3 * d.t[i]:6.1f} ms", fontsize=9)
         return []
 
     anim = FuncAnimation(fig, frame, frames=frames)
@@ -571,7 +444,11 @@ def parser() -> argparse.ArgumentParser:
     d = zf.ZFold()
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help=f"coarser step ({QUICK_STEP:g} s), no GIF: a few seconds")
-    ap.add_argument("--fmu", default=None, help="an existing TubeKink.fmu (default: build one into --out)")
+    ap.add_argument("--fmu", default=None, help="an existing TubeKink.fmu or TubeKinkNative.fmu (default: build "
+                    "TubeKink.fmu, or TubeKinkNative.fmu with --interface model-exchange, into --out)")
+    ap.add_argument("--interface", default="co-simulation", choices=zf.INTERFACES,
+                    help="drive the FMU through co-simulation (default) or model exchange (TubeKinkNative.fmu: "
+                         "breakpoints from its event indicators, branch switched in event mode)")
     ap.add_argument("--out", default="dist/zfold", help="output directory (default %(default)s)")
     ap.add_argument("--json", default=None, metavar="PATH", help="write a JSON summary to PATH")
     ap.add_argument("--gif", action="store_true", help="also write an animated GIF")
@@ -606,19 +483,31 @@ def main(argv=None) -> int:
     step = args.step if args.step is not None else (QUICK_STEP if args.quick else DEFAULT_STEP)
     progress = sys.stderr.isatty() if args.progress is None else args.progress
     z = build_zfold(args)
-    fmu = get_fmu(args.fmu, out)
-    if z.damping > 0.0:
-        res = study_damped(z, fmu, step, progress=progress, quick=args.quick)
-        report_damped(res)
-    else:
-        res = study(z, fmu, step, progress=progress)
-        report(res)
+    fmu = get_fmu(args.fmu, out, native=args.interface == "model-exchange")
+    def bar(label):
+        return ProgressBar(label, progress)
+
+    with zf.FMU(fmu) as opened:
+        kind = zf.FMUJoints if args.interface == "co-simulation" else zf.MEJoints
+
+        def law(zfold):
+            return kind(zfold, opened)
+
+        label = f"{fmu.name} by {args.interface}"
+        if z.damping > 0.0:
+            res = check_damped_deployment(z, law, step, progress_for=bar, quick=args.quick)
+            res["label"] = label
+            report_damped(res)
+        else:
+            res = check_deployment(z, law, step, progress_for=bar)
+            res["label"] = label
+            report(res)
     d = res["main"]
     if not args.no_plots:
-        for p in (plot_shapes(z, d, out / "zfold_shapes.png"), plot_histories(z, d, out / "zfold_histories.png")):
+        for p in (plot_shapes(z, d, out / "zfold_shapes.png", label), plot_histories(z, d, out / "zfold_histories.png")):
             print(f"wrote {p}")
         if args.gif and not args.quick:
-            print(f"wrote {write_gif(z, d, out / 'zfold_deployment.gif')}")
+            print(f"wrote {write_gif(z, d, out / 'zfold_deployment.gif', label)}")
     if args.json:
         path = Path(args.json)
         path.parent.mkdir(parents=True, exist_ok=True)

@@ -5,6 +5,7 @@
 * `rel_error(got, want)`: the relative error of a result against a reference value;
 * TubeKink.fmu: value references, the library reference of its outputs, `assert_close`,
   `unzip_fmu` and `FMUInstance` (an fmpy FMU2Slave with its log messages);
+* `FMU`, `open_fmu(path)`: the project's one fmpy loader (tubefold.deploy.fmu);
 * TubeKinkNative.fmu: `NATIVE_VR` (value references), `native_joint_law` (the library's
   law for the FMU's parameters), `compile_native_host` / `run_native_host` (the C
   master tests/native_host/host.c, natively or with mingw-w64 for Wine),
@@ -19,11 +20,13 @@ from pathlib import Path
 import numpy as np
 from mpmath import mp, mpf
 
+from tubefold.deploy.fmu import FMU
+
 DATA = Path(__file__).resolve().parent / "data"
 
-__all__ = ["DATA", "read_reference", "rel_error", "FMU_OUTPUTS", "FMU_DEFAULTS", "FMU_RTOL", "FMI2_DISCARD",
-           "FMI2_ERROR", "fmu_value_references", "kink_law", "fmu_reference", "assert_close", "unzip_fmu",
-           "FMUInstance", "NATIVE_VR", "NATIVE_OUTPUTS", "native_joint_law", "compile_native_host",
+__all__ = ["DATA", "read_reference", "rel_error", "FMU", "open_fmu", "FMU_OUTPUTS", "FMU_DEFAULTS", "FMU_RTOL",
+           "FMI2_DISCARD", "FMI2_ERROR", "fmu_value_references", "kink_law", "fmu_reference", "assert_close",
+           "unzip_fmu", "FMUInstance", "NATIVE_VR", "NATIVE_OUTPUTS", "native_joint_law", "compile_native_host",
            "run_native_host", "native_guid", "HOST_C"]
 
 #: Digits of the mpmath arithmetic that compares a result with a reference string.
@@ -73,6 +76,15 @@ def rel_error(got, want):
     with np.errstate(divide="ignore", invalid="ignore"):
         out = np.where(same, 0.0, np.abs(a - b) / np.where(same, 1.0, np.abs(b)))
     return float(out) if out.ndim == 0 else out
+
+
+def open_fmu(path: str | Path, unzipdir: str | Path | None = None) -> FMU:
+    """The FMU at ``path`` read and extracted once (into ``unzipdir`` if given), by the
+    project's one fmpy loader (tubefold.deploy.fmu.FMU): ``.slave(name, messages=list)``
+    and ``.model(...)`` instantiate it, ``.initialize(instance, reals, integers)`` sets
+    start values by name, ``FMU.release(instance)`` frees it, ``.close()`` removes the
+    extracted files."""
+    return FMU(path, unzipdir)
 
 
 # ----------------------------------------------------------------------------- TubeKink.fmu
