@@ -5,6 +5,8 @@ and the FMU build.
     tubefold pinch --delta 0.003 0.01 --end-stiffness 1
     tubefold figures DIR
     tubefold build-fmu [--out DIR]
+    tubefold sweep SPEC.toml --out RESULTS [--scheduler ADDRESS] [--workers N] [--csv]
+    tubefold sweep-plot RESULTS [--out DIR]
 
 Errors are reported as one line on stderr with exit status 2 (no traceback).
 """
@@ -81,6 +83,24 @@ def _parser() -> argparse.ArgumentParser:
                                    "Python at run time (needs a C compiler and fmpy's FMI headers).")
     b.add_argument("--out", default="dist", help="output directory (default %(default)s)")
     b.add_argument("--native", action="store_true", help="build TubeKinkNative.fmu (C) instead")
+
+    w = sub.add_parser("sweep", help="run a design study of z-fold deployments (Dask)",
+                       description="Run every case of the study SPEC.toml (tubefold/deploy/spec.py) on a "
+                                   "Dask cluster, streaming one row per case into RESULTS; rerunning "
+                                   "resumes.  Needs the 'sweep' extra.")
+    w.add_argument("spec", help="the study's spec (TOML)")
+    w.add_argument("--out", required=True, help="results directory, or a URL fsspec understands")
+    w.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler (tcp://HOST:PORT)")
+    w.add_argument("--workers", type=int, metavar="N",
+                   help="LocalCluster worker processes (default: one per core; 0: run in this process)")
+    w.add_argument("--csv", action="store_true", help="write the table as CSV instead of Parquet")
+    w.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    sp = sub.add_parser("sweep-plot", help="draw a design study's results (PNG)",
+                        description="Deployment and settling time against each varied parameter, and a "
+                                    "histogram for Monte Carlo studies.")
+    sp.add_argument("results", help="the results directory of `tubefold sweep`")
+    sp.add_argument("--out", help="output directory (default RESULTS/plots)")
     return parser
 
 
@@ -157,7 +177,33 @@ def _build_fmu(args, out) -> None:
     out.write(f"{build(args.out)}\n")
 
 
-_COMMANDS = {"kink": _kink, "pinch": _pinch, "figures": _figures, "build-fmu": _build_fmu}
+def _sweep(args, out) -> None:
+    try:
+        from .deploy.sweep import run_sweep
+    except ImportError as exc:  # dask, pyarrow missing
+        raise CLIError(f"the sweep needs the 'sweep' extra ({exc}): pip install 'tubefold[sweep]'") from None
+    if args.scheduler and args.workers is not None:
+        raise CLIError("give --scheduler or --workers, not both")
+    try:
+        result = run_sweep(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
+                           table_format="csv" if args.csv else "parquet", progress=not args.quiet)
+    except KeyboardInterrupt:
+        raise CLIError(f"interrupted; every finished case is in {args.out}: rerun the same command to resume") \
+            from None
+    out.write(result.summary() + "\n")
+
+
+def _sweep_plot(args, out) -> None:
+    try:
+        from .deploy.sweep_plot import plot_study
+    except ImportError as exc:
+        raise CLIError(f"sweep-plot needs the 'sweep' extra ({exc}): pip install 'tubefold[sweep]'") from None
+    for path in plot_study(args.results, args.out):
+        out.write(f"{path}\n")
+
+
+_COMMANDS = {"kink": _kink, "pinch": _pinch, "figures": _figures, "build-fmu": _build_fmu,
+             "sweep": _sweep, "sweep-plot": _sweep_plot}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
