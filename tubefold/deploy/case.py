@@ -47,7 +47,9 @@ from typing import Any, Optional, Sequence
 import numpy as np
 
 from ..kink.law import PARTITIONS
-from ..zfold import LibraryJointLaw, TubeKinkFMU, ZFold, run
+from .fmu import FMU
+from .master import run
+from .model import ZFold
 
 __all__ = [
     "PARAMETERS",
@@ -163,15 +165,16 @@ class PerturbedZFold(ZFold):
 
 
 # ------------------------------------------------------------------------ the FMU laws
-_FMUS: dict[str, TubeKinkFMU] = {}
+_FMUS: dict[str, FMU] = {}
 
 
-def open_fmu(path: str | Path, digest: str) -> TubeKinkFMU:
+def open_fmu(path: str | Path, digest: str, unzipdir: Optional[str | Path] = None) -> FMU:
     """The FMU with SHA-256 ``digest``, read and extracted once per process (from
-    ``path`` the first time) and kept open until the process exits."""
+    ``path`` the first time, into ``unzipdir`` or a temporary directory) and kept open
+    until the process exits."""
     fmu = _FMUS.get(digest)
     if fmu is None:
-        fmu = _FMUS[digest] = TubeKinkFMU(path)
+        fmu = _FMUS[digest] = FMU(path, unzipdir=unzipdir)
     return fmu
 
 
@@ -187,12 +190,13 @@ def _close_fmus() -> None:
     _FMUS.clear()
 
 
-def _law_factory(settings: RunSettings):
+def _law(settings: RunSettings):
+    """The law choice of :func:`tubefold.deploy.master.run` for the settings."""
     if settings.law == "library":
-        return LibraryJointLaw
+        return "library"
     if settings.fmu is None or settings.fmu_digest is None:
         raise ValueError(f"law {settings.law!r} needs the FMU's path and digest in the run settings")
-    return open_fmu(settings.fmu, settings.fmu_digest).joint_law
+    return open_fmu(settings.fmu, settings.fmu_digest)
 
 
 # --------------------------------------------------------------------------- the case
@@ -254,7 +258,7 @@ def run_case(case: Case, settings: RunSettings) -> dict:
         kw = {"until": settings.until}
         if settings.t_max is not None:
             kw["t_max"] = settings.t_max
-        dep = run(zfold, _law_factory(settings), settings.step, **kw)
+        dep = run(zfold, _law(settings), settings.step, **kw)
         row.update(_measure(zfold, dep))
         if dep.until == "settled" and not dep.settled:
             row["status"] = "failed"

@@ -130,7 +130,9 @@ class FMUPlugin(WorkerPlugin):
     def setup(self, worker) -> None:
         path = Path(worker.local_directory) / f"{self.digest[:16]}-{self.filename}"
         path.write_bytes(self.data)
-        open_fmu(path, self.digest)
+        unzipped = path.with_suffix("")
+        unzipped.mkdir(exist_ok=True)
+        open_fmu(path, self.digest, unzipped)
 
 
 def batch_size(cases: int, workers: int) -> int:
@@ -258,7 +260,7 @@ def run_sweep(spec: Union[Study, str, Path], out: str, *, workers: Optional[int]
             if client is None:
                 if scheduler is None:
                     own_cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                                               processes=True, host="127.0.0.1", dashboard_address=None)
+                                               processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0")
                 own_client = client = Client(own_cluster if own_cluster is not None else scheduler)
             n_workers = len(client.nthreads())
         callback = ProgressBar() if progress is True else (progress or None)
