@@ -1,8 +1,9 @@
 """Pictures of a design study's results (PNG; needs matplotlib, the 'plots' extra).
 
 For each varied parameter, ``time_vs_<name>.png``: the deployment time and (when the
-study has any) the settling time of every case against that parameter, coloured by
-another varied parameter; the per-fold perturbation is drawn against its RMS over the
+study has any) the settling time of every case against that parameter, a curve through
+the cases that differ in that parameter only, coloured by another varied parameter
+(the one with the fewest values); the per-fold perturbation is drawn against its RMS over the
 folds.  ``overview.png``: all of these side by side.  A study with random samples
 (Monte Carlo) also gets ``histogram.png``: the distributions of the two times.  Failed
 cases have no time and are left out (their number is in the titles).
@@ -54,24 +55,33 @@ def _colour_by(rows: list[dict], varied: list[str], name: str) -> Optional[str]:
 
 
 def _panel(ax, rows: list[dict], varied: list[str], name: str, key: str, label: str) -> None:
+    """One parameter's panel: a curve through the cases that differ in ``name`` only
+    (when each has one point per x; else points), coloured by another varied parameter."""
     ok = [r for r in rows if r[key] is not None]
     x, ticks = _axis(ok, name)
     y = np.array([r[key] for r in ok], dtype=float)
     by = _colour_by(ok, varied, name)
-    if by is None:
-        ax.plot(x, y, "o", ms=4, color="tab:blue")
-    else:
-        levels = sorted({r[by] for r in ok})
-        cmap = _pyplot().get_cmap("viridis")
-        for k, level in enumerate(levels):
-            sel = np.array([r[by] == level for r in ok])
-            order = np.argsort(x[sel], kind="stable")
-            colour = cmap(k / max(len(levels) - 1, 1))
-            line = len(levels) <= 8 and np.unique(x[sel]).size == x[sel].size  # one point per x: a curve
-            ax.plot(x[sel][order], y[sel][order], "o-" if line else "o", ms=4, lw=0.8,
-                    color=colour, label=f"{by} = {level:g}" if not isinstance(level, str) else f"{by} = {level}")
-        if len(levels) <= 8:
-            ax.legend(fontsize=7)
+    rest = [v for v in varied if v not in (name, "perturbation")]
+    levels = sorted({r[by] for r in ok}) if by is not None else [None]
+    cmap = _pyplot().get_cmap("viridis")
+    groups: dict = {}
+    for i, r in enumerate(ok):
+        groups.setdefault(tuple(r[v] for v in rest), []).append(i)
+    labelled = set()
+    for key_values, idx in groups.items():
+        idx = np.array(idx)
+        level = key_values[rest.index(by)] if by is not None else None
+        k = levels.index(level)
+        colour = cmap(k / max(len(levels) - 1, 1)) if by is not None else "tab:blue"
+        order = idx[np.argsort(x[idx], kind="stable")]
+        line = np.unique(x[idx]).size == idx.size and idx.size > 1  # one point per x: a curve
+        text = None
+        if by is not None and level not in labelled and len(levels) <= 8:
+            labelled.add(level)
+            text = f"{by} = {level}" if isinstance(level, str) else f"{by} = {level:g}"
+        ax.plot(x[order], y[order], "o-" if line else "o", ms=3.5, lw=0.8, alpha=0.85, color=colour, label=text)
+    if labelled:
+        ax.legend(fontsize=7)
     if ticks is not None:
         ax.set_xticks(range(len(ticks)), ticks)
     ax.set_xlabel(name + _UNITS.get(name, ""))
