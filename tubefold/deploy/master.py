@@ -53,7 +53,7 @@ from typing import Callable, Optional, Union
 import numpy as np
 
 from ..kink.law import KinkLaw
-from ..tube import check_positive
+from ..validation import check_positive
 from .fmu import FMU
 from .joints import FMUJoints, FoldJoints, LibraryJoints
 from .model import HALF_PI, ZFold

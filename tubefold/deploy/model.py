@@ -73,7 +73,8 @@ from typing import Sequence
 import numpy as np
 
 from ..kink.law import PARTITIONS, KinkLaw
-from ..tube import Tube, check_positive
+from ..tube import Tube
+from ..validation import check_positive
 
 __all__ = ["ZFold", "PlanarChain", "check_damping_ratio", "DEFAULT_AREAL_DENSITY", "HALF_PI"]
 
