@@ -18,7 +18,7 @@ run (checked in both), so the stops' impacts play no part.
   gravity, no geoms (no contacts); RK4 with a fixed timestep.  The joint law enters as a
   Python passive-force callback (``mujoco.set_mjcb_passive``): ``qfrc_passive_j =
   -M(q_j / 2) - c dq_j/dt`` with M the same library law and regularization
-  (``LibraryJoints.moment``) and c = ``ZFold.damping_coefficient``; q_j = psi_j = 2 phi_j
+  (``tubefold.joint.JointLaw.moment``, as the library joints of the master) and c = ``ZFold.damping_coefficient``; q_j = psi_j = 2 phi_j
   is the hinge angle.  A fold's deployment instant is the root of the cubic Hermite
   interpolant of q_j over the step where it changes sign.
 
@@ -43,7 +43,8 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # a source checkout without an installed tubefold
     sys.path.insert(0, str(ROOT))
 
-from tubefold.deploy import LibraryJoints, ZFold, run  # noqa: E402
+from tubefold.deploy import ZFold, run  # noqa: E402
+from tubefold.joint import JointLaw  # noqa: E402
 
 #: The reference: tubefold's master at a fine step (second order: its error there is
 #: about 1e-9 relative); MuJoCo at a finer one, printed beside it as a check.
@@ -82,8 +83,7 @@ def mujoco_deploy(zfold: ZFold, h: float) -> tuple[float, float]:
 
     model = mujoco.MjModel.from_xml_string(mujoco_xml(zfold, h))
     data = mujoco.MjData(model)
-    law = LibraryJoints(zfold)
-    moment = law.moment
+    moment = JointLaw.from_tube(zfold.fold_tube, zfold.partition, zfold.phi_reg).moment
     c = zfold.damping_coefficient
     nf = zfold.folds
 

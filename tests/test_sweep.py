@@ -204,6 +204,15 @@ def test_interrupted_sweep_resumes_to_the_same_table(tmp_path):
     assert t.equals(table(tmp_path / "whole"))
 
 
+def test_results_go_to_a_url_that_fsspec_understands(tmp_path):
+    path = write_spec(tmp_path, SIX)
+    url = f"memory://tubefold-tests/{tmp_path.name}/study"
+    result = run_sweep(path, url, workers=0, progress=False)
+    assert result.table == url + "/cases.parquet"
+    run_sweep(path, str(tmp_path / "local"), workers=0, progress=False)
+    assert table(url).equals(table(tmp_path / "local"))
+
+
 def test_a_results_directory_refuses_another_study(tmp_path):
     out = str(tmp_path / "out")
     run_sweep(write_spec(tmp_path, SIX), out, workers=0, progress=False)

@@ -167,7 +167,8 @@ class ResultStore:
 
     def compact(self, fmt: str = "parquet") -> str:
         """Write every row into ``cases.parquet`` or ``cases.csv`` (``fmt``), then remove the
-        parts (and a table of the other format); returns the table's path."""
+        parts (and a table of the other format); returns the table's path (a URL for a
+        store that is not local)."""
         if fmt not in FORMATS:
             raise ValueError(f"format must be one of {', '.join(FORMATS)}; got {fmt!r}")
         table = self.load()
@@ -188,4 +189,4 @@ class ResultStore:
         other = self._path(f"cases.{'csv' if fmt == 'parquet' else 'parquet'}")
         if self.fs.exists(other):
             self.fs.rm(other)
-        return path
+        return path if self.is_local else f"{self.url.rstrip('/')}/cases.{fmt}"
