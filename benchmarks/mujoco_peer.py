@@ -25,8 +25,8 @@ run (checked in both), so the stops' impacts play no part.
 The reference deployment time is tubefold's at h = 1.25e-5 s; MuJoCo's at 3.125e-6 s is
 printed beside it (the same equations of motion and law: they agree to the smaller
 code's error).  Each code's step is the largest of h0, h0/2, h0/4, ... at which it and
-half of it are both within ``--tol`` of the reference, and the wall time is the best of
-three runs at that step.
+half of it are both within ``--tol`` of the reference; the two then run alternately
+``--repeat`` times (default 5), and the best wall times and the median ratio are printed.
 """
 from __future__ import annotations
 
@@ -150,14 +150,20 @@ def choose_step(fn, zfold: ZFold, h0: float, ref: float, tol: float, label: str)
     raise RuntimeError(f"{label}: no step above 1e-7 s reaches {tol}")
 
 
-def best_wall(fn, zfold: ZFold, h: float, repeat: int = 3) -> float:
-    return min(fn(zfold, h)[1] for _ in range(repeat))
+def side_by_side(zfold: ZFold, h_tf: float, h_mj: float, repeat: int) -> tuple[list, list]:
+    """Wall times of tubefold at h_tf and MuJoCo at h_mj, run alternately ``repeat`` times."""
+    tf, mj = [], []
+    for _ in range(repeat):
+        tf.append(tubefold_deploy(zfold, h_tf)[1])
+        mj.append(mujoco_deploy(zfold, h_mj)[1])
+    return tf, mj
 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--damping", type=float, default=0.5)
     ap.add_argument("--tol", type=float, default=1e-5)
+    ap.add_argument("--repeat", type=int, default=5, help="alternate runs of each at its step")
     args = ap.parse_args(argv)
     zfold = ZFold(damping=args.damping)
     print(f"damped z-fold: {zfold.segments} segments, zeta = {zfold.damping}, until deployed; "
@@ -168,15 +174,16 @@ def main(argv=None) -> int:
           f"h = {H_REF_MUJOCO:g} s: {mj_ref!r} s ({mj_wall:.1f} s wall), {abs(mj_ref - ref) / ref:.1e} from it")
     h_tf = choose_step(tubefold_deploy, zfold, 1.6e-3, ref, args.tol, "tubefold")
     h_mj = choose_step(mujoco_deploy, zfold, 4e-4, ref, args.tol, "MuJoCo  ")
-    rows = []
-    for name, fn, h in (("tubefold", tubefold_deploy, h_tf), ("MuJoCo", mujoco_deploy, h_mj)):
-        T = fn(zfold, h)[0]
-        rows.append((name, h, math.ceil(T / h), best_wall(fn, zfold, h), abs(T - ref) / ref))
+    tf, mj = side_by_side(zfold, h_tf, h_mj, args.repeat)
     print()
-    print(f"{'':10s}{'step [s]':>12s}{'steps':>9s}{'wall [s]':>10s}{'rel. error':>12s}")
-    for name, h, n, w, err in rows:
-        print(f"{name:10s}{h:12.4g}{n:9d}{w:10.3f}{err:12.1e}")
-    print(f"MuJoCo / tubefold wall time at {args.tol:g}: {rows[1][3] / rows[0][3]:.2f}; "
+    print(f"{'':10s}{'step [s]':>12s}{'steps':>9s}{'best wall [s]':>15s}{'per step [us]':>15s}{'rel. error':>12s}")
+    for name, fn, h, walls in (("tubefold", tubefold_deploy, h_tf, tf), ("MuJoCo", mujoco_deploy, h_mj, mj)):
+        T = fn(zfold, h)[0]
+        n = math.ceil(T / h)
+        print(f"{name:10s}{h:12.4g}{n:9d}{min(walls):15.3f}{min(walls) / n * 1e6:15.1f}{abs(T - ref) / ref:12.1e}")
+    ratios = sorted(b / a for a, b in zip(tf, mj))
+    print(f"MuJoCo / tubefold wall time at {args.tol:g}: {min(mj) / min(tf):.2f} (best against best), "
+          f"{ratios[len(ratios) // 2]:.2f} (median of {args.repeat} side-by-side pairs); "
           f"load average {os.getloadavg()}")
     return 0
 

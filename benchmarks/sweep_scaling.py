@@ -8,6 +8,10 @@ side by side, and the Dask scheduler's cost per task.
   alternating 1 and 2 workers for ``--rounds`` rounds, so that load from other processes
   falls on both alike.  cases/s = cases / (first task submitted .. last row stored);
   the ratio 2 workers / 1 worker is the target (>= 1.7 on 2 cores).
+  The workers' busy fraction (the cases' wall times over workers x the sweep's wall
+  time) is printed too: it is what the sweep itself loses (scheduling, the client
+  writing parts, the tail of the last tasks), apart from the machine's other load,
+  which on a shared machine slows each case instead.
 * Per-task cost: ``--tasks`` empty tasks (a batch of no cases) on the 1-worker
   cluster, all submitted at once (the cost per task of the scheduler, the worker and the
   client, amortized), and 50 sequential round trips (submit, wait, result: the latency).
@@ -63,13 +67,14 @@ def cluster(n: int) -> tuple[LocalCluster, Client]:
     return c, Client(c)
 
 
-def study_rate(study, client: Client, scratch: Path, tag: str) -> tuple[float, float]:
-    """cases/s of one sweep of the study, and the mean wall time of a case [s]."""
+def study_rate(study, client: Client, scratch: Path, tag: str) -> tuple[float, float, float]:
+    """cases/s of one sweep of the study, the mean wall time of a case [s], and the
+    workers' busy fraction: the cases' wall times over workers x the sweep's."""
     out = str(scratch / tag)
     result = run_sweep(study, out, client=client, progress=False)
     assert result.ran == len(study.cases) and result.failed == 0, result.summary()
     walls = ResultStore(out).load().column("wall_s").to_pylist()
-    return result.rate, statistics.mean(walls)
+    return result.rate, statistics.mean(walls), sum(walls) / (result.workers * result.wall_s)
 
 
 def task_cost(client: Client, settings, tasks: int) -> tuple[float, float]:
@@ -99,6 +104,7 @@ def main(argv=None) -> int:
     c1, k1 = cluster(1)
     c2, k2 = cluster(2)
     rates = {1: [], 2: []}
+    busies = {1: [], 2: []}
     walls = []
     try:
         with tempfile.TemporaryDirectory() as tmp:
@@ -107,11 +113,12 @@ def main(argv=None) -> int:
             run_sweep(parse_spec(SPEC.format(cases=2)), str(scratch / "warm2"), client=k2, progress=False)
             for r in range(args.rounds):
                 for n, client in ((1, k1), (2, k2)):
-                    rate, wall = study_rate(study, client, scratch, f"r{r}-w{n}")
+                    rate, wall, busy = study_rate(study, client, scratch, f"r{r}-w{n}")
                     rates[n].append(rate)
                     walls.append(wall)
+                    busies[n].append(busy)
                     print(f"round {r + 1}: {n} worker{'s' if n > 1 else ' '}  {rate:7.3f} cases/s  "
-                          f"(mean case {wall * 1e3:.0f} ms)")
+                          f"(mean case {wall * 1e3:.0f} ms, workers busy {busy:.1%} of the time)")
         amortized, trip = task_cost(k1, study.settings, args.tasks)
     finally:
         for k, c in ((k1, c1), (k2, c2)):
@@ -126,6 +133,10 @@ def main(argv=None) -> int:
     print(f"{'median cases/s':24s}{statistics.median(rates[1]):12.3f}{statistics.median(rates[2]):12.3f}"
           f"{statistics.median(rates[2]) / statistics.median(rates[1]):9.2f}")
     print(f"ratio per round (side by side): {', '.join(f'{x:.2f}' for x in ratios)}  (target >= 1.7)")
+    b1, b2 = statistics.median(busies[1]), statistics.median(busies[2])
+    print(f"workers busy (median): {b1:.1%} with 1, {b2:.1%} with 2: the sweep leaves "
+          f"{1 - b2:.1%} of 2 workers' time idle, so on 2 otherwise idle cores (a case as fast with 2 "
+          f"workers as with 1) the ratio would be 2 x {b2:.3f} / {b1:.3f} = {2 * b2 / b1:.2f}")
     print(f"per task, {args.tasks} empty tasks at once: {amortized * 1e3:.2f} ms; "
           f"one round trip (submit, run, result): {trip * 1e3:.2f} ms")
     print(f"mean case {case * 1e3:.0f} ms: with one case per task the scheduling is "
