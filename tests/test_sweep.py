@@ -158,6 +158,15 @@ def test_failing_cases_are_rows_with_their_error(tmp_path):
         assert r["deploy_time"] is None and r["wall_s"] is not None
 
 
+def test_stop_impacts_are_counted_for_each_fold(tmp_path):
+    # undamped, 10 segments: folds hit their stops on the way out
+    path = write_spec(tmp_path, "[run]\nstep = 2e-4\n[fixed]\nsegments = 10\n")
+    run_sweep(path, str(tmp_path / "out"), workers=0, progress=False)
+    (row,) = ResultStore(str(tmp_path / "out")).load().to_pylist()
+    assert row["status"] == "ok" and row["stop_impacts"] > 0
+    assert len(row["fold_stop_impacts"]) == 9 and sum(row["fold_stop_impacts"]) == row["stop_impacts"]
+
+
 def test_rows_have_every_column_and_the_csv_round_trips_bit_for_bit(tmp_path):
     path = write_spec(tmp_path, SIX)
     assert main(["sweep", str(path), "--out", str(tmp_path / "csv"), "--workers", "0", "--csv", "--quiet"]) == 0

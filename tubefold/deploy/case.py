@@ -22,7 +22,9 @@ A row (:data:`COLUMNS`): the case id and index, every parameter, the run setting
 * ``tip_speed`` [m/s]: the speed of the free end at the deployment time;
 * ``max_fold_rate`` [rad/s]: ``max_t,j |dpsi_j/dt|``, psi_j = 2 phi_j the relative
   rotation of fold j's two segments;
-* ``stop_impacts``: impacts on the stops |phi| = pi/2;
+* ``stop_impacts``: impacts on the stops |phi| = pi/2; ``fold_stop_impacts``: of each
+  fold (the communication points where |psi_j| = pi: the master ends a step at each
+  impact; null if these do not add up to ``stop_impacts``);
 * ``energy_error``: ``|T + D - W_p| / W_p`` at the end (kinetic energy plus the work
   dissipated against the pressure's work), :meth:`Deployment.energy`;
 * ``steps`` (communication steps), ``wall_s`` (wall time of the case, law set-up
@@ -58,8 +60,7 @@ __all__ = [
     "RunSettings",
     "Case",
     "PerturbedZFold",
-    "RESULTS",
-    "SETTINGS",
+    "MEASURED",
     "PARTITION_NAMES",
     "run_case",
     "run_cases",
@@ -79,11 +80,10 @@ PARAMETERS: dict[str, tuple[str, Any]] = {
 PARTITION_NAMES = tuple(PARTITIONS)
 #: Joint laws: the library's table, or one of the two FMUs (one instance per fold).
 LAWS = ("library", "TubeKink.fmu", "TubeKinkNative.fmu")
-#: The run settings of every case of a study (the same for all its cases).
-SETTINGS = ("law", "step", "until", "t_max")
 
-#: The columns of a row, in order: (name, kind), kind "str", "int", "float" or "floats";
-#: every column but case_id, index, the parameters, the settings and status may be null.
+#: The columns of a row, in order: (name, kind), kind "str", "int", "float", "floats" or "ints";
+#: null marks what does not apply (error of a case that ran, settle_time of a run that
+#: stopped at the deployment, until and t_max left to the master) or was not measured.
 COLUMNS: list[tuple[str, str]] = [
     ("case_id", "str"), ("index", "int"),
     *[(name, kind) for name, (kind, _) in PARAMETERS.items()],
@@ -91,11 +91,11 @@ COLUMNS: list[tuple[str, str]] = [
     ("status", "str"), ("error", "str"),
     ("deploy_time", "float"), ("settle_time", "float"), ("fold_deploy_times", "floats"),
     ("peak_root_moment", "float"), ("tip_speed", "float"), ("max_fold_rate", "float"),
-    ("stop_impacts", "int"), ("energy_error", "float"), ("steps", "int"),
+    ("stop_impacts", "int"), ("fold_stop_impacts", "ints"), ("energy_error", "float"), ("steps", "int"),
     ("wall_s", "float"), ("worker", "str"),
 ]
 #: The measured columns, null in a row of a case that failed before its run finished.
-RESULTS = [name for name, _ in COLUMNS[COLUMNS.index(("deploy_time", "float")):COLUMNS.index(("wall_s", "float"))]]
+MEASURED = [name for name, _ in COLUMNS[COLUMNS.index(("deploy_time", "float")):COLUMNS.index(("wall_s", "float"))]]
 
 
 @dataclass(frozen=True)
@@ -213,6 +213,7 @@ def _measure(zfold: ZFold, dep) -> dict:
     """The row's measured quantities from a finished deployment."""
     k = min(int(np.searchsorted(dep.t, dep.deploy_time)), dep.t.size - 1)
     root = np.abs(dep.moments[:, 0] + zfold.damping_coefficient * dep.dpsi[:, 0])
+    at_stop = np.sum(np.abs(dep.psi) >= math.pi * (1.0 - 1e-12), axis=0)  # psi = 2 phi = +-pi
     return {
         "deploy_time": float(dep.deploy_time),
         "settle_time": float(dep.settle_time) if dep.settled else None,
@@ -221,6 +222,7 @@ def _measure(zfold: ZFold, dep) -> dict:
         "tip_speed": _tip_speed(zfold, dep.psi[k], dep.dpsi[k]),
         "max_fold_rate": float(np.max(np.abs(dep.dpsi))),
         "stop_impacts": int(dep.impacts),
+        "fold_stop_impacts": [int(k) for k in at_stop] if int(np.sum(at_stop)) == dep.impacts else None,
         "energy_error": float(dep.energy()["rel_error"]),
         "steps": int(dep.steps),
     }
@@ -233,7 +235,7 @@ def _worker_name() -> str:
 def _row(case: Case, settings: RunSettings) -> dict:
     """A row with the case's parameters and settings, status "ok" and nothing measured."""
     row: dict = {"case_id": case.case_id, "index": case.index, **case.params,
-                 **settings.identity(), "status": "ok", "error": None, **dict.fromkeys(RESULTS),
+                 **settings.identity(), "status": "ok", "error": None, **dict.fromkeys(MEASURED),
                  "wall_s": None, "worker": None}
     row["perturbation"] = [float(x) for x in case.params["perturbation"]]
     return row

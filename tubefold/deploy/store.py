@@ -37,7 +37,8 @@ __all__ = ["ResultStore", "StoreError", "SCHEMA", "FORMATS", "rows_to_table"]
 
 #: The table formats of the compacted table.
 FORMATS = ("parquet", "csv")
-_TYPES = {"str": pa.string(), "int": pa.int64(), "float": pa.float64(), "floats": pa.list_(pa.float64())}
+_TYPES = {"str": pa.string(), "int": pa.int64(), "float": pa.float64(), "floats": pa.list_(pa.float64()),
+          "ints": pa.list_(pa.int64())}
 #: The Arrow schema of a row (:data:`tubefold.deploy.case.COLUMNS`).
 SCHEMA = pa.schema([pa.field(name, _TYPES[kind]) for name, kind in COLUMNS])
 _KINDS = dict(COLUMNS)
@@ -55,16 +56,16 @@ def rows_to_table(rows: Iterable[dict]) -> pa.Table:
 def _csv_cell(kind: str, x) -> str:
     if x is None:
         return ""
-    if kind == "floats":
-        return json.dumps([float(v) for v in x])
+    if kind in ("floats", "ints"):
+        return json.dumps([float(v) if kind == "floats" else int(v) for v in x])
     return repr(float(x)) if kind == "float" else str(x)
 
 
 def _csv_value(kind: str, cell: str):
     if cell == "":
         return None
-    if kind == "floats":
-        return [float(v) for v in json.loads(cell)]
+    if kind in ("floats", "ints"):
+        return [float(v) if kind == "floats" else int(v) for v in json.loads(cell)]
     if kind == "float":
         return float(cell)
     return int(cell) if kind == "int" else cell

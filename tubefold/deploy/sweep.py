@@ -245,8 +245,8 @@ def run_sweep(spec: Union[Study, str, Path], out: str, *, workers: Optional[int]
         raise ValueError(f"workers must be an integer >= 0, got {workers!r}")
     if batch is not None and (isinstance(batch, bool) or not isinstance(batch, int) or batch < 1):
         raise ValueError(f"batch must be an integer >= 1, got {batch!r}")
-    if workers == 0 and (scheduler or client):
-        raise ValueError("workers = 0 runs in this process: give no scheduler or client with it")
+    if workers is not None and (scheduler or client):
+        raise ValueError("workers sizes a LocalCluster (0: this process): give it without a scheduler or client")
     store = ResultStore(out)
     store.open(study.name, study.digest, len(study.cases), study.source, varied=list(study.varied),
                monte_carlo=study.monte_carlo)
