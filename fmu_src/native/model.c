@@ -40,10 +40,11 @@ struct Model {
     TkParams par;      /* the parameters, as set (each inside its bounds) */
     int branch;        /* the active branch, signed */
     double accepted;   /* the input at the last accepted point */
-    int outwards;      /* |phi| grew in the last move between accepted points */
+    int last_move;     /* sign of the last change of phi between accepted points */
     int configured;    /* law is derived from par */
     TkLaw law;
     int fresh;         /* out[] holds the outputs at phi for cached_br */
+    int fresh_m;       /* out[TK_M], out[TK_MSTAR] do (reading M alone evaluates one polynomial) */
     const TkBranch *cached_br;
     int cached_follow;
     double out[TK_NOUT];
@@ -92,7 +93,7 @@ void model_reset(Model *m)
 static void unconfigure(Model *m)
 {
     m->configured = 0;
-    m->fresh = m->fresh_d = 0;
+    m->fresh = m->fresh_m = m->fresh_d = 0;
 }
 
 /* ------------------------------------------------------------------ set */
@@ -103,7 +104,7 @@ Status model_set_real(Model *m, unsigned vr, double value, const ModelLog *log)
     case VR_PHI:
         if (value != m->phi) {
             m->phi = value;
-            m->fresh = m->fresh_d = 0;
+            m->fresh = m->fresh_m = m->fresh_d = 0;
             m->domain_logged = 0;
         }
         return STATUS_OK;
@@ -154,7 +155,7 @@ Status model_configure(Model *m, const ModelLog *log)
     m->configured = 1;
     m->branch = natural_branch(m);
     m->accepted = m->phi;
-    m->outwards = 0;
+    m->last_move = 0;
     return STATUS_OK;
 }
 
@@ -163,7 +164,7 @@ int model_configured(const Model *m)
     return m->configured;
 }
 
-/* The branch across the break point |phi| sits on exactly, on phi's side (-1: none). */
+/* The branch across the break point |phi| sits on exactly, on phi's side (0: none). */
 static int beyond_break(const Model *m)
 {
     double x = fabs(m->phi);
@@ -171,17 +172,22 @@ static int beyond_break(const Model *m)
     for (k = 0; k < m->law.n_breaks; k++)
         if (x == m->law.breaks[k])
             return m->phi < 0.0 ? -(k + 1) : k + 1;
-    return -1;
+    return 0;
+}
+
+static int sign(double x)
+{
+    return (x > 0.0) - (x < 0.0);
 }
 
 /* The branch the input belongs to: its own, except with |phi| exactly on a break point
- * and moving outwards (since the last accepted point, or in the last move): the one
- * beyond, which it is entering. */
+ * and moving away from 0 (since the last accepted point, or in the last move between
+ * accepted points): the one beyond, which it is entering. */
 static int desired_branch(const Model *m)
 {
     int beyond = beyond_break(m);
-    double now = fabs(m->phi), before = fabs(m->accepted);
-    if (beyond != -1 && (now != before ? before < now : m->outwards))
+    int move = m->phi != m->accepted ? sign(m->phi - m->accepted) : m->last_move;
+    if (beyond != 0 && move * sign(m->phi) > 0)
         return beyond;
     return natural_branch(m);
 }
@@ -200,7 +206,7 @@ int model_update_discrete_states(Model *m, const ModelLog *log)
                  model_repr(m->phi, a));
     }
     m->branch = next;
-    m->fresh = m->fresh_d = 0;
+    m->fresh = m->fresh_m = m->fresh_d = 0;
     return 1;
 }
 
@@ -208,8 +214,8 @@ int model_step_completed(Model *m)
 {
     if (!m->configured)
         return 0;
-    if (fabs(m->phi) != fabs(m->accepted))
-        m->outwards = fabs(m->phi) > fabs(m->accepted);
+    if (m->phi != m->accepted)
+        m->last_move = sign(m->phi - m->accepted);
     m->accepted = m->phi;
     return desired_branch(m) != m->branch;
 }
@@ -288,11 +294,20 @@ Status model_get_real(Model *m, unsigned vr, Evaluation how, double *value, cons
     }
     s = domain(m, &phi, log);
     br = branch_for(m, phi, how);
-    if (!m->fresh || m->cached_br != br || m->cached_follow != (how == EVALUATE_FOLLOW)) {
-        tk_outputs(&m->law, phi, br, m->out);
-        m->fresh = 1;
+    if (m->cached_br != br || m->cached_follow != (how == EVALUATE_FOLLOW)) {
+        m->fresh = m->fresh_m = 0;
         m->cached_br = br;
         m->cached_follow = how == EVALUATE_FOLLOW;
+    }
+    if (vr == VR_M || vr == VR_M_STAR) {
+        if (!m->fresh && !m->fresh_m) {
+            m->out[TK_MSTAR] = tk_moment_factor(&m->law, phi, br);
+            m->out[TK_M] = m->law.Mw * m->out[TK_MSTAR];
+            m->fresh_m = 1;
+        }
+    } else if (!m->fresh) {
+        tk_outputs(&m->law, phi, br, m->out);
+        m->fresh = m->fresh_m = 1;
     }
     *value = m->out[vr - VR_M]; /* VR_M .. VR_DM_DPHI are the outputs in TK_M .. order */
     return s;
