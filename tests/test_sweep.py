@@ -191,21 +191,23 @@ def test_distributed_equals_serial_bit_for_bit(tmp_path, cluster):
     assert {int(w.rsplit(":", 1)[1]) for w in workers} <= pids and os.getpid() not in pids
 
 
-def test_interrupted_sweep_resumes_to_the_same_table(tmp_path):
+@pytest.mark.parametrize("where", ["serial", "dask"])
+def test_interrupted_sweep_resumes_to_the_same_table(tmp_path, where, request):
     path = write_spec(tmp_path, SIX, batch=1)
     out = str(tmp_path / "out")
+    run = {"workers": 0} if where == "serial" else {"client": request.getfixturevalue("cluster")}
 
     def interrupt(done, failed, total):
         if done == 3:
             raise KeyboardInterrupt
 
     with pytest.raises(KeyboardInterrupt):
-        run_sweep(path, out, workers=0, progress=interrupt)
+        run_sweep(path, out, progress=interrupt, **run)
     assert len(list((tmp_path / "out" / "parts").iterdir())) == 3  # nothing finished is lost
     assert ResultStore(out).load().num_rows == 3
-    resumed = run_sweep(path, out, workers=0, progress=False)
+    resumed = run_sweep(path, out, progress=False, **run)
     assert (resumed.skipped, resumed.ran) == (3, 3)
-    again = run_sweep(path, out, workers=0, progress=False)
+    again = run_sweep(path, out, progress=False, **run)
     assert (again.skipped, again.ran) == (6, 0)
     run_sweep(path, str(tmp_path / "whole"), workers=0, progress=False)
     t = table(out)

@@ -49,7 +49,7 @@ from distributed.scheduler import KilledWorker
 
 from .case import Case, RunSettings, failed_row, open_fmu, run_case, run_cases
 from .spec import Study, load_spec
-from .store import ResultStore
+from .store import FORMATS, ResultStore
 
 __all__ = ["run_sweep", "SweepResult", "FMUPlugin", "ProgressBar", "batches", "batch_size",
            "TASKS_PER_WORKER", "MAX_BATCH", "RETRIES"]
@@ -202,11 +202,12 @@ def _run_dask(client: Client, groups, settings: RunSettings, tally: _Tally) -> N
         key = "tubefold-cases-" + hashlib.sha256("".join(c.case_id for c in group).encode()).hexdigest()[:20]
         fut = client.submit(fn, arg, settings, key=key, pure=False, retries=RETRIES)
         owner[fut.key] = group
+        futures.append(fut)
         return fut
 
     owner: dict = {}
-    futures = [submit(run_cases, g, g) for g in groups]
-    pending = as_completed(futures)
+    futures: list = []
+    pending = as_completed([submit(run_cases, g, g) for g in groups])
     try:
         for fut in pending:
             group = owner.pop(fut.key)
@@ -223,7 +224,7 @@ def _run_dask(client: Client, groups, settings: RunSettings, tally: _Tally) -> N
                 rows = [failed_row(c, settings, f"{type(exc).__name__}: {exc}") for c in group]
             tally.add(rows)
             fut.release()
-    finally:
+    finally:  # an interrupted sweep leaves nothing running
         for fut in futures:
             fut.cancel()
 
@@ -245,6 +246,8 @@ def run_sweep(spec: Union[Study, str, Path], out: str, *, workers: Optional[int]
         raise ValueError(f"workers must be an integer >= 0, got {workers!r}")
     if batch is not None and (isinstance(batch, bool) or not isinstance(batch, int) or batch < 1):
         raise ValueError(f"batch must be an integer >= 1, got {batch!r}")
+    if table_format not in FORMATS:
+        raise ValueError(f"table_format must be one of {', '.join(FORMATS)}; got {table_format!r}")
     if workers is not None and (scheduler or client):
         raise ValueError("workers sizes a LocalCluster (0: this process): give it without a scheduler or client")
     store = ResultStore(out)
