@@ -279,6 +279,25 @@ def test_fmu_cases_open_the_fmu_once_per_worker(tmp_path, cluster, tubekink_fmu)
     assert len({v[0] for v in opened.values()}) == 1
 
 
+@pytest.mark.parametrize("law", ["TubeKink.fmu", "TubeKinkNative.fmu"])
+def test_fmu_laws_give_the_library_numbers(tmp_path, law, request):
+    text = "[run]\nstep = 5e-4\n[fixed]\nsegments = 3\n[grid]\npressure = [5000.0, 9000.0]\n"
+    lib = tmp_path / "library.toml"
+    lib.write_text(text)
+    run_sweep(lib, str(tmp_path / "lib"), workers=0, progress=False)
+    if law == "TubeKinkNative.fmu":  # the spec names the FMU
+        path = write_spec(tmp_path, text, law=law, fmu=str(request.getfixturevalue("native_fmu")))
+    else:  # none named: built for the study, once, into RESULTS/fmu/
+        path = write_spec(tmp_path, text, law=law)
+    run_sweep(path, str(tmp_path / "fmu"), workers=0, progress=False)
+    if law == "TubeKink.fmu":
+        assert (tmp_path / "fmu" / "fmu" / "TubeKink.fmu").is_file()
+    rows = ResultStore(str(tmp_path / "fmu")).load().to_pylist()
+    assert all(r["status"] == "ok" and r["law"] == law for r in rows)
+    expected = ResultStore(str(tmp_path / "lib")).load().column("deploy_time").to_pylist()
+    np.testing.assert_allclose([r["deploy_time"] for r in rows], expected, rtol=1e-9)
+
+
 # -------------------------------------------------------------------------- CLI, plots
 def test_cli_sweep_and_plot(tmp_path, capsys):
     text = textwrap.dedent("""
