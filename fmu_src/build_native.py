@@ -67,7 +67,7 @@ _PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
 
 
 def build_tables(tolerance: float = 1e-9) -> dict:
-    """The three verified tables, as fmu_src.build makes them (partition name -> KinkTable)."""
+    """The three verified tables, as fmu_src.python.build makes them (partition name -> KinkTable)."""
     from tubefold.kink.geometry import straight_domain_end
     from tubefold.kink.table import KinkTable
 

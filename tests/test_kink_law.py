@@ -50,7 +50,7 @@ def test_force_limit(law):
 
 
 def test_paper_values_at_half_radian(law):
-    # the notes' 12-digit values (the mpmath reference agrees to 5e-12 and 7e-14)
+    # the 12-digit values quoted when the project started (the mpmath reference agrees to 5e-12 and 7e-14)
     assert law.moment_factor(0.5) == pytest.approx(1.305145579886, abs=1e-11)
     assert law.force_factor(0.5) == pytest.approx(0.05304380078767, abs=1e-13)
 

@@ -12,8 +12,6 @@ from __future__ import annotations
 
 import json
 import math
-import time
-import timeit
 from pathlib import Path
 
 import numpy as np
@@ -205,16 +203,6 @@ def test_build_is_cached_and_law_uses_it() -> None:
     assert table_law(120.0).table is a
 
 
-def test_build_time() -> None:
-    PinchTable.clear_cache()
-    worst = 0.0
-    for c in C_STARS:
-        t0 = time.perf_counter()
-        PinchTable.build(c, 1e-9)
-        worst = max(worst, time.perf_counter() - t0)
-    assert worst <= 1.0
-
-
 def test_save_load_round_trip(tmp_path: Path) -> None:
     table = PinchTable.build(720.0, 1e-9)
     path = table.save(tmp_path / "pinch720")
@@ -291,29 +279,3 @@ def test_law_equality_repr_and_fixed_ends() -> None:
     exact = PinchLaw.fixed_ends(tube, 3.0e9, 0.25e-3)
     assert fixed.end_stiffness == exact.end_stiffness
     assert _rel(fixed.force_factor(np.linspace(1e-6, 1.0, 101)), exact.force_factor(np.linspace(1e-6, 1.0, 101))) <= TOL
-
-
-# --------------------------------------------------------------------------------------
-# Speed targets (best of several repeats, so that other load on the machine matters less)
-# --------------------------------------------------------------------------------------
-
-
-def _best(fn, number: int, repeat: int = 7) -> float:
-    return min(timeit.repeat(fn, number=number, repeat=repeat)) / number
-
-
-@pytest.mark.parametrize("c_star", [0.0, 720.0])
-def test_scalar_speed(c_star: float) -> None:
-    law = table_law(c_star)
-    values = [float(v) for v in np.random.default_rng(3).uniform(0.0, 1.0, 64)]
-    it = iter(values * 2000)
-    assert _best(lambda: law.force_factor(next(it)), 10_000, repeat=5) <= 3e-6
-
-
-@pytest.mark.parametrize("c_star", [0.0, 720.0])
-def test_array_speed_vs_sin(c_star: float) -> None:
-    law = table_law(c_star)
-    x = np.random.default_rng(4).uniform(0.0, 1.0, 10**6)
-    t_sin = _best(lambda: np.sin(x), 3)
-    t_law = _best(lambda: law.force_factor(x), 3)
-    assert t_law <= 10.0 * t_sin

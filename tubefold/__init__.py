@@ -4,7 +4,7 @@ Fay & Steele, "Bending and symmetric pinching of pressurized tubes",
 Int. J. Solids Structures (2000).  The kink law (Secs. 3, 5) is `KinkLaw` (its verified
 table `KinkTable`); the symmetric blade pinch (Sec. 4) is `PinchLaw` (`PinchTable`); the
 signed, regularized law of one fold joint is `JointLaw`; the simpler models and the
-paper's conversions are in `tubefold.classic`.  How the paper is read: docs/theory.md.
+paper's conversions are in `tubefold.classic`.  How the paper is read: docs/theory.md §1 (conventions) to §11.
 """
 from __future__ import annotations
 

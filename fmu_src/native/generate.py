@@ -25,7 +25,7 @@ Also the constants of ``tubefold.kink.geometry`` the straight partition's domain
 the domain data of each table (``min(phi_max, pi/2)``, ``geometry.min_slenderness``,
 the crossover angle) and the FMU's GUID.
 
-    python -m fmu_src.native.generate OUT.c   # the tables of fmu_src.build's settings
+    python -m fmu_src.native.generate OUT.c   # the tables of fmu_src.python.build's settings
     python -m fmu_src.native.generate --config   # rewrite config.h and model_variables.c
 """
 from __future__ import annotations

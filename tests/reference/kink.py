@@ -1,15 +1,15 @@
 """High-precision mpmath reference for the kink law of Fay & Steele (2000), Sec. 3 and 5.
 
-Written straight from the project's theory notes (shared/docs/theory-notes.md) ("Kink under end load: the
-geometry") and the paper, independently of ``tubefold.kink``.  Slow and simple on
+Written straight from the paper and the project's reading of it (docs/theory.md §1-§5),
+independently of ``tubefold.kink``.  Slow and simple on
 purpose: every quantity is evaluated literally from its definition, in mpmath, at
 ``DPS`` (>= 40) decimal digits, with tanh-sinh quadrature.
 
 Dimensionless throughout: R0 = 1, lam = L/R0, p = 1.  Everything is for ONE HALF of
-the tube (theory notes).
+the tube (docs/theory.md §1).
 
-Cases (theory notes, Fig. 8 of the paper)
-------------------------------------------
+Cases (docs/theory.md §2, Fig. 8 of the paper)
+----------------------------------------------
 "a"  phi <= 1: r_b = 2, beta = phi, x0 = 2, partition P(t) = (2 - 2t, 0).
 "b"  phi > 1, straight partition: sin(beta)/beta = sin(phi) (Eq. 47), r_b from
      Eq. (48), x0 = r_b (cos(phi-beta) - cos phi) + 2 cos phi, P(t) = (x0 - r_b t, 0).
@@ -88,7 +88,7 @@ def _rb_eq48(phi, beta):
 
 def _x0(phi, beta, rb):
     """x0 = r_b (cos(phi-beta) - cos phi) + 2 R0 cos phi: the top generator at t = 0,
-    S(0) + 2 R0 (cos phi, -sin phi), lies on y = 0 there (theory notes)."""
+    S(0) + 2 R0 (cos phi, -sin phi), lies on y = 0 there (docs/theory.md §2)."""
     return rb * (mp.cos(phi - beta) - mp.cos(phi)) + 2 * mp.cos(phi)
 
 
@@ -135,14 +135,14 @@ def _dbeta_dphi(phi, beta):
 
 
 def geometry(phi, case):
-    """(beta, r_b, x0) of the case at kink angle phi (theory notes)."""
+    """(beta, r_b, x0) of the case at kink angle phi (docs/theory.md §2)."""
     phi = mpf(phi)
     if case in ("a", "c"):
         return phi, mpf(2), mpf(2)  # r_b = 2 R0, beta = phi; x0 = _x0(phi, phi, 2) = 2
     if case == "b":
         beta = _beta_eq47(phi)  # Eq. (47)
         rb = _rb_eq48(phi, beta)  # Eq. (48)
-        return beta, rb, _x0(phi, beta, rb)  # = r_b beta (theory notes)
+        return beta, rb, _x0(phi, beta, rb)  # = r_b beta (docs/theory.md §2)
     raise ValueError(f"unknown case {case!r}")
 
 
@@ -166,7 +166,7 @@ def _geometry_b_lin(phi, beta0, beta1, eps):
 
 # ------------------------------------------------------------------------- integrand
 def _integrand(t, phi, beta, rb, x0, case):
-    """|C'(t) . n(t)| A(H(t)), the integrand of Eq. (10) (theory notes).
+    """|C'(t) . n(t)| A(H(t)), the integrand of Eq. (10) (docs/theory.md §3).
 
     S(t) = r_b (cos(phi-beta) - cos(phi-t), sin(phi-t) - sin(phi-beta))   Eqs. (45)-(46)
     P(t) = (x0 - r_b t, 0)  [cases a, b];  (max(2(1-t), 0), 0)  [case c]
@@ -186,7 +186,7 @@ def _integrand(t, phi, beta, rb, x0, case):
     dx, dy = px - sx, -sy  # P - S
     H = mp.sqrt(dx * dx + dy * dy)
     if H == 0:
-        return mpf(0)  # the integrand vanishes where H = 0 (theory notes)
+        return mpf(0)  # the integrand vanishes where H = 0 (docs/theory.md §3)
     nx, ny = -dy / H, dx / H  # unit normal to P - S in the plane of the figure
     cx, cy = (dpx + dsx) / 2, dsy / 2  # C'(t), C = (P + S)/2
     area = mp.pi * (1 - (1 - H / 2) ** 2)  # Eq. (5), R0 = 1
@@ -269,7 +269,7 @@ def _half_volume_case(phi, case, lam, return_error=False):
     beta, rb, x0 = geometry(phi, case)
     f = lambda t: _integrand(t, phi, beta, rb, x0, case)  # noqa: E731
     integral, err = _quad(f, _breakpoints(phi, beta, case))
-    v = mp.pi * (lam / 2 - rb * beta) + integral  # Eq. (10), theory notes
+    v = mp.pi * (lam / 2 - rb * beta) + integral  # Eq. (10), docs/theory.md §3
     return (v, err) if return_error else v
 
 
@@ -295,7 +295,7 @@ def _half_volume_derivative_case(phi, case, lam, return_error=False):
 
 # ---------------------------------------------------------------------- public API
 def half_volume(phi, partition, lam):
-    """V_half(phi) of Eq. (10) (theory notes): pi (lam/2 - r_b beta) +
+    """V_half(phi) of Eq. (10) (docs/theory.md §3): pi (lam/2 - r_b beta) +
     int_0^beta |C'.n| A(H) dt.  ``partition`` is a case "a"/"b"/"c" or a partition
     name.  mpf in, mpf out (computed at DPS digits)."""
     with mp.workdps(DPS):

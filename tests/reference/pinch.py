@@ -17,7 +17,7 @@ Dimensionless, R0 = 1 (delta* = delta / R0, Q* = Q / (p pi R0^2)).
   solved for beta at the given delta* with ``mp.findroot`` (bracketing Anderson-Bjorck
   after a bracket search, then a secant polish).
 * Q* = 3 delta*^2 F1 + F2 + C* delta* F2^2: Eq. (20) with the F1 that the paper's
-  print drops (theory notes, "Two misprints in the paper").
+  print drops (docs/theory.md §6).
 """
 from __future__ import annotations
 

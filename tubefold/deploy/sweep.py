@@ -161,7 +161,7 @@ def _fmu_settings(study: Study, store: ResultStore) -> RunSettings:
                 if native:
                     from ..fmu_src.build_native import build_native_fmu as build
                 else:
-                    from ..fmu_src.build import build_fmu as build
+                    from ..fmu_src.python.build import build_fmu as build
             except ImportError as exc:
                 raise RuntimeError(f"cannot build {s.law} for the study: {exc} "
                                    "(install the 'fmu' extra, or give run.fmu in the spec)") from None
