@@ -73,7 +73,8 @@ class ChainKernel:
         self.k_factor = Factor(n) if self.c != 0.0 else self.m_factor
         self._kdiag = [0.0] * n
         self.base, self.rhs, self.sq = [0.0] * n, [0.0] * n, [0.0] * n
-        self.z, self.u, self.v = [0.0] * n, [0.0] * n, [0.0] * n
+        self.z, self.bu = [0.0] * n, [0.0] * n
+        self._up, self._down = list(range(n)), list(range(n - 1, -1, -1))
         self.w1, self.alpha1, self.zeros = [0.0] * n, [0.0] * n, [0.0] * n
 
     def configure(self, psi: Floats) -> None:
@@ -107,46 +108,49 @@ class ChainKernel:
             t = dj * x2
             R0, R1, R2 = t * x0, t * x1, t * x2
 
-    def _suffix_sums(self, sq: Floats) -> None:
-        """u_i, v_i = sum_{j>i} (pc_j, ps_j) sq_j, the backward half of B sq."""
-        pc, ps, u, v = self.pc, self.ps, self.u, self.v
+    def _upper(self) -> None:
+        """``bu = `` B's part above the diagonal times ``sq``: bu_i = sum_{j>i} B[i, j] sq_j
+        = qs_i sum_{j>i} pc_j sq_j - qc_i sum_{j>i} ps_j sq_j (backwards)."""
+        pc, ps, qc, qs, sq, bu = self.pc, self.ps, self.qc, self.qs, self.sq, self.bu
         su = sv = 0.0
-        for i in range(self.n - 1, -1, -1):
-            u[i], v[i] = su, sv
-            su += pc[i] * sq[i]
-            sv += ps[i] * sq[i]
+        for j in self._down:
+            bu[j] = qs[j] * su - qc[j] * sv
+            su += pc[j] * sq[j]
+            sv += ps[j] * sq[j]
 
-    def solve_minus_b(self, f: Floats, scale: float, fac: Factor, base: Floats, out: Floats,
-                      square: bool) -> None:
-        """``out = base + (M + eps D)^-1 (f - scale B sq)`` for the factors ``fac``, with
-        ``self.sq`` and its suffix sums (:meth:`_suffix_sums`) given; ``square``: then
-        ``self.sq = out^2`` and its suffix sums, for the next call."""
-        n, pc, ps, qc, qs = self.n, self.pc, self.ps, self.qc, self.qs
+    def _iterate(self, f: Floats, fac: Factor, base: Floats, out: Floats, scales: tuple) -> None:
+        """For each ``scale`` of ``scales``: ``out = base + (M + eps D)^-1 (f - B sq)`` for
+        the factors ``fac`` (``sq`` and its upper part ``bu`` given), then, unless
+        ``scale`` is None, ``sq = scale out^2`` and its ``bu`` for the next one.  Two
+        sweeps each: ``L z = f - B sq`` forwards (B's part below the diagonal by running
+        sums folded into L's: R = r - (Y, -X), (X, Y) = sum_{j<i} q_j sq_j), then
+        ``L^T x = z / D`` backwards, with the next ``bu`` (:meth:`_upper`)."""
+        pc, ps, qc, qs = self.pc, self.ps, self.qc, self.qs
         D, g0, g1, g2 = fac.D, fac.g0, fac.g1, fac.g2
-        sq, z, u, v = self.sq, self.z, self.u, self.v
-        X = Y = r0 = r1 = r2 = 0.0
-        for i in range(n):  # f - scale B sq, and L z = it
-            bsq = ps[i] * X - pc[i] * Y + qs[i] * u[i] - qc[i] * v[i]
-            zi = f[i] - scale * bsq - (pc[i] * r0 + ps[i] * r1 + r2)
-            z[i] = zi
-            r0 += g0[i] * zi
-            r1 += g1[i] * zi
-            r2 = g2[i] * zi
-            X += qc[i] * sq[i]
-            Y += qs[i] * sq[i]
-        s0 = s1 = s2 = su = sv = 0.0
-        for j in range(n - 1, -1, -1):  # L^T x = z / D
-            xj = z[j] / D[j] - (g0[j] * s0 + g1[j] * s1 + g2[j] * s2)
-            s0 += pc[j] * xj
-            s1 += ps[j] * xj
-            s2 = xj
-            y = base[j] + xj
-            out[j] = y
-            if square:
-                sq[j] = y * y
-                u[j], v[j] = su, sv
-                su += pc[j] * sq[j]
-                sv += ps[j] * sq[j]
+        sq, bu, z, down, up = self.sq, self.bu, self.z, self._down, self._up
+        for scale in scales:
+            R0 = R1 = r2 = 0.0
+            for i in up:  # L z = f - B sq
+                zi = f[i] - bu[i] - (pc[i] * R0 + ps[i] * R1 + r2)
+                z[i] = zi
+                R0 += g0[i] * zi - qs[i] * sq[i]
+                R1 += g1[i] * zi + qc[i] * sq[i]
+                r2 = g2[i] * zi
+            s0 = s1 = s2 = su = sv = 0.0
+            for j in down:  # L^T x = z / D
+                a, b = pc[j], ps[j]
+                xj = z[j] / D[j] - (g0[j] * s0 + g1[j] * s1 + g2[j] * s2)
+                s0 += a * xj
+                s1 += b * xj
+                s2 = xj
+                y = base[j] + xj
+                out[j] = y
+                if scale is not None:  # the next sq and its bu
+                    y *= scale * y
+                    sq[j] = y
+                    bu[j] = qs[j] * su - qc[j] * sv
+                    su += a * y
+                    sv += b * y
 
     def velocities(self, w: Floats, alpha: Floats, Q: Floats, hh: float, iterations: int) -> Floats:
         """omega1 (the kernel's list ``w1``) after a step hh [s] from the rates ``w`` and
@@ -154,39 +158,44 @@ class ChainKernel:
 
         Trapezoidal rule ``omega1 = omega + hh/2 (alpha + alpha1)`` with ``M alpha1 = Q -
         B omega1^2 - c D omega1``: with base = omega + hh/2 alpha and eps = hh/2 c,
-        ``omega1 = base + K (hh/2 (Q - B omega1^2) - eps D base)``, K = (M + eps D)^-1,
-        by ``iterations`` fixed-point iterations from omega + hh alpha (each gains a
-        factor of about hh |K B omega|)."""
+        ``omega1 = base + K (hh/2 Q - eps D base - B (hh/2 omega1^2))``,
+        K = (M + eps D)^-1, by ``iterations`` fixed-point iterations from omega + hh
+        alpha (each gains a factor of about hh |K B omega|).  Leaves omega1^2 for
+        :meth:`accelerations`."""
         n, base, rhs, sq, w1 = self.n, self.base, self.rhs, self.sq, self.w1
         half = 0.5 * hh
         for i in range(n):
             base[i] = w[i] + half * alpha[i]
             x = w[i] + hh * alpha[i]
             w1[i] = x
-            sq[i] = x * x
+            sq[i] = half * x * x
         if self.c == 0.0:
             for i in range(n):
                 rhs[i] = half * Q[i]
         else:
             eps = half * self.c
             kd, dt = self._kdiag, self.dtri
-            for i in range(n):
+            prev = 0.0
+            for i in range(n - 1):  # D base: 2 base_i - base_{i-1} - base_{i+1}, base_n - base_{n-1} last
                 kd[i] = self.diag[i] + eps * dt[i]
-                db = dt[i] * base[i] - (base[i - 1] if i > 0 else 0.0) - (base[i + 1] if i < n - 1 else 0.0)
-                rhs[i] = half * Q[i] - eps * db
+                rhs[i] = half * Q[i] - eps * (dt[i] * base[i] - prev - base[i + 1])
+                prev = base[i]
+            kd[n - 1] = self.diag[n - 1] + eps * dt[n - 1]
+            rhs[n - 1] = half * Q[n - 1] - eps * (dt[n - 1] * base[n - 1] - prev)
             self.factor(kd, eps, self.k_factor)
-        self._suffix_sums(sq)
-        for _ in range(iterations):
-            self.solve_minus_b(rhs, half, self.k_factor, base, w1, True)
+        self._upper()
+        self._iterate(rhs, self.k_factor, base, w1, (half,) * (iterations - 1) + (1.0,))
         return w1
 
-    def accelerations(self, w1: Floats, Q: Floats) -> Floats:
-        """alpha1 = M^-1 (Q - B omega1^2) (the kernel's list ``alpha1``) at the rates ``w1``."""
-        sq = self.sq
-        for i in range(self.n):
-            sq[i] = w1[i] * w1[i]
-        self._suffix_sums(sq)
-        self.solve_minus_b(Q, 1.0, self.m_factor, self.zeros, self.alpha1, False)
+    def accelerations(self, Q: Floats, changed: Floats | None = None) -> Floats:
+        """alpha1 = M^-1 (Q - B omega1^2) (the kernel's list ``alpha1``) at the rates of
+        the last :meth:`velocities`, or at ``changed`` if they changed since (an impact)."""
+        if changed is not None:
+            sq = self.sq
+            for i in range(self.n):
+                sq[i] = changed[i] * changed[i]
+            self._upper()
+        self._iterate(Q, self.m_factor, self.zeros, self.alpha1, (None,))
         return self.alpha1
 
     def kinetic_energy(self, w: Floats) -> float:

@@ -183,6 +183,11 @@ class _Bracket:
         the relative accelerations, ddphi = a / 2), as (fold, min, max of phi and phi1),
         and the slack e + margin around that range; ([], slack) if none."""
         slack = 0.0625 * h * h * max(map(abs, a)) + self.margin  # |c2| / 4 = h^2 |a| / 16
+        for p0, p1, low, up in zip(phi, phi1, self.lower, self.upper):
+            if p0 - low <= slack or p1 - low <= slack or up - p0 <= slack or up - p1 <= slack:
+                break
+        else:
+            return [], slack
         near = []
         for j, (p0, p1, low, up) in enumerate(zip(phi, phi1, self.lower, self.upper)):
             lo, hi = (p0, p1) if p0 <= p1 else (p1, p0)
@@ -333,6 +338,8 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
     ``iterations``: the fixed-point iterations for the velocities each step.
     ``progress(fraction, t)`` is called every ``progress_every`` steps."""
     h = check_positive("step", step)
+    if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
+        raise ValueError(f"iterations must be an integer >= 1, got {iterations!r}")
     chain = zfold.chain()
     nf = zfold.folds
     c_damp = zfold.damping_coefficient
@@ -358,6 +365,7 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
     zero_times = [math.nan] * nf
     undeployed = nf
     impacts, dissipated, damped = 0, 0.0, 0.0
+    vv = vv1 = 0.0  # |dpsi|^2 at the step's start and end
     settle_time = math.nan
     rec = _Record(psi, v, M.tolist())
     t, steps, event_steps = 0.0, 0, 0
@@ -389,9 +397,10 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
         w1 = kernel.velocities(w, alpha, _generalized(M1, Q), hh, iterations)
         _relative(w1, v1)
         if c_damp != 0.0:  # the dampers' work over the step, by the same trapezoidal rule
-            damped += 0.5 * hh * c_damp * (sum([x * x for x in v]) + sum([x * x for x in v1]))
+            vv1 = sum([x * x for x in v1])
+            damped += 0.5 * hh * c_damp * (vv + vv1)
         t += hh
-        M_dep = M1
+        M_dep, changed = M1, None
         if hits:
             event_steps += 1
             impacted = False
@@ -399,6 +408,7 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
                 if ev.is_stop[r]:
                     v_new, lost = _impact(chain.mass_matrix_theta(np.array(psi1)), np.array(v1), j, e_rest)
                     v1[:] = v_new.tolist()
+                    vv1 = sum([x * x for x in v1])
                     dissipated += lost
                     impacts += 1
                     impacted = True
@@ -409,6 +419,7 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
                         undeployed -= 1
             if impacted:
                 w1[:] = np.cumsum(v1).tolist()
+                changed = w1
             bracket.refresh()
             M_dep = law.reread(depart)
         if c_damp != 0.0:  # the dampers' moments c dpsi1 beside the law's
@@ -417,12 +428,13 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
             q_end = _generalized(M_dep, Q_dep)
         else:
             q_end = Q
-        alpha1 = kernel.accelerations(w1, q_end)
+        alpha1 = kernel.accelerations(q_end, changed)
         _relative(alpha1, a1)
         psi, psi1 = psi1, psi
         phi, phi1 = phi1, phi
         v, v1 = v1, v
         a, a1 = a1, a
+        vv = vv1
         w[:] = w1  # w1 and alpha1 are the kernel's lists
         alpha[:] = alpha1
         steps += 1
