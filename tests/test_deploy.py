@@ -86,6 +86,44 @@ def test_joint_moment_is_minus_pressure_d_volume_d_psi(fmu):
         np.testing.assert_allclose(ll.start(-phis), -m_fmu, rtol=1e-12)  # odd
 
 
+@pytest.mark.parametrize("segments, tip, zeta", [(3, 0.0, 0.0), (6, 0.0, 0.0), (6, 0.2, 0.5), (20, 0.0, 0.5)])
+def test_kernel_against_dense_solves(segments, tip, zeta):
+    """The master's O(n) kernel (quasiseparable LDL^T, B omega^2 by running sums) against
+    the dense equations of PlanarChain.terms solved with numpy, at a random configuration:
+    the velocity fixed point, the accelerations, the kinetic energy."""
+    z = zf.ZFold(segments=segments, tip_mass=tip, damping=zeta)
+    chain = z.chain()
+    n, c, hh = chain.dof, z.damping_coefficient, 1e-4
+    l, k = chain.coupling_generators()
+    iu = np.triu_indices(n, 1)
+    np.testing.assert_allclose(np.outer(l, k)[iu], chain.coupling[iu], rtol=1e-14)
+    rng = np.random.default_rng(segments)
+    psi, w, alpha, Q = rng.uniform(-3, 3, n), 10 * rng.normal(size=n), 100 * rng.normal(size=n), rng.normal(size=n)
+    kernel = zf.ChainKernel(chain, c)
+    kernel.configure(psi.tolist())
+    M, Minv, B = chain.terms(psi)
+    Si = np.linalg.inv(np.tril(np.ones((n, n))))
+    K = np.linalg.inv(M + 0.5 * hh * c * Si.T @ Si)
+    c0 = K @ (M @ (w + 0.5 * hh * alpha) + 0.5 * hh * Q)
+    w1 = w + hh * alpha
+    for _ in range(4):
+        w1 = c0 - 0.5 * hh * K @ B @ (w1 * w1)
+    got = np.array(kernel.velocities(w.tolist(), alpha.tolist(), Q.tolist(), hh, 4))
+    np.testing.assert_allclose(got, w1, rtol=0, atol=1e-13 * np.max(np.abs(w1)))
+    np.testing.assert_allclose(kernel.accelerations(Q.tolist()), Minv @ (Q - B @ (got * got)),
+                               rtol=0, atol=1e-12 * np.max(np.abs(Minv @ Q)))
+    w2 = rng.normal(size=n)
+    np.testing.assert_allclose(kernel.accelerations(Q.tolist(), w2.tolist()), Minv @ (Q - B @ (w2 * w2)),
+                               rtol=0, atol=1e-12 * np.max(np.abs(Minv @ Q)))
+    assert kernel.kinetic_energy(got.tolist()) == pytest.approx(0.5 * got @ M @ got, rel=1e-13)
+
+
+def test_bad_iterations():
+    for bad in (0, -1, 2.5, True):
+        with pytest.raises(ValueError, match="iterations"):
+            zf.run(ZF, "library", STEP, iterations=bad)
+
+
 def test_chain_kinetic_energy_from_positions():
     """T = 1/2 dpsi' M(psi) dpsi against the segments' velocities by finite differences."""
     z = ZF.replace(tip_mass=0.05)
@@ -230,7 +268,7 @@ def test_fold_potential_is_the_laws():
     d = 1e-7
     dV = (zf.fold_potential(ZF, law, phis + d) - zf.fold_potential(ZF, law, phis - d)) / (2 * d)
     with zf.LibraryJoints(ZF.replace(segments=6)) as ll:
-        np.testing.assert_allclose(dV, 2 * ll.start(phis), rtol=1e-6)
+        np.testing.assert_allclose(dV, 2 * np.asarray(ll.start(phis)), rtol=1e-6)
     assert zf.fold_potential(ZF, law, 0.0) == 0.0
     np.testing.assert_array_equal(zf.fold_potential(ZF, law, -phis), zf.fold_potential(ZF, law, phis))
 

@@ -162,13 +162,19 @@ class ChainKernel:
         K = (M + eps D)^-1, by ``iterations`` fixed-point iterations from omega + hh
         alpha (each gains a factor of about hh |K B omega|).  Leaves omega1^2 for
         :meth:`accelerations`."""
-        n, base, rhs, sq, w1 = self.n, self.base, self.rhs, self.sq, self.w1
+        n, base, rhs, sq, bu, w1 = self.n, self.base, self.rhs, self.sq, self.bu, self.w1
+        pc, ps, qc, qs = self.pc, self.ps, self.qc, self.qs
         half = 0.5 * hh
-        for i in range(n):
-            base[i] = w[i] + half * alpha[i]
-            x = w[i] + hh * alpha[i]
-            w1[i] = x
-            sq[i] = half * x * x
+        su = sv = 0.0
+        for j in self._down:  # the start omega + hh alpha, its sq and bu (as _upper)
+            base[j] = w[j] + half * alpha[j]
+            x = w[j] + hh * alpha[j]
+            w1[j] = x
+            x *= half * x
+            sq[j] = x
+            bu[j] = qs[j] * su - qc[j] * sv
+            su += pc[j] * x
+            sv += ps[j] * x
         if self.c == 0.0:
             for i in range(n):
                 rhs[i] = half * Q[i]
@@ -183,7 +189,6 @@ class ChainKernel:
             kd[n - 1] = self.diag[n - 1] + eps * dt[n - 1]
             rhs[n - 1] = half * Q[n - 1] - eps * (dt[n - 1] * base[n - 1] - prev)
             self.factor(kd, eps, self.k_factor)
-        self._upper()
         self._iterate(rhs, self.k_factor, base, w1, (half,) * (iterations - 1) + (1.0,))
         return w1
 

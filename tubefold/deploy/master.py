@@ -235,7 +235,15 @@ class _Record:
 
 
 class _Settling:
-    """The settled test of a damped run and the progress fraction."""
+    """The settled test of a damped run and the progress fraction.
+
+    The energy test needs the folds' potential V, an array evaluation of the law's
+    volume; V grows with |phi| (V' = 2 |M|), so its values on a grid of ``GRID`` steps
+    over the band [0, tol] bound it from below, and a state whose T plus that bound
+    exceeds the band's energy is not settled without the exact sum (the same decision:
+    only those not rejected are tested exactly)."""
+
+    GRID = 64
 
     def __init__(self, zfold: ZFold, tol: float) -> None:
         self.zfold = zfold
@@ -243,14 +251,26 @@ class _Settling:
         self.law = KinkLaw(zfold.fold_tube, zfold.partition, method="table")
         self.e_band = float(fold_potential(zfold, self.law, tol))
         self.e_start = float(np.sum(fold_potential(zfold, self.law, zfold.initial_phi())))
+        self._v_grid = fold_potential(zfold, self.law, np.linspace(0.0, tol, self.GRID + 1)).tolist()
+        self._per_rad = self.GRID / tol
 
     def energy(self, T: float, psi) -> float:
         """T + sum_j V(phi_j) [J] (T [J], psi the folds' relative angles [rad])."""
         return T + float(np.sum(fold_potential(self.zfold, self.law, 0.5 * np.asarray(psi))))
 
     def settled(self, T: float, psi: list) -> bool:
-        band = 2.0 * self.tol
-        return T <= self.e_band and all(-band <= x <= band for x in psi) and self.energy(T, psi) <= self.e_band
+        """T [J] and the relative angles psi [rad]: every |phi| <= tol and T + sum V <= V(tol)."""
+        if T > self.e_band:
+            return False
+        lower, tol, grid, per_rad = T, self.tol, self._v_grid, self._per_rad
+        for x in psi:
+            phi = abs(0.5 * x)
+            if phi > tol:
+                return False
+            lower += grid[int(phi * per_rad)]  # <= V(phi) (to the rounding of the index)
+        if lower > self.e_band * (1.0 + 1e-12):
+            return False
+        return self.energy(T, psi) <= self.e_band
 
     def fall(self, T: float, psi: np.ndarray) -> float:
         """How far the energy has fallen from the start to the band, in [0, 1] (log scale)."""
