@@ -2,7 +2,7 @@
 evaluation of the joint law, measured side by side in this process.
 
     python benchmarks/master_cost.py [--segments 3 6 10 20] [--repeat 5] [--damped]
-                                     [--baseline DIR]
+                                     [--baseline DIR [DIR ...]]
 
 For each segment count: one deployment of the default tube (library law, h = 1e-4 s,
 undamped until deployed; ``--damped``: zeta = 0.5 until settled as well): the wall time
@@ -15,10 +15,11 @@ each deployment.  Printed: both costs and their ratio (target: at most 10 at the
 6 segments), from the round (of ``--repeat``) with the smallest ratio, so that load from
 other processes cancels in part; the ratio is what the targets are about.
 
-``--baseline DIR``: DIR holds an older ``tubefold/`` package whose master is
-``tubefold.zfold`` (tubefold 0.1.0, e.g. a checkout of it); it is loaded beside this one
-(as the package ``tubefold_baseline``) and its deployment is timed in the same rounds,
-against the same ``JointLaw.moment``.
+``--baseline DIR [DIR ...]``: each DIR holds an older ``tubefold/`` package (e.g.
+``git archive REV | tar -x -C DIR``) whose master is ``tubefold.deploy.run`` or, for
+tubefold 0.1.0, ``tubefold.zfold.run``; it is loaded beside this one (as the package
+``tubefold_baseline1``, ...), named by the directory, and its deployment is timed in the same rounds, against the
+same ``JointLaw.moment``.
 """
 from __future__ import annotations
 
@@ -38,23 +39,22 @@ from tubefold import deploy  # noqa: E402
 from tubefold.joint import JointLaw  # noqa: E402
 
 
-def baseline_runner(directory: Path):
-    """run_one(zfold) -> its Deployment, through ``directory/tubefold/zfold.py``."""
+def baseline_runner(directory: Path, label: str):
+    """run_one(zfold) -> its Deployment, through ``directory/tubefold``: its
+    ``deploy.run`` if it has the subpackage, else ``zfold.run`` (tubefold 0.1.0); loaded
+    as the package ``label``."""
     init = Path(directory) / "tubefold" / "__init__.py"
     if not init.is_file():
         raise SystemExit(f"--baseline {directory}: no tubefold/__init__.py there")
-    spec = importlib.util.spec_from_file_location("tubefold_baseline", init,
-                                                  submodule_search_locations=[str(init.parent)])
+    spec = importlib.util.spec_from_file_location(label, init, submodule_search_locations=[str(init.parent)])
     package = importlib.util.module_from_spec(spec)
-    sys.modules["tubefold_baseline"] = package
+    sys.modules[label] = package
     spec.loader.exec_module(package)
-    import tubefold_baseline.zfold as old  # noqa: E402  (registered just above)
-
-    def run_one(z):
-        oz = old.ZFold(segments=z.segments, damping=z.damping)
-        return old.run(oz, old.LibraryJointLaw, 1e-4)
-
-    return run_one
+    if (init.parent / "deploy" / "__init__.py").is_file():
+        new = importlib.import_module(f"{label}.deploy")
+        return lambda z: new.run(new.ZFold(segments=z.segments, damping=z.damping), "library", 1e-4)
+    old = importlib.import_module(f"{label}.zfold")
+    return lambda z: old.run(old.ZFold(segments=z.segments, damping=z.damping), old.LibraryJointLaw, 1e-4)
 
 
 def law_cost(moment, rounds: int = 5) -> float:
@@ -90,12 +90,13 @@ def main(argv=None) -> int:
     ap.add_argument("--segments", type=int, nargs="+", default=[3, 6, 10, 20])
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--damped", action="store_true", help="zeta = 0.5, run until settled")
-    ap.add_argument("--baseline", type=Path, default=None, metavar="DIR",
-                    help="also time the master of an older tubefold/ in DIR (tubefold.zfold)")
+    ap.add_argument("--baseline", type=Path, nargs="+", default=[], metavar="DIR",
+                    help="also time the master of an older tubefold/ in each DIR (its tubefold.deploy, "
+                         "or tubefold.zfold for 0.1.0)")
     args = ap.parse_args(argv)
     runners = {"tubefold.deploy": lambda z: deploy.run(z, "library", 1e-4)}
-    if args.baseline is not None:
-        runners["baseline"] = baseline_runner(args.baseline)
+    for i, directory in enumerate(args.baseline):  # named by the directory
+        runners[Path(directory).name[:16]] = baseline_runner(directory, f"tubefold_baseline{i + 1}")
     print(f"library law, h = 1e-4 s, {'damped zeta = 0.5, until settled' if args.damped else 'undamped'}; "
           f"law: JointLaw.moment")
     print(f"{'master':>16s} {'segments':>8s} {'steps':>7s} {'us/fold-step':>13s} {'law us/call':>12s} {'ratio':>7s}")

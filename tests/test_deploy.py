@@ -98,8 +98,11 @@ def test_kernel_against_dense_solves(segments, tip, zeta):
     iu = np.triu_indices(n, 1)
     np.testing.assert_allclose(np.outer(l, k)[iu], chain.coupling[iu], rtol=1e-14)
     rng = np.random.default_rng(segments)
-    psi, w, alpha, Q = rng.uniform(-3, 3, n), 10 * rng.normal(size=n), 100 * rng.normal(size=n), rng.normal(size=n)
+    psi, v, a = rng.uniform(-3, 3, n), 10 * rng.normal(size=n), 100 * rng.normal(size=n)
+    moments, w, alpha = rng.normal(size=n), np.cumsum(v), np.cumsum(a)
+    Q = chain.generalized(-moments)
     kernel = zf.ChainKernel(chain, c)
+    kernel.start(v.tolist(), a.tolist())
     kernel.configure(psi.tolist())
     M, Minv, B = chain.terms(psi)
     Si = np.linalg.inv(np.tril(np.ones((n, n))))
@@ -108,14 +111,16 @@ def test_kernel_against_dense_solves(segments, tip, zeta):
     w1 = w + hh * alpha
     for _ in range(4):
         w1 = c0 - 0.5 * hh * K @ B @ (w1 * w1)
-    got = np.array(kernel.velocities(w.tolist(), alpha.tolist(), Q.tolist(), hh, 4))
-    np.testing.assert_allclose(got, w1, rtol=0, atol=1e-13 * np.max(np.abs(w1)))
-    np.testing.assert_allclose(kernel.accelerations(Q.tolist()), Minv @ (Q - B @ (got * got)),
-                               rtol=0, atol=1e-12 * np.max(np.abs(Minv @ Q)))
-    w2 = rng.normal(size=n)
-    np.testing.assert_allclose(kernel.accelerations(Q.tolist(), w2.tolist()), Minv @ (Q - B @ (w2 * w2)),
-                               rtol=0, atol=1e-12 * np.max(np.abs(Minv @ Q)))
-    assert kernel.kinetic_energy(got.tolist()) == pytest.approx(0.5 * got @ M @ got, rel=1e-13)
+    v1, a1 = [0.0] * n, [0.0] * n
+    kernel.velocities(moments.tolist(), hh, 4, v1)
+    np.testing.assert_allclose(np.cumsum(v1), w1, rtol=0, atol=1e-13 * np.max(np.abs(w1)))
+    v1 = rng.normal(size=n)  # as after an impact
+    kernel.set_rates(v1.tolist())
+    kernel.accelerations(moments.tolist(), v1.tolist(), a1)
+    w1 = np.cumsum(v1)
+    alpha1 = Minv @ (chain.generalized(-moments - c * v1) - B @ (w1 * w1))
+    np.testing.assert_allclose(np.cumsum(a1), alpha1, rtol=0, atol=1e-12 * np.max(np.abs(alpha1)))
+    assert kernel.kinetic_energy() == pytest.approx(0.5 * w1 @ M @ w1, rel=1e-13)
 
 
 def test_bad_iterations():

@@ -91,18 +91,14 @@ class LibraryJoints(FoldJoints):
         super().__init__(zfold, self.law.breakpoints)
         self._moment = self.law.moment
 
-    def _eval(self, phi) -> list:
+    def start(self, phi) -> list:
         m = self._moment
-        return [m(p) for p in _floats(phi)]
+        return [m(p) for p in (phi if type(phi) is list else _floats(phi))]
 
-    def start(self, phi):
-        return self._eval(phi)
+    def advance(self, t, h, phi) -> list:
+        return self.start(phi)
 
-    def advance(self, t, h, phi):
-        return self._eval(phi)
-
-    def reread(self, phi):
-        return self._eval(phi)
+    reread = start
 
 
 class _FMUFolds(FoldJoints):

@@ -43,6 +43,14 @@ __all__ = ["ChainKernel", "Factor"]
 Floats = List[float]
 
 
+def _relative(x: Floats, out: Floats) -> None:
+    """Absolute angles' rates or accelerations -> the relative ones, into ``out``."""
+    prev = 0.0
+    for i, xi in enumerate(x):
+        out[i] = xi - prev
+        prev = xi
+
+
 class Factor:
     """The LDL^T factors of M + eps D at one configuration (:meth:`ChainKernel.factor`):
     ``D`` the pivots [kg m^2], ``g0, g1, g2`` the generators of L."""
@@ -52,14 +60,16 @@ class Factor:
 
 
 class ChainKernel:
-    """The terms of one step of :class:`~tubefold.deploy.model.PlanarChain` ``chain`` with
-    viscous dampers ``c_damp`` [N m s/rad] at every fold, in preallocated lists.
+    """The terms of the steps of :class:`~tubefold.deploy.model.PlanarChain` ``chain``
+    with viscous dampers ``c_damp`` [N m s/rad] at every fold, in preallocated lists;
+    it holds the absolute rates ``w`` and accelerations ``alpha`` of the current point.
 
-    :meth:`configure` (relative angles psi [rad]) sets the generators p, q at theta;
-    :meth:`velocities` solves the step's trapezoidal rule for the absolute rates,
-    :meth:`accelerations` the equations of motion for the absolute accelerations,
-    :meth:`kinetic_energy` gives T [J].  Angles [rad], rates [rad/s], accelerations
-    [rad/s^2], moments [N m].
+    A step: :meth:`configure` (the relative angles psi at its end [rad]),
+    :meth:`velocities` (the trapezoidal rule for the rates at its end),
+    :meth:`set_rates` (after an impact), :meth:`accelerations` (the equations of motion
+    there; the end becomes the current point).  :meth:`start` sets the first point,
+    :meth:`kinetic_energy` gives T [J].  Rates [rad/s], accelerations [rad/s^2],
+    moments [N m]; the relative ones (the folds', psi's) in and out.
     """
 
     def __init__(self, chain: PlanarChain, c_damp: float) -> None:
@@ -75,6 +85,7 @@ class ChainKernel:
         self.base, self.rhs, self.sq = [0.0] * n, [0.0] * n, [0.0] * n
         self.z, self.bu = [0.0] * n, [0.0] * n
         self._up, self._down = list(range(n)), list(range(n - 1, -1, -1))
+        self.w, self.alpha, self.Q, self._moments = [0.0] * n, [0.0] * n, [0.0] * n, None
         self.w1, self.alpha1, self.zeros = [0.0] * n, [0.0] * n, [0.0] * n
 
     def configure(self, psi: Floats) -> None:
@@ -152,9 +163,35 @@ class ChainKernel:
                     su += a * y
                     sv += b * y
 
-    def velocities(self, w: Floats, alpha: Floats, Q: Floats, hh: float, iterations: int) -> Floats:
-        """omega1 (the kernel's list ``w1``) after a step hh [s] from the rates ``w`` and
-        accelerations ``alpha``, Q the generalized law moments at its end.
+    def start(self, v: Floats, a: Floats) -> None:
+        """The relative rates ``v`` and accelerations ``a`` at the first point."""
+        th = al = 0.0
+        for i in range(self.n):
+            th += v[i]
+            al += a[i]
+            self.w[i], self.alpha[i] = th, al
+
+    def _generalized(self, moments, dampers: Floats | None) -> None:
+        """Q = generalized(-tau) into ``self.Q``, tau = ``moments`` (+ c ``dampers``, the
+        relative rates, if given): the folds' moments acting as -tau on each pair,
+        Q_a = -tau_a + tau_{a+1} on the absolute angles [N m] (PlanarChain.generalized)."""
+        Q, n = self.Q, self.n
+        if dampers is None:
+            nxt = 0.0
+            for i in range(n - 1, -1, -1):
+                tau = moments[i]
+                Q[i] = -tau + nxt
+                nxt = tau
+        else:
+            c, nxt = self.c, 0.0
+            for i in range(n - 1, -1, -1):
+                tau = c * dampers[i] + moments[i]
+                Q[i] = -tau + nxt
+                nxt = tau
+
+    def velocities(self, moments, hh: float, iterations: int, v_out: Floats) -> None:
+        """The rates omega1 (``w1``) at the end of a step hh [s] from the current point,
+        the folds' law moments ``moments`` [N m] there; their relative rates into ``v_out``.
 
         Trapezoidal rule ``omega1 = omega + hh/2 (alpha + alpha1)`` with ``M alpha1 = Q -
         B omega1^2 - c D omega1``: with base = omega + hh/2 alpha and eps = hh/2 c,
@@ -163,6 +200,7 @@ class ChainKernel:
         alpha (each gains a factor of about hh |K B omega|).  Leaves omega1^2 for
         :meth:`accelerations`."""
         n, base, rhs, sq, bu, w1 = self.n, self.base, self.rhs, self.sq, self.bu, self.w1
+        w, alpha, Q = self.w, self.alpha, self.Q
         pc, ps, qc, qs = self.pc, self.ps, self.qc, self.qs
         half = 0.5 * hh
         su = sv = 0.0
@@ -175,6 +213,8 @@ class ChainKernel:
             bu[j] = qs[j] * su - qc[j] * sv
             su += pc[j] * x
             sv += ps[j] * x
+        self._generalized(moments, None)
+        self._moments = moments
         if self.c == 0.0:
             for i in range(n):
                 rhs[i] = half * Q[i]
@@ -190,22 +230,33 @@ class ChainKernel:
             rhs[n - 1] = half * Q[n - 1] - eps * (dt[n - 1] * base[n - 1] - prev)
             self.factor(kd, eps, self.k_factor)
         self._iterate(rhs, self.k_factor, base, w1, (half,) * (iterations - 1) + (1.0,))
-        return w1
+        _relative(w1, v_out)
 
-    def accelerations(self, Q: Floats, changed: Floats | None = None) -> Floats:
-        """alpha1 = M^-1 (Q - B omega1^2) (the kernel's list ``alpha1``) at the rates of
-        the last :meth:`velocities`, or at ``changed`` if they changed since (an impact)."""
-        if changed is not None:
-            sq = self.sq
-            for i in range(self.n):
-                sq[i] = changed[i] * changed[i]
-            self._upper()
-        self._iterate(Q, self.m_factor, self.zeros, self.alpha1, (None,))
-        return self.alpha1
+    def set_rates(self, v1: Floats) -> None:
+        """Replace the step's end rates by the relative rates ``v1`` (after an impact)."""
+        w1, sq, x = self.w1, self.sq, 0.0
+        for i in range(self.n):
+            x += v1[i]
+            w1[i] = x
+            sq[i] = x * x
+        self._upper()
 
-    def kinetic_energy(self, w: Floats) -> float:
-        """T = 1/2 omega' M omega [J] at the configuration set."""
-        pc, ps, qc, qs, diag = self.pc, self.ps, self.qc, self.qs, self.diag
+    def accelerations(self, moments, v1: Floats, a_out: Floats) -> None:
+        """alpha1 = M^-1 (Q - B omega1^2) at the step's end, Q from the folds' law moments
+        ``moments`` [N m] (and the dampers' c ``v1``, the relative rates); the relative
+        accelerations into ``a_out``.  The step's end becomes the current point."""
+        if self.c != 0.0:
+            self._generalized(moments, v1)
+        elif moments is not self._moments:
+            self._generalized(moments, None)
+        self._iterate(self.Q, self.m_factor, self.zeros, self.alpha1, (None,))
+        _relative(self.alpha1, a_out)
+        self.w, self.w1 = self.w1, self.w
+        self.alpha, self.alpha1 = self.alpha1, self.alpha
+
+    def kinetic_energy(self) -> float:
+        """T = 1/2 omega' M omega [J] at the current point."""
+        pc, ps, qc, qs, diag, w = self.pc, self.ps, self.qc, self.qs, self.diag, self.w
         X = Y = acc = 0.0
         for i in range(self.n):
             wi = w[i]

@@ -289,25 +289,6 @@ def _check_until(until: Optional[str], c_damp: float) -> str:
     return until
 
 
-def _relative(x: list, out: list) -> list:
-    """Absolute angles' rates or accelerations -> the relative ones, into ``out``."""
-    prev = 0.0
-    for i, xi in enumerate(x):
-        out[i] = xi - prev
-        prev = xi
-    return out
-
-
-def _generalized(moments, out: list) -> list:
-    """Q = generalized(-moments): the folds' moments M acting as tau = -M on the pair,
-    Q_a = -M_a + M_{a+1} on the absolute angles [N m] (PlanarChain.generalized)."""
-    n = len(out)
-    for i in range(n - 1):
-        out[i] = -moments[i] + moments[i + 1]
-    out[n - 1] = -moments[n - 1]
-    return out
-
-
 def _positions(psi: list, v: list, a: list, hh: float, psi1: list, phi1: list) -> None:
     """psi1 = psi + hh v + hh^2/2 a and phi1 = psi1 / 2 at the end of a step hh [s]."""
     half_hh2 = 0.5 * hh * hh
@@ -379,9 +360,9 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
     bracket = _Bracket(ev)
     kernel = ChainKernel(chain, c_damp)
     psi, v, a = psi0.tolist(), [0.0] * nf, a0.tolist()
-    w, alpha = [0.0] * nf, np.cumsum(a0).tolist()
+    kernel.start(v, a)
     psi1, phi, phi1 = [0.0] * nf, [0.5 * x for x in psi], [0.0] * nf
-    v1, a1, Q, Q_dep = [0.0] * nf, [0.0] * nf, [0.0] * nf, [0.0] * nf
+    v1, a1 = [0.0] * nf, [0.0] * nf
     zero_times = [math.nan] * nf
     undeployed = nf
     impacts, dissipated, damped = 0, 0.0, 0.0
@@ -414,13 +395,12 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
         else:
             M1 = law.advance(t, hh, phi1)
         kernel.configure(psi1)
-        w1 = kernel.velocities(w, alpha, _generalized(M1, Q), hh, iterations)
-        _relative(w1, v1)
+        kernel.velocities(M1, hh, iterations, v1)
         if c_damp != 0.0:  # the dampers' work over the step, by the same trapezoidal rule
             vv1 = sum([x * x for x in v1])
             damped += 0.5 * hh * c_damp * (vv + vv1)
         t += hh
-        M_dep, changed = M1, None
+        M_dep = M1
         if hits:
             event_steps += 1
             impacted = False
@@ -438,32 +418,22 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
                         zero_times[j] = t
                         undeployed -= 1
             if impacted:
-                w1[:] = np.cumsum(v1).tolist()
-                changed = w1
+                kernel.set_rates(v1)
             bracket.refresh()
             M_dep = law.reread(depart)
-        if c_damp != 0.0:  # the dampers' moments c dpsi1 beside the law's
-            q_end = _generalized([m + c_damp * x for m, x in zip(M_dep, v1)], Q_dep)
-        elif M_dep is not M1:
-            q_end = _generalized(M_dep, Q_dep)
-        else:
-            q_end = Q
-        alpha1 = kernel.accelerations(q_end, changed)
-        _relative(alpha1, a1)
+        kernel.accelerations(M_dep, v1, a1)
         psi, psi1 = psi1, psi
         phi, phi1 = phi1, phi
         v, v1 = v1, v
         a, a1 = a1, a
         vv = vv1
-        w[:] = w1  # w1 and alpha1 are the kernel's lists
-        alpha[:] = alpha1
         steps += 1
         rec.add(t, psi, v, M1, dissipated, damped)
         if settling and not undeployed and math.isnan(settle_time):
-            if settling.settled(kernel.kinetic_energy(w), psi):
+            if settling.settled(kernel.kinetic_energy(), psi):
                 settle_time = t
         if progress is not None and steps % progress_every == 0:
-            progress(_progress(zfold, settling, zero_times, psi, kernel.kinetic_energy(w), undeployed), t)
+            progress(_progress(zfold, settling, zero_times, psi, kernel.kinetic_energy(), undeployed), t)
     wall = time.perf_counter() - wall0
     if progress is not None:
         progress(1.0, t)
