@@ -106,11 +106,12 @@ class _Events:
         kind = ["stop"] + ["law"] * len(law_levels) + ["stop"]
         self.zero_row = 1 + law_levels.index(0.0)
         kind[self.zero_row] = "zero"
-        self.is_stop = np.array([k == "stop" for k in kind])
-        self.located = np.array([events or k != "law" for k in kind])
+        self.is_stop = [k == "stop" for k in kind]
+        self.located = [events or k != "law" for k in kind]
         if np.any(phi0[None, :] == self.levels[:, None]):
             raise ValueError("phi0 is at a breakpoint of the law; move it")
-        self.side = np.where(phi0[None, :] > self.levels[:, None], 1.0, -1.0)
+        #: side[j][r]: +1 if fold j is above level r, -1 below
+        self.side = [[1.0 if p > lev else -1.0 for lev in self.level_list] for p in phi0.tolist()]
 
     def first(self, phi: np.ndarray, dphi: np.ndarray, ddphi: np.ndarray, h: float, folds, slack: float):
         """The fraction s of the step h at which the first located crossing happens and
@@ -123,7 +124,7 @@ class _Events:
         found = []
         for j, lo, hi in folds:
             p, c1, c2 = float(phi[j]), h * float(dphi[j]), half_hh * float(ddphi[j])
-            sides = side[:, j].tolist()
+            sides = side[j]
             for r, lev in enumerate(levels):
                 if not lo - slack <= lev <= hi + slack:
                     continue
@@ -137,7 +138,7 @@ class _Events:
         found.sort()  # level by level, then fold by fold
         for r, j, x in found:
             if not located[r]:
-                side[r, j] = -side[r, j]
+                side[j][r] = -side[j][r]
         found = [(x, r, j) for r, j, x in found if located[r]]
         if not found:
             return 1.0, []
@@ -150,7 +151,7 @@ class _Events:
         other side of a law level, back inside at a stop)."""
         approach, depart = phi1.copy(), phi1.copy()
         for r, j in hits:
-            s, level = float(self.side[r, j]), self.level_list[r]
+            s, level = self.side[j][r], self.level_list[r]
             approach[j] = level + s * EVENT_NUDGE
             depart[j] = level + (s if self.is_stop[r] else -s) * EVENT_NUDGE
         return approach, depart
@@ -174,9 +175,10 @@ class _Bracket:
 
     def refresh(self) -> None:
         """The brackets from the events' sides (after a side changed)."""
-        k = np.count_nonzero(self.ev.side > 0.0, axis=0)
-        self.lower = self.ev.levels[k - 1].tolist()
-        self.upper = self.ev.levels[k].tolist()
+        levels = self.ev.level_list
+        above = [sides.count(1.0) for sides in self.ev.side]  # the levels below each fold
+        self.lower = [levels[k - 1] for k in above]
+        self.upper = [levels[k] for k in above]
 
     def near(self, phi: list, phi1: list, a: list, h: float):
         """The folds that may come within ``margin`` of their brackets over the step (a:
@@ -413,7 +415,7 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
                     impacts += 1
                     impacted = True
                 else:
-                    ev.side[r, j] = -ev.side[r, j]
+                    ev.side[j][r] = -ev.side[j][r]
                     if r == ev.zero_row and math.isnan(zero_times[j]):
                         zero_times[j] = t
                         undeployed -= 1
