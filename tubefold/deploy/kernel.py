@@ -1,5 +1,5 @@
 """The mechanics of one communication step of the z-fold master, in Python floats and
-O(n) operations for n folds (no numpy call, no allocation per step).
+O(n) operations for n folds (no numpy call; the lists are preallocated).
 
 The chain (:class:`~tubefold.deploy.model.PlanarChain`, ``docs/theory.md §10``) in the
 absolute angles theta of its moving segments: ``M ddtheta + B dtheta^2 = Q`` with
@@ -12,14 +12,14 @@ for a < b.  With ``cos(x - y) = cos x cos y + sin x sin y`` (and sin likewise), 
     B[i, j] = ps_i qc_j - pc_i qs_j           q_j = l_j (cos theta_j, sin theta_j)
 
 (p = (pc, ps), q = (qc, qs)); B is antisymmetric and M's diagonal ``A[a, a] + J_a`` does
-not change.  So ``B x`` is four running sums (:meth:`ChainKernel.solve_minus_b`), and M,
+not change.  So ``B x`` is four running sums (:meth:`ChainKernel._iterate`), and M,
 and the matrix ``K = M + eps D`` of the damped velocity solve (D = S^-T S^-1, tridiagonal:
 2 on the diagonal, 1 at its end, -1 beside it) are quasiseparable: for i > j,
 ``K[i, j] = p'_i . Phi(i, j) q'_j`` with the 3-vectors ``p'_i = (p_i, 1)``,
 ``q'_j = (q_j, -eps)``, ``Phi(j + 1, j) = I`` and ``Phi(i, j) = T = diag(1, 1, 0)`` for
-i > j + 1.  Their LDL^T factorization has the same form (derived here; the recursion is
-that of the Cholesky factor of a semiseparable matrix, e.g. Vandebril, Van Barel and
-Mastronardi, *Matrix Computations and Semiseparable Matrices*, vol. 1, ch. 4):
+i > j + 1.  Their LDL^T factorization has the same form (derived here; such
+quasiseparable factorizations are the subject of Vandebril, Van Barel and Mastronardi,
+*Matrix Computations and Semiseparable Matrices*, vol. 1):
 ``L[i, j] = p'_i . Phi(i, j) g_j`` with, from P_0 = 0,
 
     D_j     = K[j, j] - p'_j . P_j p'_j
@@ -95,7 +95,11 @@ class ChainKernel:
         for i in range(self.n):
             th += psi[i]
             c, s = math.cos(th), math.sin(th)
-            pc[i], ps[i], qc[i], qs[i] = k[i] * c, k[i] * s, l[i] * c, l[i] * s
+            ki, li = k[i], l[i]
+            pc[i] = ki * c
+            ps[i] = ki * s
+            qc[i] = li * c
+            qs[i] = li * s
         self.factor(self.diag, 0.0, self.m_factor)
 
     def factor(self, diag: Floats, eps: float, out: Factor) -> None:
@@ -111,8 +115,13 @@ class ChainKernel:
             u1 = P01 * a + P11 * b + R1
             u2 = R0 * a + R1 * b + R2
             dj = diag[j] - (a * u0 + b * u1 + u2)
-            x0, x1, x2 = (qc[j] - u0) / dj, (qs[j] - u1) / dj, e / dj
-            D[j], g0[j], g1[j], g2[j] = dj, x0, x1, x2
+            x0 = (qc[j] - u0) / dj
+            x1 = (qs[j] - u1) / dj
+            x2 = e / dj
+            D[j] = dj
+            g0[j] = x0
+            g1[j] = x1
+            g2[j] = x2
             P00 += dj * x0 * x0
             P01 += dj * x0 * x1
             P11 += dj * x1 * x1
