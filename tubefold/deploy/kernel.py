@@ -153,8 +153,9 @@ class ChainKernel:
             for i in up:  # L z = f - B sq
                 zi = f[i] - bu[i] - (pc[i] * R0 + ps[i] * R1 + r2)
                 z[i] = zi
-                R0 += g0[i] * zi - qs[i] * sq[i]
-                R1 += g1[i] * zi + qc[i] * sq[i]
+                q = sq[i]
+                R0 += g0[i] * zi - qs[i] * q
+                R1 += g1[i] * zi + qc[i] * q
                 r2 = g2[i] * zi
             s0 = s1 = s2 = su = sv = 0.0
             for j in down:  # L^T x = z / D

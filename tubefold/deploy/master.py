@@ -260,16 +260,19 @@ class _Settling:
         """T + sum_j V(phi_j) [J] (T [J], psi the folds' relative angles [rad])."""
         return T + float(np.sum(fold_potential(self.zfold, self.law, 0.5 * np.asarray(psi))))
 
-    def settled(self, T: float, psi: list) -> bool:
-        """T [J] and the relative angles psi [rad]: every |phi| <= tol and T + sum V <= V(tol)."""
+    def settled(self, psi: list, kinetic: Callable[[], float]) -> bool:
+        """The relative angles psi [rad] and ``kinetic()`` the kinetic energy T [J] (called
+        only when the band holds): every |phi| <= tol and T + sum V <= V(tol)."""
+        tol, grid, per_rad = self.tol, self._v_grid, self._per_rad
+        for x in psi:
+            if abs(0.5 * x) > tol:
+                return False
+        T = kinetic()
         if T > self.e_band:
             return False
-        lower, tol, grid, per_rad = T, self.tol, self._v_grid, self._per_rad
+        lower = T
         for x in psi:
-            phi = abs(0.5 * x)
-            if phi > tol:
-                return False
-            lower += grid[int(phi * per_rad)]  # <= V(phi) (to the rounding of the index)
+            lower += grid[int(abs(0.5 * x) * per_rad)]  # <= V(phi) (to the rounding of the index)
         if lower > self.e_band * (1.0 + 1e-12):
             return False
         return self.energy(T, psi) <= self.e_band
@@ -432,7 +435,7 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
         steps += 1
         rec.add(t, psi, v, M1, dissipated, damped)
         if settling and not undeployed and math.isnan(settle_time):
-            if settling.settled(kernel.kinetic_energy(), psi):
+            if settling.settled(psi, kernel.kinetic_energy):
                 settle_time = t
         if progress is not None and steps % progress_every == 0:
             progress(_progress(zfold, settling, zero_times, psi, kernel.kinetic_energy(), undeployed), t)
