@@ -175,7 +175,10 @@ def test_free_chain_conserves_energy():
 @pytest.mark.parametrize("name", sorted(REFERENCE))
 def test_reference_deployments(reference_runs, name):
     """Each fold's deploy time, the settle time, the steps and the energy balance of the
-    recorded reference deployments (tubefold 0.1.0's master), to 1e-12 relative."""
+    recorded reference deployments (tubefold 0.1.0's master), to 1e-12 relative.  The
+    master takes the same four fixed-point iterations from the same start and makes the
+    same event decisions; its floating-point operations come in another order (O(n)
+    LDL^T sweeps instead of a matrix inverse), which moves the times by up to ~3e-14."""
     ref, d = REFERENCE[name], reference_runs[name]
     np.testing.assert_allclose(d.zero_times, ref["zero_times"], rtol=1e-12, atol=0)
     assert d.deploy_time == pytest.approx(ref["deploy_time"], rel=1e-12)
