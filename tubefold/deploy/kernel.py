@@ -1,5 +1,5 @@
 """The mechanics of one communication step of the z-fold master, in Python floats and
-O(n) operations for n folds (no numpy call, no allocation per step).
+O(n) operations for n folds (no numpy call; the lists are preallocated).
 
 The chain (:class:`~tubefold.deploy.model.PlanarChain`, ``docs/theory.md §10``) in the
 absolute angles theta of its moving segments: ``M ddtheta + B dtheta^2 = Q`` with
@@ -12,14 +12,14 @@ for a < b.  With ``cos(x - y) = cos x cos y + sin x sin y`` (and sin likewise), 
     B[i, j] = ps_i qc_j - pc_i qs_j           q_j = l_j (cos theta_j, sin theta_j)
 
 (p = (pc, ps), q = (qc, qs)); B is antisymmetric and M's diagonal ``A[a, a] + J_a`` does
-not change.  So ``B x`` is four running sums (:meth:`ChainKernel.solve_minus_b`), and M,
+not change.  So ``B x`` is four running sums (:meth:`ChainKernel._iterate`), and M,
 and the matrix ``K = M + eps D`` of the damped velocity solve (D = S^-T S^-1, tridiagonal:
 2 on the diagonal, 1 at its end, -1 beside it) are quasiseparable: for i > j,
 ``K[i, j] = p'_i . Phi(i, j) q'_j`` with the 3-vectors ``p'_i = (p_i, 1)``,
 ``q'_j = (q_j, -eps)``, ``Phi(j + 1, j) = I`` and ``Phi(i, j) = T = diag(1, 1, 0)`` for
-i > j + 1.  Their LDL^T factorization has the same form (derived here; the recursion is
-that of the Cholesky factor of a semiseparable matrix, e.g. Vandebril, Van Barel and
-Mastronardi, *Matrix Computations and Semiseparable Matrices*, vol. 1, ch. 4):
+i > j + 1.  Their LDL^T factorization has the same form (derived here; such
+quasiseparable factorizations are the subject of Vandebril, Van Barel and Mastronardi,
+*Matrix Computations and Semiseparable Matrices*, vol. 1):
 ``L[i, j] = p'_i . Phi(i, j) g_j`` with, from P_0 = 0,
 
     D_j     = K[j, j] - p'_j . P_j p'_j
@@ -43,6 +43,14 @@ __all__ = ["ChainKernel", "Factor"]
 Floats = List[float]
 
 
+def _relative(x: Floats, out: Floats) -> None:
+    """Absolute angles' rates or accelerations -> the relative ones, into ``out``."""
+    prev = 0.0
+    for i, xi in enumerate(x):
+        out[i] = xi - prev
+        prev = xi
+
+
 class Factor:
     """The LDL^T factors of M + eps D at one configuration (:meth:`ChainKernel.factor`):
     ``D`` the pivots [kg m^2], ``g0, g1, g2`` the generators of L."""
@@ -52,14 +60,16 @@ class Factor:
 
 
 class ChainKernel:
-    """The terms of one step of :class:`~tubefold.deploy.model.PlanarChain` ``chain`` with
-    viscous dampers ``c_damp`` [N m s/rad] at every fold, in preallocated lists.
+    """The terms of the steps of :class:`~tubefold.deploy.model.PlanarChain` ``chain``
+    with viscous dampers ``c_damp`` [N m s/rad] at every fold, in preallocated lists;
+    it holds the absolute rates ``w`` and accelerations ``alpha`` of the current point.
 
-    :meth:`configure` (relative angles psi [rad]) sets the generators p, q at theta;
-    :meth:`velocities` solves the step's trapezoidal rule for the absolute rates,
-    :meth:`accelerations` the equations of motion for the absolute accelerations,
-    :meth:`kinetic_energy` gives T [J].  Angles [rad], rates [rad/s], accelerations
-    [rad/s^2], moments [N m].
+    A step: :meth:`configure` (the relative angles psi at its end [rad]),
+    :meth:`velocities` (the trapezoidal rule for the rates at its end),
+    :meth:`set_rates` (after an impact), :meth:`accelerations` (the equations of motion
+    there; the end becomes the current point).  :meth:`start` sets the first point,
+    :meth:`kinetic_energy` gives T [J].  Rates [rad/s], accelerations [rad/s^2],
+    moments [N m]; the relative ones (the folds', psi's) in and out.
     """
 
     def __init__(self, chain: PlanarChain, c_damp: float) -> None:
@@ -73,7 +83,9 @@ class ChainKernel:
         self.k_factor = Factor(n) if self.c != 0.0 else self.m_factor
         self._kdiag = [0.0] * n
         self.base, self.rhs, self.sq = [0.0] * n, [0.0] * n, [0.0] * n
-        self.z, self.u, self.v = [0.0] * n, [0.0] * n, [0.0] * n
+        self.z, self.bu = [0.0] * n, [0.0] * n
+        self._up, self._down = list(range(n)), list(range(n - 1, -1, -1))
+        self.w, self.alpha, self.Q, self._moments = [0.0] * n, [0.0] * n, [0.0] * n, None
         self.w1, self.alpha1, self.zeros = [0.0] * n, [0.0] * n, [0.0] * n
 
     def configure(self, psi: Floats) -> None:
@@ -83,7 +95,11 @@ class ChainKernel:
         for i in range(self.n):
             th += psi[i]
             c, s = math.cos(th), math.sin(th)
-            pc[i], ps[i], qc[i], qs[i] = k[i] * c, k[i] * s, l[i] * c, l[i] * s
+            ki, li = k[i], l[i]
+            pc[i] = ki * c
+            ps[i] = ki * s
+            qc[i] = li * c
+            qs[i] = li * s
         self.factor(self.diag, 0.0, self.m_factor)
 
     def factor(self, diag: Floats, eps: float, out: Factor) -> None:
@@ -99,99 +115,158 @@ class ChainKernel:
             u1 = P01 * a + P11 * b + R1
             u2 = R0 * a + R1 * b + R2
             dj = diag[j] - (a * u0 + b * u1 + u2)
-            x0, x1, x2 = (qc[j] - u0) / dj, (qs[j] - u1) / dj, e / dj
-            D[j], g0[j], g1[j], g2[j] = dj, x0, x1, x2
+            x0 = (qc[j] - u0) / dj
+            x1 = (qs[j] - u1) / dj
+            x2 = e / dj
+            D[j] = dj
+            g0[j] = x0
+            g1[j] = x1
+            g2[j] = x2
             P00 += dj * x0 * x0
             P01 += dj * x0 * x1
             P11 += dj * x1 * x1
             t = dj * x2
             R0, R1, R2 = t * x0, t * x1, t * x2
 
-    def _suffix_sums(self, sq: Floats) -> None:
-        """u_i, v_i = sum_{j>i} (pc_j, ps_j) sq_j, the backward half of B sq."""
-        pc, ps, u, v = self.pc, self.ps, self.u, self.v
+    def _upper(self) -> None:
+        """``bu = `` B's part above the diagonal times ``sq``: bu_i = sum_{j>i} B[i, j] sq_j
+        = qs_i sum_{j>i} pc_j sq_j - qc_i sum_{j>i} ps_j sq_j (backwards)."""
+        pc, ps, qc, qs, sq, bu = self.pc, self.ps, self.qc, self.qs, self.sq, self.bu
         su = sv = 0.0
-        for i in range(self.n - 1, -1, -1):
-            u[i], v[i] = su, sv
-            su += pc[i] * sq[i]
-            sv += ps[i] * sq[i]
+        for j in self._down:
+            bu[j] = qs[j] * su - qc[j] * sv
+            su += pc[j] * sq[j]
+            sv += ps[j] * sq[j]
 
-    def solve_minus_b(self, f: Floats, scale: float, fac: Factor, base: Floats, out: Floats,
-                      square: bool) -> None:
-        """``out = base + (M + eps D)^-1 (f - scale B sq)`` for the factors ``fac``, with
-        ``self.sq`` and its suffix sums (:meth:`_suffix_sums`) given; ``square``: then
-        ``self.sq = out^2`` and its suffix sums, for the next call."""
-        n, pc, ps, qc, qs = self.n, self.pc, self.ps, self.qc, self.qs
+    def _iterate(self, f: Floats, fac: Factor, base: Floats, out: Floats, scales: tuple) -> None:
+        """For each ``scale`` of ``scales``: ``out = base + (M + eps D)^-1 (f - B sq)`` for
+        the factors ``fac`` (``sq`` and its upper part ``bu`` given), then, unless
+        ``scale`` is None, ``sq = scale out^2`` and its ``bu`` for the next one.  Two
+        sweeps each: ``L z = f - B sq`` forwards (B's part below the diagonal by running
+        sums folded into L's: R = r - (Y, -X), (X, Y) = sum_{j<i} q_j sq_j), then
+        ``L^T x = z / D`` backwards, with the next ``bu`` (:meth:`_upper`)."""
+        pc, ps, qc, qs = self.pc, self.ps, self.qc, self.qs
         D, g0, g1, g2 = fac.D, fac.g0, fac.g1, fac.g2
-        sq, z, u, v = self.sq, self.z, self.u, self.v
-        X = Y = r0 = r1 = r2 = 0.0
-        for i in range(n):  # f - scale B sq, and L z = it
-            bsq = ps[i] * X - pc[i] * Y + qs[i] * u[i] - qc[i] * v[i]
-            zi = f[i] - scale * bsq - (pc[i] * r0 + ps[i] * r1 + r2)
-            z[i] = zi
-            r0 += g0[i] * zi
-            r1 += g1[i] * zi
-            r2 = g2[i] * zi
-            X += qc[i] * sq[i]
-            Y += qs[i] * sq[i]
-        s0 = s1 = s2 = su = sv = 0.0
-        for j in range(n - 1, -1, -1):  # L^T x = z / D
-            xj = z[j] / D[j] - (g0[j] * s0 + g1[j] * s1 + g2[j] * s2)
-            s0 += pc[j] * xj
-            s1 += ps[j] * xj
-            s2 = xj
-            y = base[j] + xj
-            out[j] = y
-            if square:
-                sq[j] = y * y
-                u[j], v[j] = su, sv
-                su += pc[j] * sq[j]
-                sv += ps[j] * sq[j]
+        sq, bu, z, down, up = self.sq, self.bu, self.z, self._down, self._up
+        for scale in scales:
+            R0 = R1 = r2 = 0.0
+            for i in up:  # L z = f - B sq
+                zi = f[i] - bu[i] - (pc[i] * R0 + ps[i] * R1 + r2)
+                z[i] = zi
+                q = sq[i]
+                R0 += g0[i] * zi - qs[i] * q
+                R1 += g1[i] * zi + qc[i] * q
+                r2 = g2[i] * zi
+            s0 = s1 = s2 = su = sv = 0.0
+            for j in down:  # L^T x = z / D
+                a, b = pc[j], ps[j]
+                xj = z[j] / D[j] - (g0[j] * s0 + g1[j] * s1 + g2[j] * s2)
+                s0 += a * xj
+                s1 += b * xj
+                s2 = xj
+                y = base[j] + xj
+                out[j] = y
+                if scale is not None:  # the next sq and its bu
+                    y *= scale * y
+                    sq[j] = y
+                    bu[j] = qs[j] * su - qc[j] * sv
+                    su += a * y
+                    sv += b * y
 
-    def velocities(self, w: Floats, alpha: Floats, Q: Floats, hh: float, iterations: int) -> Floats:
-        """omega1 (the kernel's list ``w1``) after a step hh [s] from the rates ``w`` and
-        accelerations ``alpha``, Q the generalized law moments at its end.
+    def start(self, v: Floats, a: Floats) -> None:
+        """The relative rates ``v`` and accelerations ``a`` at the first point."""
+        th = al = 0.0
+        for i in range(self.n):
+            th += v[i]
+            al += a[i]
+            self.w[i], self.alpha[i] = th, al
+
+    def _generalized(self, moments, dampers: Floats | None) -> None:
+        """Q = generalized(-tau) into ``self.Q``, tau = ``moments`` (+ c ``dampers``, the
+        relative rates, if given): the folds' moments acting as -tau on each pair,
+        Q_a = -tau_a + tau_{a+1} on the absolute angles [N m] (PlanarChain.generalized)."""
+        Q, n = self.Q, self.n
+        if dampers is None:
+            nxt = 0.0
+            for i in range(n - 1, -1, -1):
+                tau = moments[i]
+                Q[i] = -tau + nxt
+                nxt = tau
+        else:
+            c, nxt = self.c, 0.0
+            for i in range(n - 1, -1, -1):
+                tau = c * dampers[i] + moments[i]
+                Q[i] = -tau + nxt
+                nxt = tau
+
+    def velocities(self, moments, hh: float, iterations: int, v_out: Floats) -> None:
+        """The rates omega1 (``w1``) at the end of a step hh [s] from the current point,
+        the folds' law moments ``moments`` [N m] there; their relative rates into ``v_out``.
 
         Trapezoidal rule ``omega1 = omega + hh/2 (alpha + alpha1)`` with ``M alpha1 = Q -
         B omega1^2 - c D omega1``: with base = omega + hh/2 alpha and eps = hh/2 c,
-        ``omega1 = base + K (hh/2 (Q - B omega1^2) - eps D base)``, K = (M + eps D)^-1,
-        by ``iterations`` fixed-point iterations from omega + hh alpha (each gains a
-        factor of about hh |K B omega|)."""
-        n, base, rhs, sq, w1 = self.n, self.base, self.rhs, self.sq, self.w1
+        ``omega1 = base + K (hh/2 Q - eps D base - B (hh/2 omega1^2))``,
+        K = (M + eps D)^-1, by ``iterations`` fixed-point iterations from omega + hh
+        alpha (each gains a factor of about hh |K B omega|).  Leaves omega1^2 for
+        :meth:`accelerations`."""
+        n, base, rhs, sq, bu, w1 = self.n, self.base, self.rhs, self.sq, self.bu, self.w1
+        w, alpha, Q = self.w, self.alpha, self.Q
+        pc, ps, qc, qs = self.pc, self.ps, self.qc, self.qs
         half = 0.5 * hh
-        for i in range(n):
-            base[i] = w[i] + half * alpha[i]
-            x = w[i] + hh * alpha[i]
-            w1[i] = x
-            sq[i] = x * x
+        su = sv = 0.0
+        for j in self._down:  # the start omega + hh alpha, its sq and bu (as _upper)
+            base[j] = w[j] + half * alpha[j]
+            x = w[j] + hh * alpha[j]
+            w1[j] = x
+            x *= half * x
+            sq[j] = x
+            bu[j] = qs[j] * su - qc[j] * sv
+            su += pc[j] * x
+            sv += ps[j] * x
+        self._generalized(moments, None)
+        self._moments = moments
         if self.c == 0.0:
             for i in range(n):
                 rhs[i] = half * Q[i]
         else:
             eps = half * self.c
             kd, dt = self._kdiag, self.dtri
-            for i in range(n):
+            prev = 0.0
+            for i in range(n - 1):  # D base: 2 base_i - base_{i-1} - base_{i+1}, base_n - base_{n-1} last
                 kd[i] = self.diag[i] + eps * dt[i]
-                db = dt[i] * base[i] - (base[i - 1] if i > 0 else 0.0) - (base[i + 1] if i < n - 1 else 0.0)
-                rhs[i] = half * Q[i] - eps * db
+                rhs[i] = half * Q[i] - eps * (dt[i] * base[i] - prev - base[i + 1])
+                prev = base[i]
+            kd[n - 1] = self.diag[n - 1] + eps * dt[n - 1]
+            rhs[n - 1] = half * Q[n - 1] - eps * (dt[n - 1] * base[n - 1] - prev)
             self.factor(kd, eps, self.k_factor)
-        self._suffix_sums(sq)
-        for _ in range(iterations):
-            self.solve_minus_b(rhs, half, self.k_factor, base, w1, True)
-        return w1
+        self._iterate(rhs, self.k_factor, base, w1, (half,) * (iterations - 1) + (1.0,))
+        _relative(w1, v_out)
 
-    def accelerations(self, w1: Floats, Q: Floats) -> Floats:
-        """alpha1 = M^-1 (Q - B omega1^2) (the kernel's list ``alpha1``) at the rates ``w1``."""
-        sq = self.sq
+    def set_rates(self, v1: Floats) -> None:
+        """Replace the step's end rates by the relative rates ``v1`` (after an impact)."""
+        w1, sq, x = self.w1, self.sq, 0.0
         for i in range(self.n):
-            sq[i] = w1[i] * w1[i]
-        self._suffix_sums(sq)
-        self.solve_minus_b(Q, 1.0, self.m_factor, self.zeros, self.alpha1, False)
-        return self.alpha1
+            x += v1[i]
+            w1[i] = x
+            sq[i] = x * x
+        self._upper()
 
-    def kinetic_energy(self, w: Floats) -> float:
-        """T = 1/2 omega' M omega [J] at the configuration set."""
-        pc, ps, qc, qs, diag = self.pc, self.ps, self.qc, self.qs, self.diag
+    def accelerations(self, moments, v1: Floats, a_out: Floats) -> None:
+        """alpha1 = M^-1 (Q - B omega1^2) at the step's end, Q from the folds' law moments
+        ``moments`` [N m] (and the dampers' c ``v1``, the relative rates); the relative
+        accelerations into ``a_out``.  The step's end becomes the current point."""
+        if self.c != 0.0:
+            self._generalized(moments, v1)
+        elif moments is not self._moments:
+            self._generalized(moments, None)
+        self._iterate(self.Q, self.m_factor, self.zeros, self.alpha1, (None,))
+        _relative(self.alpha1, a_out)
+        self.w, self.w1 = self.w1, self.w
+        self.alpha, self.alpha1 = self.alpha1, self.alpha
+
+    def kinetic_energy(self) -> float:
+        """T = 1/2 omega' M omega [J] at the current point."""
+        pc, ps, qc, qs, diag, w = self.pc, self.ps, self.qc, self.qs, self.diag, self.w
         X = Y = acc = 0.0
         for i in range(self.n):
             wi = w[i]

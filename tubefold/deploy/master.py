@@ -106,11 +106,12 @@ class _Events:
         kind = ["stop"] + ["law"] * len(law_levels) + ["stop"]
         self.zero_row = 1 + law_levels.index(0.0)
         kind[self.zero_row] = "zero"
-        self.is_stop = np.array([k == "stop" for k in kind])
-        self.located = np.array([events or k != "law" for k in kind])
+        self.is_stop = [k == "stop" for k in kind]
+        self.located = [events or k != "law" for k in kind]
         if np.any(phi0[None, :] == self.levels[:, None]):
             raise ValueError("phi0 is at a breakpoint of the law; move it")
-        self.side = np.where(phi0[None, :] > self.levels[:, None], 1.0, -1.0)
+        #: side[j][r]: +1 if fold j is above level r, -1 below
+        self.side = [[1.0 if p > lev else -1.0 for lev in self.level_list] for p in phi0.tolist()]
 
     def first(self, phi: np.ndarray, dphi: np.ndarray, ddphi: np.ndarray, h: float, folds, slack: float):
         """The fraction s of the step h at which the first located crossing happens and
@@ -123,7 +124,7 @@ class _Events:
         found = []
         for j, lo, hi in folds:
             p, c1, c2 = float(phi[j]), h * float(dphi[j]), half_hh * float(ddphi[j])
-            sides = side[:, j].tolist()
+            sides = side[j]
             for r, lev in enumerate(levels):
                 if not lo - slack <= lev <= hi + slack:
                     continue
@@ -137,7 +138,7 @@ class _Events:
         found.sort()  # level by level, then fold by fold
         for r, j, x in found:
             if not located[r]:
-                side[r, j] = -side[r, j]
+                side[j][r] = -side[j][r]
         found = [(x, r, j) for r, j, x in found if located[r]]
         if not found:
             return 1.0, []
@@ -150,7 +151,7 @@ class _Events:
         other side of a law level, back inside at a stop)."""
         approach, depart = phi1.copy(), phi1.copy()
         for r, j in hits:
-            s, level = float(self.side[r, j]), self.level_list[r]
+            s, level = self.side[j][r], self.level_list[r]
             approach[j] = level + s * EVENT_NUDGE
             depart[j] = level + (s if self.is_stop[r] else -s) * EVENT_NUDGE
         return approach, depart
@@ -174,15 +175,21 @@ class _Bracket:
 
     def refresh(self) -> None:
         """The brackets from the events' sides (after a side changed)."""
-        k = np.count_nonzero(self.ev.side > 0.0, axis=0)
-        self.lower = self.ev.levels[k - 1].tolist()
-        self.upper = self.ev.levels[k].tolist()
+        levels = self.ev.level_list
+        above = [sides.count(1.0) for sides in self.ev.side]  # the levels below each fold
+        self.lower = [levels[k - 1] for k in above]
+        self.upper = [levels[k] for k in above]
 
     def near(self, phi: list, phi1: list, a: list, h: float):
         """The folds that may come within ``margin`` of their brackets over the step (a:
         the relative accelerations, ddphi = a / 2), as (fold, min, max of phi and phi1),
         and the slack e + margin around that range; ([], slack) if none."""
         slack = 0.0625 * h * h * max(map(abs, a)) + self.margin  # |c2| / 4 = h^2 |a| / 16
+        for p0, p1, low, up in zip(phi, phi1, self.lower, self.upper):
+            if p0 - low <= slack or p1 - low <= slack or up - p0 <= slack or up - p1 <= slack:
+                break
+        else:
+            return [], slack
         near = []
         for j, (p0, p1, low, up) in enumerate(zip(phi, phi1, self.lower, self.upper)):
             lo, hi = (p0, p1) if p0 <= p1 else (p1, p0)
@@ -230,7 +237,15 @@ class _Record:
 
 
 class _Settling:
-    """The settled test of a damped run and the progress fraction."""
+    """The settled test of a damped run and the progress fraction.
+
+    The energy test needs the folds' potential V, an array evaluation of the law's
+    volume; V grows with |phi| (V' = 2 |M|), so its values on a grid of ``GRID`` steps
+    over the band [0, tol] bound it from below, and a state whose T plus that bound
+    exceeds the band's energy is not settled without the exact sum (the same decision:
+    only those not rejected are tested exactly)."""
+
+    GRID = 64
 
     def __init__(self, zfold: ZFold, tol: float) -> None:
         self.zfold = zfold
@@ -238,14 +253,29 @@ class _Settling:
         self.law = KinkLaw(zfold.fold_tube, zfold.partition, method="table")
         self.e_band = float(fold_potential(zfold, self.law, tol))
         self.e_start = float(np.sum(fold_potential(zfold, self.law, zfold.initial_phi())))
+        self._v_grid = fold_potential(zfold, self.law, np.linspace(0.0, tol, self.GRID + 1)).tolist()
+        self._per_rad = self.GRID / tol
 
     def energy(self, T: float, psi) -> float:
         """T + sum_j V(phi_j) [J] (T [J], psi the folds' relative angles [rad])."""
         return T + float(np.sum(fold_potential(self.zfold, self.law, 0.5 * np.asarray(psi))))
 
-    def settled(self, T: float, psi: list) -> bool:
-        band = 2.0 * self.tol
-        return T <= self.e_band and all(-band <= x <= band for x in psi) and self.energy(T, psi) <= self.e_band
+    def settled(self, psi: list, kinetic: Callable[[], float]) -> bool:
+        """The relative angles psi [rad] and ``kinetic()`` the kinetic energy T [J] (called
+        only when the band holds): every |phi| <= tol and T + sum V <= V(tol)."""
+        tol, grid, per_rad = self.tol, self._v_grid, self._per_rad
+        for x in psi:
+            if abs(0.5 * x) > tol:
+                return False
+        T = kinetic()
+        if T > self.e_band:
+            return False
+        lower = T
+        for x in psi:
+            lower += grid[int(abs(0.5 * x) * per_rad)]  # <= V(phi) (to the rounding of the index)
+        if lower > self.e_band * (1.0 + 1e-12):
+            return False
+        return self.energy(T, psi) <= self.e_band
 
     def fall(self, T: float, psi: np.ndarray) -> float:
         """How far the energy has fallen from the start to the band, in [0, 1] (log scale)."""
@@ -262,25 +292,6 @@ def _check_until(until: Optional[str], c_damp: float) -> str:
     if until == "settled" and c_damp == 0.0:
         raise ValueError("until='settled' needs damping > 0: the undamped chain never settles")
     return until
-
-
-def _relative(x: list, out: list) -> list:
-    """Absolute angles' rates or accelerations -> the relative ones, into ``out``."""
-    prev = 0.0
-    for i, xi in enumerate(x):
-        out[i] = xi - prev
-        prev = xi
-    return out
-
-
-def _generalized(moments, out: list) -> list:
-    """Q = generalized(-moments): the folds' moments M acting as tau = -M on the pair,
-    Q_a = -M_a + M_{a+1} on the absolute angles [N m] (PlanarChain.generalized)."""
-    n = len(out)
-    for i in range(n - 1):
-        out[i] = -moments[i] + moments[i + 1]
-    out[n - 1] = -moments[n - 1]
-    return out
 
 
 def _positions(psi: list, v: list, a: list, hh: float, psi1: list, phi1: list) -> None:
@@ -333,6 +344,8 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
     ``iterations``: the fixed-point iterations for the velocities each step.
     ``progress(fraction, t)`` is called every ``progress_every`` steps."""
     h = check_positive("step", step)
+    if isinstance(iterations, bool) or not isinstance(iterations, int) or iterations < 1:
+        raise ValueError(f"iterations must be an integer >= 1, got {iterations!r}")
     chain = zfold.chain()
     nf = zfold.folds
     c_damp = zfold.damping_coefficient
@@ -352,12 +365,13 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
     bracket = _Bracket(ev)
     kernel = ChainKernel(chain, c_damp)
     psi, v, a = psi0.tolist(), [0.0] * nf, a0.tolist()
-    w, alpha = [0.0] * nf, np.cumsum(a0).tolist()
+    kernel.start(v, a)
     psi1, phi, phi1 = [0.0] * nf, [0.5 * x for x in psi], [0.0] * nf
-    v1, a1, Q, Q_dep = [0.0] * nf, [0.0] * nf, [0.0] * nf, [0.0] * nf
+    v1, a1 = [0.0] * nf, [0.0] * nf
     zero_times = [math.nan] * nf
     undeployed = nf
     impacts, dissipated, damped = 0, 0.0, 0.0
+    vv = vv1 = 0.0  # |dpsi|^2 at the step's start and end
     settle_time = math.nan
     rec = _Record(psi, v, M.tolist())
     t, steps, event_steps = 0.0, 0, 0
@@ -386,10 +400,10 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
         else:
             M1 = law.advance(t, hh, phi1)
         kernel.configure(psi1)
-        w1 = kernel.velocities(w, alpha, _generalized(M1, Q), hh, iterations)
-        _relative(w1, v1)
+        kernel.velocities(M1, hh, iterations, v1)
         if c_damp != 0.0:  # the dampers' work over the step, by the same trapezoidal rule
-            damped += 0.5 * hh * c_damp * (sum([x * x for x in v]) + sum([x * x for x in v1]))
+            vv1 = sum([x * x for x in v1])
+            damped += 0.5 * hh * c_damp * (vv + vv1)
         t += hh
         M_dep = M1
         if hits:
@@ -399,39 +413,32 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
                 if ev.is_stop[r]:
                     v_new, lost = _impact(chain.mass_matrix_theta(np.array(psi1)), np.array(v1), j, e_rest)
                     v1[:] = v_new.tolist()
+                    vv1 = sum([x * x for x in v1])
                     dissipated += lost
                     impacts += 1
                     impacted = True
                 else:
-                    ev.side[r, j] = -ev.side[r, j]
+                    ev.side[j][r] = -ev.side[j][r]
                     if r == ev.zero_row and math.isnan(zero_times[j]):
                         zero_times[j] = t
                         undeployed -= 1
             if impacted:
-                w1[:] = np.cumsum(v1).tolist()
+                kernel.set_rates(v1)
             bracket.refresh()
             M_dep = law.reread(depart)
-        if c_damp != 0.0:  # the dampers' moments c dpsi1 beside the law's
-            q_end = _generalized([m + c_damp * x for m, x in zip(M_dep, v1)], Q_dep)
-        elif M_dep is not M1:
-            q_end = _generalized(M_dep, Q_dep)
-        else:
-            q_end = Q
-        alpha1 = kernel.accelerations(w1, q_end)
-        _relative(alpha1, a1)
+        kernel.accelerations(M_dep, v1, a1)
         psi, psi1 = psi1, psi
         phi, phi1 = phi1, phi
         v, v1 = v1, v
         a, a1 = a1, a
-        w[:] = w1  # w1 and alpha1 are the kernel's lists
-        alpha[:] = alpha1
+        vv = vv1
         steps += 1
         rec.add(t, psi, v, M1, dissipated, damped)
         if settling and not undeployed and math.isnan(settle_time):
-            if settling.settled(kernel.kinetic_energy(w), psi):
+            if settling.settled(psi, kernel.kinetic_energy):
                 settle_time = t
         if progress is not None and steps % progress_every == 0:
-            progress(_progress(zfold, settling, zero_times, psi, kernel.kinetic_energy(w), undeployed), t)
+            progress(_progress(zfold, settling, zero_times, psi, kernel.kinetic_energy(), undeployed), t)
     wall = time.perf_counter() - wall0
     if progress is not None:
         progress(1.0, t)
