@@ -4,7 +4,7 @@ and co-simulation in one binary, linux64 and win64).
 ``build_native_fmu(out_dir)`` (behind ``tubefold build-fmu --native [--out DIR]``):
 
 1. builds the kink table of each partition with ``tubefold.kink.table.KinkTable`` (the
-   settings of :mod:`.build`: tolerance 1e-9, the straight table up to
+   settings of :mod:`.python.build`: tolerance 1e-9, the straight table up to
    ``straight_domain_end(STRAIGHT_TABLE_SLENDERNESS)``);
 2. checks that ``config.h`` and ``model_variables.c`` are the generator's rendering of
    :mod:`.variables`, and generates ``kink_tables.c`` from the tables

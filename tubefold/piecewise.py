@@ -23,7 +23,7 @@ from typing import Iterable, Mapping, Sequence
 import numpy as np
 
 __all__ = ["PiecewisePolynomial", "PiecewiseSet", "horner", "save_polynomials", "load_polynomials",
-           "Shift", "load_table", "TABLE_FORMAT"]
+           "TABLE_FORMAT"]
 
 #: Version of the .npz layout written by `save_polynomials`.
 TABLE_FORMAT = 1
@@ -270,33 +270,3 @@ def load_polynomials(path: str | Path, names: Sequence[str], kind: str | None = 
         if missing:
             raise ValueError(f"{path}: no piecewise polynomial {', '.join(missing)} in the file")
         return meta, {name: PiecewisePolynomial.from_arrays(data, name) for name in names}
-
-
-class Shift:
-    """h(x) = x g(x) for a piecewise polynomial g, evaluated as a product: the table
-    keeps g = h/phi so that h (and the end displacement) keep full relative accuracy
-    as phi -> 0, where an expanded x g(x) would lose digits to cancellation."""
-
-    __slots__ = ("g",)
-
-    def __init__(self, g: PiecewisePolynomial) -> None:
-        self.g = g
-
-    def scalar(self, x: float) -> float:
-        return x * self.g.scalar(x)
-
-    def __call__(self, x: np.ndarray) -> np.ndarray:
-        x = np.asarray(x, dtype=float)
-        return x * self.g(x)
-
-
-def load_table(path: str | Path) -> dict:
-    """A kink table file (tubefold.kink.table.KinkTable.save) in the layout that
-    fmu_src/slave.py evaluates: {"moment": M*(phi), "moment_slope": dM*/dphi, "shift":
-    h(phi) = phi g(phi), "shift_slope": h'(phi), "meta": dict}, where h is the L-free
-    part of the end displacement, Eq. (49).  (tubefold.joint.JointLaw reads the same
-    file with `load_polynomials`.)"""
-    meta, polys = load_polynomials(path, ("moment", "ratio"))
-    moment, ratio = polys["moment"], polys["ratio"]
-    return {"moment": moment, "moment_slope": moment.derivative(), "shift": Shift(ratio),
-            "shift_slope": ratio.times_x().derivative(), "meta": meta}

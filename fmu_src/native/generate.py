@@ -75,7 +75,7 @@ def _poly_set(prefix: str, polys: Sequence, breaks_name: str | None, out: list[s
     if breaks_name is None:
         breaks_name = prefix
         out.append(_array(f"{prefix}_breaks", b, 6))
-        out.append(_array(f"{prefix}_mid", 0.5 * (b[1:] + b[:-1]), 6))  # as piecewise/slave.py
+        out.append(_array(f"{prefix}_mid", 0.5 * (b[1:] + b[:-1]), 6))  # as tubefold/piecewise.py
         out.append(_array(f"{prefix}_inv_half", 2.0 / (b[1:] - b[:-1]), 6))
     ncs = []
     for k, q in enumerate(polys):
@@ -120,7 +120,7 @@ def table_source(tables: Mapping[str, object], guid: str) -> str:
         table_max = min(float(meta["phi_max"]), HALF_PI)
         straight = name == "straight"
         need = 0.0 if straight else geometry.min_slenderness(name, table_max, meta.get("crossover"))
-        # as slave.py: above this angle (and below 1) the law is case (a) or (c); straight: never
+        # as tubefold/joint.py: above this angle (and below 1) the law is case (a) or (c); straight: never
         closed_above = {"straight": 1e308, "wrinkled": 1.0}.get(name, meta.get("crossover"))
         crossover = _num(meta["crossover"]) if name == "minimum-energy" else "0.0"
         entries.append(f'    {{"{name}", {int(straight)}, {_num(table_max)}, {_num(need)}, {_num(closed_above)}, '

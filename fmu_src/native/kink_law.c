@@ -1,6 +1,6 @@
 /* The kink joint law of TubeKinkNative.fmu (see kink_law.h).
  *
- * Mirrors fmu_src/slave.py operation for operation (same polynomials, same local
+ * Mirrors tubefold/joint.py (JointLaw) operation for operation (same polynomials, same local
  * variable, same Horner order, same expressions), so that the outputs equal those of
  * TubeKink.fmu.  With x = |phi|, lam = L/R0, M_w = p pi R0^3 / 2:
  *
