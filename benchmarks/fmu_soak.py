@@ -31,6 +31,16 @@ def rss_kib() -> int:
     raise RuntimeError("no VmRSS in /proc/self/status")
 
 
+class MessageCount(list):
+    """Counts the messages the loader would collect, without keeping them (the soak
+    measures the FMU's memory, not the list's)."""
+
+    count = 0
+
+    def append(self, message) -> None:
+        self.count += 1
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--fmu", type=Path, help="TubeKink.fmu (default: build one)")
@@ -39,40 +49,22 @@ def main(argv=None) -> int:
     ap.add_argument("--logging", action="store_true", help="instantiate with loggingOn (messages counted)")
     args = ap.parse_args(argv)
 
-    from fmpy import extract, read_model_description
     from fmpy.fmi1 import FMICallException
-    from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
+
+    sys.path.insert(0, str(ROOT))
+    from tubefold.deploy.fmu import FMU
 
     with tempfile.TemporaryDirectory(prefix="fmu_soak_") as tmpd:
         fmu = args.fmu
         if fmu is None:
-            sys.path.insert(0, str(ROOT))
             from fmu_src.python.build import build_fmu
 
             fmu = build_fmu(Path(tmpd) / "dist")
-        md = read_model_description(str(fmu))
-        vr = {v.name: v.valueReference for v in md.modelVariables}
-        unzipdir = extract(str(fmu), unzipdir=str(Path(tmpd) / "x"))
-        messages = [0]
-
-        callbacks = None
-        if args.logging:
-            from fmpy.fmi2 import fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE
-            from fmpy import calloc, free
-
-            def logger(env, name, status, category, message):
-                messages[0] += 1
-
-            callbacks = fmi2CallbackFunctions()
-            callbacks.logger = fmi2CallbackLoggerTYPE(logger)
-            callbacks.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-            callbacks.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-
-        s = FMU2Slave(guid=md.guid, unzipDirectory=unzipdir, modelIdentifier="TubeKink", instanceName="soak")
-        s.instantiate(callbacks=callbacks, loggingOn=args.logging)
-        s.setupExperiment(startTime=0.0)
-        s.enterInitializationMode()
-        s.exitInitializationMode()
+        loader = FMU(fmu, unzipdir=Path(tmpd) / "x")
+        vr = loader.vr
+        messages = MessageCount()
+        s = loader.slave("soak", messages=messages if args.logging else None, logging=args.logging)
+        loader.initialize(s)
 
         vin = [vr["phi"]]
         vout = [vr[n] for n in ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")]
@@ -99,13 +91,12 @@ def main(argv=None) -> int:
                 raise SystemExit(f"NaN output at step {k}")
         elapsed = time.perf_counter() - t0
         samples.append((n, rss_kib()))
-        s.terminate()
-        s.freeInstance()
+        FMU.release(s)
 
     growth_mb = (samples[-1][1] - samples[0][1]) / 1024.0
     print(f"{n} steps (+{warmup} warm-up) in {elapsed:.1f} s, {elapsed / (n + warmup) * 1e6:.2f} us/step; "
           f"{discards} discarded steps (NaN every {args.error_every or 'never'}), "
-          f"{messages[0] if args.logging else 'n/a'} log messages")
+          f"{messages.count if args.logging else 'n/a'} log messages")
     print("RSS [MiB] at step: " + ", ".join(f"{k}: {r / 1024:.2f}" for k, r in samples))
     print(f"RSS growth: {growth_mb:+.3f} MiB (target < {TARGET_MB} MB)")
     return 0 if growth_mb < TARGET_MB else 1

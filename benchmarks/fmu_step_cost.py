@@ -10,8 +10,8 @@ are loaded at once and measured back to back in each round (in alternating order
 table gives the median costs and the median (and quartiles) of the rounds' ratios.  Two scenes: reading M only, and reading all six outputs.  phi sweeps
 the domain, so no two consecutive steps see the same angle (no cache hits).
 
-Also: instantiation time, fmi2Instantiate through fmi2ExitInitializationMode (the
-table is loaded there), first instance in the process and the median of later ones.
+Also: instantiation time, from fmpy's FMU2Slave (the library bound) through
+fmi2ExitInitializationMode (the table is loaded there), first instance in the process and the median of later ones.
 
 Targets (issue 5): per-step cost <= 1.3 x the trivial slave; instantiation < 50 ms.
 Without --fmu the FMU is built first (tubefold build-fmu into a temporary directory).
@@ -19,7 +19,6 @@ Without --fmu the FMU is built first (tubefold build-fmu into a temporary direct
 from __future__ import annotations
 
 import argparse
-import math
 import statistics
 import subprocess
 import sys
@@ -28,7 +27,8 @@ import textwrap
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(Path(__file__).resolve().parent))
+from timing import FMU, OUTPUTS, ROOT, cs_steps, sweep  # noqa: E402
 
 TRIVIAL_SLAVE = textwrap.dedent('''
     from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
@@ -63,8 +63,6 @@ TRIVIAL_SLAVE = textwrap.dedent('''
             return True
 ''')
 
-OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
-
 
 def build_trivial(dest: Path) -> Path:
     src = dest / "src"
@@ -76,39 +74,13 @@ def build_trivial(dest: Path) -> Path:
     return dest / "TubeKinkTrivial.fmu"
 
 
-class Loaded:
-    def __init__(self, path: Path, tmp: Path):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Slave
-
-        self.md = read_model_description(str(path))
-        self.dir = extract(str(path), unzipdir=str(tmp / path.stem))
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self._cls = FMU2Slave
-        self.slave = None
-
-    def new(self, name: str):
-        s = self._cls(guid=self.md.guid, unzipDirectory=self.dir,
-                      modelIdentifier=self.md.coSimulation.modelIdentifier, instanceName=name)
-        t0 = time.perf_counter()
-        s.instantiate()
-        s.setupExperiment(startTime=0.0)
-        s.enterInitializationMode()
-        s.exitInitializationMode()
-        return s, time.perf_counter() - t0
-
-
-def run_steps(slave, vr_phi: int, vr_out: list[int], phis: list[float]) -> float:
-    set_real, do_step, get_real = slave.setReal, slave.doStep, slave.getReal
-    vin = [vr_phi]
-    t = 0.0
+def new_slave(fmu: FMU, name: str):
+    """A slave past initialization, and the seconds from its FMU2Slave (library bound)
+    through fmi2ExitInitializationMode."""
     t0 = time.perf_counter()
-    for phi in phis:
-        set_real(vin, [phi])
-        do_step(t, 1e-3)
-        get_real(vr_out)
-        t += 1e-3
-    return (time.perf_counter() - t0) / len(phis)
+    s = fmu.slave(name)
+    fmu.initialize(s)
+    return s, time.perf_counter() - t0
 
 
 def main(argv=None) -> int:
@@ -123,29 +95,28 @@ def main(argv=None) -> int:
         tmp = Path(tmpd)
         fmu = args.fmu
         if fmu is None:
-            sys.path.insert(0, str(ROOT))
             from fmu_src.python.build import build_fmu
 
             t0 = time.perf_counter()
             fmu = build_fmu(tmp / "dist")
             print(f"built {fmu.name} in {time.perf_counter() - t0:.1f} s")
         trivial = build_trivial(tmp / "trivial")
-        kinds = {"trivial pythonfmu slave": Loaded(trivial, tmp), "TubeKink": Loaded(Path(fmu), tmp)}
+        kinds = {"trivial pythonfmu slave": FMU(trivial, unzipdir=tmp / "TubeKinkTrivial"),
+                 "TubeKink": FMU(fmu, unzipdir=tmp / "TubeKink")}
 
         inst_first, inst_later, slaves = {}, {}, {}
         for label, ld in kinds.items():
-            s, inst_first[label] = ld.new(label + "0")
+            s, inst_first[label] = new_slave(ld, label + "0")
             times = []
             for i in range(args.instances):
-                s2, dt = ld.new(f"{label}{i + 1}")
+                s2, dt = new_slave(ld, f"{label}{i + 1}")
                 times.append(dt)
-                s2.terminate()
-                s2.freeInstance()
+                FMU.release(s2)
             inst_later[label] = statistics.median(times)
             slaves[label] = s
 
         n = args.steps
-        phis = [1.5 * (0.5 + 0.5 * math.sin(0.37 * k)) + 1e-6 * (k % 7) for k in range(n)]  # in (0, 1.5]
+        phis = sweep(n)
         scenes = {"M only": ("M",), "all six outputs": OUTPUTS}
         cost = {(label, scene): [] for label in kinds for scene in scenes}
         ratio = {scene: [] for scene in scenes}
@@ -157,7 +128,7 @@ def main(argv=None) -> int:
                 for label in (labels if r % 2 == 0 else labels[::-1]):
                     ld = kinds[label]
                     vr_out = [ld.vr[x] for x in names]
-                    cost[(label, scene)].append(run_steps(slaves[label], ld.vr["phi"], vr_out, phis))
+                    cost[(label, scene)].append(cs_steps(slaves[label], ld.vr["phi"], vr_out, phis))
                 ratio[scene].append(cost[("TubeKink", scene)][-1] / cost[(labels[0], scene)][-1])
 
         print(f"\nper-step cost through fmpy (setReal + doStep + getReal), {args.rounds} rounds x {n} steps, "
@@ -169,13 +140,12 @@ def main(argv=None) -> int:
             b = statistics.median(cost[("TubeKink", scene)]) * 1e6
             q1, q2, q3 = statistics.quantiles(ratio[scene], n=4)
             print(f"{scene:18s} {a:13.2f} {b:14.2f} {q2:7.3f}   [{q1:.3f}, {q3:.3f}]")
-        print("\ninstantiation (fmi2Instantiate .. fmi2ExitInitializationMode)")
+        print("\ninstantiation (FMU2Slave, library bound, .. fmi2ExitInitializationMode)")
         print(f"{'FMU':26s} {'first [ms]':>11s} {'later, median [ms]':>19s}")
         for label in kinds:
             print(f"{label:26s} {inst_first[label] * 1e3:11.2f} {inst_later[label] * 1e3:19.2f}")
         for s in slaves.values():
-            s.terminate()
-            s.freeInstance()
+            FMU.release(s)
     return 0
 
 

@@ -26,19 +26,14 @@ Without --native the FMU is built first.
 from __future__ import annotations
 
 import argparse
-import math
-import statistics
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from fmu_step_cost import run_steps  # noqa: E402  (the same step loop as for TubeKink.fmu)
+from timing import (OUTPUTS, ROOT, Loaded, compile_host, cs_steps, host_ns, me_evaluations,  # noqa: E402
+                    ratio_cell, sweep, version)
 
-ROOT = Path(__file__).resolve().parents[1]
-OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
 HOST_C = ROOT / "tests" / "native_host" / "host.c"
 
 TRIVIAL_C = r"""
@@ -172,7 +167,6 @@ def build_trivial(dest: Path) -> Path:
 
     import fmpy
 
-    sys.path.insert(0, str(ROOT))
     from fmu_src.build_native import compile_shared_library, native_model_description, pack_fmu
 
     stage = dest / "stage"
@@ -186,82 +180,6 @@ def build_trivial(dest: Path) -> Path:
     return pack_fmu(stage, dest / "TubeKinkTrivial.fmu")
 
 
-class Loaded:
-    """One FMU, unzipped, with a co-simulation and a model-exchange instance (in
-    continuous-time mode)."""
-
-    def __init__(self, path: Path, tmp: Path):
-        from fmpy import extract, read_model_description
-        from fmpy.fmi2 import FMU2Model, FMU2Slave
-
-        self.path = Path(path)
-        self.md = read_model_description(str(path))
-        self.dir = Path(extract(str(path), unzipdir=str(tmp / self.path.stem)))
-        self.ident = self.md.coSimulation.modelIdentifier
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        kw = dict(guid=self.md.guid, unzipDirectory=str(self.dir), modelIdentifier=self.ident)
-        self.slave = s = FMU2Slave(instanceName=self.ident + "_cs", **kw)
-        s.instantiate()
-        s.setupExperiment(startTime=0.0)
-        s.enterInitializationMode()
-        s.exitInitializationMode()
-        self.model = m = FMU2Model(instanceName=self.ident + "_me", **kw)
-        m.instantiate()
-        m.setupExperiment(startTime=0.0)
-        m.enterInitializationMode()
-        m.exitInitializationMode()
-        while m.newDiscreteStates()[0]:
-            pass
-        m.enterContinuousTimeMode()
-
-    @property
-    def library(self) -> Path:
-        import fmpy
-
-        return self.dir / "binaries" / fmpy.platform / (self.ident + fmpy.sharedLibraryExtension)
-
-    def close(self) -> None:
-        for inst in (self.slave, self.model):
-            inst.terminate()
-            inst.freeInstance()
-
-
-def run_evaluations(model, vr_phi: int, vr_out: list[int], phis: list[float]) -> float:
-    """Seconds per model-exchange evaluation: setReal(phi) + getReal(vr_out)."""
-    set_real, get_real = model.setReal, model.getReal
-    vin = [vr_phi]
-    t0 = time.perf_counter()
-    for phi in phis:
-        set_real(vin, [phi])
-        get_real(vr_out)
-    return (time.perf_counter() - t0) / len(phis)
-
-
-def compile_host(dest: Path) -> Path:
-    sys.path.insert(0, str(ROOT))
-    from fmu_src.build_native import fmi_include_dir
-
-    exe = dest / "host"
-    subprocess.run(["gcc", "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", f"-I{fmi_include_dir()}", str(HOST_C),
-                    "-o", str(exe), "-ldl", "-lm"], check=True)
-    return exe
-
-
-def host_ns(exe: Path, ld: Loaded, mode: str, steps: int, rounds: int, nout: int):
-    """(min, median) ns per call in the C host (mode "bench": CS step, "benchme": ME
-    evaluation), or None if it cannot run."""
-    cmd = [str(exe), str(ld.library), ld.md.guid, mode, str(steps), str(rounds), str(nout)]
-    try:
-        res = subprocess.run(cmd, capture_output=True, text=True, env={"PATH": "/usr/bin:/bin"}, timeout=600)
-    except subprocess.TimeoutExpired:
-        return None
-    for line in res.stdout.splitlines():
-        if line.startswith("ns_per_step"):
-            _, lo, med = line.split()
-            return float(lo), float(med)
-    return None
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--native", type=Path, help="TubeKinkNative.fmu (default: build one)")
@@ -270,22 +188,23 @@ def main(argv=None) -> int:
     ap.add_argument("--host-steps", type=int, default=500_000, help="calls per round in the C host")
     args = ap.parse_args(argv)
 
+    import fmpy
+
     with tempfile.TemporaryDirectory(prefix="native_bench_") as tmpd:
         tmp = Path(tmpd)
-        sys.path.insert(0, str(ROOT))
         native = args.native
         if native is None:
             from fmu_src.build_native import build_native_fmu
 
             native = build_native_fmu(tmp / "dist", win64=False)
-        kinds = {"trivial native": Loaded(build_trivial(tmp / "trivial"), tmp),
-                 "TubeKinkNative": Loaded(Path(native), tmp)}
+        kinds = {"trivial native": Loaded(build_trivial(tmp / "trivial"), tmp / "TubeKinkTrivial"),
+                 "TubeKinkNative": Loaded(Path(native), tmp / "TubeKinkNative")}
 
         n = args.steps
-        phis = [1.5 * (0.5 + 0.5 * math.sin(0.37 * k)) + 1e-6 * (k % 7) for k in range(n)]  # in (0, 1.5]
+        phis = sweep(n)
         scenes = {"M only": ("M",), "all six outputs": OUTPUTS}
-        calls = {"CS step": lambda ld, vr_out: run_steps(ld.slave, ld.vr["phi"], vr_out, phis),
-                 "ME evaluation": lambda ld, vr_out: run_evaluations(ld.model, ld.vr["phi"], vr_out, phis)}
+        calls = {"CS step": lambda ld, vr_out: cs_steps(ld.slave, ld.vr["phi"], vr_out, phis),
+                 "ME evaluation": lambda ld, vr_out: me_evaluations(ld.model, ld.vr["phi"], vr_out, phis)}
         cost = {(call, scene, label): [] for call in calls for scene in scenes for label in kinds}
         for _ in range(args.rounds):
             for call, run in calls.items():
@@ -294,16 +213,15 @@ def main(argv=None) -> int:
                         cost[(call, scene, label)].append(run(ld, [ld.vr[x] for x in names]))
 
         print(f"per-call cost through fmpy, median of {args.rounds} rounds x {n} calls, "
-              f"Python {sys.version.split()[0]}, fmpy {_version('fmpy')}\n")
+              f"Python {sys.version.split()[0]}, fmpy {version('fmpy')}\n")
         print("| call | scene | trivial native [us] | TubeKinkNative [us] | ratio (median / fastest rounds) |")
         print("|---|---|---:|---:|---:|")
         for call in calls:
             for scene in scenes:
-                a, b = (statistics.median(cost[(call, scene, label)]) * 1e6 for label in kinds)
-                a0, b0 = (min(cost[(call, scene, label)]) * 1e6 for label in kinds)
-                print(f"| {call} | {scene} | {a:.2f} | {b:.2f} | {b / a:.3f} / {b0 / a0:.3f} |")
+                a, b, ratio = ratio_cell(*(cost[(call, scene, label)] for label in kinds))
+                print(f"| {call} | {scene} | {a:.2f} | {b:.2f} | {ratio} |")
 
-        exe = compile_host(tmp)
+        exe = compile_host(HOST_C, tmp / "host")
         print(f"\nper-call cost in a plain C host (tests/native_host/host.c, gcc -O2), "
               f"{args.rounds} rounds x {args.host_steps} calls, ns per call (fastest round / median)\n")
         print("| call | scene | trivial native | TubeKinkNative |")
@@ -312,21 +230,14 @@ def main(argv=None) -> int:
             for scene, nout in (("M only", 1), ("all six outputs", 6)):
                 cells = []
                 for ld in kinds.values():
-                    r = host_ns(exe, ld, mode, args.host_steps, args.rounds, nout)
+                    lib = ld.library(fmpy.platform, fmpy.sharedLibraryExtension)
+                    r = host_ns([str(exe), str(lib), ld.md.guid, mode, str(args.host_steps), str(args.rounds),
+                                 str(nout)], env={"PATH": "/usr/bin:/bin"})
                     cells.append("n/a" if r is None else f"{r[0]:.1f} / {r[1]:.1f}")
                 print(f"| {call} | {scene} | " + " | ".join(cells) + " |")
         for ld in kinds.values():
             ld.close()
     return 0
-
-
-def _version(dist: str) -> str:
-    try:
-        from importlib.metadata import version
-
-        return version(dist)
-    except Exception:  # pragma: no cover
-        return "?"
 
 
 if __name__ == "__main__":

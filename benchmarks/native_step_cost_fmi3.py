@@ -26,21 +26,16 @@ Without --fmu / --fmi2 the FMUs are built first.
 from __future__ import annotations
 
 import argparse
-import math
 import re
 import statistics
-import subprocess
 import sys
 import tempfile
-import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-sys.path.insert(0, str(ROOT))
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from fmu_step_cost import run_steps  # noqa: E402  (the FMI 2.0 step loop)
+from timing import (OUTPUTS, ROOT, Loaded, compile_host, cs_steps, host_ns, me_evaluations,  # noqa: E402
+                    ratio_cell, sweep, version)
 
-OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
 HOST_C = ROOT / "tests" / "native_host" / "host_fmi3.c"
 TRIVIAL_ID = "TubeKinkTrivial3"
 
@@ -157,101 +152,6 @@ def build_trivial(dest: Path) -> Path:
     return pack_fmu(stage, dest / (TRIVIAL_ID + ".fmu"))
 
 
-class Loaded:
-    """An FMU extracted and instantiated through fmpy, past initialization: FMI 3.0 as
-    FMU3Slave (``slave``) and FMU3Model in continuous-time mode (``model``), FMI 2.0 as FMU2Slave."""
-
-    def __init__(self, path: Path, tmp: Path):
-        from fmpy import extract, read_model_description
-
-        self.path = Path(path)
-        self.md = read_model_description(str(path))
-        self.dir = Path(extract(str(path), unzipdir=str(tmp / (self.path.parent.name + self.path.stem))))
-        self.ident = self.md.coSimulation.modelIdentifier
-        self.vr = {v.name: v.valueReference for v in self.md.modelVariables}
-        self.fmi3 = self.md.fmiVersion.startswith("3")
-        kw = dict(unzipDirectory=str(self.dir), modelIdentifier=self.ident, instanceName=self.ident)
-        if self.fmi3:
-            from fmpy.fmi3 import FMU3Model, FMU3Slave
-
-            self.slave = FMU3Slave(guid=self.md.guid, **kw)
-            self.slave.instantiate()
-            self.slave.enterInitializationMode()
-            self.slave.exitInitializationMode()
-            self.model = FMU3Model(guid=self.md.guid, **kw)
-            self.model.instantiate()
-            self.model.enterInitializationMode()
-            self.model.exitInitializationMode()
-            self.model.updateDiscreteStates()
-            self.model.enterContinuousTimeMode()
-        else:
-            from fmpy.fmi2 import FMU2Slave
-
-            self.slave = FMU2Slave(guid=self.md.guid, **kw)
-            self.slave.instantiate()
-            self.slave.setupExperiment(startTime=0.0)
-            self.slave.enterInitializationMode()
-            self.slave.exitInitializationMode()
-            self.model = None
-
-    @property
-    def library(self) -> Path:
-        from fmu_src.build_native_fmi3 import PLATFORM
-
-        return self.dir / "binaries" / PLATFORM / (self.ident + ".so")
-
-    def close(self) -> None:
-        for fmu in (self.slave, self.model):
-            if fmu is not None:
-                fmu.terminate()
-                fmu.freeInstance()
-
-
-def cs_steps(slave, vr_phi: int, vr_out: list[int], phis: list[float]) -> float:
-    """Seconds per step: fmi3SetFloat64(phi) + fmi3DoStep + fmi3GetFloat64(vr_out)."""
-    set_float, do_step, get_float = slave.setFloat64, slave.doStep, slave.getFloat64
-    vin = [vr_phi]
-    t = 0.0
-    t0 = time.perf_counter()
-    for phi in phis:
-        set_float(vin, [phi])
-        do_step(t, 1e-3)
-        get_float(vr_out)
-        t += 1e-3
-    return (time.perf_counter() - t0) / len(phis)
-
-
-def me_evaluations(model, vr_phi: int, vr_out: list[int], phis: list[float]) -> float:
-    """Seconds per evaluation in continuous-time mode: fmi3SetFloat64(phi) + fmi3GetFloat64(vr_out)."""
-    set_float, get_float = model.setFloat64, model.getFloat64
-    vin = [vr_phi]
-    t0 = time.perf_counter()
-    for phi in phis:
-        set_float(vin, [phi])
-        get_float(vr_out)
-    return (time.perf_counter() - t0) / len(phis)
-
-
-def compile_host(dest: Path) -> Path:
-    from fmu_src.build_native import fmi_include_dir
-
-    exe = dest / "host_fmi3"
-    subprocess.run(["gcc", "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", "-D_POSIX_C_SOURCE=200809L",
-                    f"-I{fmi_include_dir()}", str(HOST_C), "-o", str(exe), "-ldl", "-lm"], check=True)
-    return exe
-
-
-def host_ns(exe: Path, ld: Loaded, steps: int, rounds: int, nout: int):
-    """(min, median) ns per co-simulation step in the C host, or None if it cannot run."""
-    cmd = [str(exe), str(ld.library), ld.md.guid, "bench", str(steps), str(rounds), str(nout)]
-    res = subprocess.run(cmd, capture_output=True, text=True, timeout=600)
-    for line in res.stdout.splitlines():
-        if line.startswith("ns_per_step"):
-            _, lo, med = line.split()
-            return float(lo), float(med)
-    return None
-
-
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--fmu", type=Path, help="the FMI 3.0 TubeKinkNative.fmu (default: build one)")
@@ -267,12 +167,15 @@ def main(argv=None) -> int:
 
         fmu3 = args.fmu or build_native_fmu(tmp / "fmi3", fmi_version=3)
         fmu2 = args.fmi2 or build_native_fmu(tmp / "fmi2")
-        kinds = {"trivial FMI 3.0": Loaded(build_trivial(tmp / "trivial"), tmp),
-                 "TubeKinkNative FMI 3.0": Loaded(Path(fmu3), tmp), "TubeKinkNative FMI 2.0": Loaded(Path(fmu2), tmp)}
+        from fmu_src.build_native_fmi3 import PLATFORM
+
+        kinds = {"trivial FMI 3.0": Loaded(build_trivial(tmp / "trivial"), tmp / "trivial_x"),
+                 "TubeKinkNative FMI 3.0": Loaded(Path(fmu3), tmp / "fmi3_x"),
+                 "TubeKinkNative FMI 2.0": Loaded(Path(fmu2), tmp / "fmi2_x", model=False)}
         trivial, native, _ = kinds.values()
 
         n = args.steps
-        phis = [1.5 * (0.5 + 0.5 * math.sin(0.37 * k)) + 1e-6 * (k % 7) for k in range(n)]  # in (0, 1.5]
+        phis = sweep(n)
         scenes = {"CS step, M only": ("cs", ("M",)), "CS step, all six outputs": ("cs", OUTPUTS),
                   "ME evaluation, M": ("me", ("M",))}
         cost = {(label, scene): [] for label in kinds for scene in scenes}
@@ -280,27 +183,23 @@ def main(argv=None) -> int:
             for scene, (kind, names) in scenes.items():
                 for label, ld in kinds.items():
                     vr_out = [ld.vr[x] for x in names]
-                    if not ld.fmi3:
-                        if kind == "cs":
-                            cost[(label, scene)].append(run_steps(ld.slave, ld.vr["phi"], vr_out, phis))
-                    elif kind == "cs":
+                    if kind == "cs":
                         cost[(label, scene)].append(cs_steps(ld.slave, ld.vr["phi"], vr_out, phis))
-                    else:
+                    elif ld.model is not None and ld.fmu.fmi_version == 3:
                         cost[(label, scene)].append(me_evaluations(ld.model, ld.vr["phi"], vr_out, phis))
 
         print(f"per-call cost through fmpy, median of {args.rounds} rounds x {n} calls, Python "
-              f"{sys.version.split()[0]}, fmpy {_version('fmpy')}\n")
+              f"{sys.version.split()[0]}, fmpy {version('fmpy')}\n")
         print("| scene | trivial FMI 3.0 [us] | TubeKinkNative FMI 3.0 [us] | ratio (median / fastest) "
               "| TubeKinkNative FMI 2.0 [us] |")
         print("|---|---:|---:|---:|---:|")
         for scene in scenes:
-            a, b = (statistics.median(cost[(ld, scene)]) * 1e6 for ld in list(kinds)[:2])
-            a0, b0 = (min(cost[(ld, scene)]) * 1e6 for ld in list(kinds)[:2])
+            a, b, ratio = ratio_cell(*(cost[(label, scene)] for label in list(kinds)[:2]))
             c2 = cost[("TubeKinkNative FMI 2.0", scene)]
             fmi2 = f"{statistics.median(c2) * 1e6:.2f}" if c2 else "n/a"
-            print(f"| {scene} | {a:.2f} | {b:.2f} | {b / a:.3f} / {b0 / a0:.3f} | {fmi2} |")
+            print(f"| {scene} | {a:.2f} | {b:.2f} | {ratio} | {fmi2} |")
 
-        exe = compile_host(tmp)
+        exe = compile_host(HOST_C, tmp / "host_fmi3", ["-D_POSIX_C_SOURCE=200809L"])
         print(f"\nco-simulation steps in a plain C host (tests/native_host/host_fmi3.c, gcc -O2), "
               f"{args.rounds} rounds x {args.host_steps} steps, ns per step (fastest / median)\n")
         print("| scene | trivial FMI 3.0 | TubeKinkNative FMI 3.0 |")
@@ -308,21 +207,13 @@ def main(argv=None) -> int:
         for scene, nout in (("M only", 1), ("all six outputs", 6)):
             cells = []
             for ld in (trivial, native):
-                r = host_ns(exe, ld, args.host_steps, args.rounds, nout)
+                r = host_ns([str(exe), str(ld.library(PLATFORM)), ld.md.guid, "bench", str(args.host_steps),
+                             str(args.rounds), str(nout)])
                 cells.append("n/a" if r is None else f"{r[0]:.1f} / {r[1]:.1f}")
             print(f"| {scene} | " + " | ".join(cells) + " |")
         for ld in kinds.values():
             ld.close()
     return 0
-
-
-def _version(dist: str) -> str:
-    try:
-        from importlib.metadata import version
-
-        return version(dist)
-    except Exception:  # pragma: no cover
-        return "?"
 
 
 if __name__ == "__main__":

@@ -152,39 +152,24 @@ def assert_close(got, ref, names=FMU_OUTPUTS, rtol=FMU_RTOL) -> None:
 
 
 def unzip_fmu(fmu: Path, directory: Path):
-    """(model description, unzip directory) of ``fmu`` extracted into ``directory``."""
-    from fmpy import extract, read_model_description
-
-    return read_model_description(str(fmu)), extract(str(fmu), unzipdir=str(directory))
+    """(model description, unzip directory) of ``fmu`` extracted into ``directory`` (by the loader)."""
+    f = FMU(fmu, unzipdir=directory)
+    return f.model_description, f.directory
 
 
 class FMUInstance:
-    """An fmpy FMU2Slave of TubeKink.fmu (``.s``), instantiated with logging on:
+    """An fmpy FMU2Slave of TubeKink.fmu (``.s``), instantiated by the loader with logging on:
     ``messages`` collects (status, text) of every log message.  ``params`` are set in
     initialization mode (``partition`` with fmi2SetInteger), then ``phi``; ``init``:
     leave initialization mode.  ``guid``: instead of the model description's;
     ``messages``: the list to collect into (it survives a failed instantiation)."""
 
     def __init__(self, unzipped, name="s", init=True, phi=None, guid=None, messages=None, **params):
-        from fmpy import calloc, free
-        from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                               fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
-
         md, d = unzipped
         self.vr = fmu_value_references()
         self.out = [self.vr[n] for n in FMU_OUTPUTS]
         self.messages: list[tuple[int, str]] = [] if messages is None else messages
-
-        def logger(env, instance, status, category, message):
-            self.messages.append((status, message.decode()))
-
-        cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-        cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-        self._callbacks = cb  # the FMU keeps the pointer: keep the functions alive
-        self.s = FMU2Slave(guid=guid or md.guid, unzipDirectory=d, modelIdentifier="TubeKink", instanceName=name)
-        self.s.instantiate(callbacks=cb, loggingOn=True)
+        self.s = FMU(d).slave(name, messages=self.messages, logging=True, guid=guid or md.guid)
         self.start(params, phi, init)
 
     def start(self, params, phi=None, init=True) -> None:

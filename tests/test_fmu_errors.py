@@ -310,12 +310,8 @@ def test_terminated_clears_after_a_good_step(unzipped):
 
 NULL_HOST = textwrap.dedent("""
     import sys
-    from fmpy import extract, read_model_description
-    from fmpy.fmi2 import FMU2Slave
-    md = read_model_description(sys.argv[1])
-    s = FMU2Slave(guid=md.guid, unzipDirectory=extract(sys.argv[1], unzipdir=sys.argv[2]),
-                  modelIdentifier="TubeKink", instanceName="null")
-    s.instantiate()
+    from tubefold.deploy.fmu import FMU
+    s = FMU(sys.argv[1], unzipdir=sys.argv[2]).slave("null")
     s.setupExperiment(startTime=0.0); s.enterInitializationMode(); s.exitInitializationMode()
     lib, c = s.dll, s.component
     for name in ("fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2SetInteger", "fmi2GetBoolean",

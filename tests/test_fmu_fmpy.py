@@ -340,21 +340,13 @@ def test_outputs_are_the_joint_law_of_the_fmus_tables(unzipped, partition):
 # ---------------------------------------------------------------------------- unusual paths
 PATH_HOST = textwrap.dedent("""
     import sys
-    from fmpy import calloc, extract, free, read_model_description
-    from fmpy.fmi2 import (FMU2Slave, fmi2CallbackAllocateMemoryTYPE, fmi2CallbackFreeMemoryTYPE,
-                           fmi2CallbackFunctions, fmi2CallbackLoggerTYPE)
+    from tubefold.deploy.fmu import FMU
     fmu, folder = sys.argv[1], sys.argv[2]
-    md = read_model_description(fmu)
-    d = extract(fmu, unzipdir=folder)
-    def logger(env, name, status, category, message):
-        print("log", status, message.decode(), flush=True)
-    cb = fmi2CallbackFunctions()
-    cb.logger = fmi2CallbackLoggerTYPE(logger)
-    cb.allocateMemory = fmi2CallbackAllocateMemoryTYPE(calloc)
-    cb.freeMemory = fmi2CallbackFreeMemoryTYPE(free)
-    s = FMU2Slave(guid=md.guid, unzipDirectory=d, modelIdentifier="TubeKink", instanceName="path")
+    class Printed(list):
+        def append(self, message):
+            print("log", *message, flush=True)
     try:
-        s.instantiate(callbacks=cb, loggingOn=True)
+        s = FMU(fmu, unzipdir=folder).slave("path", messages=Printed(), logging=True)
     except Exception as exc:
         print("refused", exc)
         sys.exit(0)

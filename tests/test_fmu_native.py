@@ -24,7 +24,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from support import (NATIVE_OUTPUTS, NATIVE_VR, compile_native_host, native_guid, native_joint_law,
+from support import (FMU, NATIVE_OUTPUTS, NATIVE_VR, compile_native_host, native_guid, native_joint_law,
                      run_native_host)
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -47,20 +47,8 @@ class Slave:
     (status, category, text); ``call`` returns (status, result, messages)."""
 
     def __init__(self, unzipped: Path, name: str = "x", logging: bool = False):
-        from fmpy import read_model_description
-        from fmpy.fmi2 import FMU2Slave, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-
-        md = read_model_description(str(unzipped))
         self.messages: list = []
-
-        def logger(env, instance, status, category, message):
-            self.messages.append((status, (category or b"").decode(), message.decode()))
-
-        self._cb = cb = fmi2CallbackFunctions()
-        cb.logger = fmi2CallbackLoggerTYPE(logger)
-        self.s = FMU2Slave(guid=md.guid, unzipDirectory=str(unzipped), modelIdentifier="TubeKinkNative",
-                           instanceName=name)
-        self.s.instantiate(callbacks=cb, loggingOn=logging)
+        self.s = FMU(unzipped).slave(name, messages=self.messages, logging=logging, categories=True)
 
     def call(self, fn, *args):
         from fmpy.fmi1 import FMICallException
@@ -69,7 +57,8 @@ class Slave:
             result, status = fn(*args), 0
         except FMICallException as exc:
             result, status = None, exc.status
-        msgs, self.messages = self.messages, []
+        msgs = self.messages[:]
+        self.messages.clear()
         return status, result, msgs
 
     def start(self, params=None, phi=None):

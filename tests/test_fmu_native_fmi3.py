@@ -31,7 +31,7 @@ if str(ROOT) not in sys.path:
     sys.path.insert(0, str(ROOT))
 
 from fmu_src.variables import EVENT_INDICATORS, PARTITIONS, VARIABLES  # noqa: E402
-from support import compile_native_host, native_joint_law, run_native_host  # noqa: E402
+from support import FMU, compile_native_host, native_joint_law, run_native_host  # noqa: E402
 
 OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
 VR = {v.name: v.value_reference for v in VARIABLES}
@@ -53,37 +53,29 @@ def fmus(native_fmu, tmp_path_factory):
 
 
 class Unzipped:
-    """An extracted FMU and its modelDescription."""
+    """An extracted FMU and its modelDescription (``fmu``: the archive, extracted into
+    ``directory``; or an extracted directory)."""
 
-    def __init__(self, fmu: Path, directory: Path):
-        from fmpy import extract, read_model_description
-
-        self.fmu = fmu
-        self.md = read_model_description(str(fmu))
-        self.dir = Path(extract(str(fmu), unzipdir=str(directory)))
+    def __init__(self, fmu: Path, directory: Path | None = None):
+        self.loader = FMU(fmu, unzipdir=directory)
+        self.md = self.loader.model_description
+        self.dir = Path(self.loader.directory)
 
     def open(self, kind: str, *, partition: int = 0, tube=TUBES[0], phi_reg: float = 1e-3, init: bool = True,
              log: list | None = None):
         """An instance ("cs", "me"; FMI 2.0: "cs2", "me2") with these parameters; past
         initialization (ME: in continuous-time mode) if ``init``."""
-        from fmpy.fmi2 import FMU2Model, FMU2Slave
-        from fmpy.fmi3 import FMU3Model, FMU3Slave
-
-        cls = {"cs": FMU3Slave, "me": FMU3Model, "cs2": FMU2Slave, "me2": FMU2Model}[kind]
-        ident = (self.md.coSimulation or self.md.modelExchange).modelIdentifier
-        fmu = cls(guid=self.md.guid, unzipDirectory=str(self.dir), modelIdentifier=ident, instanceName="test")
+        f = self.loader
+        make = f.slave if kind.startswith("cs") else f.model
         if kind.endswith("2"):
-            fmu.instantiate()
-            fmu.setupExperiment(startTime=0.0)
-            fmu.enterInitializationMode()
-            fmu.setInteger([VR["partition"]], [partition])
-            fmu.setReal([VR["p"], VR["R0"], VR["L"], VR["phi_reg"]], [*tube, phi_reg])
-            fmu.exitInitializationMode()
+            fmu = make("test")
+            f.initialize(fmu, reals=dict(zip(("p", "R0", "L", "phi_reg"), (*tube, phi_reg))),
+                         integers={"partition": partition})
             if kind == "me2":
                 fmu.newDiscreteStates()
                 fmu.enterContinuousTimeMode()
             return fmu
-        fmu.instantiate(loggingOn=log is not None, logMessage=_collector(log) if log is not None else _quiet)
+        fmu = make("test", messages=[] if log is None else log, logging=log is not None, categories=True)
         if not init:
             return fmu
         fmu.enterInitializationMode()
@@ -94,16 +86,6 @@ class Unzipped:
             fmu.updateDiscreteStates()
             fmu.enterContinuousTimeMode()
         return fmu
-
-
-def _collector(log: list):
-    def collect(env, status, category, message):
-        log.append((status, category.decode() if category else None, message.decode()))
-    return collect
-
-
-def _quiet(env, status, category, message):
-    pass
 
 
 @pytest.fixture(scope="module")
@@ -482,11 +464,7 @@ def test_state_machine_and_bad_input(fmi3, case):
 
 def test_errors_reach_the_logger_without_logging_on(fmi3):
     log: list = []
-    from fmpy.fmi3 import FMU3Slave
-
-    f = FMU3Slave(guid=fmi3.md.guid, unzipDirectory=str(fmi3.dir), modelIdentifier="TubeKinkNative",
-                  instanceName="quiet")
-    f.instantiate(loggingOn=False, logMessage=_collector(log))
+    f = fmi3.loader.slave("quiet", messages=log, logging=False, categories=True)
     f.enterInitializationMode()
     f.setFloat64([VR["phi"]], [0.3])
     assert status_of(f.setFloat64, [VR["p"]], [math.nan]) == ERROR
@@ -511,14 +489,12 @@ def test_simulate_fmu_raises_for_a_bad_parameter(fmus):
 
 
 def test_instantiate_refuses(fmi3):
-    from fmpy.fmi3 import FMU3Model, FMU3Slave
-
-    for cls, kw in ((FMU3Slave, {"eventModeUsed": True}), (FMU3Slave, {}), (FMU3Model, {})):
+    f = fmi3.loader
+    for make, kw in ((f.slave, {"eventModeUsed": True}), (f.slave, {}), (f.model, {})):
         log: list = []
         guid = fmi3.md.guid if kw else "{not-this-build}"
-        f = cls(guid=guid, unzipDirectory=str(fmi3.dir), modelIdentifier="TubeKinkNative", instanceName="x")
         with pytest.raises(Exception, match="Failed to instantiate"):
-            f.instantiate(logMessage=_collector(log), **kw)
+            make("x", messages=log, logging=False, categories=True, guid=guid, **kw)
         assert log and log[0][0] == ERROR, log
 
 
@@ -766,8 +742,7 @@ def test_rebuild_from_sources(fmi3, tmp_path):
                           cmake_options={"CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm"})
     assert (d / "binaries" / "x86_64-linux" / "TubeKinkNative.so").is_file()
     assert validate_fmu(str(d)) == []
-    rebuilt = Unzipped.__new__(Unzipped)
-    rebuilt.md, rebuilt.dir, rebuilt.fmu = fmi3.md, d, None
+    rebuilt = Unzipped(d)
     a, b = fmi3.open("cs", partition=0), rebuilt.open("cs", partition=0)
     for phi in (-1.4, -0.3, 0.0005, 0.7, 1.1, 1.3):
         for s in (a, b):

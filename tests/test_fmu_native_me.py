@@ -16,7 +16,7 @@ import math
 import numpy as np
 import pytest
 
-from support import NATIVE_OUTPUTS, NATIVE_VR, native_joint_law
+from support import FMU, NATIVE_OUTPUTS, NATIVE_VR, native_joint_law
 
 VR = NATIVE_VR
 VR_OUT = [VR[n] for n in NATIVE_OUTPUTS]
@@ -120,20 +120,10 @@ class Model:
     """A model-exchange instance through fmpy's FMU2Model."""
 
     def __init__(self, native_dir, partition=0):
-        from fmpy import read_model_description
-        from fmpy.fmi2 import FMU2Model, fmi2CallbackFunctions, fmi2CallbackLoggerTYPE
-
-        md = read_model_description(str(native_dir))
-        self.m = m = FMU2Model(guid=md.guid, unzipDirectory=str(native_dir), modelIdentifier="TubeKinkNative",
-                               instanceName="me")
+        fmu = FMU(native_dir)
         self.messages: list = []
-        self._cb = cb = fmi2CallbackFunctions()  # own callbacks: fmpy's defaults may hold a freed logger
-        cb.logger = fmi2CallbackLoggerTYPE(lambda env, name, status, cat, msg: self.messages.append(msg.decode()))
-        m.instantiate(callbacks=cb)
-        m.setupExperiment(startTime=0.0)
-        m.enterInitializationMode()
-        m.setInteger([VR["partition"]], [partition])
-        m.exitInitializationMode()
+        self.m = m = fmu.model("me", messages=self.messages, logging=False)
+        fmu.initialize(m, integers={"partition": partition})
         self.event()
 
     def event(self):
@@ -190,7 +180,7 @@ def test_me_getters_discard_outside_the_domain(native_dir):
     f.m.setReal([VR["phi"]], [1.56])  # beyond the straight domain (1.5242 rad for L/R0 = 46)
     with pytest.raises(FMICallException, match="status 2"):
         f.m.getReal(VR_OUT)
-    assert any("phi = 1.56 rad is outside the domain |phi| <= 1.524" in m for m in f.messages), f.messages
+    assert any("phi = 1.56 rad is outside the domain |phi| <= 1.524" in m for _, m in f.messages), f.messages
     np.testing.assert_allclose(f.at(-0.4), law_values(law, -0.4), rtol=1e-12)  # a good phi: OK again
     assert math.isclose(f.m.getReal([VR["phi"]])[0], -0.4)
     f.m.terminate()

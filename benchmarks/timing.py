@@ -1,0 +1,131 @@
+"""What the FMU step-cost benchmarks share: the swept angles, the timed call loops, FMUs
+loaded through the project's loader (tubefold.deploy.fmu.FMU), the plain C hosts and
+the tables' statistics.  The loops call the fmpy instances directly (bound methods, no
+wrapper in the loop): the loader only instantiates.
+"""
+from __future__ import annotations
+
+import math
+import statistics
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Optional, Sequence
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from tubefold.deploy.fmu import FMU  # noqa: E402
+
+OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
+STEP = 1e-3  # communication step [s]; the FMUs do not integrate, it only advances time
+
+
+def sweep(n: int) -> list[float]:
+    """n angles in (0, 1.5] rad, no two consecutive ones equal (no cache hits)."""
+    return [1.5 * (0.5 + 0.5 * math.sin(0.37 * k)) + 1e-6 * (k % 7) for k in range(n)]
+
+
+def _float_access(instance):
+    if hasattr(instance, "setFloat64"):  # FMI 3.0
+        return instance.setFloat64, instance.getFloat64
+    return instance.setReal, instance.getReal
+
+
+def cs_steps(slave, vr_phi: int, vr_out: list[int], phis: Sequence[float]) -> float:
+    """Seconds per co-simulation step: set phi + doStep + get vr_out (FMI 2.0: fmi2SetReal,
+    fmi2DoStep, fmi2GetReal; FMI 3.0: the Float64 ones and fmi3DoStep)."""
+    set_value, get_value = _float_access(slave)
+    do_step = slave.doStep
+    vin = [vr_phi]
+    t = 0.0
+    t0 = time.perf_counter()
+    for phi in phis:
+        set_value(vin, [phi])
+        do_step(t, STEP)
+        get_value(vr_out)
+        t += STEP
+    return (time.perf_counter() - t0) / len(phis)
+
+
+def me_evaluations(model, vr_phi: int, vr_out: list[int], phis: Sequence[float]) -> float:
+    """Seconds per model-exchange evaluation in continuous-time mode: set phi + get vr_out."""
+    set_value, get_value = _float_access(model)
+    vin = [vr_phi]
+    t0 = time.perf_counter()
+    for phi in phis:
+        set_value(vin, [phi])
+        get_value(vr_out)
+    return (time.perf_counter() - t0) / len(phis)
+
+
+class Loaded:
+    """One FMU extracted into ``unzipdir`` by the loader, with a co-simulation instance
+    past initialization (``slave``) and, if it has model exchange and ``model`` is true,
+    a model-exchange instance in continuous-time mode (``model``, else None)."""
+
+    def __init__(self, path: Path, unzipdir: Path, model: bool = True):
+        self.fmu = fmu = FMU(path, unzipdir=unzipdir)
+        self.md, self.vr, self.dir = fmu.model_description, fmu.vr, Path(fmu.directory)
+        self.ident = fmu.cs_identifier
+        self.slave = fmu.slave(self.ident + "_cs")
+        fmu.initialize(self.slave)
+        self.model = None
+        if model and fmu.me_identifier is not None:
+            self.model = m = fmu.model(self.ident + "_me")
+            fmu.initialize(m)
+            if fmu.fmi_version == 3:
+                m.updateDiscreteStates()
+            else:
+                while m.newDiscreteStates()[0]:
+                    pass
+            m.enterContinuousTimeMode()
+
+    def library(self, platform: str, extension: str = ".so") -> Path:
+        """The FMU's binary for ``platform`` (a folder name under binaries/)."""
+        return self.dir / "binaries" / platform / (self.ident + extension)
+
+    def close(self) -> None:
+        for inst in (self.slave, self.model):
+            if inst is not None:
+                FMU.release(inst)
+
+
+def compile_host(source: Path, exe: Path, extra_flags: Sequence[str] = ()) -> Path:
+    """A C host (tests/native_host/) compiled with gcc -O2 against fmpy's FMI headers."""
+    from fmu_src.build_native import fmi_include_dir
+
+    subprocess.run(["gcc", "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", *extra_flags, f"-I{fmi_include_dir()}",
+                    str(source), "-o", str(exe), "-ldl", "-lm"], check=True)
+    return exe
+
+
+def host_ns(cmd: Sequence[str], env: Optional[dict] = None) -> Optional[tuple[float, float]]:
+    """(fastest round, median) ns per call that a C host run prints (its ``ns_per_step``
+    line), or None if it cannot run."""
+    try:
+        res = subprocess.run(list(cmd), capture_output=True, text=True, env=env, timeout=600)
+    except subprocess.TimeoutExpired:
+        return None
+    for line in res.stdout.splitlines():
+        if line.startswith("ns_per_step"):
+            _, lo, med = line.split()
+            return float(lo), float(med)
+    return None
+
+
+def ratio_cell(reference: Sequence[float], measured: Sequence[float]) -> tuple[float, float, str]:
+    """Medians of both [us] and "median ratio / ratio of the fastest rounds"."""
+    a, b = statistics.median(reference) * 1e6, statistics.median(measured) * 1e6
+    return a, b, f"{b / a:.3f} / {min(measured) / min(reference):.3f}"
+
+
+def version(dist: str) -> str:
+    """The installed version of ``dist`` ("?" if unknown)."""
+    try:
+        from importlib.metadata import version as _v
+
+        return _v(dist)
+    except Exception:  # pragma: no cover
+        return "?"
