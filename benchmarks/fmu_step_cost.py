@@ -18,7 +18,6 @@ Without --fmu the FMU is built first (tubefold build-fmu into a temporary direct
 """
 from __future__ import annotations
 
-import argparse
 import statistics
 import subprocess
 import sys
@@ -28,7 +27,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from timing import FMU, OUTPUTS, ROOT, cs_steps, sweep  # noqa: E402
+from timing import FMU, OUTPUTS, ROOT, arguments, cs_steps, sweep  # noqa: E402
 
 TRIVIAL_SLAVE = textwrap.dedent('''
     from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
@@ -84,10 +83,8 @@ def new_slave(fmu: FMU, name: str):
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = arguments(__doc__, steps=3000, rounds=101)
     ap.add_argument("--fmu", type=Path, help="TubeKink.fmu to measure (default: build one)")
-    ap.add_argument("--steps", type=int, default=3000)
-    ap.add_argument("--rounds", type=int, default=101)
     ap.add_argument("--instances", type=int, default=20, help="instantiations timed after the first")
     args = ap.parse_args(argv)
 

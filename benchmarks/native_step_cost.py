@@ -25,13 +25,12 @@ Without --native the FMU is built first.
 """
 from __future__ import annotations
 
-import argparse
 import sys
 import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from timing import (OUTPUTS, ROOT, Loaded, compile_host, cs_steps, host_ns, me_evaluations,  # noqa: E402
+from timing import (OUTPUTS, ROOT, Loaded, arguments, compile_host, cs_steps, host_cell, me_evaluations,  # noqa: E402
                     ratio_cell, sweep, version)
 
 HOST_C = ROOT / "tests" / "native_host" / "host.c"
@@ -181,11 +180,8 @@ def build_trivial(dest: Path) -> Path:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = arguments(__doc__, steps=10000, rounds=15, host_calls="calls")
     ap.add_argument("--native", type=Path, help="TubeKinkNative.fmu (default: build one)")
-    ap.add_argument("--steps", type=int, default=10000)
-    ap.add_argument("--rounds", type=int, default=15)
-    ap.add_argument("--host-steps", type=int, default=500_000, help="calls per round in the C host")
     args = ap.parse_args(argv)
 
     import fmpy
@@ -228,12 +224,9 @@ def main(argv=None) -> int:
         print("|---|---|---:|---:|")
         for call, mode in (("CS step", "bench"), ("ME evaluation", "benchme")):
             for scene, nout in (("M only", 1), ("all six outputs", 6)):
-                cells = []
-                for ld in kinds.values():
-                    lib = ld.library(fmpy.platform, fmpy.sharedLibraryExtension)
-                    r = host_ns([str(exe), str(lib), ld.md.guid, mode, str(args.host_steps), str(args.rounds),
-                                 str(nout)], env={"PATH": "/usr/bin:/bin"})
-                    cells.append("n/a" if r is None else f"{r[0]:.1f} / {r[1]:.1f}")
+                cells = [host_cell(exe, ld.library(fmpy.platform, fmpy.sharedLibraryExtension), ld.md.guid, mode,
+                                   args.host_steps, args.rounds, nout, env={"PATH": "/usr/bin:/bin"})
+                         for ld in kinds.values()]
                 print(f"| {call} | {scene} | " + " | ".join(cells) + " |")
         for ld in kinds.values():
             ld.close()

@@ -25,7 +25,6 @@ Without --fmu / --fmi2 the FMUs are built first.
 """
 from __future__ import annotations
 
-import argparse
 import re
 import statistics
 import sys
@@ -33,7 +32,7 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from timing import (OUTPUTS, ROOT, Loaded, compile_host, cs_steps, host_ns, me_evaluations,  # noqa: E402
+from timing import (OUTPUTS, ROOT, Loaded, arguments, compile_host, cs_steps, host_cell, me_evaluations,  # noqa: E402
                     ratio_cell, sweep, version)
 
 HOST_C = ROOT / "tests" / "native_host" / "host_fmi3.c"
@@ -153,12 +152,9 @@ def build_trivial(dest: Path) -> Path:
 
 
 def main(argv=None) -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap = arguments(__doc__, steps=10000, rounds=15, host_calls="steps")
     ap.add_argument("--fmu", type=Path, help="the FMI 3.0 TubeKinkNative.fmu (default: build one)")
     ap.add_argument("--fmi2", type=Path, help="the FMI 2.0 TubeKinkNative.fmu (default: build one)")
-    ap.add_argument("--steps", type=int, default=10000)
-    ap.add_argument("--rounds", type=int, default=15)
-    ap.add_argument("--host-steps", type=int, default=500_000, help="steps per round in the C host")
     args = ap.parse_args(argv)
 
     with tempfile.TemporaryDirectory(prefix="native_bench3_") as tmpd:
@@ -205,11 +201,8 @@ def main(argv=None) -> int:
         print("| scene | trivial FMI 3.0 | TubeKinkNative FMI 3.0 |")
         print("|---|---:|---:|")
         for scene, nout in (("M only", 1), ("all six outputs", 6)):
-            cells = []
-            for ld in (trivial, native):
-                r = host_ns([str(exe), str(ld.library(PLATFORM)), ld.md.guid, "bench", str(args.host_steps),
-                             str(args.rounds), str(nout)])
-                cells.append("n/a" if r is None else f"{r[0]:.1f} / {r[1]:.1f}")
+            cells = [host_cell(exe, ld.library(PLATFORM), ld.md.guid, "bench", args.host_steps, args.rounds, nout)
+                     for ld in (trivial, native)]
             print(f"| {scene} | " + " | ".join(cells) + " |")
         for ld in kinds.values():
             ld.close()

@@ -5,6 +5,7 @@ wrapper in the loop): the loader only instantiates.
 """
 from __future__ import annotations
 
+import argparse
 import math
 import statistics
 import subprocess
@@ -20,6 +21,18 @@ from tubefold.deploy.fmu import FMU  # noqa: E402
 
 OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
 STEP = 1e-3  # communication step [s]; the FMUs do not integrate, it only advances time
+
+
+def arguments(doc: str, steps: int, rounds: int, host_calls: Optional[str] = None) -> argparse.ArgumentParser:
+    """The parser of a step-cost benchmark (description: the first paragraph of ``doc``):
+    --steps, --rounds and, if ``host_calls`` names what a C host round repeats,
+    --host-steps."""
+    ap = argparse.ArgumentParser(description=doc.split("\n\n")[0])
+    ap.add_argument("--steps", type=int, default=steps, help="calls per round through fmpy")
+    ap.add_argument("--rounds", type=int, default=rounds)
+    if host_calls:
+        ap.add_argument("--host-steps", type=int, default=500_000, help=f"{host_calls} per round in the C host")
+    return ap
 
 
 def sweep(n: int) -> list[float]:
@@ -101,18 +114,20 @@ def compile_host(source: Path, exe: Path, extra_flags: Sequence[str] = ()) -> Pa
     return exe
 
 
-def host_ns(cmd: Sequence[str], env: Optional[dict] = None) -> Optional[tuple[float, float]]:
-    """(fastest round, median) ns per call that a C host run prints (its ``ns_per_step``
-    line), or None if it cannot run."""
+def host_cell(exe: Path, library: Path, guid: str, mode: str, calls: int, rounds: int, nout: int,
+              env: Optional[dict] = None) -> str:
+    """"fastest round / median" ns per call of a C host run (``exe library guid mode calls
+    rounds nout``; it prints a ``ns_per_step`` line), or "n/a" if it cannot run."""
+    cmd = [str(exe), str(library), guid, mode, str(calls), str(rounds), str(nout)]
     try:
-        res = subprocess.run(list(cmd), capture_output=True, text=True, env=env, timeout=600)
+        res = subprocess.run(cmd, capture_output=True, text=True, env=env, timeout=600)
     except subprocess.TimeoutExpired:
-        return None
+        return "n/a"
     for line in res.stdout.splitlines():
         if line.startswith("ns_per_step"):
             _, lo, med = line.split()
-            return float(lo), float(med)
-    return None
+            return f"{float(lo):.1f} / {float(med):.1f}"
+    return "n/a"
 
 
 def ratio_cell(reference: Sequence[float], measured: Sequence[float]) -> tuple[float, float, str]:

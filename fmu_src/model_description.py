@@ -20,9 +20,10 @@ import uuid
 import xml.etree.ElementTree as ET
 from typing import Iterable, Mapping, Sequence
 
-from .variables import UNITS, VARIABLES, Variable
+from .variables import UNITS, VARIABLES, Unit, Variable
 
-__all__ = ["model_description", "rewrite_model_description", "content_guid", "CO_SIMULATION_FLAGS",
+__all__ = ["model_description", "rewrite_model_description", "content_guid", "number_text", "variable_attributes",
+           "type_attributes", "unit_definitions", "CO_SIMULATION_FLAGS",
            "MODEL_EXCHANGE_FLAGS", "DEFAULT_EXPERIMENT", "LOG_CATEGORIES", "INTERFACES"]
 
 INTERFACES = ("ModelExchange", "CoSimulation")
@@ -73,31 +74,49 @@ def content_guid(*parts: bytes) -> str:
     return "{" + str(uuid.uuid5(uuid.NAMESPACE_URL, "tubefold:" + digest.hexdigest())) + "}"
 
 
-def _num(x: float | int) -> str:
+def number_text(x: float | int) -> str:
     """Shortest text that reads back as the same number."""
     return str(int(x)) if isinstance(x, int) else repr(float(x))
 
 
-def _variable(parent: ET.Element, v: Variable) -> None:
-    a = {"name": v.name, "valueReference": str(v.value_reference), "description": v.description,
+def variable_attributes(v: Variable, description: str | None = None) -> dict[str, str]:
+    """The attributes of a variable's element that FMI 2.0 and 3.0 share: name, value
+    reference, description (``description`` if given), causality, variability, initial."""
+    a = {"name": v.name, "valueReference": str(v.value_reference),
+         "description": v.description if description is None else description,
          "causality": v.causality, "variability": v.variability}
     if v.initial is not None:
         a["initial"] = v.initial
-    node = ET.SubElement(parent, "ScalarVariable", a)
+    return a
+
+
+def type_attributes(v: Variable, units: bool = True, start: bool = True) -> dict[str, str]:
+    """quantity, unit, displayUnit (if ``units``), min, max and start (if ``start``) of a
+    variable, those it has."""
     t: dict[str, str] = {}
-    if v.quantity:
-        t["quantity"] = v.quantity
-    if v.unit:
-        t["unit"] = v.unit
-    if v.display_unit:
-        t["displayUnit"] = v.display_unit
-    if v.min is not None:
-        t["min"] = _num(v.min)
-    if v.max is not None:
-        t["max"] = _num(v.max)
-    if v.start is not None:
-        t["start"] = _num(v.start)
-    ET.SubElement(node, v.type, t)
+    if units:
+        for key, value in (("quantity", v.quantity), ("unit", v.unit), ("displayUnit", v.display_unit)):
+            if value:
+                t[key] = value
+    for key, value in (("min", v.min), ("max", v.max), ("start", v.start if start else None)):
+        if value is not None:
+            t[key] = number_text(value)
+    return t
+
+
+def unit_definitions(root: ET.Element, units: Iterable[Unit]) -> None:
+    """<UnitDefinitions>: each unit's base-unit exponents and display units."""
+    node = ET.SubElement(root, "UnitDefinitions")
+    for unit in units:
+        u = ET.SubElement(node, "Unit", {"name": unit.name})
+        ET.SubElement(u, "BaseUnit", {k: str(e) for k, e in unit.base})
+        for name, factor in unit.display:
+            ET.SubElement(u, "DisplayUnit", {"name": name, "factor": repr(factor)})
+
+
+def _variable(parent: ET.Element, v: Variable) -> None:
+    node = ET.SubElement(parent, "ScalarVariable", variable_attributes(v))
+    ET.SubElement(node, v.type, type_attributes(v))
 
 
 def _structure(root: ET.Element, variables: Sequence[Variable]) -> None:
@@ -153,12 +172,7 @@ def model_description(model_identifier: str, *, interfaces: Iterable[str] = INTE
             for name in source_files:
                 ET.SubElement(files, "File", {"name": name})
 
-    units = ET.SubElement(root, "UnitDefinitions")
-    for unit in UNITS:
-        u = ET.SubElement(units, "Unit", {"name": unit.name})
-        ET.SubElement(u, "BaseUnit", {k: str(e) for k, e in unit.base})
-        for name, factor in unit.display:
-            ET.SubElement(u, "DisplayUnit", {"name": name, "factor": repr(factor)})
+    unit_definitions(root, UNITS)
     cats = ET.SubElement(root, "LogCategories")
     for name, text in log_categories.items():
         ET.SubElement(cats, "Category", {"name": name, "description": text})

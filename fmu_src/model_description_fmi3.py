@@ -29,14 +29,14 @@ import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
-from .model_description import DEFAULT_EXPERIMENT, LOG_CATEGORIES, content_guid
+from .model_description import (DEFAULT_EXPERIMENT, LOG_CATEGORIES, content_guid, number_text, type_attributes,
+                                unit_definitions, variable_attributes)
 from .variables import PARTITIONS, UNITS, VARIABLES, Unit
 
 __all__ = ["EventIndicator", "ME_FLAGS", "CS_FLAGS", "model_description", "time_value_reference",
            "event_indicator_value_reference", "fmi3_text"]
 
-#: Capability flags of <ModelExchange> (besides modelIdentifier).
-ME_FLAGS: dict[str, str] = {
+_BOTH_FLAGS: dict[str, str] = {
     "needsExecutionTool": "false",
     "canBeInstantiatedOnlyOncePerProcess": "false",
     "canGetAndSetFMUState": "true",
@@ -44,19 +44,18 @@ ME_FLAGS: dict[str, str] = {
     "providesDirectionalDerivatives": "true",
     "providesAdjointDerivatives": "true",
     "providesPerElementDependencies": "false",
+}
+
+#: Capability flags of <ModelExchange> (besides modelIdentifier).
+ME_FLAGS: dict[str, str] = {
+    **_BOTH_FLAGS,
     "needsCompletedIntegratorStep": "true",  # it asks for an event when phi has left the active branch
     "providesEvaluateDiscreteStates": "false",
 }
 
 #: Capability flags of <CoSimulation> (besides modelIdentifier).
 CS_FLAGS: dict[str, str] = {
-    "needsExecutionTool": "false",
-    "canBeInstantiatedOnlyOncePerProcess": "false",
-    "canGetAndSetFMUState": "true",
-    "canSerializeFMUState": "true",
-    "providesDirectionalDerivatives": "true",
-    "providesAdjointDerivatives": "true",
-    "providesPerElementDependencies": "false",
+    **_BOTH_FLAGS,
     "canHandleVariableCommunicationStepSize": "true",
     "maxOutputDerivativeOrder": "0",
     "providesIntermediateUpdate": "false",
@@ -108,11 +107,6 @@ def event_indicator_value_reference(index: int) -> int:
     return len(VARIABLES) + 1 + index
 
 
-def _num(x: float | int) -> str:
-    """Shortest text that reads back as the same number."""
-    return str(int(x)) if isinstance(x, int) else repr(float(x))
-
-
 def model_description(model_identifier: str, *, event_indicators: Sequence[EventIndicator],
                       instantiation_token: str | None = None, token_content: Sequence[bytes] = (),
                       description: str = "", version: str = "", generation_tool: str = "tubefold",
@@ -138,12 +132,7 @@ def model_description(model_identifier: str, *, event_indicators: Sequence[Event
     ET.SubElement(root, "ModelExchange", {"modelIdentifier": model_identifier, **ME_FLAGS})
     ET.SubElement(root, "CoSimulation", {"modelIdentifier": model_identifier, **CS_FLAGS})
 
-    units = ET.SubElement(root, "UnitDefinitions")
-    for unit in (*UNITS, _SECOND):
-        u = ET.SubElement(units, "Unit", {"name": unit.name})
-        ET.SubElement(u, "BaseUnit", {k: str(v) for k, v in unit.base})
-        for name, factor in unit.display:
-            ET.SubElement(u, "DisplayUnit", {"name": name, "factor": repr(factor)})
+    unit_definitions(root, (*UNITS, _SECOND))
 
     types = ET.SubElement(root, "TypeDefinitions")
     enum = ET.SubElement(types, "EnumerationType", {"name": PARTITION_TYPE})
@@ -157,27 +146,12 @@ def model_description(model_identifier: str, *, event_indicators: Sequence[Event
 
     mv = ET.SubElement(root, "ModelVariables")
     for v in VARIABLES:
-        a = {"name": v.name, "valueReference": str(v.value_reference), "description": fmi3_text(v.description),
-             "causality": v.causality, "variability": v.variability}
-        if v.initial is not None:
-            a["initial"] = v.initial
-        if v.type == "Integer":
-            tag = "Enumeration"
+        a = variable_attributes(v, fmi3_text(v.description))
+        enumeration = v.type == "Integer"
+        if enumeration:
             a["declaredType"] = PARTITION_TYPE
-        else:
-            tag = "Float64"
-            for key in ("quantity", "unit"):
-                if getattr(v, key):
-                    a[key] = getattr(v, key)
-            if v.display_unit:
-                a["displayUnit"] = v.display_unit
-        if v.min is not None:
-            a["min"] = _num(v.min)
-        if v.max is not None:
-            a["max"] = _num(v.max)
-        if v.start is not None and v.initial != "calculated":
-            a["start"] = _num(v.start)
-        ET.SubElement(mv, tag, a)
+        a.update(type_attributes(v, units=not enumeration, start=v.initial != "calculated"))
+        ET.SubElement(mv, "Enumeration" if enumeration else "Float64", a)
     ET.SubElement(mv, "Float64", {"name": "time", "valueReference": str(time_value_reference()),
                                   "description": "Simulation time", "causality": "independent",
                                   "variability": "continuous", "unit": "s"})

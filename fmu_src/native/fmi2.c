@@ -87,7 +87,7 @@ typedef struct {
 #define LAYER_MAGIC 0x544b4632u /* "TKF2" */
 
 typedef struct {
-    uint32_t magic, size;
+    FmiStateTag tag; /* magic LAYER_MAGIC */
     int32_t type, state, step_discarded, reserved;
     double time, start_time, last_successful_time;
 } SavedLayer;
@@ -668,23 +668,7 @@ fmi2Status fmi2GetStringStatus(fmi2Component comp, const fmi2StatusKind s, fmi2S
 
 static size_t blob_size(void)
 {
-    return sizeof(SavedLayer) + model_state_size();
-}
-
-static void save(const Instance *c, unsigned char *blob)
-{
-    SavedLayer h;
-    memset(&h, 0, sizeof h);
-    h.magic = LAYER_MAGIC;
-    h.size = (uint32_t)blob_size();
-    h.type = (int32_t)c->type;
-    h.state = c->state;
-    h.step_discarded = c->step_discarded;
-    h.time = c->time;
-    h.start_time = c->start_time;
-    h.last_successful_time = c->last_successful_time;
-    memcpy(blob, &h, sizeof h);
-    model_state_save(c->model, blob + sizeof h);
+    return fmi_state_size(sizeof(SavedLayer));
 }
 
 /* Restore a blob (checked); STATUS_ERROR and nothing changed if it is not one of ours. */
@@ -695,7 +679,7 @@ static Status restore(Instance *c, const unsigned char *blob)
     int states = S_INSTANTIATED | S_INITIALIZATION | S_TERMINATED
                | (me ? S_EVENT | S_CONTINUOUS : S_STEP_COMPLETE | S_STEP_FAILED);
     memcpy(&h, blob, sizeof h);
-    if (h.magic != LAYER_MAGIC || h.size != blob_size() || h.type != (int32_t)c->type || !(h.state & states)
+    if (h.tag.magic != LAYER_MAGIC || h.tag.size != blob_size() || h.type != (int32_t)c->type || !(h.state & states)
         || (h.state & (h.state - 1)) != 0 || !isfinite(h.time) || !isfinite(h.start_time)
         || !isfinite(h.last_successful_time) || (h.step_discarded != 0 && h.step_discarded != 1)) {
         log_message(c, STATUS_ERROR, NULL, "not an FMU state of this " MODEL_NAME " %s instance; state unchanged",
@@ -715,17 +699,17 @@ static Status restore(Instance *c, const unsigned char *blob)
 fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
 {
     Instance *c = (Instance *)comp;
-    unsigned char *blob;
+    SavedLayer h;
     if (!enter(c, "fmi2GetFMUstate", ANY_STATE) || null_argument(c, "FMUstate", FMUstate, 1))
         return fmi2Error;
-    blob = *FMUstate ? (unsigned char *)*FMUstate : (unsigned char *)malloc(blob_size());
-    if (!blob) {
-        log_message(c, STATUS_ERROR, NULL, "out of memory");
-        return fmi2Error;
-    }
-    save(c, blob);
-    *FMUstate = blob;
-    return fmi2OK;
+    memset(&h, 0, sizeof h);
+    h.type = (int32_t)c->type;
+    h.state = c->state;
+    h.step_discarded = c->step_discarded;
+    h.time = c->time;
+    h.start_time = c->start_time;
+    h.last_successful_time = c->last_successful_time;
+    return fmi_state_save(FMUstate, LAYER_MAGIC, &h, sizeof h, c->model, &c->log) ? fmi2OK : fmi2Error;
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstate)
@@ -775,27 +759,9 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serialized
                                    fmi2FMUstate *FMUstate)
 {
     Instance *c = (Instance *)comp;
-    unsigned char *blob;
-    SavedLayer h;
     if (!enter(c, "fmi2DeSerializeFMUstate", ANY_STATE) || null_argument(c, "serializedState", serializedState, 1)
         || null_argument(c, "FMUstate", FMUstate, 1))
         return fmi2Error;
-    if (size != blob_size()) {
-        log_message(c, STATUS_ERROR, NULL, "%u bytes are not an FMU state of " MODEL_NAME " (%u bytes)",
-                    (unsigned)size, (unsigned)blob_size());
-        return fmi2Error;
-    }
-    memcpy(&h, serializedState, sizeof h);
-    if (h.magic != LAYER_MAGIC || h.size != blob_size()) {
-        log_message(c, STATUS_ERROR, NULL, "the bytes are not an FMU state of " MODEL_NAME);
-        return fmi2Error;
-    }
-    blob = *FMUstate ? (unsigned char *)*FMUstate : (unsigned char *)malloc(blob_size());
-    if (!blob) {
-        log_message(c, STATUS_ERROR, NULL, "out of memory");
-        return fmi2Error;
-    }
-    memcpy(blob, serializedState, blob_size());
-    *FMUstate = blob;
-    return fmi2OK;
+    return fmi_state_tagged(serializedState, size, LAYER_MAGIC, sizeof(SavedLayer), &c->log)
+        && fmi_state_copy(FMUstate, serializedState, size, &c->log) ? fmi2OK : fmi2Error;
 }

@@ -60,8 +60,7 @@ typedef enum { MODEL_EXCHANGE, CO_SIMULATION } Interface;
 /* The layer's part of an FMU state; the model's bytes follow it. */
 #define STATE_MAGIC 0x544b3346u /* "TK3F" */
 typedef struct {
-    unsigned magic;
-    unsigned size; /* of the whole state, header included */
+    FmiStateTag tag; /* magic STATE_MAGIC */
     int interface, state;
     double time, start_time, stop_time;
     int stop_defined;
@@ -691,42 +690,30 @@ FMI3_Export fmi3Status fmi3ActivateModelPartition(fmi3Instance instance, fmi3Val
 
 /* ------------------------------------------------------------------ FMU states */
 
-static size_t state_size(void) { return sizeof(StateHeader) + model_state_size(); }
+static size_t state_size(void) { return fmi_state_size(sizeof(StateHeader)); }
 
 FMI3_Export fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUState)
 {
     StateHeader h;
-    unsigned char *bytes;
     BEGIN("fmi3GetFMUState", ANY_STATE);
     if (null_argument(c, "FMUState", FMUState))
         return fmi3Error;
-    bytes = *FMUState ? (unsigned char *)*FMUState : (unsigned char *)malloc(state_size());
-    if (!bytes)
-        return fail(c, "out of memory");
     memset(&h, 0, sizeof h);
-    h.magic = STATE_MAGIC;
-    h.size = (unsigned)state_size();
     h.interface = (int)c->interface;
     h.state = c->state;
     h.time = c->time;
     h.start_time = c->start_time;
     h.stop_time = c->stop_time;
     h.stop_defined = c->stop_defined;
-    memcpy(bytes, &h, sizeof h);
-    model_state_save(c->model, bytes + sizeof h);
-    *FMUState = bytes;
-    return fmi3OK;
+    return fmi_state_save(FMUState, STATE_MAGIC, &h, sizeof h, c->model, &c->log) ? fmi3OK : settle(c, STATUS_ERROR);
 }
 
-/* The header of `bytes` (size bytes) if it is a state of this FMU's interface, else NULL. */
+/* Is `bytes` (size bytes) a state of this FMU's interface?  Its header in *h if so. */
 static int read_header(Instance *c, const void *bytes, size_t size, StateHeader *h)
 {
-    if (size != state_size())
-        return !fail(c, "%u bytes are not an FMU state of this FMU (%u bytes)", (unsigned)size,
-                     (unsigned)state_size());
+    if (!fmi_state_tagged(bytes, size, STATE_MAGIC, sizeof *h, &c->log))
+        return !settle(c, STATUS_ERROR);
     memcpy(h, bytes, sizeof *h);
-    if (h->magic != STATE_MAGIC || h->size != state_size())
-        return !fail(c, "not an FMU state of this FMU");
     if (h->interface != (int)c->interface)
         return !fail(c, "an FMU state of the %s interface cannot be set in a %s instance",
                      h->interface == MODEL_EXCHANGE ? "model-exchange" : "co-simulation",
@@ -789,18 +776,12 @@ FMI3_Export fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3
                                                fmi3FMUState *FMUState)
 {
     StateHeader h;
-    void *bytes;
     BEGIN("fmi3DeserializeFMUState", ANY_STATE);
     if (null_argument(c, "serializedState", serializedState)
         || null_argument(c, "FMUState", FMUState)
         || !read_header(c, serializedState, size, &h))
         return fmi3Error;
-    bytes = *FMUState ? *FMUState : malloc(size);
-    if (!bytes)
-        return fail(c, "out of memory");
-    memcpy(bytes, serializedState, size);
-    *FMUState = bytes;
-    return fmi3OK;
+    return fmi_state_copy(FMUState, serializedState, size, &c->log) ? fmi3OK : settle(c, STATUS_ERROR);
 }
 
 /* ------------------------------------------------------------------ partial derivatives */

@@ -2,6 +2,7 @@
 #include "fmi_common.h"
 
 #include <math.h>
+#include <stdlib.h>
 #include <string.h>
 
 const char *const fmi_categories[N_CATEGORIES] = {"logStatusWarning", "logStatusDiscard", "logStatusError",
@@ -123,4 +124,62 @@ int fmi_no_variables(const char *type_name, size_t nvr, unsigned first_vr, const
     log->log(log->env, STATUS_ERROR, NULL, "no %s variable with valueReference %u (" MODEL_NAME " has none)",
              type_name, first_vr);
     return 0;
+}
+
+/* ------------------------------------------------------------------ FMU states */
+
+size_t fmi_state_size(size_t header_size)
+{
+    return header_size + model_state_size();
+}
+
+static unsigned char *state_block(void *state, size_t size, const ModelLog *log)
+{
+    unsigned char *block = state ? (unsigned char *)state : (unsigned char *)malloc(size);
+    if (!block)
+        log->log(log->env, STATUS_ERROR, NULL, "out of memory");
+    return block;
+}
+
+int fmi_state_save(void **state, uint32_t magic, void *header, size_t header_size, const Model *m,
+                   const ModelLog *log)
+{
+    FmiStateTag tag;
+    unsigned char *block = state_block(*state, fmi_state_size(header_size), log);
+    if (!block)
+        return 0;
+    tag.magic = magic;
+    tag.size = (uint32_t)fmi_state_size(header_size);
+    memcpy(header, &tag, sizeof tag);
+    memcpy(block, header, header_size);
+    model_state_save(m, block + header_size);
+    *state = block;
+    return 1;
+}
+
+int fmi_state_tagged(const void *bytes, size_t size, uint32_t magic, size_t header_size, const ModelLog *log)
+{
+    FmiStateTag tag;
+    size_t want = fmi_state_size(header_size);
+    if (size != want) {
+        log->log(log->env, STATUS_ERROR, NULL, "%u bytes are not an FMU state of this FMU (" MODEL_NAME
+                 ": %u bytes)", (unsigned)size, (unsigned)want);
+        return 0;
+    }
+    memcpy(&tag, bytes, sizeof tag);
+    if (tag.magic != magic || tag.size != want) {
+        log->log(log->env, STATUS_ERROR, NULL, "not an FMU state of this FMU (" MODEL_NAME ")");
+        return 0;
+    }
+    return 1;
+}
+
+int fmi_state_copy(void **state, const void *bytes, size_t size, const ModelLog *log)
+{
+    unsigned char *block = state_block(*state, size, log);
+    if (!block)
+        return 0;
+    memcpy(block, bytes, size);
+    *state = block;
+    return 1;
 }

@@ -8,6 +8,9 @@
 #ifndef FMI_COMMON_H
 #define FMI_COMMON_H
 
+#include <stddef.h>
+#include <stdint.h>
+
 #include "model.h"
 
 /* The LogCategories of the modelDescription (fmu_src/model_description.py, LOG_CATEGORIES). */
@@ -35,5 +38,28 @@ MODEL_INTERNAL int fmi_integer_value(unsigned vr, long long value, const ModelLo
 /* A getter or setter of a type the model has no variables of: 1 if there is nothing to do
  * (nvr = 0), else 0 and the message for the first value reference. */
 MODEL_INTERNAL int fmi_no_variables(const char *type_name, size_t nvr, unsigned first_vr, const ModelLog *log);
+
+/* FMU states.  A state is one block: the layer's header, which begins with an FmiStateTag,
+ * then the model's state (model_state_save).  A layer keeps its own header fields and
+ * their checks; these functions frame the block. */
+typedef struct {
+    uint32_t magic; /* the layer's */
+    uint32_t size;  /* of the whole block, header included */
+} FmiStateTag;
+
+/* The size of a state block whose layer header has header_size bytes. */
+MODEL_INTERNAL size_t fmi_state_size(size_t header_size);
+/* Write a state: tag the header (magic, size), then header and the model's state into
+ * *state (a block of this layer, reused; a new one if *state is NULL).  0: out of memory
+ * (logged), *state unchanged. */
+MODEL_INTERNAL int fmi_state_save(void **state, uint32_t magic, void *header, size_t header_size, const Model *m,
+                                  const ModelLog *log);
+/* Are `bytes` (size bytes) a state block of this layer (size, magic, the tag's size)?
+ * 0: the message says why. */
+MODEL_INTERNAL int fmi_state_tagged(const void *bytes, size_t size, uint32_t magic, size_t header_size,
+                                    const ModelLog *log);
+/* A copy of the size bytes into *state (reused; a new block if *state is NULL).  0: out
+ * of memory (logged), *state unchanged. */
+MODEL_INTERNAL int fmi_state_copy(void **state, const void *bytes, size_t size, const ModelLog *log);
 
 #endif

@@ -164,7 +164,7 @@ static double straight_domain_end(double s)
 
 /* ------------------------------------------------------------------ the law */
 
-/* Cases (a) and (c): r_b = 2, beta = phi, h = 2 x cos x (slave.py's closed form). */
+/* Cases (a) and (c): r_b = 2, beta = phi, h = 2 x cos x (JointLaw's closed form, tubefold/joint.py). */
 static int closed_form(const TkTable *tb, double x)
 {
     return x <= 1.0 || x > tb->closed_above;
@@ -180,8 +180,14 @@ static void follow(const TkLaw *law, double x, Pick *pk)
     pk->closed = closed_form(law->table, x);
 }
 
-static void pick_branch(const TkBranch *br, Pick *pk)
+/* The intervals and regime at x: those of branch br if given (an event-driven host keeps
+ * the one it is on), else those of the law itself. */
+static void pick(const TkLaw *law, double x, const TkBranch *br, Pick *pk)
 {
+    if (!br) {
+        follow(law, x, pk);
+        return;
+    }
     pk->jm_lo = br->jm_lo;
     pk->jm_hi = br->jm_hi;
     pk->js_lo = br->js_lo;
@@ -310,10 +316,7 @@ void tk_outputs(const TkLaw *law, double phi, const TkBranch *br, double out[TK_
     double x = phi < 0.0 ? -phi : phi, ms, dms, slope, s_half;
     Local v;
     Pick pk;
-    if (br)
-        pick_branch(br, &pk);
-    else
-        follow(law, x, &pk);
+    pick(law, x, br, &pk);
     table_at(law->table, x, 0, &pk, &v);
     ms = v.ms;
     dms = v.dms;
@@ -342,10 +345,7 @@ double tk_moment_factor(const TkLaw *law, double phi, const TkBranch *br)
     const TkPoly *p = &law->table->moment;
     double x = phi < 0.0 ? -phi : phi, ms;
     Pick pk;
-    if (br)
-        pick_branch(br, &pk);
-    else
-        follow(law, x, &pk);
+    pick(law, x, br, &pk);
     if (pk.ramp) {
         ms = law->reg_slope * x;
     } else {
@@ -365,10 +365,7 @@ void tk_partials(const TkLaw *law, double phi, const TkBranch *br, double d[TK_N
     Local v;
     Pick pk;
 
-    if (br)
-        pick_branch(br, &pk);
-    else
-        follow(law, x, &pk);
+    pick(law, x, br, &pk);
     ramp = pk.ramp;
     memset(d, 0, sizeof(double) * TK_NOUT * TK_NKNOWN);
     table_at(law->table, x, 1, &pk, &v);
