@@ -129,7 +129,7 @@ def test_case_b_geometry(phi):
     assert abs(sy0 - 2 * mp.sin(phi)) < 1e-40 * rb  # top generator at S(0) + 2 (cos, -sin)
     assert rel(x0, rb * beta) < 1e-35
     num = mp.diff(lambda p: ref.geometry(p, "b")[0], phi)
-    assert rel(ref._dbeta_dphi(phi, beta), num) < 1e-30
+    assert rel(ref.dbeta_dphi(phi, beta), num) < 1e-30
 
 
 @pytest.mark.parametrize("lam", [7, 46, 1000])
@@ -163,7 +163,7 @@ def test_integrand_against_simplified_form():
             dx, dy = P(t) - S(t)[0], -S(t)[1]
             H = mp.sqrt(dx**2 + dy**2)
             simple = mp.pi * abs(cpx * dy - cpy * dx) * (1 - H / 4)
-            assert rel(ref._integrand(t, phi, beta, rb, x0, case), simple) < 1e-40
+            assert rel(ref.integrand(t, phi, beta, rb, x0, case), simple) < 1e-40
 
 
 # ------------------------------------------------- the reference against itself
@@ -224,5 +224,5 @@ def test_left_derivative_at_one():
     leib = ref.half_volume_derivative(mpf(1), "a", LAM)
     with mp.workdps(90):
         h = mpf("1e-30")
-        fd = (ref._half_volume_case(mpf(1), "a", LAM) - ref._half_volume_case(1 - h, "a", LAM)) / h
+        fd = (ref.half_volume_case(mpf(1), "a", LAM) - ref.half_volume_case(1 - h, "a", LAM)) / h
     assert rel(leib, fd) < 1e-25

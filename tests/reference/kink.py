@@ -56,10 +56,13 @@ __all__ = [
     "CASES",
     "PARTITIONS",
     "case_of",
+    "dbeta_dphi",
     "geometry",
     "half_volume",
+    "half_volume_case",
     "half_volume_derivative",
     "half_volume_derivative_fd",
+    "integrand",
     "end_displacement",
     "end_displacement_derivative",
     "moment_factor",
@@ -127,7 +130,7 @@ def _beta_eq47(phi):
     return b
 
 
-def _dbeta_dphi(phi, beta):
+def dbeta_dphi(phi, beta):
     """d beta/d phi from Eq. (47) by implicit differentiation:
     d/dphi [sin(beta)/beta] = cos(phi)  =>  beta' = cos(phi) / ((beta cos beta - sin beta)/beta^2)."""
     with mp.extraprec(2 * max(0, -mp.mag(beta)) + 10):  # b cos b - sin b ~ -b^3/3
@@ -154,7 +157,7 @@ def _geometry_linearized(phi, case, eps):
         p = phi + eps
         return p, p, mpf(2), mpf(2)
     beta0 = _beta_eq47(phi)
-    return _geometry_b_lin(phi, beta0, _dbeta_dphi(phi, beta0), eps)
+    return _geometry_b_lin(phi, beta0, dbeta_dphi(phi, beta0), eps)
 
 
 def _geometry_b_lin(phi, beta0, beta1, eps):
@@ -165,7 +168,7 @@ def _geometry_b_lin(phi, beta0, beta1, eps):
 
 
 # ------------------------------------------------------------------------- integrand
-def _integrand(t, phi, beta, rb, x0, case):
+def integrand(t, phi, beta, rb, x0, case):
     """|C'(t) . n(t)| A(H(t)), the integrand of Eq. (10) (docs/theory.md §3).
 
     S(t) = r_b (cos(phi-beta) - cos(phi-t), sin(phi-t) - sin(phi-beta))   Eqs. (45)-(46)
@@ -259,15 +262,15 @@ def case_of(phi, partition, lam=None):
     if lam is not None and phi > straight_domain_end(lam):
         return "c"
     with mp.workdps(DPS):
-        vb = _half_volume_case(phi, "b", 0)
-        vc = _half_volume_case(phi, "c", 0)
+        vb = half_volume_case(phi, "b", 0)
+        vc = half_volume_case(phi, "c", 0)
     return "b" if vb >= vc else "c"
 
 
-def _half_volume_case(phi, case, lam, return_error=False):
+def half_volume_case(phi, case, lam, return_error=False):
     phi, lam = mpf(phi), mpf(lam)
     beta, rb, x0 = geometry(phi, case)
-    f = lambda t: _integrand(t, phi, beta, rb, x0, case)  # noqa: E731
+    f = lambda t: integrand(t, phi, beta, rb, x0, case)  # noqa: E731
     integral, err = _quad(f, _breakpoints(phi, beta, case))
     v = mp.pi * (lam / 2 - rb * beta) + integral  # Eq. (10), docs/theory.md §3
     return (v, err) if return_error else v
@@ -279,15 +282,15 @@ def _half_volume_derivative_case(phi, case, lam, return_error=False):
     phi = mpf(phi)
     if case == "b":
         beta0 = _beta_eq47(phi)  # Eq. (47)
-        beta1 = _dbeta_dphi(phi, beta0)
+        beta1 = dbeta_dphi(phi, beta0)
         geo = lambda e: _geometry_b_lin(phi, beta0, beta1, e)  # noqa: E731
     else:
         beta1 = mpf(1)
         geo = lambda e: _geometry_linearized(phi, case, e)  # noqa: E731
     _, beta, rb, x0 = geo(0)
     straight = mp.diff(lambda e: mp.pi * (-geo(e)[2] * geo(e)[1]), 0)
-    boundary = _integrand(beta, phi, beta, rb, x0, case) * beta1
-    df = lambda t: mp.diff(lambda e: _integrand(t, *geo(e), case), 0)  # noqa: E731
+    boundary = integrand(beta, phi, beta, rb, x0, case) * beta1
+    df = lambda t: mp.diff(lambda e: integrand(t, *geo(e), case), 0)  # noqa: E731
     integral, err = _quad(df, _breakpoints(phi, beta, case))
     v = straight + boundary + integral
     return (v, err) if return_error else v
@@ -299,7 +302,7 @@ def half_volume(phi, partition, lam):
     int_0^beta |C'.n| A(H) dt.  ``partition`` is a case "a"/"b"/"c" or a partition
     name.  mpf in, mpf out (computed at DPS digits)."""
     with mp.workdps(DPS):
-        return _half_volume_case(phi, case_of(phi, partition, lam), lam)
+        return half_volume_case(phi, case_of(phi, partition, lam), lam)
 
 
 def half_volume_derivative(phi, partition, lam):
@@ -316,7 +319,7 @@ def half_volume_derivative_fd(phi, partition, lam, h=mpf("1e-15"), dps=DPS):
     with mp.workdps(dps):
         case = case_of(phi, partition, lam)
         phi, h = mpf(phi), mpf(h)
-        return (_half_volume_case(phi + h, case, lam) - _half_volume_case(phi - h, case, lam)) / (2 * h)
+        return (half_volume_case(phi + h, case, lam) - half_volume_case(phi - h, case, lam)) / (2 * h)
 
 
 def end_displacement(phi, partition, lam):
@@ -389,7 +392,7 @@ def crossover_angle():
     hold the same volume); lam cancels.  mp.findroot (secant) at DPS digits."""
     if DPS not in _CROSSOVER:
         with mp.workdps(DPS):
-            g = lambda p: _half_volume_case(p, "b", 0) - _half_volume_case(p, "c", 0)  # noqa: E731
+            g = lambda p: half_volume_case(p, "b", 0) - half_volume_case(p, "c", 0)  # noqa: E731
             _CROSSOVER[DPS] = mp.findroot(g, (mpf("1.2"), mpf("1.21")))
     return _CROSSOVER[DPS]
 
