@@ -73,6 +73,7 @@ ROOT = Path(__file__).resolve().parents[1]
 if str(ROOT) not in sys.path:  # a source checkout without an installed tubefold
     sys.path.insert(0, str(ROOT))
 
+from tubefold import PARTITIONS  # noqa: E402
 from tubefold import deploy as zf  # noqa: E402
 from tubefold.deploy.studies import (CONVERGENCE_TOL, ENERGY_TOL, PRESSURE_TOL,  # noqa: E402
                                      REGULARIZATION_TOL, check_damped_deployment, check_deployment)
@@ -461,7 +462,7 @@ def parser() -> argparse.ArgumentParser:
     ap.add_argument("--areal-density", type=float, default=d.areal_density,
                     help="wall areal density [kg/m^2] (default %(default)s)")
     ap.add_argument("--tip-mass", type=float, default=0.0, help="point mass at the free end [kg] (default 0)")
-    ap.add_argument("--partition", default=d.partition, choices=("minimum-energy", "straight", "wrinkled"))
+    ap.add_argument("--partition", default=d.partition, choices=PARTITIONS)
     ap.add_argument("--phi-reg", type=float, default=d.phi_reg, help="regularization width [rad] (default %(default)s)")
     ap.add_argument("--phi0", type=float, default=d.phi0, help="start angle |phi| of every fold [rad] (default %(default).4f)")
     ap.add_argument("--damping", type=damping_ratio, default=0.0, metavar="ZETA",

@@ -226,10 +226,8 @@ class FMUInstance:
 # ---------------------------------------------------------------------------- TubeKinkNative.fmu
 ROOT = Path(__file__).resolve().parents[1]
 HOST_C = ROOT / "tests" / "native_host" / "host.c"
-NATIVE_VR = {"phi": 0, "M": 1, "Q": 2, "delta": 3, "M_star": 4, "Q_star": 5, "dM_dphi": 6,
-             "p": 7, "R0": 8, "L": 9, "partition": 10, "phi_reg": 11}
-NATIVE_OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
-_PARTITIONS = ("minimum-energy", "straight", "wrinkled")  # the FMU's codes 0, 1, 2
+NATIVE_VR = fmu_value_references()  # both FMUs are made from fmu_src/variables.py
+NATIVE_OUTPUTS = FMU_OUTPUTS
 
 
 @lru_cache(maxsize=None)
@@ -246,7 +244,9 @@ def native_joint_law(partition: int, p: float = 6900.0, R0: float = 0.03, L: flo
     from tubefold.joint import JointLaw
     from tubefold.kink.geometry import straight_domain_end
 
-    table = _native_tables()[_PARTITIONS[partition]]
+    from fmu_src.variables import partition_name
+
+    table = _native_tables()[partition_name(partition)]
     phi_max = straight_domain_end(L / R0) if partition == 1 else None
     return JointLaw(table.moment, table.ratio, table.meta, pressure=p, radius=R0, length=L, phi_reg=phi_reg,
                     phi_max=phi_max)

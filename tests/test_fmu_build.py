@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-PARTITIONS_BY_CODE = ("minimum-energy", "straight", "wrinkled")
+from fmu_src.variables import PARTITIONS as PARTITIONS_BY_CODE
 
 OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
 PARAMETERS = ("p", "R0", "L", "partition", "phi_reg")

@@ -19,6 +19,15 @@ def test_readme_table_is_the_rendering():
     assert table + "\n" == V.readme_table()
 
 
+def test_partition_codes_are_the_librarys_partitions():
+    """The FMUs' codes 0, 1, 2 name the library's partitions (variables.py is shipped
+    inside TubeKink.fmu and cannot import tubefold)."""
+    from tubefold import PARTITIONS
+
+    assert V.PARTITIONS == PARTITIONS == ("minimum-energy", "straight", "wrinkled")
+    assert [V.partition_code(n) for n in PARTITIONS] == [0, 1, 2]
+
+
 def test_value_references_are_the_order_and_names_unique():
     assert [v.value_reference for v in V.VARIABLES] == list(range(len(V.VARIABLES)))
     assert len({v.name for v in V.VARIABLES}) == len(V.VARIABLES)

@@ -11,6 +11,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from tubefold import (
+    PARTITIONS,
     KinkLaw,
     Tube,
     crossover_angle,
@@ -23,7 +24,6 @@ from tubefold.kink import geometry
 from tubefold import KinkTable
 from tubefold.fitting import DEFAULT_DEGREE
 
-PARTITIONS = ("minimum-energy", "straight", "wrinkled")
 UNIT = Tube(radius=1.0, length=46.0, pressure=1.0)  # the experiment's L/R0, dimensionless
 EXPERIMENT = Tube(radius=0.03, length=1.38, pressure=6900.0)
 

@@ -20,6 +20,7 @@ import sys
 from typing import Sequence
 
 from . import __version__
+from .kink.exact import PARTITIONS
 from .tube import Tube
 
 # The paper's experiment (Sec. 2): R0 = 30 mm, L = 1.380 m; 6900 Pa is one of the
@@ -56,7 +57,7 @@ def _parser() -> argparse.ArgumentParser:
     k.add_argument("--phi", type=float, nargs="+", required=True, metavar="RAD",
                    help="kink angles [rad], 0 <= phi <= pi/2")
     k.add_argument("--partition", default="minimum-energy",
-                   choices=("minimum-energy", "straight", "wrinkled"),
+                   choices=PARTITIONS,
                    help="model of the fold beyond phi = 1 (default %(default)s)")
     k.add_argument("--method", default="exact", choices=("exact", "table"),
                    help="exact quadrature or the verified table (default %(default)s)")
