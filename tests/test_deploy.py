@@ -54,6 +54,25 @@ def reference_runs():
 
 
 # ------------------------------------------------------------------------ the model
+def test_start_angle_perturbation():
+    """Fold j starts at +-(phi0 + d_j), signs alternating; missing offsets are 0."""
+    z = ZF.replace(perturbation=[0.01, -0.02])
+    assert z.perturbation == (0.01, -0.02)
+    np.testing.assert_array_equal(z.initial_phi(), [ZF.phi0 + 0.01, -(ZF.phi0 - 0.02), ZF.phi0, -ZF.phi0, ZF.phi0])
+    np.testing.assert_array_equal(ZF.initial_phi(), ZF.replace(perturbation=()).initial_phi())
+
+
+@pytest.mark.parametrize("bad, words", [
+    ([0.0] * 6, "6 offsets for 5 folds"),
+    ([float("nan")], "finite"),
+    ([0.0, 0.05], "fold 2's start angle"),           # phi0 + 0.05 > pi/2: beyond the stop
+    ([-1.6], "must be above phi_reg"),
+])
+def test_bad_perturbation_is_refused(bad, words):
+    with pytest.raises(ValueError, match=words):
+        ZF.replace(perturbation=bad)
+
+
 def test_segment_mass_and_inertia():
     m = 2 * math.pi * 0.03 * 0.23 * 0.30
     assert ZF.segment_mass == pytest.approx(m, rel=1e-15)

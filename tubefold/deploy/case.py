@@ -4,9 +4,9 @@ deployment API (the model, the master, the FMU loader); :mod:`tubefold.deploy.sp
 :mod:`tubefold.deploy.sweep` and :mod:`tubefold.deploy.store` know cases and rows only.
 
 Parameters of a case (:data:`PARAMETERS`): the fields of :class:`ZFold` (SI units,
-angles in rad) and ``perturbation``, per-fold offsets d_j [rad] of the start angle: fold
-j starts at ``+-(phi0 + d_j)`` with the z-fold's alternating signs (a shorter list
-perturbs the first folds; an empty one none).
+angles in rad), ``perturbation`` among them, the per-fold offsets d_j [rad] of the start
+angle: fold j starts at ``+-(phi0 + d_j)`` with the z-fold's alternating signs (a
+shorter list perturbs the first folds; an empty one none).
 
 A row (:data:`COLUMNS`): the case id and index, every parameter, the run settings,
 ``status`` ("ok" or "failed") and ``error``, and the measured quantities:
@@ -59,7 +59,6 @@ __all__ = [
     "COLUMNS",
     "RunSettings",
     "Case",
-    "PerturbedZFold",
     "MEASURED",
     "PARTITION_NAMES",
     "run_case",
@@ -72,10 +71,9 @@ __all__ = [
 #: The varied and fixed parameters of a case: name -> (kind, default); kind "int",
 #: "float", "str" (one of :data:`PARTITIONS`) or "floats" (the perturbation list).
 PARAMETERS: dict[str, tuple[str, Any]] = {
-    **{f.name: ("int" if f.name == "segments" else "str" if f.name == "partition" else "float", f.default)
-       for f in dataclasses.fields(ZFold)},
-    "perturbation": ("floats", ()),
-}
+    f.name: ("int" if f.name == "segments" else "str" if f.name == "partition"
+             else "floats" if f.name == "perturbation" else "float", f.default)
+    for f in dataclasses.fields(ZFold)}
 #: Partitions a case may name.
 PARTITION_NAMES = tuple(PARTITIONS)
 #: Joint laws: the library's table, or one of the two FMUs (one instance per fold).
@@ -126,42 +124,6 @@ class Case:
     case_id: str
     index: int
     params: dict
-
-
-@dataclass(frozen=True)
-class PerturbedZFold(ZFold):
-    """A :class:`ZFold` whose folds start at ``+-(phi0 + d_j)`` (alternating signs),
-    ``perturbation = (d_1, d_2, ...)`` [rad]; fewer offsets than folds leave the last
-    folds at phi0.  Every start angle is checked as ZFold checks phi0."""
-
-    perturbation: tuple = ()
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        d = tuple(float(x) for x in self.perturbation)
-        if len(d) > self.folds:
-            raise ValueError(f"perturbation has {len(d)} offsets for {self.folds} folds")
-        if not all(math.isfinite(x) for x in d):
-            raise ValueError(f"perturbation must be finite, got {self.perturbation!r}")
-        object.__setattr__(self, "perturbation", d)
-        if d:
-            angles = self.phi0 + np.asarray(d)
-            for j in (int(np.argmin(angles)), int(np.argmax(angles))):  # the extremes cover the checks
-                try:
-                    ZFold(**{**self.fields(), "phi0": float(angles[j])})
-                except ValueError as exc:
-                    raise ValueError(f"fold {j + 1}'s start angle phi0 + perturbation = {angles[j]!r} rad: "
-                                     f"{exc}") from None
-
-    def fields(self) -> dict:
-        """The ZFold fields (without the perturbation)."""
-        return {f.name: getattr(self, f.name) for f in dataclasses.fields(ZFold)}
-
-    def initial_phi(self) -> np.ndarray:
-        phi = super().initial_phi()
-        d = np.zeros(self.folds)
-        d[:len(self.perturbation)] = self.perturbation
-        return phi + np.sign(phi) * d
 
 
 # ------------------------------------------------------------------------ the FMU laws
@@ -256,7 +218,7 @@ def run_case(case: Case, settings: RunSettings) -> dict:
     try:
         params = dict(case.params)
         params["perturbation"] = tuple(params["perturbation"])
-        zfold = PerturbedZFold(**params)
+        zfold = ZFold(**params)
         kw = {"until": settings.until}
         if settings.t_max is not None:
             kw["t_max"] = settings.t_max

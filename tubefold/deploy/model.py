@@ -106,7 +106,10 @@ class ZFold:
     The defaults are the paper's tube (R0 = 30 mm, 1.38 m long, p = 6900 Pa) folded
     into 6 segments of 0.23 m (L_seg / R0 = 7.67 >= 2 pi, so the kink fits).
     ``damping``: the damping ratio zeta of the folds' viscous dampers (0: none; see
-    :attr:`damping_coefficient` and the module docstring).
+    :attr:`damping_coefficient` and the module docstring).  ``perturbation``: offsets
+    ``(d_1, d_2, ...)`` [rad] of the folds' start angles, fold j starting at
+    ``+-(phi0 + d_j)`` (fewer offsets than folds leave the last folds at phi0); every
+    start angle is checked as phi0 is.
     """
 
     segments: int = 6
@@ -120,6 +123,7 @@ class ZFold:
     phi0: float = HALF_PI - 0.02
     stop_restitution: float = 1.0
     damping: float = 0.0
+    perturbation: tuple = ()
 
     def __post_init__(self) -> None:
         if not isinstance(self.segments, (int, np.integer)) or isinstance(self.segments, bool) \
@@ -138,18 +142,31 @@ class ZFold:
         object.__setattr__(self, "damping", check_damping_ratio(self.damping))
         if self.partition not in PARTITIONS:
             raise ValueError(f"partition must be one of {', '.join(PARTITIONS)}; got {self.partition!r}")
-        if not self.phi_reg < self.phi0:
-            raise ValueError(f"phi_reg = {self.phi_reg!r} must be below phi0 = {self.phi0!r}")
         law = KinkLaw(self.fold_tube, self.partition, method="exact")  # checks domain and fit
-        if not self.phi0 < HALF_PI:
-            raise ValueError(f"phi0 = {self.phi0!r} rad: start below pi/2 (pi/2 is the stop, folded flat)")
-        if self.phi0 > law.phi_max:
-            raise ValueError(
-                f"phi0 = {self.phi0!r} rad is beyond the {self.partition} partition's domain "
-                f"({law.phi_max!r} rad for L_seg/R0 = {self.fold_tube.slenderness!r})")
+        self._check_start("phi0", self.phi0, law.phi_max)
+        d = tuple(float(x) for x in self.perturbation)
+        if len(d) > self.folds:
+            raise ValueError(f"perturbation has {len(d)} offsets for {self.folds} folds")
+        if not all(math.isfinite(x) for x in d):
+            raise ValueError(f"perturbation must be finite, got {self.perturbation!r}")
+        object.__setattr__(self, "perturbation", d)
+        for j, dj in enumerate(d):
+            self._check_start(f"fold {j + 1}'s start angle phi0 + perturbation", self.phi0 + dj, law.phi_max)
         need = KinkLaw.required_slenderness(self.partition, law.phi_max)
         if self.fold_tube.slenderness < need:  # pragma: no cover - KinkLaw raised already
             raise ValueError(f"segment too short for the kink: L_seg/R0 < {need!r}")
+
+    def _check_start(self, what: str, phi: float, phi_max: float) -> None:
+        """A start angle [rad] must lie above phi_reg, below pi/2 (the stop) and in the
+        partition's domain."""
+        if not self.phi_reg < phi:
+            raise ValueError(f"{what} = {phi!r} rad must be above phi_reg = {self.phi_reg!r}")
+        if not phi < HALF_PI:
+            raise ValueError(f"{what} = {phi!r} rad: start below pi/2 (pi/2 is the stop, folded flat)")
+        if phi > phi_max:
+            raise ValueError(
+                f"{what} = {phi!r} rad is beyond the {self.partition} partition's domain "
+                f"({phi_max!r} rad for L_seg/R0 = {self.fold_tube.slenderness!r})")
 
     def replace(self, **changes) -> "ZFold":
         """A copy with ``changes`` (checked as the constructor does)."""
@@ -181,8 +198,10 @@ class ZFold:
         return self.fold_tube.wrinkling_moment
 
     def initial_phi(self) -> np.ndarray:
-        """phi of each fold at the start: +phi0, -phi0, +phi0, ... (a z-fold)."""
-        return self.phi0 * np.array([1.0 if j % 2 == 0 else -1.0 for j in range(self.folds)])
+        """phi of each fold at the start: +(phi0 + d_1), -(phi0 + d_2), ... (a z-fold;
+        d_j the perturbation, 0 where none is given)."""
+        d = list(self.perturbation) + [0.0] * (self.folds - len(self.perturbation))
+        return np.array([(self.phi0 + d[j]) * (1.0 if j % 2 == 0 else -1.0) for j in range(self.folds)])
 
     def chain(self) -> "PlanarChain":
         """The planar chain of the segments (segment 1 clamped)."""

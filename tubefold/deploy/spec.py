@@ -30,8 +30,8 @@
     partition = { choice = ["wrinkled", "minimum-energy"] }
     perturbation = { normal = [0.0, 0.002] }       # each fold's start-angle offset [rad]
 
-The parameters are the fields of :class:`ZFold` and ``perturbation`` (see
-:mod:`tubefold.deploy.case`); each is in at most one of [fixed], [grid], [random].
+The parameters are the fields of :class:`ZFold`, ``perturbation`` (the folds'
+start-angle offsets) among them (see :mod:`tubefold.deploy.case`); each is in at most one of [fixed], [grid], [random].
 Anything wrong in a spec (an unknown section or field, a value of the wrong type, a
 repeated grid value, a bad distribution, a run setting out of its domain) raises
 :class:`SpecError` naming the field, when the spec is read, before any case runs.  A
