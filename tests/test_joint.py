@@ -119,7 +119,7 @@ def test_bad_input():
     with pytest.raises(ValueError, match="straight partition's domain depends on L/R0"):
         table = KinkLaw(tube, "straight", method="table").table
         JointLaw(table.moment, table.ratio, table.meta, pressure=1.0, radius=1.0, length=46.0)
-    for name, kw in (("pressure", {"pressure": 0.0}), ("radius", {"radius": -1.0}),
+    for name, kw in (("pressure", {"pressure": math.nan}), ("radius", {"radius": -1.0}),
                      ("length", {"length": math.inf})):
         with pytest.raises(ValueError, match=name):
             table = KinkLaw(tube, "wrinkled", method="table").table
@@ -141,3 +141,63 @@ def test_reads_the_kink_tables_file_format(tmp_path):
     other = PinchTable.build(1.0).save(tmp_path / "pinch.npz")
     with pytest.raises(ValueError, match="not a tubefold kink law"):
         JointLaw.from_file(other, pressure=1.0, radius=1.0, length=46.0)
+
+
+def test_pressure_scales_the_loads_and_not_the_shape():
+    """M, dM/dphi and Q are proportional to the gauge pressure passed per call (M_w =
+    p pi R0^3 / 2, Eq. 2); M*, Q*, delta, V and dV/dphi do not depend on it; p <= 0
+    leaves the tube slack: no moment, stiffness or end force."""
+    tube = Tube(radius=0.03, length=0.23, pressure=6900.0)
+    law = JointLaw.from_tube(tube, "minimum-energy", REG)
+    phi = np.array([-1.3, -0.5, -5e-4, 0.0, 2e-4, 0.7, 1.1, 1.5])
+    base = law.evaluate(phi)
+    for p in (1.0, 3450.0, 6900.0, 2.5e5):
+        got = law.evaluate(phi, p)
+        for name in ("moment", "stiffness", "end_force"):
+            np.testing.assert_allclose(getattr(got, name), getattr(base, name) * (p / 6900.0), rtol=4e-16, atol=0)
+        for name in ("moment_factor", "force_factor", "delta", "volume", "volume_rate"):
+            assert np.array_equal(getattr(got, name), getattr(base, name)), name
+        for x in phi.tolist():
+            assert law.moment(x, p) == got.moment[phi.tolist().index(x)]
+            assert law.evaluate(x, p) == tuple(v[phi.tolist().index(x)] for v in got)
+        assert law.wrinkling_moment_at(p) == p * math.pi * 0.03 ** 3 / 2 or \
+            rel_error(law.wrinkling_moment_at(p), p * math.pi * 0.03 ** 3 / 2) < 3e-16
+    for p in (0.0, -0.0, -1.0, -1e5):
+        slack = law.evaluate(phi, p)
+        assert not np.any(slack.moment) and not np.any(slack.stiffness) and not np.any(slack.end_force)
+        assert np.array_equal(slack.moment_factor, base.moment_factor)
+        assert np.array_equal(slack.volume, base.volume)
+        assert law.moment(0.5, p) == 0.0 and law.moment_volume(0.5, p)[0] == 0.0
+        assert law.wrinkling_moment_at(p) == 0.0
+    for bad in (math.nan, math.inf, -math.inf, "1", True, [1.0]):
+        for call in (law.moment, law.evaluate, law.moment_volume, law.stiffness, law.end_force):
+            with pytest.raises(ValueError, match=r"pressure p \[Pa\] must be a finite real number"):
+                call(0.5, bad)
+
+
+@pytest.mark.parametrize("partition", PARTITIONS)
+def test_volume_is_the_laws_virtual_work(partition):
+    """Above the ramp M = -p dV_half/dphi = -(p/2) dV/dphi (Eq. 51), to rounding; V is
+    the exact kink volume of both halves (KinkLaw exact, Eq. 10) to the table's
+    tolerance, and its rate is the derivative of V (a central difference of the table)."""
+    lam = 46.0 if partition != "straight" else 7.67
+    tube = Tube(radius=0.03, length=0.03 * lam, pressure=6900.0)
+    kw = {"phi_max": straight_domain_end(lam)} if partition == "straight" else {}
+    law = JointLaw.from_tube(tube, partition, REG, **kw)
+    exact = KinkLaw(tube, partition, method="exact", **kw)
+    phi = np.linspace(0.0, law.phi_max, 301)[1:]
+    for sign in (1.0, -1.0):
+        v = law.evaluate(sign * phi)
+        assert rel_error(v.volume, 2.0 * exact.volume(phi)).max() <= TOL
+        above = phi >= REG
+        np.testing.assert_allclose(v.moment[above], -0.5 * 6900.0 * v.volume_rate[above], rtol=5e-16, atol=0)
+        assert rel_error(v.volume_rate, -2.0 * sign * exact.moment(phi) / 6900.0).max() <= TOL
+    x = np.linspace(0.05, 0.95, 19)
+    h = 1e-6
+    fd = (law.volume(x + h) - law.volume(x - h)) / (2 * h)
+    np.testing.assert_allclose(law.volume_rate(x), fd, rtol=1e-6)
+    m, vol, dv = law.moment_volume(0.4)
+    full = law.evaluate(0.4)
+    assert (m, vol, dv) == (full.moment, full.volume, full.volume_rate)
+    m, vol, dv = law.moment_volume(np.array([-0.4, 0.4]))
+    assert m.tolist() == [-full.moment, full.moment] and vol.tolist() == [full.volume] * 2

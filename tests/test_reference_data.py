@@ -75,6 +75,14 @@ def joint_law(partition, lam, phi):
     return -v.moment_factor, v.force_factor, v.delta
 
 
+def joint_volume(partition, lam, phi):
+    """The joint law's gas volume at -phi (R0 = 1, both halves: 2 V_half, even) and its
+    rate (odd): dV/dphi at -phi is pi M*(phi) by Eq. (51), so -(2/pi) dV_half/dphi = M*."""
+    law = _joint(partition, float(lam))
+    v = law.evaluate(-phi)
+    return 0.5 * v.volume, v.volume_rate / np.pi
+
+
 def pinch_force_factor(method: str):
     return lambda c_star, d: (_pinch(float(c_star), method).force_factor(d),)
 
@@ -98,6 +106,8 @@ REFERENCE_CHECKS = [
     Check("kink exact", KINK, KINK_IN, KINK_OUT, kink_law("exact"), 1e-10, vary="phi"),
     Check("joint law (table, signed)", KINK, KINK_IN, KINK_OUT[:3], joint_law, 1e-9,
           where={"phi": _beyond_ramp}, vary="phi"),
+    # the volume and its rate have no ramp: every row
+    Check("joint law volume (table)", KINK, KINK_IN, ("half_volume", "m_star"), joint_volume, 1e-9, vary="phi"),
     # the exact solve reaches a few ulp
     Check("pinch exact Q*", PINCH, PINCH_IN, ("q_star",), pinch_force_factor("exact"), 2e-15, vary="delta_ratio"),
     Check("pinch exact, SI", PINCH, PINCH_IN, ("beta", "shortening_ratio"),

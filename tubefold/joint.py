@@ -12,6 +12,16 @@ one tube, with SI at the edges.  For x = |phi|, lam = L/R0, M_w = p pi R0^3 / 2:
     delta   = R0 (lam sin^2(x/2) + h(x))      h = x g(x)           Eq. (49)
     Q       = M_w M* / (R0 slope),  Q* = Q / (p pi R0^2) = M* / (2 slope)   Eq. (50), corrected
     slope   = (d delta/dphi) / R0 = (lam/2) sin x + h'(x)
+    V       = 2 R0^3 (pi lam/2 + W(x)),  W = -(pi/2) int_0^x M*      Eq. (51) integrated
+    dV/dphi = -pi R0^3 sign(phi) M*(x)   (the table's M*, no ramp)    Eq. (51)
+
+The pressure p is the gauge pressure, an argument of every evaluation (default: the
+one the law was built with).  M_w = p pi R0^3 / 2 follows it, so M, dM/dphi and Q scale
+with p exactly, while M*, Q*, delta, V and dV/dphi do not depend on it.  Where p <= 0
+the tube is not held round and the law does not hold: M = dM/dphi = Q = 0 (M* and Q*
+stay the law's factors).  V is the volume of both halves (the fold's tube of length L);
+above the ramp M = -p dV_half/dphi = -(p/2) dV/dphi, the law's own virtual work; inside
+it the ramp's M differs from that, by the regularization (docs/theory.md §9).
 
 In cases (a) and (c) (x <= 1, and beyond the crossover for the minimum-energy
 partition, beyond 1 for the wrinkled one) h' = 2 (cos x - x sin x) (Eq. 1) and the
@@ -35,7 +45,8 @@ import numpy as np
 from .piecewise import PiecewisePolynomial, PiecewiseSet, load_polynomials
 from .validation import check_positive, real_input
 
-__all__ = ["JointLaw", "JointValues", "KINK_TABLE_KIND", "KINK_TABLE_POLYNOMIALS", "DEFAULT_PHI_REG"]
+__all__ = ["JointLaw", "JointValues", "KINK_TABLE_KIND", "KINK_TABLE_POLYNOMIALS", "DEFAULT_PHI_REG",
+           "check_pressure"]
 
 ArrayLike = Union[float, np.ndarray]
 
@@ -50,6 +61,22 @@ _new_tuple = tuple.__new__  # JointValues without its keyword-parsing __new__ (p
 _CONTACT = 1.0  # phi = 1: the kink's contact region starts (case a ends), Sec. 3
 
 
+def check_pressure(value: object) -> float:
+    """The gauge pressure ``value`` [Pa] as a float: any finite real number (p <= 0: the
+    tube is slack and the law gives no moment); ValueError naming it otherwise."""
+    if type(value) is float and -math.inf < value < math.inf:
+        return value
+    if isinstance(value, (bool, str, bytes)) or isinstance(value, np.ndarray) and value.ndim:
+        raise ValueError(f"pressure p [Pa] must be a finite real number, got {value!r}")
+    try:
+        x = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise ValueError(f"pressure p [Pa] must be a finite real number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise ValueError(f"pressure p [Pa] must be a finite real number, got {value!r}")
+    return x
+
+
 class JointValues(NamedTuple):
     """All outputs of the joint law at one angle (or an array of angles)."""
 
@@ -59,6 +86,8 @@ class JointValues(NamedTuple):
     delta: ArrayLike  #: end displacement [m]
     moment_factor: ArrayLike  #: M* = M / M_w
     force_factor: ArrayLike  #: Q* = Q / (p pi R0^2)
+    volume: ArrayLike  #: V [m^3], both halves of the fold's tube of length L
+    volume_rate: ArrayLike  #: dV/dphi [m^3/rad], odd in phi
 
 
 class JointLaw:
@@ -72,8 +101,10 @@ class JointLaw:
     meta : mapping
         The table's metadata: ``partition``, ``phi_max`` (table_max), ``crossover``
         and ``min_slenderness`` are used.
-    pressure, radius, length : float
-        p [Pa], R0 [m], L [m] of the tube, finite and > 0.
+    pressure : float
+        The default gauge pressure p [Pa] of the evaluations, finite (p <= 0: no moment).
+    radius, length : float
+        R0 [m], L [m] of the tube, finite and > 0.
     phi_reg : float
         Half width of the ramp [rad], in (0, phi_max).
     phi_max : float, optional
@@ -84,14 +115,15 @@ class JointLaw:
         tube must satisfy L/R0 >= the table's ``min_slenderness``.
 
     Methods take phi as a Python float (the pure-Python fast path, returns a float),
-    any other real scalar (float out) or an array (float64 array of the same shape out).
+    any other real scalar (float out) or an array (float64 array of the same shape out),
+    and the gauge pressure ``pressure`` [Pa] as a real scalar (None: the default).
     Bad input raises ValueError naming the value and the allowed range.
     """
 
     def __init__(self, moment: PiecewisePolynomial, ratio: PiecewisePolynomial, meta: Mapping, *,
                  pressure: float, radius: float, length: float, phi_reg: float = DEFAULT_PHI_REG,
                  phi_max: float | None = None) -> None:
-        self.pressure = check_positive("pressure p [Pa]", pressure)
+        self.pressure = check_pressure(pressure)
         self.radius = check_positive("radius R0 [m]", radius)
         self.length = check_positive("length L [m]", length)
         self.partition = partition = str(meta["partition"])
@@ -119,8 +151,15 @@ class JointLaw:
         self.phi_max = limit
         self.phi_reg = reg
         self._m = moment
-        self._all = PiecewiseSet((moment, moment.derivative(), ratio, ratio.times_x().derivative()))
-        self._Mw = self.pressure * math.pi * self.radius ** 3 / 2.0
+        volume = moment.antiderivative(-_HALF_PI)  # W = V_half - pi lam/2 (R0 = 1), Eq. (51) integrated
+        self._all = PiecewiseSet((moment, moment.derivative(), ratio, ratio.times_x().derivative(), volume))
+        self._mv = PiecewiseSet((moment, volume))
+        self._volume = volume
+        #: M_w per pascal, pi R0^3 / 2 [m^3]: M_w = p * this (Eq. 2)
+        self._mw_unit = _HALF_PI * self.radius ** 3
+        self._v_unit = 2.0 * self.radius ** 3  # volume of both halves per dimensionless half volume [m^3]
+        self._v_straight = _HALF_PI * lam  # the straight half tube, pi lam / 2 (R0 = 1)
+        self._Mw = self._mw_of(self.pressure)
         self._half_lam = 0.5 * lam
         # beyond this angle (and up to phi = 1) the law is case (a) or (c), r_b = 2,
         # beta = phi: the slope has the cancellation-free closed form
@@ -167,18 +206,60 @@ class JointLaw:
 
     @property
     def wrinkling_moment(self) -> float:
-        """M_w = p pi R0^3 / 2 [N m] (Eq. 2)."""
+        """M_w = p pi R0^3 / 2 [N m] (Eq. 2) at the default pressure (0 where p <= 0)."""
         return self._Mw
 
+    def wrinkling_moment_at(self, pressure: float) -> float:
+        """M_w [N m] at the gauge pressure ``pressure`` [Pa] (0 where p <= 0)."""
+        return self._mw_of(check_pressure(pressure))
+
+    def _mw_of(self, p: float) -> float:
+        """M_w at a checked gauge pressure p: p pi R0^3 / 2, or 0 where p <= 0 (slack)."""
+        return p * self._mw_unit if p > 0.0 else 0.0
+
+    def _mw(self, pressure) -> float:
+        if pressure is None:
+            return self._Mw
+        if type(pressure) is float and 0.0 < pressure < math.inf:
+            return pressure * self._mw_unit
+        return self._mw_of(check_pressure(pressure))
+
     # -------------------------------------------------------------- the law
-    def moment(self, phi: ArrayLike) -> ArrayLike:
-        """M [N m], odd in phi (Eq. 51, with the ramp)."""
+    def moment(self, phi: ArrayLike, pressure: float | None = None) -> ArrayLike:
+        """M [N m], odd in phi (Eq. 51, with the ramp), at the gauge pressure [Pa]."""
+        Mw = self._Mw if pressure is None else self._mw(pressure)
         if type(phi) is float and -self.phi_max <= phi <= self.phi_max:
             x = -phi if phi < 0.0 else phi
-            m = self._Mw * (self._reg_slope * x if x < self.phi_reg else self._m.scalar(x))
+            m = Mw * (self._reg_slope * x if x < self.phi_reg else self._m.scalar(x))
             return -m if phi < 0.0 else m
         arr, scalar = self._angles(phi)
-        return self.moment(float(arr)) if scalar else self._Mw * self._signed_moment_factor(arr)
+        return self.moment(float(arr), pressure) if scalar else Mw * self._signed_moment_factor(arr)
+
+    def moment_volume(self, phi: ArrayLike, pressure: float | None = None) -> tuple:
+        """(M [N m], V [m^3], dV/dphi [m^3/rad]) at once, one interval search: what a
+        master coupling the law to a gas needs per fold and step."""
+        Mw = self._Mw if pressure is None else self._mw(pressure)
+        if type(phi) is float and -self.phi_max <= phi <= self.phi_max:
+            x = -phi if phi < 0.0 else phi
+            ms, w = self._mv.scalar(x)
+            dv = -_HALF_PI * self._v_unit * ms  # Eq. (51): dV/dphi = -(2/p) M above the ramp
+            m = Mw * (self._reg_slope * x if x < self.phi_reg else ms)
+            v = self._v_unit * (self._v_straight + w)
+            return (-m, v, -dv) if phi < 0.0 else (m, v, dv)
+        arr, scalar = self._angles(phi)
+        if scalar:
+            return self.moment_volume(float(arr), pressure)
+        v = self._vector(arr, Mw)
+        return v.moment, v.volume, v.volume_rate
+
+    def volume(self, phi: ArrayLike) -> ArrayLike:
+        """V [m^3]: the gas volume of the fold's tube of length L, both halves, even in phi
+        (Eq. 10 through Eq. 51 integrated; no ramp)."""
+        return self.evaluate(phi).volume
+
+    def volume_rate(self, phi: ArrayLike) -> ArrayLike:
+        """dV/dphi [m^3/rad], odd in phi: -pi R0^3 M*(|phi|) sign(phi) (Eq. 51; no ramp)."""
+        return self.evaluate(phi).volume_rate
 
     def moment_factor(self, phi: ArrayLike) -> ArrayLike:
         """M* = M / M_w, odd in phi."""
@@ -189,13 +270,13 @@ class JointLaw:
         arr, scalar = self._angles(phi)
         return self.moment_factor(float(arr)) if scalar else self._signed_moment_factor(arr)
 
-    def stiffness(self, phi: ArrayLike) -> ArrayLike:
+    def stiffness(self, phi: ArrayLike, pressure: float | None = None) -> ArrayLike:
         """dM/dphi [N m/rad], even in phi (one-sided at the jumps, like the law)."""
-        return self.evaluate(phi).stiffness
+        return self.evaluate(phi, pressure).stiffness
 
-    def end_force(self, phi: ArrayLike) -> ArrayLike:
-        """Q [N], even in phi (Eq. 50, corrected; +inf where d delta/dphi = 0)."""
-        return self.evaluate(phi).end_force
+    def end_force(self, phi: ArrayLike, pressure: float | None = None) -> ArrayLike:
+        """Q [N], even in phi (Eq. 50, corrected; +inf where d delta/dphi = 0 and p > 0)."""
+        return self.evaluate(phi, pressure).end_force
 
     def force_factor(self, phi: ArrayLike) -> ArrayLike:
         """Q* = Q / (p pi R0^2), even in phi."""
@@ -205,20 +286,27 @@ class JointLaw:
         """End displacement delta [m], even in phi (Eq. 49)."""
         return self.evaluate(phi).delta
 
-    def evaluate(self, phi: ArrayLike) -> JointValues:
-        """All outputs at once: one interval search for M*, dM*/dphi, h and h'."""
+    def evaluate(self, phi: ArrayLike, pressure: float | None = None) -> JointValues:
+        """All outputs at once at the gauge pressure [Pa]: one interval search for M*,
+        dM*/dphi, h, h' and the volume."""
+        Mw = self._Mw if pressure is None else self._mw(pressure)
         if type(phi) is float and -self.phi_max <= phi <= self.phi_max:
-            return self._scalar(phi)
-        return self._vector(phi)
+            return self._scalar(phi, Mw)
+        arr, scalar = self._angles(phi)
+        if scalar:
+            return self._scalar(float(arr), Mw)
+        return self._vector(arr, Mw)
 
     # -------------------------------------------------------------- evaluation
-    def _scalar(self, phi: float) -> JointValues:
+    def _scalar(self, phi: float, Mw: float) -> JointValues:
         x = -phi if phi < 0.0 else phi
-        ms, dms, g, dh = self._all.scalar(x)
+        ms, dms, g, dh, w = self._all.scalar(x)
+        dv = -_HALF_PI * self._v_unit * ms  # Eq. (51), the table's M* (no ramp)
+        v = self._v_unit * (self._v_straight + w)
         if x < self.phi_reg:
             ms = self._reg_slope * x
             dms = self._reg_slope
-        half_lam, Mw, R0 = self._half_lam, self._Mw, self.radius
+        half_lam, R0 = self._half_lam, self.radius
         if x <= _CONTACT or x > self._closed_above:
             slope = math.sin(x) * (half_lam - 2.0 * x) + 2.0 * math.cos(x)
         else:
@@ -228,10 +316,11 @@ class JointLaw:
         if slope > 0.0:
             q, qs = ms * Mw / (R0 * slope), ms / (2.0 * slope)
         else:  # only where the kink region fills the tube exactly (shortest L, phi = pi/2)
-            q = qs = math.inf
+            qs = math.inf
+            q = math.inf if Mw > 0.0 else 0.0
         if phi < 0.0:
-            ms = -ms
-        return _new_tuple(JointValues, (Mw * ms, Mw * dms, q, delta, ms, qs))
+            ms, dv = -ms, -dv
+        return _new_tuple(JointValues, (Mw * ms, Mw * dms, q, delta, ms, qs, v, dv))
 
     def _angles(self, phi) -> tuple[np.ndarray, bool]:
         return real_input("phi", phi, -self.phi_max, self.phi_max, "rad", f" for the {self.partition} partition")
@@ -241,16 +330,15 @@ class JointLaw:
         ms = np.where(x < self.phi_reg, self._reg_slope * x, self._m(x)).reshape(arr.shape)
         return np.where(arr < 0.0, -ms, ms)
 
-    def _vector(self, phi) -> JointValues:
-        arr, scalar = self._angles(phi)
-        if scalar:
-            return self._scalar(float(arr))
+    def _vector(self, arr: np.ndarray, Mw: float) -> JointValues:
         x = np.abs(arr)
-        ms, dms, g, dh = (v.reshape(arr.shape) for v in self._all(x.reshape(-1)))
+        ms, dms, g, dh, w = (v.reshape(arr.shape) for v in self._all(x.reshape(-1)))
+        dv = -_HALF_PI * self._v_unit * ms
+        vol = self._v_unit * (self._v_straight + w)
         ramp = x < self.phi_reg
         ms = np.where(ramp, self._reg_slope * x, ms)
         dms = np.where(ramp, self._reg_slope, dms)
-        half_lam, Mw, R0 = self._half_lam, self._Mw, self.radius
+        half_lam, R0 = self._half_lam, self.radius
         sx = np.sin(x)
         closed = (x <= _CONTACT) | (x > self._closed_above)
         slope = np.where(closed, sx * (half_lam - 2.0 * x) + 2.0 * np.cos(x), half_lam * sx + dh)
@@ -258,7 +346,9 @@ class JointLaw:
         delta = R0 * (2.0 * half_lam * s_half * s_half + x * g)
         pos = slope > 0.0
         safe = np.where(pos, slope, 1.0)
-        q = np.where(pos, ms * Mw / (R0 * safe), math.inf)
+        q = np.where(pos, ms * Mw / (R0 * safe), math.inf if Mw > 0.0 else 0.0)
         qs = np.where(pos, ms / (2.0 * safe), math.inf)
-        ms = np.where(arr < 0.0, -ms, ms)
-        return JointValues(Mw * ms, Mw * dms, q, delta, ms, qs)
+        neg = arr < 0.0
+        ms = np.where(neg, -ms, ms)
+        dv = np.where(neg, -dv, dv)
+        return JointValues(Mw * ms, Mw * dms, q, delta, ms, qs, vol, dv)

@@ -328,7 +328,7 @@ class TubeKink(Fmi2Slave):
             self._ms = self._M = 0.0
             self._values = (phi,) + (0.0,) * 6
             return
-        M, dM, Q, delta, ms, Qs = self._evaluate(phi)
+        M, dM, Q, delta, ms, Qs, _, _ = self._evaluate(phi)
         self._M, self._ms = M, ms
         self._values = (phi, M, Q, delta, ms, Qs, dM)
 
