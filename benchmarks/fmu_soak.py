@@ -57,7 +57,7 @@ def main(argv=None) -> int:
     with tempfile.TemporaryDirectory(prefix="fmu_soak_") as tmpd:
         fmu = args.fmu
         if fmu is None:
-            from fmu_src.python.build import build_fmu
+            from tubefold.fmu_src.python.build import build_fmu
 
             fmu = build_fmu(Path(tmpd) / "dist")
         loader = FMU(fmu, unzipdir=Path(tmpd) / "x")

@@ -92,7 +92,7 @@ def main(argv=None) -> int:
         tmp = Path(tmpd)
         fmu = args.fmu
         if fmu is None:
-            from fmu_src.python.build import build_fmu
+            from tubefold.fmu_src.python.build import build_fmu
 
             t0 = time.perf_counter()
             fmu = build_fmu(tmp / "dist")

@@ -19,7 +19,7 @@ sys.path.insert(0, str(ROOT))
 
 from tubefold.deploy.fmu import FMU  # noqa: E402
 
-OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
+OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")  # TubeKink.fmu (pythonfmu)
 STEP = 1e-3  # communication step [s]; the FMUs do not integrate, it only advances time
 
 
@@ -107,7 +107,7 @@ class Loaded:
 
 def compile_host(source: Path, exe: Path, extra_flags: Sequence[str] = ()) -> Path:
     """A C host (tests/native_host/) compiled with gcc -O2 against fmpy's FMI headers."""
-    from fmu_src.build_native import fmi_include_dir
+    from tubefold.fmu_src.native.build import fmi_include_dir
 
     subprocess.run(["gcc", "-O2", "-std=c99", "-Wall", "-Wextra", "-Werror", *extra_flags, f"-I{fmi_include_dir()}",
                     str(source), "-o", str(exe), "-ldl", "-lm"], check=True)

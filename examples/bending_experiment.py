@@ -156,11 +156,9 @@ def main(argv=None) -> int:
     if args.fmu:
         fmu = Path(args.fmu)
     else:
-        try:
-            from tubefold.fmu_src.python.build import build_fmu
-        except ImportError:
-            from fmu_src.python.build import build_fmu
-        fmu = build_fmu(out)
+        from tubefold.fmu_src.build import build_fmu
+
+        fmu = build_fmu(out, "TubeKink", kind="python")
         print(f"built {fmu}")
     res = run(fmu, points=16 if args.quick else 40)
     n = sum(r["phi"].size for r in res["results"].values())

@@ -31,9 +31,9 @@ def main(argv=None) -> int:
 
     fmu = Path(args.fmu) if args.fmu else None
     if fmu is None:
-        from tubefold.fmu_src.python.build import build_fmu
+        from tubefold.fmu_src.build import build_fmu
 
-        fmu = build_fmu(out)
+        fmu = build_fmu(out, "TubeKink", kind="python")
         print(f"built {fmu}")
 
     t = np.linspace(0.0, 1.0, 1001)

@@ -110,13 +110,9 @@ def get_fmu(path: str | None, out: Path, native: bool) -> Path:
     """--fmu, or TubeKink.fmu (TubeKinkNative.fmu when ``native``) built into ``out``."""
     if path:
         return Path(path)
-    try:
-        from tubefold.fmu_src import build_native
-        from tubefold.fmu_src.python import build
-    except ImportError:  # a source checkout: fmu_src/ next to tubefold/
-        from fmu_src import build_native
-        from fmu_src.python import build
-    fmu = build_native.build_native_fmu(out) if native else build.build_fmu(out)
+    from tubefold.fmu_src.build import build_fmu
+
+    fmu = build_fmu(out, "TubeKink", kind="native" if native else "python")
     print(f"built {fmu}")
     return fmu
 

@@ -1,17 +1,17 @@
-"""FMI 2.0 modelDescription.xml of the kink joint FMUs, written from :mod:`fmu_src.variables`.
+"""FMI 2.0 modelDescription.xml of the family's FMUs, written from a model's table.
 
-:func:`model_description` writes the whole file from the one table of variables: the
+:func:`model_description` writes the whole file from a :class:`~.spec.ModelSpec`: the
 interfaces (``<ModelExchange>`` and/or ``<CoSimulation>`` with their capability flags
 and source files), UnitDefinitions (base-unit exponents, display units), LogCategories,
 DefaultExperiment, ModelVariables (unit, display unit, quantity, inclusive min/max,
-start, description) and ModelStructure (Outputs depend on the inputs; InitialUnknowns on
-the inputs and parameters each output uses).  No generation date is written and the
-GUID is a hash of the content (:func:`content_guid`), so identical builds give
-byte-identical files.
+start, description; the derivatives of the continuous states) and ModelStructure
+(Outputs and Derivatives on the inputs and states they depend on; InitialUnknowns on
+the inputs and parameters).  No generation date is written and the GUID is a hash of
+the content (:func:`content_guid`), so identical builds give byte-identical files.
 
-:func:`rewrite_model_description` turns pythonfmu's modelDescription.xml of TubeKink
-into the same file (co-simulation only), keeping pythonfmu's GUID and model identifier;
-it refuses a slave whose variables differ from the table.
+:func:`rewrite_model_description` turns pythonfmu's modelDescription.xml of a slave
+into the same file (co-simulation only), keeping pythonfmu's GUID and model
+identifier; it refuses a slave whose variables differ from the table.
 """
 from __future__ import annotations
 
@@ -20,15 +20,14 @@ import uuid
 import xml.etree.ElementTree as ET
 from typing import Iterable, Mapping, Sequence
 
-from .variables import UNITS, VARIABLES, Unit, Variable
+from .spec import ModelSpec
+from .variables import Unit, Variable
 
 __all__ = ["model_description", "rewrite_model_description", "content_guid", "number_text", "variable_attributes",
-           "type_attributes", "unit_definitions", "CO_SIMULATION_FLAGS",
-           "MODEL_EXCHANGE_FLAGS", "DEFAULT_EXPERIMENT", "LOG_CATEGORIES", "INTERFACES"]
+           "type_attributes", "unit_definitions", "structure_indices", "CO_SIMULATION_FLAGS",
+           "MODEL_EXCHANGE_FLAGS", "INTERFACES", "native_flags"]
 
 INTERFACES = ("ModelExchange", "CoSimulation")
-
-DEFAULT_EXPERIMENT = {"startTime": "0.0", "stopTime": "1.0", "stepSize": "0.001"}
 
 #: Defaults of the <CoSimulation> attributes (FMI 2.0, section 4.3.1).
 CO_SIMULATION_FLAGS = {
@@ -52,15 +51,6 @@ MODEL_EXCHANGE_FLAGS = {
     "canGetAndSetFMUstate": "true",
     "canSerializeFMUstate": "true",
     "providesDirectionalDerivative": "false",
-}
-
-LOG_CATEGORIES = {
-    "logStatusWarning": "Log messages with fmi2Warning status.",
-    "logStatusDiscard": "Log messages with fmi2Discard status.",
-    "logStatusError": "Log messages with fmi2Error status.",
-    "logStatusFatal": "Log messages with fmi2Fatal status.",
-    "logEvents": "Log events: branch changes in fmi2NewDiscreteStates.",
-    "logAll": "Log all messages.",
 }
 
 _GUID_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
@@ -114,36 +104,68 @@ def unit_definitions(root: ET.Element, units: Iterable[Unit]) -> None:
             ET.SubElement(u, "DisplayUnit", {"name": name, "factor": repr(factor)})
 
 
-def _variable(parent: ET.Element, v: Variable) -> None:
+def _variable(parent: ET.Element, v: Variable, index: Mapping[str, int]) -> None:
     node = ET.SubElement(parent, "ScalarVariable", variable_attributes(v))
-    ET.SubElement(node, v.type, type_attributes(v))
+    t = type_attributes(v)
+    if v.derivative_of:
+        t["derivative"] = str(index[v.derivative_of])
+    ET.SubElement(node, v.type, t)
+
+
+def structure_indices(variables: Sequence[Variable], v: Variable, index: Mapping[str, object],
+                      initial: bool = False) -> list:
+    """The ModelStructure dependencies of ``v`` as ``index`` numbers them, sorted: the
+    inputs and continuous states among its ``depends_on`` (Outputs, Derivatives), or
+    with ``initial`` the inputs and parameters (InitialUnknowns: the knowns at
+    initialization)."""
+    by_name = {w.name: w for w in variables}
+    state_names = {w.derivative_of for w in variables if w.derivative_of}
+    if initial:
+        deps = [d for d in v.depends_on if by_name[d].causality in ("input", "parameter")]
+    else:
+        deps = [d for d in v.depends_on if by_name[d].causality == "input" or d in state_names]
+    return sorted(index[d] for d in deps)
 
 
 def _structure(root: ET.Element, variables: Sequence[Variable]) -> None:
     index = {v.name: i + 1 for i, v in enumerate(variables)}
-    inputs = [index[v.name] for v in variables if v.causality == "input"]
+    state_names = {v.derivative_of for v in variables if v.derivative_of}
     ms = ET.SubElement(root, "ModelStructure")
-    outs = ET.SubElement(ms, "Outputs")
-    inits = ET.SubElement(ms, "InitialUnknowns")
-    for v in variables:
-        if v.causality != "output":
+    groups = (("Outputs", [v for v in variables if v.causality == "output"]),
+              ("Derivatives", [v for v in variables if v.derivative_of]))
+    for tag, members in groups:
+        if not members:
             continue
-        ET.SubElement(outs, "Unknown", {"index": str(index[v.name]), "dependencies": " ".join(map(str, inputs)),
-                                        "dependenciesKind": " ".join("dependent" for _ in inputs)})
-        ET.SubElement(inits, "Unknown", {"index": str(index[v.name]),
-                                         "dependencies": " ".join(map(str, sorted(index[d] for d in v.depends_on)))})
+        node = ET.SubElement(ms, tag)
+        for v in members:
+            deps = structure_indices(variables, v, index)
+            ET.SubElement(node, "Unknown", {"index": str(index[v.name]), "dependencies": " ".join(map(str, deps)),
+                                            "dependenciesKind": " ".join("dependent" for _ in deps)})
+    inits = ET.SubElement(ms, "InitialUnknowns")
+    for v in variables:  # ordered by index
+        if v.initial in ("calculated", "approx") and (v.causality == "output" or v.derivative_of
+                                                      or v.name in state_names):
+            deps = structure_indices(variables, v, index, initial=True)
+            ET.SubElement(inits, "Unknown", {"index": str(index[v.name]), "dependencies": " ".join(map(str, deps))})
 
 
-def model_description(model_identifier: str, *, interfaces: Iterable[str] = INTERFACES, guid: str | None = None,
-                      guid_content: Sequence[bytes] = (), description: str = "", version: str = "",
-                      generation_tool: str = "tubefold", generation_date: str | None = None,
+def native_flags(spec: ModelSpec) -> tuple[dict[str, str], dict[str, str]]:
+    """The <ModelExchange> and <CoSimulation> flags of a native FMU of ``spec`` (beyond the defaults)."""
+    flag = {"providesDirectionalDerivative": "true" if spec.directional_derivatives else "false"}
+    me = {**flag, "completedIntegratorStepNotNeeded": "false" if spec.completed_integrator_step else "true"}
+    return me, flag
+
+
+def model_description(spec: ModelSpec, model_identifier: str, *, interfaces: Iterable[str] = INTERFACES,
+                      guid: str | None = None, guid_content: Sequence[bytes] = (), description: str | None = None,
+                      version: str = "", generation_tool: str = "tubefold", generation_date: str | None = None,
                       model_exchange_flags: Mapping[str, str] | None = None,
-                      co_simulation_flags: Mapping[str, str] | None = None,
-                      number_of_event_indicators: int = 0, source_files: Sequence[str] = (),
-                      log_categories: Mapping[str, str] = LOG_CATEGORIES,
-                      variables: Sequence[Variable] = VARIABLES) -> bytes:
-    """modelDescription.xml (UTF-8 bytes) of an FMU with ``variables`` and ``interfaces``
-    (a subset of ``("ModelExchange", "CoSimulation")``), all with ``model_identifier``.
+                      co_simulation_flags: Mapping[str, str] | None = None, source_files: Sequence[str] = (),
+                      log_categories: Mapping[str, str] | None = None,
+                      variables: Sequence[Variable] | None = None) -> bytes:
+    """modelDescription.xml (UTF-8 bytes) of an FMU of the model ``spec`` with
+    ``interfaces`` (a subset of ``("ModelExchange", "CoSimulation")``), all with
+    ``model_identifier``; ``variables``: instead of the spec's table.
 
     ``guid``: None -> :func:`content_guid` of this file (written with a placeholder GUID)
     and of ``guid_content`` (e.g. the sources of the binary).  ``*_flags`` override the
@@ -151,6 +173,10 @@ def model_description(model_identifier: str, *, interfaces: Iterable[str] = INTE
     ``generation_date``: written only if given (an ISO 8601 time), so that the default
     output depends on the content alone.  Raises ValueError for an unknown interface.
     """
+    variables = spec.variables if variables is None else tuple(variables)
+    description = spec.description if description is None else description
+    log_categories = spec.log_categories if log_categories is None else log_categories
+    number_of_event_indicators = len(spec.event_indicators)
     kinds = list(interfaces)
     unknown = [k for k in kinds if k not in INTERFACES]
     if unknown or not kinds:
@@ -158,7 +184,8 @@ def model_description(model_identifier: str, *, interfaces: Iterable[str] = INTE
     attrib = {"fmiVersion": "2.0", "modelName": model_identifier, "guid": guid or _GUID_PLACEHOLDER,
               "description": description, "author": "tubefold developers", "version": version, "license": "MIT",
               "generationTool": generation_tool, "generationDateAndTime": generation_date,
-              "variableNamingConvention": "structured", "numberOfEventIndicators": str(number_of_event_indicators)}
+              "variableNamingConvention": "structured",
+              "numberOfEventIndicators": str(number_of_event_indicators if "ModelExchange" in kinds else 0)}
     root = ET.Element("fmiModelDescription", {k: v for k, v in attrib.items() if v})
     defaults = {"ModelExchange": (MODEL_EXCHANGE_FLAGS, model_exchange_flags),
                 "CoSimulation": (CO_SIMULATION_FLAGS, co_simulation_flags)}
@@ -172,14 +199,15 @@ def model_description(model_identifier: str, *, interfaces: Iterable[str] = INTE
             for name in source_files:
                 ET.SubElement(files, "File", {"name": name})
 
-    unit_definitions(root, UNITS)
+    unit_definitions(root, spec.units)
     cats = ET.SubElement(root, "LogCategories")
     for name, text in log_categories.items():
         ET.SubElement(cats, "Category", {"name": name, "description": text})
-    ET.SubElement(root, "DefaultExperiment", DEFAULT_EXPERIMENT)
+    ET.SubElement(root, "DefaultExperiment", dict(spec.default_experiment))
     mv = ET.SubElement(root, "ModelVariables")
+    index = {v.name: i + 1 for i, v in enumerate(variables)}
     for v in variables:
-        _variable(mv, v)
+        _variable(mv, v, index)
     _structure(root, variables)
 
     ET.indent(root, space="  ")
@@ -189,36 +217,38 @@ def model_description(model_identifier: str, *, interfaces: Iterable[str] = INTE
     return text
 
 
-def rewrite_model_description(xml: bytes | str, generation_tool: str | None = None,
-                              version: str | None = None) -> bytes:
+def rewrite_model_description(spec: ModelSpec, xml: bytes | str, generation_tool: str | None = None,
+                              version: str | None = None, variables: Sequence[Variable] | None = None) -> bytes:
     """:func:`model_description` (co-simulation) for pythonfmu's modelDescription.xml
-    ``xml`` of TubeKink, keeping its GUID, modelIdentifier, generation date and version
-    (``generation_tool``, ``version``: override those).
+    ``xml`` of the model ``spec``'s slave, keeping its GUID, modelIdentifier, generation
+    date and version (``generation_tool``, ``version``: override those; ``variables``:
+    the slave's table, if not the spec's).
 
-    Raises ValueError if pythonfmu's variables do not match :data:`VARIABLES`
-    (names, order, value references, types, causality): the slave and the table drifted apart.
+    Raises ValueError if pythonfmu's variables do not match the table (names, order,
+    value references, types, causality): the slave and the table drifted apart.
     """
     src = ET.fromstring(xml.encode("utf-8") if isinstance(xml, str) else xml)
     cs_src = src.find("CoSimulation")
     if src.tag != "fmiModelDescription" or cs_src is None:
         raise ValueError("not an FMI 2.0 co-simulation modelDescription.xml")
-    _check_variables(list(src.find("ModelVariables")))
+    variables = spec.variables if variables is None else tuple(variables)
+    _check_variables(list(src.find("ModelVariables")), variables)
     return model_description(
-        cs_src.get("modelIdentifier"), interfaces=("CoSimulation",), guid=src.get("guid"),
+        spec, cs_src.get("modelIdentifier"), interfaces=("CoSimulation",), guid=src.get("guid"), variables=variables,
         description=src.get("description", ""), version=version or src.get("version", ""),
         generation_tool=generation_tool or src.get("generationTool", "pythonfmu"),
         generation_date=src.get("generationDateAndTime"),
         log_categories={c.get("name"): c.get("description", "") for c in src.findall("LogCategories/Category")})
 
 
-def _check_variables(src_vars: list) -> None:
+def _check_variables(src_vars: list, variables: Sequence[Variable]) -> None:
     names = [sv.get("name") for sv in src_vars]
-    expected = [v.name for v in VARIABLES]
+    expected = [v.name for v in variables]
     if names != expected:
-        raise ValueError(f"slave variables {names} do not match fmu_src.variables.VARIABLES {expected}")
-    for spec, sv in zip(VARIABLES, src_vars):
+        raise ValueError(f"slave variables {names} do not match the model's table {expected}")
+    for spec, sv in zip(variables, src_vars):
         if (sv[0].tag, sv.get("causality"), sv.get("valueReference")) != (spec.type, spec.causality,
                                                                            str(spec.value_reference)):
             raise ValueError(f"variable {spec.name}: slave declares {sv[0].tag}/{sv.get('causality')}/vr "
-                             f"{sv.get('valueReference')}, fmu_src.variables expects {spec.type}/{spec.causality}"
+                             f"{sv.get('valueReference')}, the model's table has {spec.type}/{spec.causality}"
                              f"/vr {spec.value_reference}")

@@ -1,23 +1,24 @@
-"""The FMI 3.0 modelDescription.xml of TubeKinkNative.fmu, from the one table of variables.
+"""FMI 3.0 modelDescription.xml of the family's native FMUs, from a model's table.
 
-``model_description(...) -> bytes`` writes, from :data:`fmu_src.variables.VARIABLES`,
-``UNITS`` and ``PARTITIONS``:
+``model_description(spec, ...) -> bytes`` writes, from a :class:`~.spec.ModelSpec`:
 
 - ``<ModelExchange>`` and ``<CoSimulation>`` with the capability flags of :data:`ME_FLAGS`
-  and :data:`CS_FLAGS` (FMU state get/set/serialize, directional and adjoint derivatives,
-  variable communication steps; no event mode in co-simulation);
-- UnitDefinitions (base-unit exponents, display units: deg for the angles) and a unit,
-  quantity and display unit on every Float64;
-- the partition as an ``<EnumerationType name="Partition">`` whose items are the
-  partitions' names with their integer codes, and the ``partition`` parameter as an
-  ``<Enumeration>`` of that type;
-- the same value references, defaults and inclusive ranges as the FMI 2.0 FMU;
+  and :data:`CS_FLAGS` (FMU state get/set/serialize, directional and adjoint derivatives
+  as the model has them, variable communication steps; no event mode in co-simulation);
+- UnitDefinitions (base-unit exponents, display units) and a unit, quantity and display
+  unit on every Float64 that has them;
+- the model's enumeration types (``<EnumerationType>``, items with the codes 0, 1, ...),
+  and an Integer variable with a ``declared_type`` as an ``<Enumeration>`` of it (others
+  as ``<Int64>``);
+- the same value references, defaults and inclusive ranges as the FMI 2.0 FMU; the
+  derivatives of the continuous states (``derivative`` = the state's value reference);
 - the variables FMI 3.0 adds: the independent variable ``time`` and one local Float64
   per event indicator (``<EventIndicator>`` must name a variable), with the value
   references of :func:`time_value_reference` and :func:`event_indicator_value_reference`
   (the FMI 3.0 layer in C serves the same numbers);
-- ModelStructure: ``<Output>`` (each output depends on phi), ``<InitialUnknown>`` (on
-  phi and the parameters each output uses) and ``<EventIndicator>``.
+- ModelStructure: ``<Output>``, ``<ContinuousStateDerivative>`` (on the inputs and states
+  each depends on), ``<InitialUnknown>`` (on the inputs and parameters) and
+  ``<EventIndicator>``.
 
 The texts of the table name FMI 2.0 functions and statuses where they say what the FMU
 does; here they name the FMI 3.0 ones (:func:`fmi3_text`).
@@ -26,15 +27,14 @@ from __future__ import annotations
 
 import re
 import xml.etree.ElementTree as ET
-from dataclasses import dataclass
 from typing import Mapping, Sequence
 
-from .model_description import (DEFAULT_EXPERIMENT, LOG_CATEGORIES, content_guid, number_text, type_attributes,
-                                unit_definitions, variable_attributes)
-from .variables import PARTITIONS, UNITS, VARIABLES, Unit
+from .model_description import content_guid, structure_indices, type_attributes, unit_definitions, variable_attributes
+from .spec import ModelSpec
+from .variables import Unit
 
-__all__ = ["EventIndicator", "ME_FLAGS", "CS_FLAGS", "model_description", "time_value_reference",
-           "event_indicator_value_reference", "fmi3_text"]
+__all__ = ["ME_FLAGS", "CS_FLAGS", "model_description", "time_value_reference", "event_indicator_value_reference",
+           "fmi3_text"]
 
 _BOTH_FLAGS: dict[str, str] = {
     "needsExecutionTool": "false",
@@ -74,16 +74,9 @@ _FMI3_NAMES = {
     "fmi2ExitInitializationMode": "fmi3ExitInitializationMode",
     "fmi2NewDiscreteStates": "fmi3UpdateDiscreteStates", "fmi2GetDirectionalDerivative": "fmi3GetDirectionalDerivative",
     "fmi2SetFMUstate": "fmi3SetFMUState", "fmi2GetFMUstate": "fmi3GetFMUState", "fmi2Reset": "fmi3Reset",
+    "fmi2SetupExperiment": "fmi3EnterInitializationMode",
 }
 _FMI2_NAME = re.compile(r"\bfmi2[A-Za-z]+")
-
-
-@dataclass(frozen=True)
-class EventIndicator:
-    """One event indicator of the model: the name and description of its FMI 3.0 variable."""
-
-    name: str
-    description: str
 
 
 def fmi3_text(text: str) -> str:
@@ -97,83 +90,95 @@ def fmi3_text(text: str) -> str:
     return _FMI2_NAME.sub(swap, text)
 
 
-def time_value_reference() -> int:
+def time_value_reference(spec: ModelSpec) -> int:
     """Value reference of the independent variable ``time``: the first after the table's."""
-    return len(VARIABLES)
+    return len(spec.variables)
 
 
-def event_indicator_value_reference(index: int) -> int:
+def event_indicator_value_reference(spec: ModelSpec, index: int) -> int:
     """Value reference of event indicator ``index`` (0-based): they follow ``time``."""
-    return len(VARIABLES) + 1 + index
+    return len(spec.variables) + 1 + index
 
 
-def model_description(model_identifier: str, *, event_indicators: Sequence[EventIndicator],
-                      instantiation_token: str | None = None, token_content: Sequence[bytes] = (),
-                      description: str = "", version: str = "", generation_tool: str = "tubefold",
-                      generation_date: str | None = None, log_categories: Mapping[str, str] = LOG_CATEGORIES,
-                      default_experiment: Mapping[str, str] = DEFAULT_EXPERIMENT) -> bytes:
-    """modelDescription.xml (UTF-8 bytes) of the FMI 3.0 FMU ``model_identifier``.
+def model_description(spec: ModelSpec, model_identifier: str, *, instantiation_token: str | None = None,
+                      token_content: Sequence[bytes] = (), description: str | None = None, version: str = "",
+                      generation_tool: str = "tubefold", generation_date: str | None = None,
+                      log_categories: Mapping[str, str] | None = None) -> bytes:
+    """modelDescription.xml (UTF-8 bytes) of the FMI 3.0 FMU ``model_identifier`` of the
+    model ``spec``.
 
-    ``event_indicators``: the model's event indicators, in the order of
-    fmi3GetEventIndicators.  ``instantiation_token``: None -> the
-    :func:`~fmu_src.model_description.content_guid` of this file (written with a
-    placeholder) and of ``token_content`` (e.g. the sources of the binary).
-    ``generation_date``: written only if given (ISO 8601), so that the default output
-    depends on the content alone.  ``log_categories``: name -> description (FMI 2.0 names
-    in it are replaced by FMI 3.0 ones); ``default_experiment``: <DefaultExperiment>'s
-    attributes.
+    ``instantiation_token``: None -> the :func:`~.model_description.content_guid` of this
+    file (written with a placeholder) and of ``token_content`` (e.g. the sources of the
+    binary).  ``generation_date``: written only if given (ISO 8601), so that the default
+    output depends on the content alone.  ``log_categories``: name -> description (FMI
+    2.0 names in it are replaced by FMI 3.0 ones; default: the spec's).
     """
+    variables, event_indicators = spec.variables, spec.event_indicators
+    description = spec.description if description is None else description
+    log_categories = spec.log_categories if log_categories is None else log_categories
+    flag = "true" if spec.directional_derivatives else "false"
+    derivative_flags = {"providesDirectionalDerivatives": flag, "providesAdjointDerivatives": flag}
+    me_flags = {**ME_FLAGS, **derivative_flags,
+                "needsCompletedIntegratorStep": "true" if spec.completed_integrator_step else "false"}
     attrib = {"fmiVersion": "3.0", "modelName": model_identifier,
               "instantiationToken": instantiation_token or _TOKEN_PLACEHOLDER, "description": description,
               "author": "tubefold developers", "version": version, "license": "MIT",
               "generationTool": generation_tool, "generationDateAndTime": generation_date,
               "variableNamingConvention": "structured"}
     root = ET.Element("fmiModelDescription", {k: v for k, v in attrib.items() if v})
-    ET.SubElement(root, "ModelExchange", {"modelIdentifier": model_identifier, **ME_FLAGS})
-    ET.SubElement(root, "CoSimulation", {"modelIdentifier": model_identifier, **CS_FLAGS})
+    ET.SubElement(root, "ModelExchange", {"modelIdentifier": model_identifier, **me_flags})
+    ET.SubElement(root, "CoSimulation", {"modelIdentifier": model_identifier, **CS_FLAGS, **derivative_flags})
 
-    unit_definitions(root, (*UNITS, _SECOND))
+    unit_definitions(root, (*spec.units, _SECOND))
 
-    types = ET.SubElement(root, "TypeDefinitions")
-    enum = ET.SubElement(types, "EnumerationType", {"name": PARTITION_TYPE})
-    for code, name in enumerate(PARTITIONS):
-        ET.SubElement(enum, "Item", {"name": name, "value": str(code), "description": _PARTITION_TEXT[name]})
+    if spec.enumerations:
+        types = ET.SubElement(root, "TypeDefinitions")
+        for e in spec.enumerations:
+            enum = ET.SubElement(types, "EnumerationType", {"name": e.name})
+            for code, (name, text) in enumerate(e.items):
+                ET.SubElement(enum, "Item", {"name": name, "value": str(code), "description": text})
 
     cats = ET.SubElement(root, "LogCategories")
     for name, text in log_categories.items():
         ET.SubElement(cats, "Category", {"name": name, "description": fmi3_text(text)})
-    ET.SubElement(root, "DefaultExperiment", dict(default_experiment))
+    ET.SubElement(root, "DefaultExperiment", dict(spec.default_experiment))
 
     mv = ET.SubElement(root, "ModelVariables")
-    for v in VARIABLES:
+    vr = {v.name: v.value_reference for v in variables}
+    for v in variables:
         a = variable_attributes(v, fmi3_text(v.description))
-        enumeration = v.type == "Integer"
+        enumeration = v.type == "Integer" and v.declared_type is not None
         if enumeration:
-            a["declaredType"] = PARTITION_TYPE
+            a["declaredType"] = v.declared_type
         a.update(type_attributes(v, units=not enumeration, start=v.initial != "calculated"))
-        ET.SubElement(mv, "Enumeration" if enumeration else "Float64", a)
-    ET.SubElement(mv, "Float64", {"name": "time", "valueReference": str(time_value_reference()),
+        if v.derivative_of:
+            a["derivative"] = str(vr[v.derivative_of])
+        ET.SubElement(mv, "Enumeration" if enumeration else "Int64" if v.type == "Integer" else "Float64", a)
+    ET.SubElement(mv, "Float64", {"name": "time", "valueReference": str(time_value_reference(spec)),
                                   "description": "Simulation time", "causality": "independent",
                                   "variability": "continuous", "unit": "s"})
     for i, z in enumerate(event_indicators):
-        ET.SubElement(mv, "Float64", {"name": z.name, "valueReference": str(event_indicator_value_reference(i)),
+        ET.SubElement(mv, "Float64", {"name": z.name, "valueReference": str(event_indicator_value_reference(spec, i)),
                                       "description": z.description, "causality": "local",
                                       "variability": "continuous", "initial": "calculated"})
 
-    vr = {v.name: v.value_reference for v in VARIABLES}
-    inputs = [v.value_reference for v in VARIABLES if v.causality == "input"]
     ms = ET.SubElement(root, "ModelStructure")
-    outputs = [v for v in VARIABLES if v.causality == "output"]
-    for v in outputs:
-        ET.SubElement(ms, "Output", {"valueReference": str(v.value_reference),
-                                     "dependencies": " ".join(map(str, inputs)),
-                                     "dependenciesKind": " ".join("dependent" for _ in inputs)})
-    for v in outputs:
-        deps = sorted(vr[d] for d in v.depends_on)
-        ET.SubElement(ms, "InitialUnknown", {"valueReference": str(v.value_reference),
-                                             "dependencies": " ".join(map(str, deps))})
+    for tag, members in (("Output", [v for v in variables if v.causality == "output"]),
+                         ("ContinuousStateDerivative", [v for v in variables if v.derivative_of])):
+        for v in members:
+            deps = structure_indices(variables, v, vr)
+            ET.SubElement(ms, tag, {"valueReference": str(v.value_reference),
+                                    "dependencies": " ".join(map(str, deps)),
+                                    "dependenciesKind": " ".join("dependent" for _ in deps)})
+    state_names = {v.derivative_of for v in variables if v.derivative_of}
+    for v in variables:
+        if v.initial in ("calculated", "approx") and (v.causality == "output" or v.derivative_of
+                                                      or v.name in state_names):
+            deps = structure_indices(variables, v, vr, initial=True)
+            ET.SubElement(ms, "InitialUnknown", {"valueReference": str(v.value_reference),
+                                                 "dependencies": " ".join(map(str, deps))})
     for i in range(len(event_indicators)):
-        ET.SubElement(ms, "EventIndicator", {"valueReference": str(event_indicator_value_reference(i))})
+        ET.SubElement(ms, "EventIndicator", {"valueReference": str(event_indicator_value_reference(spec, i))})
 
     ET.indent(root, space="  ")
     text = b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8") + b"\n"
@@ -183,14 +188,6 @@ def model_description(model_identifier: str, *, event_indicators: Sequence[Event
 
 
 _TOKEN_PLACEHOLDER = "{00000000-0000-0000-0000-000000000000}"
-#: Name of the partition's EnumerationType.
-PARTITION_TYPE = "Partition"
-_PARTITION_TEXT = {
-    "minimum-energy": "minimum potential energy: straight up to the crossover near phi = 1.205 rad, "
-                      "wrinkled beyond (Fig. 8)",
-    "straight": "straight partition, case (b) beyond phi = 1",
-    "wrinkled": "wrinkled partition, case (c) beyond phi = 1",
-}
 
 #: The unit of ``time`` (FMI 3.0 only: FMI 2.0 has no time variable).
 _SECOND = Unit("s", (("s", 1),))

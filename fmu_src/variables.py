@@ -1,62 +1,26 @@
-"""The FMU variables of the kink joint law: the one table both FMUs are made from.
+"""FMU variables and units: what every model's variable table is made of.
 
-``VARIABLES`` (in value-reference order), ``PARTITIONS`` (the ``partition`` parameter's
-integer codes) and ``UNITS`` (unit definitions) are the source of
+A model (``fmu_src/models/<Name>/``) lists its variables as :class:`Variable` rows in
+value-reference order and its units as :class:`Unit`; from that one table the build
+writes both modelDescriptions (:mod:`.model_description`, :mod:`.model_description_fmi3`),
+the C variable table and ``config.h`` (:mod:`.native.generate`) and the variable table
+of the model's README (:func:`readme_table`).
 
-- the FMI 2.0 modelDescription of TubeKink.fmu and TubeKinkNative.fmu
-  (:mod:`fmu_src.model_description`),
-- the C variable table of TubeKinkNative.fmu (:mod:`fmu_src.native.generate`),
-- the FMI 3.0 modelDescription,
-- the variable table of ``fmu_src/README.md`` (:func:`readme_table`; a test checks it).
-
-``min`` and ``max`` are inclusive (FMI 2.0, section 2.2.7) and say exactly what the FMUs
-accept for each variable alone: a parameter outside them is refused with fmi2Error.  The
-bounds of p, R0, L and phi_reg are chosen so that no output over- or underflows for any
-combination inside them (M_w = p pi R0^3 / 2 stays between 1e-33 and 2e21 N.m, the ramp
-slope below 2e12 M_w).  What depends on several parameters is checked at
-fmi2ExitInitializationMode: L/R0 against the partition's least slenderness, phi_reg
-against the end of the domain (``constraint``).  The input phi is declared on
-[-pi/2, pi/2], the largest domain of any partition; a finite phi beyond the selected
-partition's domain is accepted by fmi2SetReal and answered with fmi2Discard (README,
-*Errors*).
+``min`` and ``max`` are inclusive (FMI 2.0, section 2.2.7) and say what the FMUs accept
+for each variable alone: a parameter outside them is refused with fmi2Error; an input
+outside them is the model's to answer (fmi2Discard).
 """
 from __future__ import annotations
 
-import math
 from dataclasses import dataclass
-from typing import Union
+from typing import Mapping, Sequence, Union
 
-__all__ = ["Variable", "Unit", "VARIABLES", "UNITS", "PARTITIONS", "EVENT_INDICATORS", "partition_code", "partition_name",
-           "by_name", "readme_table", "HALF_PI", "PHI_REG_MAX"]
-
-HALF_PI = math.pi / 2.0
-#: Largest double below pi/2: phi_reg must lie below the end of the domain, which is at most pi/2.
-PHI_REG_MAX = math.nextafter(HALF_PI, 0.0)
-
-#: Integer codes of the ``partition`` parameter (index = code), as tubefold names the partitions.
-PARTITIONS: tuple[str, ...] = ("minimum-energy", "straight", "wrinkled")
+__all__ = ["Variable", "Unit", "Number", "by_name", "check_table", "readme_table", "readme_number", "states"]
 
 Number = Union[float, int]
 
-#: Event indicators of the model-exchange interface (TubeKinkNative.fmu): for each of the
-#: at most three break points b of |phi| where the law or its slope jumps (phi_reg, 1,
-#: the crossover angle; fmu_src/native/README.md) one for +b and one for -b.
-EVENT_INDICATORS = 6
-
-
-def partition_code(name: str) -> int:
-    """The integer code of partition ``name``; ValueError naming the known ones otherwise."""
-    try:
-        return PARTITIONS.index(name)
-    except ValueError:
-        raise ValueError(f"unknown partition {name!r}: expected one of {', '.join(PARTITIONS)}") from None
-
-
-def partition_name(code: int) -> str:
-    """The partition of integer ``code`` (0, 1, 2); ValueError otherwise."""
-    if isinstance(code, bool) or not isinstance(code, int) or not 0 <= code < len(PARTITIONS):
-        raise ValueError(f"partition code {code!r} is not one of 0 .. {len(PARTITIONS) - 1}")
-    return PARTITIONS[code]
+CAUSALITIES = ("parameter", "input", "output", "local")
+VARIABILITIES = ("fixed", "tunable", "discrete", "continuous")
 
 
 @dataclass(frozen=True)
@@ -68,32 +32,24 @@ class Unit:
     display: tuple[tuple[str, float], ...] = ()
 
 
-#: Units of the Real variables (FMI 2.0 UnitDefinitions).
-UNITS: tuple[Unit, ...] = (
-    Unit("1", ()),
-    Unit("m", (("m", 1),), (("mm", 1000.0),)),
-    Unit("rad", (("rad", 1),), (("deg", 180.0 / math.pi),)),
-    Unit("N", (("kg", 1), ("m", 1), ("s", -2))),
-    Unit("N.m", (("kg", 1), ("m", 2), ("s", -2))),
-    Unit("N.m/rad", (("kg", 1), ("m", 2), ("s", -2), ("rad", -1))),
-    Unit("Pa", (("kg", 1), ("m", -1), ("s", -2)), (("kPa", 1.0e-3),)),
-)
-
-
 @dataclass(frozen=True)
 class Variable:
-    """One FMU variable (FMI 2.0 ScalarVariable).
+    """One FMU variable (FMI 2.0 ScalarVariable, FMI 3.0 Float64/Int64/Enumeration).
 
-    ``start``: the default (None for calculated outputs); ``min``/``max``: inclusive bounds
-    of what is accepted (None: none declared); ``summary``: the README's short meaning;
-    ``constraint``: what is checked with other parameters (README); ``depends_on``: the
-    variables an output's initial value depends on (ModelStructure/InitialUnknowns).
+    ``start``: the default (None for calculated variables); ``min``/``max``: inclusive
+    bounds of what is accepted (None: none declared); ``summary``: the README's short
+    meaning; ``constraint``: what is checked with other variables (README);
+    ``depends_on``: the inputs, states and parameters the variable's value depends on
+    (ModelStructure: Outputs, Derivatives and InitialUnknowns); ``derivative_of``: the
+    continuous state this variable is the time derivative of (a state is a variable some
+    other one is the derivative of); ``declared_type``: the model's enumeration type of
+    an Integer (FMI 3.0 Enumeration); ``nominal``: the state's nominal value.
     """
 
     name: str
     value_reference: int
-    causality: str  # "input" | "output" | "parameter"
-    variability: str  # "continuous" | "fixed"
+    causality: str  # "input" | "output" | "parameter" | "local"
+    variability: str  # "continuous" | "discrete" | "fixed" | "tunable"
     type: str  # "Real" | "Integer"
     description: str
     summary: str
@@ -106,118 +62,78 @@ class Variable:
     initial: str | None = None
     constraint: str = ""
     depends_on: tuple[str, ...] = ()
+    derivative_of: str | None = None
+    declared_type: str | None = None
+    nominal: float | None = None
 
 
-_RAMP = ("for |phi| < phi_reg the law is regularized: M = M(phi_reg) phi / phi_reg "
-         "(continuous and odd; the exact law jumps from 0 to 2 M_w at phi = 0)")
-
-
-def _output(vr: int, name: str, unit: str, description: str, summary: str, depends_on: tuple[str, ...], *,
-            quantity: str | None = None, display_unit: str | None = None, minimum: float | None = None) -> Variable:
-    return Variable(name, vr, "output", "continuous", "Real", description, summary, unit=unit,
-                    display_unit=display_unit, quantity=quantity, min=minimum, initial="calculated",
-                    depends_on=depends_on)
-
-
-def _parameter(vr: int, name: str, unit: str, start: float, bounds: tuple[float, float], description: str,
-               summary: str, *, quantity: str | None = None, display_unit: str | None = None,
-               constraint: str = "") -> Variable:
-    return Variable(name, vr, "parameter", "fixed", "Real", description, summary, unit=unit,
-                    display_unit=display_unit, quantity=quantity, start=start, min=bounds[0], max=bounds[1],
-                    initial="exact", constraint=constraint)
-
-
-#: The variables, in value-reference order (value reference = index).
-VARIABLES: tuple[Variable, ...] = (
-    Variable("phi", 0, "input", "continuous", "Real",
-             "Kink angle: rotation of one half of the tube at the fold, signed (the joint's relative rotation "
-             "is 2 phi); |phi| <= pi/2 for the minimum-energy and wrinkled partitions, smaller for the straight "
-             "partition (the kink must fit in the tube); beyond the domain the FMU answers fmi2Discard",
-             "kink angle: rotation of one half of the tube at the fold, signed; the joint's relative rotation "
-             "is 2 phi",
-             unit="rad", display_unit="deg", quantity="Angle", start=0.0, min=-HALF_PI, max=HALF_PI,
-             constraint="see *Domain*"),
-    _output(1, "M", "N.m", "Kink moment M = M_w M*, M_w = p pi R0^3 / 2; odd in phi, it acts to straighten "
-            "the tube; " + _RAMP,
-            "kink moment M = M_w M*, odd in phi, acts to straighten the tube",
-            ("phi", "p", "R0", "partition", "phi_reg"), quantity="Torque"),
-    _output(2, "Q", "N", "Axial force at the tube ends, Q = M / (d delta / d phi) (Eq. 50 as corrected); "
-            "even in phi",
-            "axial force at the tube ends, Q = M / (d delta/d phi), even in phi",
-            ("phi", "p", "R0", "L", "partition", "phi_reg"), quantity="Force", minimum=0.0),
-    _output(3, "delta", "m", "Axial displacement of one tube end, delta = R0 ((L/(2 R0))(1 - cos phi) + "
-            "h(phi)) (Eq. 49); even in phi",
-            "axial displacement of one tube end, even in phi",
-            ("phi", "R0", "L", "partition"), quantity="Length", display_unit="mm", minimum=0.0),
-    _output(4, "M_star", "1", "Moment factor M* = M / M_w (Eq. 2); 2 at phi = 0+; odd in phi",
-            "moment factor M* = M / M_w (Eq. 2), odd", ("phi", "partition", "phi_reg")),
-    _output(5, "Q_star", "1", "Force factor Q* = Q / (p pi R0^2); 1/2 at phi = 0+; even in phi",
-            "force factor Q* = Q / (p pi R0^2), even", ("phi", "R0", "L", "partition", "phi_reg"), minimum=0.0),
-    _output(6, "dM_dphi", "N.m/rad", "Tangent stiffness of the joint law, dM/dphi = M_w dM*/dphi; even in phi; "
-            "M(phi_reg) / phi_reg on the regularization ramp",
-            "tangent stiffness dM/dphi, even", ("phi", "p", "R0", "partition", "phi_reg")),
-    _parameter(7, "p", "Pa", 6900.0, (1.0e-6, 1.0e12), "Internal (gauge) pressure",
-               "internal (gauge) pressure", quantity="Pressure", display_unit="kPa"),
-    _parameter(8, "R0", "m", 0.03, (1.0e-9, 1.0e3), "Tube radius", "tube radius", quantity="Length",
-               display_unit="mm"),
-    _parameter(9, "L", "m", 1.38, (1.0e-9, 1.0e9),
-               "Total tube length; the kink must fit in it (L/R0 >= about 4 phi_max, checked at "
-               "fmi2ExitInitializationMode)",
-               "total tube length", quantity="Length", display_unit="mm", constraint="see *Domain*"),
-    Variable("partition", 10, "parameter", "fixed", "Integer",
-             "Shape of the partition (fold) at the plane of symmetry: "
-             + ", ".join(f"{code} {name}" for code, name in enumerate(PARTITIONS))
-             + " (minimum potential energy: straight up to the crossover near phi = 1.205, wrinkled beyond)",
-             ", ".join(f"{code} {name}" for code, name in enumerate(PARTITIONS)),
-             start=0, min=0, max=len(PARTITIONS) - 1, initial="exact"),
-    _parameter(11, "phi_reg", "rad", 1.0e-3, (1.0e-12, PHI_REG_MAX),
-               "Half-width of the regularization ramp at phi = 0, below the end of the domain (checked at "
-               "fmi2ExitInitializationMode); " + _RAMP,
-               "half-width of the regularization ramp at phi = 0", quantity="Angle", display_unit="deg",
-               constraint="below the end of the domain"),
-)
-
-
-def by_name(name: str) -> Variable:
+def by_name(variables: Sequence[Variable], name: str) -> Variable:
     """The variable called ``name``; KeyError otherwise."""
-    for v in VARIABLES:
+    for v in variables:
         if v.name == name:
             return v
     raise KeyError(f"no FMU variable {name!r}")
 
 
-_SYMBOLS = {HALF_PI: "pi/2", -HALF_PI: "-pi/2", PHI_REG_MAX: "pi/2 - 1 ulp"}
+def states(variables: Sequence[Variable]) -> tuple[Variable, ...]:
+    """The continuous states, in the order of their derivatives in the table."""
+    return tuple(by_name(variables, v.derivative_of) for v in variables if v.derivative_of)
 
 
-def _text(x: Number) -> str:
+def check_table(variables: Sequence[Variable], units: Sequence[Unit]) -> None:
+    """ValueError unless the value references are the indices, the names unique, every
+    unit declared, every dependency and derivative a variable of the table."""
+    names = [v.name for v in variables]
+    declared = {u.name for u in units}
+    for i, v in enumerate(variables):
+        if v.value_reference != i:
+            raise ValueError(f"variable {v.name}: value reference {v.value_reference}, expected its index {i}")
+        if names.count(v.name) != 1:
+            raise ValueError(f"variable name {v.name!r} is not unique")
+        if v.causality not in CAUSALITIES or v.variability not in VARIABILITIES or v.type not in ("Real", "Integer"):
+            raise ValueError(f"variable {v.name}: causality {v.causality!r}, variability {v.variability!r}, "
+                             f"type {v.type!r}")
+        if v.unit is not None and v.unit not in declared:
+            raise ValueError(f"variable {v.name}: unit {v.unit!r} is not among the units {sorted(declared)}")
+        for d in (*v.depends_on, *((v.derivative_of,) if v.derivative_of else ())):
+            if d not in names:
+                raise ValueError(f"variable {v.name} refers to {d!r}, not a variable of the table")
+
+
+def readme_number(x: Number, symbols: Mapping[float, str] | None = None) -> str:
+    """A number for the README: its symbol if it has one (pi/2, ...), else %g."""
     if isinstance(x, int):
         return str(x)
-    if x in _SYMBOLS:
-        return _SYMBOLS[x]
+    if symbols and x in symbols:
+        return symbols[x]
     return f"{x:g}"
 
 
-def _range(v: Variable) -> str:
+def _range(v: Variable, symbols: Mapping[float, str] | None) -> str:
     if v.type == "Integer" and v.min is not None and v.max is not None:
         text = ", ".join(str(k) for k in range(int(v.min), int(v.max) + 1))
     elif v.min is not None and v.max is not None:
-        text = f"[{_text(v.min)}, {_text(v.max)}]"
+        text = f"[{readme_number(v.min, symbols)}, {readme_number(v.max, symbols)}]"
     elif v.min is not None:
-        text = f">= {_text(v.min)}"
+        text = f">= {readme_number(v.min, symbols)}"
+    elif v.max is not None:
+        text = f"<= {readme_number(v.max, symbols)}"
     else:
         text = ""
     return f"{text}, {v.constraint}" if v.constraint and text else (text or v.constraint)
 
 
-def readme_table() -> str:
-    """The Markdown table of ``fmu_src/README.md`` (section *Variables*), one line per variable
-    (the display unit in parentheses)."""
+def readme_table(variables: Sequence[Variable], symbols: Mapping[float, str] | None = None) -> str:
+    """The Markdown table of a model's README (section *Variables*), one line per
+    variable (the display unit in parentheses; ``symbols``: numbers written as names)."""
     kinds = {"parameter": "parameter (fixed)"}
     lines = ["| vr | name | causality | type | unit | default | range | meaning |",
              "|---:|---|---|---|---|---|---|---|"]
-    for v in VARIABLES:
+    for v in variables:
         unit = f"{v.unit} ({v.display_unit})" if v.display_unit else (v.unit or "")
-        start = "" if v.start is None else _text(v.start)
-        lines.append(f"| {v.value_reference} | `{v.name}` | {kinds.get(v.causality, v.causality)} | {v.type} | "
-                     f"{unit} | {start} | {_range(v)} | {v.summary} |")
+        start = "" if v.start is None else readme_number(v.start, symbols)
+        kind = kinds.get(v.causality, v.causality) if v.variability == "fixed" or v.causality != "parameter" \
+            else f"parameter ({v.variability})"
+        lines.append(f"| {v.value_reference} | `{v.name}` | {kind} | {v.type} | "
+                     f"{unit} | {start} | {_range(v, symbols)} | {v.summary} |")
     return "\n".join(lines) + "\n"

@@ -1,7 +1,6 @@
 """Shared fixtures."""
 from __future__ import annotations
 
-import sys
 from pathlib import Path
 
 import pytest
@@ -12,13 +11,9 @@ ROOT = Path(__file__).resolve().parents[1]
 @pytest.fixture(scope="session")
 def tubekink_fmu(tmp_path_factory) -> Path:
     """TubeKink.fmu, built once per session (as `tubefold build-fmu`) into a tmp dir."""
-    try:
-        from tubefold.fmu_src.python.build import build_fmu
-    except ImportError:  # a source checkout: fmu_src/ next to tubefold/
-        if str(ROOT) not in sys.path:
-            sys.path.insert(0, str(ROOT))
-        from fmu_src.python.build import build_fmu
-    return build_fmu(tmp_path_factory.mktemp("fmu"))
+    from tubefold.fmu_src.build import build_fmu
+
+    return build_fmu(tmp_path_factory.mktemp("fmu"), "TubeKink", kind="python")
 
 
 @pytest.fixture(scope="session")
@@ -31,13 +26,11 @@ def tubekink_unzipped(tubekink_fmu, tmp_path_factory):
 
 @pytest.fixture(scope="session")
 def native_fmu(tmp_path_factory) -> Path:
-    """TubeKinkNative.fmu, built once per session (as `tubefold build-fmu --native`);
+    """TubeKinkNative.fmu, built once per session (as `tubefold build-fmu TubeKinkNative`);
     with its win64 DLL where mingw-w64 is installed."""
-    if str(ROOT) not in sys.path:
-        sys.path.insert(0, str(ROOT))
-    from fmu_src.build_native import build_native_fmu
+    from tubefold.fmu_src.build import build_fmu
 
-    return build_native_fmu(tmp_path_factory.mktemp("native") / "dist")
+    return build_fmu(tmp_path_factory.mktemp("native") / "dist", "TubeKink", kind="native")
 
 
 @pytest.fixture(scope="session")

@@ -102,8 +102,8 @@ FMI2_DISCARD, FMI2_ERROR = 2, 3
 
 
 def fmu_value_references() -> dict[str, int]:
-    """{name: value reference} of fmu_src/variables.py (the one table of FMU variables)."""
-    from fmu_src.variables import VARIABLES
+    """{name: value reference} of TubeKink's variable table (fmu_src/models/TubeKink/variables.py)."""
+    from tubefold.fmu_src.models.TubeKink.variables import VARIABLES
 
     return {v.name: v.value_reference for v in VARIABLES}
 
@@ -111,7 +111,7 @@ def fmu_value_references() -> dict[str, int]:
 @lru_cache(maxsize=None)
 def kink_law(p: float, R0: float, L: float, partition: int, method: str = "table"):
     """tubefold.KinkLaw of the tube (p [Pa], R0 [m], L [m]) and partition code, cached."""
-    from fmu_src.variables import PARTITIONS
+    from tubefold.fmu_src.models.TubeKink.variables import PARTITIONS
     from tubefold import KinkLaw, Tube
 
     return KinkLaw(Tube(radius=R0, length=L, pressure=p), PARTITIONS[partition], method=method)
@@ -226,13 +226,13 @@ class FMUInstance:
 # ---------------------------------------------------------------------------- TubeKinkNative.fmu
 ROOT = Path(__file__).resolve().parents[1]
 HOST_C = ROOT / "tests" / "native_host" / "host.c"
-NATIVE_VR = fmu_value_references()  # both FMUs are made from fmu_src/variables.py
+NATIVE_VR = fmu_value_references()  # both FMUs are made from the model's one table
 NATIVE_OUTPUTS = FMU_OUTPUTS
 
 
 @lru_cache(maxsize=None)
 def _native_tables():
-    from fmu_src.build_native import build_tables
+    from tubefold.fmu_src.models.TubeKink.tables import build_tables
 
     return build_tables()
 
@@ -240,11 +240,11 @@ def _native_tables():
 def native_joint_law(partition: int, p: float = 6900.0, R0: float = 0.03, L: float = 1.38,
                      phi_reg: float = 1e-3):
     """tubefold.joint.JointLaw of the FMU's parameters on the FMU's tables (those of
-    fmu_src.build_native.build_tables): the reference of its outputs."""
+    fmu_src/models/TubeKink/tables.py, build_tables): the reference of its outputs."""
     from tubefold.joint import JointLaw
     from tubefold.kink.geometry import straight_domain_end
 
-    from fmu_src.variables import partition_name
+    from tubefold.fmu_src.models.TubeKink.variables import partition_name
 
     table = _native_tables()[partition_name(partition)]
     phi_max = straight_domain_end(L / R0) if partition == 1 else None

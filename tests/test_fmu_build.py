@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from fmu_src.variables import PARTITIONS as PARTITIONS_BY_CODE
+from tubefold.fmu_src.models.TubeKink.variables import PARTITIONS as PARTITIONS_BY_CODE
 
 OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
 PARAMETERS = ("p", "R0", "L", "partition", "phi_reg")
@@ -77,7 +77,7 @@ def _tables(fmu: Path, folder: Path) -> dict:
 def test_guid_comes_from_the_content(tubekink_fmu, tmp_path):
     """Two builds of the same content give the same GUID (and the same bytes); a table
     changed by one ulp in one coefficient changes the GUID."""
-    from fmu_src.python.build import assemble_fmu, build_fmu, runtime_modules
+    from tubefold.fmu_src.python.build import assemble_fmu, build_fmu, runtime_modules
     from tubefold.joint import KINK_TABLE_KIND, KINK_TABLE_POLYNOMIALS
     from tubefold.piecewise import PiecewisePolynomial, load_polynomials, save_polynomials
 
@@ -166,7 +166,7 @@ def test_causality_variability_start_min_max(variables):
         assert float(sv[0].get("start")) == start, name
     part = variables["partition"][0]
     assert (part.get("min"), part.get("max")) == ("0", "2")
-    from fmu_src.variables import by_name  # the declared bounds are the table's
+    from tubefold.fmu_src.models.TubeKink.variables import by_name  # the declared bounds are the table's
 
     for name in ("p", "R0", "L", "phi_reg"):
         assert (float(variables[name][0].get("min")), float(variables[name][0].get("max"))) == (
@@ -194,8 +194,7 @@ def test_model_structure(md_xml, variables):
 
 
 RUNTIME = {"joint.py": "tubefold/joint.py", "piecewise.py": "tubefold/piecewise.py",
-           "validation.py": "tubefold/validation.py", "geometry.py": "tubefold/kink/geometry.py",
-           "variables.py": "fmu_src/variables.py"}
+           "validation.py": "tubefold/validation.py", "geometry.py": "tubefold/kink/geometry.py"}
 
 
 def test_resources_carry_the_runtime_and_one_table_per_partition(tubekink_fmu):
@@ -203,9 +202,11 @@ def test_resources_carry_the_runtime_and_one_table_per_partition(tubekink_fmu):
         names = set(z.namelist())
         assert z.read("resources/slavemodule.txt").decode().strip() == "tubekink_slave"
     for f in ("resources/tubekink_slave.py", "resources/_tubekink_rt/__init__.py",
-              "resources/_tubekink_rt/slave.py", *(f"resources/_tubekink_rt/{m}" for m in RUNTIME),
+              "resources/_tubekink_rt/slave.py", "resources/_tubekink_rt/variables.py",
+              *(f"resources/_tubekink_rt/{m}" for m in RUNTIME),
               "binaries/linux64/TubeKink.so", "binaries/linux64/TubeKink_pythonfmu.so",
-              "documentation/index.html", "documentation/guard.c"):
+              "documentation/index.html", "documentation/guard.c", "documentation/licenses/LICENSE.txt",
+              "documentation/licenses/pythonfmu-LICENSE.txt"):
         assert f in names, f
     tables = sorted(n for n in names if n.startswith("resources/_tubekink_rt/tables/"))
     assert tables == [f"resources/_tubekink_rt/tables/{p}.npz" for p in ("minimum-energy", "straight", "wrinkled")]
@@ -221,6 +222,26 @@ def test_runtime_copies_are_the_project_modules(tubekink_fmu):
             assert z.read(f"resources/_tubekink_rt/{name}") == (root / src).read_bytes(), name
         assert z.read("resources/_tubekink_rt/slave.py") == (root / "fmu_src/python/slave.py").read_bytes()
         assert z.read("documentation/guard.c") == (root / "fmu_src/python/guard.c").read_bytes()
+        assert z.read("documentation/licenses/LICENSE.txt") == (root / "LICENSE").read_bytes()
+        assert b"MIT License" in z.read("documentation/licenses/pythonfmu-LICENSE.txt")
+
+
+def test_runtime_variable_table_is_the_models(tubekink_fmu):
+    """The FMU's self-contained copy of the variable table (standard library only) holds
+    the model's variables field for field."""
+    from tubefold.fmu_src.python.build import slave_variables
+
+    with zipfile.ZipFile(tubekink_fmu) as z:
+        text = z.read("resources/_tubekink_rt/variables.py").decode()
+    assert "import" not in text.replace("from collections import namedtuple", "")
+    space: dict = {}
+    exec(compile(text, "variables.py", "exec"), space)  # noqa: S102 - the file the FMU ships
+    assert space["PARTITIONS"] == PARTITIONS_BY_CODE and space["HALF_PI"] == math.pi / 2
+    got = space["VARIABLES"]
+    assert [v.name for v in got] == [v.name for v in slave_variables()]
+    for row, v in zip(got, slave_variables()):
+        for f in row._fields:
+            assert getattr(row, f) == getattr(v, f), (v.name, f)
 
 
 def test_guard_is_in_front_of_pythonfmus_wrapper(tubekink_fmu, tmp_path):

@@ -316,7 +316,7 @@ def test_edges_of_the_domain_against_the_exact_law(unzipped):
 @pytest.mark.parametrize("partition", [0, 1, 2])
 def test_outputs_are_the_joint_law_of_the_fmus_tables(unzipped, partition):
     """The slave is tubefold.joint.JointLaw on the tables it carries: bit for bit."""
-    from fmu_src.variables import PARTITIONS
+    from tubefold.fmu_src.models.TubeKink.variables import PARTITIONS
     from tubefold.joint import JointLaw
     from tubefold.kink.geometry import straight_domain_end
 

@@ -1,9 +1,9 @@
 """TubeKinkNative.fmu: the build, the co-simulation interface, derivatives, FMU states.
 
 Built once per session (``native_fmu`` in conftest.py, as ``tubefold build-fmu
---native``).  Checked here: fmpy validate; contents (linux64 and win64 binaries,
+TubeKinkNative``).  Checked here: fmpy validate; contents (linux64 and win64 binaries,
 sources/ with buildDescription.xml); the modelDescription written from
-fmu_src/variables.py with both interfaces and a content GUID; config.h and
+the model's variable table with both interfaces and a content GUID; config.h and
 model_variables.c generated from the same table; glibc symbol versions; co-simulation
 outputs against the library's joint law (tubefold.joint.JointLaw) through fmpy, a plain
 C host and libcosimpy; bad parameters raising in fmpy.simulate_fmu with the reason;
@@ -16,7 +16,6 @@ import math
 import re
 import shutil
 import subprocess
-import sys
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
@@ -28,8 +27,6 @@ from support import (FMU, NATIVE_OUTPUTS, NATIVE_VR, compile_native_host, native
                      run_native_host)
 
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
 
 VR = NATIVE_VR
 VR_OUT = [VR[n] for n in NATIVE_OUTPUTS]
@@ -107,13 +104,17 @@ def test_fmpy_validate_is_clean(native_fmu):
 def test_contents_binaries_and_sources(native_fmu):
     from fmpy.model_description import read_build_description
 
-    from fmu_src.build_native import C_SOURCES, HEADERS, mingw_compiler
+    from tubefold.fmu_src.models.TubeKink import SPEC
+    from tubefold.fmu_src.native.build import LAYER_HEADERS, layer_sources, platform
 
+    C_SOURCES = layer_sources(2) + SPEC.c_files + ("token.c",)
+    HEADERS = LAYER_HEADERS + SPEC.headers
     with zipfile.ZipFile(native_fmu) as z:
         names = set(z.namelist())
     sources = {f"sources/{n}" for n in C_SOURCES + HEADERS} | {"sources/buildDescription.xml"}
     assert {"modelDescription.xml", "binaries/linux64/TubeKinkNative.so"} | sources <= names
-    assert ("binaries/win64/TubeKinkNative.dll" in names) == (mingw_compiler() is not None)
+    assert ("binaries/win64/TubeKinkNative.dll" in names) == (platform("x86_64-windows").cc() is not None)
+    assert "documentation/licenses/LICENSE.txt" in names
     assert not any(n.startswith("resources/") or n.endswith(".py") for n in names)
     assert not any(Path(n).name.startswith("fmi2") and n.endswith(".h") for n in names)  # the importer brings them
     (bc,) = read_build_description(str(native_fmu), validate=True)
@@ -122,8 +123,9 @@ def test_contents_binaries_and_sources(native_fmu):
 
 
 def test_model_description_has_both_interfaces_from_the_table(native_dir):
-    from fmu_src.model_description import model_description
-    from fmu_src.variables import VARIABLES
+    from tubefold.fmu_src.model_description import model_description
+    from tubefold.fmu_src.models.TubeKink import SPEC
+    from tubefold.fmu_src.models.TubeKink.variables import VARIABLES
 
     md = ET.parse(native_dir / "modelDescription.xml").getroot()
     me, cs = md.find("ModelExchange"), md.find("CoSimulation")
@@ -136,7 +138,7 @@ def test_model_description_has_both_interfaces_from_the_table(native_dir):
     svs = md.find("ModelVariables")
     assert [(sv.get("name"), int(sv.get("valueReference"))) for sv in svs] == [
         (v.name, v.value_reference) for v in VARIABLES]
-    ref = ET.fromstring(model_description("TubeKinkNative", guid=md.get("guid")))
+    ref = ET.fromstring(model_description(SPEC, "TubeKinkNative", guid=md.get("guid")))
     for tag in ("UnitDefinitions", "ModelVariables", "ModelStructure", "DefaultExperiment"):
         assert ET.tostring(md.find(tag)) == ET.tostring(ref.find(tag)), tag
     for v, sv in zip(VARIABLES, svs):  # the declared bounds are the table's
@@ -149,22 +151,25 @@ def test_model_description_has_both_interfaces_from_the_table(native_dir):
 
 def test_guid_names_the_content(native_fmu, native_dir, tmp_path):
     """Two builds of the same sources: the same GUID, the same modelDescription."""
-    from fmu_src.build_native import build_native_fmu
+    from tubefold.fmu_src.build import build_fmu
 
-    again = build_native_fmu(tmp_path / "again", win64=False)
+    again = build_fmu(tmp_path / "again", "TubeKink", platforms=["x86_64-linux"])
     with zipfile.ZipFile(again) as z:
         xml = z.read("modelDescription.xml")
     assert xml == (native_dir / "modelDescription.xml").read_bytes()
     assert re.fullmatch(r"\{[0-9a-f-]{36}\}", native_guid(native_dir))
     with zipfile.ZipFile(native_fmu) as z:
-        assert native_guid(native_dir).encode() in z.read("sources/kink_tables.c")
+        assert native_guid(native_dir).encode() in z.read("sources/token.c")
 
 
-def test_config_h_and_variable_table_are_generated_from_variables_py():
-    from fmu_src.native.generate import HERE, config_header, variables_source
+def test_config_h_and_variable_table_are_generated_from_the_table():
+    from tubefold.fmu_src.native.generate import config_header, stale_config, variables_source
+    from tubefold.fmu_src.registry import MODELS
 
-    assert (HERE / "config.h").read_text(encoding="utf-8") == config_header()
-    assert (HERE / "model_variables.c").read_text(encoding="utf-8") == variables_source()
+    for spec in MODELS.values():
+        assert stale_config(spec) == [], spec.name
+        assert (spec.directory / "config.h").read_text(encoding="utf-8") == config_header(spec)
+        assert (spec.directory / "model_variables.c").read_text(encoding="utf-8") == variables_source(spec)
 
 
 def test_linux_binary_needs_glibc_2_17_at_most_and_no_python(native_dir):
@@ -183,7 +188,7 @@ def test_linux_binary_needs_glibc_2_17_at_most_and_no_python(native_dir):
 
 
 def test_sources_compile_warning_free_and_pedantic(native_dir, tmp_path):
-    from fmu_src.build_native import fmi_include_dir
+    from tubefold.fmu_src.native.build import fmi_include_dir
 
     src = native_dir / "sources"
     for opt in ("-O0", "-O3"):
@@ -311,7 +316,7 @@ def test_numbers_in_messages_are_python_reprs(native_dir):
 
 def test_straight_domain_end_equals_tubefolds(native_dir):
     """The straight partition's domain, computed in C, is tubefold's to the last bit."""
-    from fmu_src.build_native import STRAIGHT_TABLE_SLENDERNESS
+    from tubefold.fmu_src.models.TubeKink.tables import STRAIGHT_TABLE_SLENDERNESS
     from tubefold.kink.geometry import straight_domain_end
 
     table_end = straight_domain_end(STRAIGHT_TABLE_SLENDERNESS)

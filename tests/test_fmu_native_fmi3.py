@@ -1,7 +1,7 @@
-"""TubeKinkNative.fmu as an FMI 3.0 FMU (issue 12): the FMI 3.0 layer over the same model.
+"""TubeKinkNative.fmu as an FMI 3.0 FMU: the FMI 3.0 layer over the same model.
 
-Built once per module (``build_native_fmu(..., fmi_version=3)``, as ``tubefold build-fmu
---native --fmi-version 3``) next to the FMI 2.0 FMU.  Checked here, through real
+Built once per module (``build_fmu(..., fmi_version=3)``, as ``tubefold build-fmu
+TubeKinkNative --fmi-version 3``) next to the FMI 2.0 FMU.  Checked here, through real
 masters: fmpy validate and the modelDescription (interfaces, flags, units, display
 units, the partition enumeration, the same parameters as FMI 2.0, ModelStructure);
 outputs and derivatives through fmpy's FMU3Slave and FMU3Model equal to the FMI 2.0
@@ -26,12 +26,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+from support import FMU, compile_native_host, native_joint_law, run_native_host
+from tubefold.fmu_src.models.TubeKink.variables import EVENT_INDICATORS, PARTITIONS, VARIABLES
 
-from fmu_src.variables import EVENT_INDICATORS, PARTITIONS, VARIABLES  # noqa: E402
-from support import FMU, compile_native_host, native_joint_law, run_native_host  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
 VR = {v.name: v.value_reference for v in VARIABLES}
@@ -47,9 +45,9 @@ TUBES = ((6900.0, 0.03, 1.38), (2.0e4, 0.05, 0.4), (500.0, 0.01, 3.0))
 @pytest.fixture(scope="module")
 def fmus(native_fmu, tmp_path_factory):
     """(FMI 3.0 FMU, FMI 2.0 FMU), built as the CLI does."""
-    from fmu_src.build_native import build_native_fmu
+    from tubefold.fmu_src.build import build_fmu
 
-    return build_native_fmu(tmp_path_factory.mktemp("native3") / "fmi3", fmi_version=3), native_fmu
+    return build_fmu(tmp_path_factory.mktemp("native3") / "fmi3", "TubeKink", fmi_version=3), native_fmu
 
 
 class Unzipped:
@@ -613,11 +611,11 @@ def _host_lines(out: str, prefix: str) -> list[str]:
 @pytest.fixture(scope="module")
 def hosts(tmp_path_factory):
     """(Linux host, Windows host or None)."""
-    from fmu_src.build_native import mingw_compiler
+    from tubefold.fmu_src.native.build import platform
 
     d = tmp_path_factory.mktemp("host3")
     linux = compile_native_host(d, flags=("-Wpedantic", "-D_POSIX_C_SOURCE=200809L"), source=HOST_C)
-    mingw = mingw_compiler()
+    mingw = platform("x86_64-windows").cc()
     return linux, compile_native_host(d, cc=mingw, flags=("-Wpedantic",), source=HOST_C) if mingw else None
 
 
@@ -714,15 +712,23 @@ def test_windows_dll_under_wine(fmi3, hosts, wine_env, mode):
 
 # ---------------------------------------------------------------------------- the command line
 def test_cli_builds_fmi3(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "tubefold.cli", "build-fmu", "--native", "--fmi-version", "3",
-                          "--out", str(tmp_path)], capture_output=True, text=True, cwd=ROOT)
-    assert out.returncode == 0, out.stdout + out.stderr
-    fmu = tmp_path / "TubeKinkNative.fmu"
-    with zipfile.ZipFile(fmu) as z:
+    """``build-fmu TubeKinkNative --fmi-version 3`` and the older ``--native --fmi-version
+    3`` give the same FMU; the pythonfmu kind is refused in FMI 3.0 with the reason."""
+    def cli(*args):
+        return subprocess.run([sys.executable, "-m", "tubefold.cli", "build-fmu", *map(str, args)],
+                              capture_output=True, text=True, cwd=ROOT)
+
+    new = cli("TubeKinkNative", "--fmi-version", "3", "--out", tmp_path / "new")
+    assert new.returncode == 0 and new.stderr == "", new.stdout + new.stderr
+    assert new.stdout.split() == [str(tmp_path / "new" / "TubeKinkNative.fmu")]
+    old = cli("--native", "--fmi-version", "3", "--out", tmp_path / "old")
+    assert old.returncode == 0 and "--kind native" in old.stderr, old.stdout + old.stderr
+    fmu = tmp_path / "new" / "TubeKinkNative.fmu"
+    with zipfile.ZipFile(fmu) as z, zipfile.ZipFile(tmp_path / "old" / "TubeKinkNative.fmu") as y:
+        assert z.read("modelDescription.xml") == y.read("modelDescription.xml")
         assert ET.fromstring(z.read("modelDescription.xml")).get("fmiVersion") == "3.0"
-    bad = subprocess.run([sys.executable, "-m", "tubefold.cli", "build-fmu", "--fmi-version", "3",
-                          "--out", str(tmp_path)], capture_output=True, text=True, cwd=ROOT)
-    assert bad.returncode != 0 and "--native" in bad.stderr
+    bad = cli("TubeKink", "--kind", "python", "--fmi-version", "3", "--out", tmp_path)
+    assert bad.returncode == 2 and "TubeKink.fmu (--kind python) is FMI 2.0 only" in bad.stderr, bad.stderr
 
 
 # ---------------------------------------------------------------------------- rebuilt from sources/
@@ -763,7 +769,7 @@ def test_host_runs_clean_under_asan_ubsan(fmi3, tmp_path):
     """sources/ and the C host built with AddressSanitizer (leaks included) and UBSan:
     the state-machine cases, a co-simulation sweep (phi outside the domain and NaN
     included) and a model-exchange run report nothing."""
-    from fmu_src.build_native import fmi_include_dir
+    from tubefold.fmu_src.native.build import fmi_include_dir
 
     san = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1", "-std=c99"]
     src = sorted(str(p) for p in (fmi3.dir / "sources").glob("*.c"))

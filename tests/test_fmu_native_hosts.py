@@ -218,7 +218,7 @@ def test_sources_rebuild_with_fmutool_and_pass_the_checker(native_fmu, tmp_path)
 
 
 def _sanitized(native_dir: Path, tmp: Path, flags: list[str]) -> tuple[list, dict]:
-    from fmu_src.build_native import fmi_include_dir
+    from tubefold.fmu_src.native.build import fmi_include_dir
 
     src = native_dir / "sources"
     lib = tmp / "TubeKinkNative.so"

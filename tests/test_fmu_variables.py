@@ -1,4 +1,5 @@
-"""fmu_src/variables.py: the one table of FMU variables, and the README copy of it."""
+"""The variable tables of the FMU family: TubeKink's (fmu_src/models/TubeKink/variables.py)
+and the README copy of it; every registered model's table checked."""
 from __future__ import annotations
 
 import math
@@ -7,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from fmu_src import variables as V
+from tubefold.fmu_src.models.TubeKink import variables as V
 
 README = Path(__file__).resolve().parents[1] / "fmu_src" / "README.md"
 
@@ -20,8 +21,8 @@ def test_readme_table_is_the_rendering():
 
 
 def test_partition_codes_are_the_librarys_partitions():
-    """The FMUs' codes 0, 1, 2 name the library's partitions (variables.py is shipped
-    inside TubeKink.fmu and cannot import tubefold)."""
+    """The FMUs' codes 0, 1, 2 name the library's partitions (TubeKink.fmu carries a copy
+    of the table and cannot import tubefold)."""
     from tubefold import PARTITIONS
 
     assert V.PARTITIONS == PARTITIONS == ("minimum-energy", "straight", "wrinkled")
@@ -67,3 +68,21 @@ def test_partition_codes_round_trip_and_refuse_unknowns():
             V.partition_name(bad)
     with pytest.raises(KeyError, match="'x'"):
         V.by_name("x")
+
+
+def test_every_registered_model_has_a_consistent_table():
+    from tubefold.fmu_src.registry import MODELS, model, products
+    from tubefold.fmu_src.variables import check_table
+
+    assert [s.name for s in products()] == ["TubeKink"]
+    for spec in MODELS.values():
+        check_table(spec.variables, spec.units)  # value references = indices, units declared, names unique
+        for ident in spec.identifiers.values():
+            assert model(ident) is spec
+        for v in spec.variables:
+            if v.derivative_of:
+                state = next(w for w in spec.variables if w.name == v.derivative_of)
+                assert state.variability == "continuous" and state.type == "Real", v.name
+    assert [v.name for v in model("SpringDamper").states] == ["x", "v"]
+    with pytest.raises(ValueError, match="unknown model 'Nope'.*TubeKink"):
+        model("Nope")

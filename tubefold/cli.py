@@ -4,7 +4,7 @@ and the FMU build.
     tubefold kink --phi 0.2 0.5 1.1 --partition wrinkled --pressure 6900
     tubefold pinch --delta 0.003 0.01 --end-stiffness 1
     tubefold figures DIR
-    tubefold build-fmu [--out DIR]
+    tubefold build-fmu [MODEL ...] [--kind native|python] [--fmi-version 2|3] [--out DIR]
     tubefold sweep SPEC.toml --out RESULTS [--scheduler ADDRESS] [--workers N] [--csv]
     tubefold sweep-plot RESULTS [--out DIR]
 
@@ -78,14 +78,21 @@ def _parser() -> argparse.ArgumentParser:
                                    "paper's experiment (L = 1.38 m, R0 = 30 mm).")
     f.add_argument("directory", help="output directory (created if missing)")
 
-    b = sub.add_parser("build-fmu", help="build the TubeKink FMU (FMI 2.0 co-simulation)",
-                       description="Build DIR/TubeKink.fmu with pythonfmu (needs the 'fmu' extra), "
-                                   "or with --native DIR/TubeKinkNative.fmu: the same law in C, no "
-                                   "Python at run time (needs a C compiler and fmpy's FMI headers).")
-    b.add_argument("--out", help="output directory (default dist; dist/fmi3 for --fmi-version 3)")
-    b.add_argument("--native", action="store_true", help="build TubeKinkNative.fmu (C) instead")
+    b = sub.add_parser("build-fmu", help="build the FMUs (TubeKinkNative.fmu, TubeKink.fmu, ...)",
+                       description="Build the FMUs of the registered models (tubefold.fmu_src.registry): "
+                                   "--kind native, the model in C behind the FMI 2.0 / 3.0 layers, no Python "
+                                   "at run time (needs a C compiler and fmpy's FMI headers); --kind python, "
+                                   "the pythonfmu slave (FMI 2.0 co-simulation; needs the 'fmu' extra).  "
+                                   "Without MODEL: every product model; without --kind: every kind the "
+                                   "model has in the FMI version.")
+    b.add_argument("models", nargs="*", metavar="MODEL",
+                   help="a model (TubeKink) or the name of one of its FMUs (TubeKinkNative: that kind only)")
+    b.add_argument("--kind", choices=("native", "python"), action="append",
+                   help="the kind of FMU (repeatable; default: every kind the model has)")
     b.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
-                   help="FMI version of TubeKinkNative.fmu (default %(default)s; 3 needs --native)")
+                   help="FMI version (default %(default)s; python FMUs are FMI 2.0 only)")
+    b.add_argument("--out", help="output directory (default dist; dist/fmi3 for --fmi-version 3)")
+    b.add_argument("--native", action="store_true", help="the older spelling of --kind native")
 
     w = sub.add_parser("sweep", help="run a design study of z-fold deployments (Dask)",
                        description="Run every case of the study SPEC.toml (tubefold/deploy/spec.py) on a "
@@ -170,19 +177,23 @@ def _figures(args, out) -> None:
 
 
 def _build_fmu(args, out) -> None:
-    if args.fmi_version == 3 and not args.native:
-        raise CLIError("--fmi-version 3 needs --native (TubeKink.fmu, the pythonfmu FMU, is FMI 2.0)")
+    kinds = list(args.kind or [])
+    if args.native:
+        if kinds and kinds != ["native"]:
+            raise CLIError("--native is --kind native; give one of them")
+        kinds = ["native"]
+        print("tubefold build-fmu: --native is the older spelling of --kind native", file=sys.stderr)
     try:
-        if args.native:
-            from .fmu_src.build_native import build_native_fmu as build
-        else:
-            from .fmu_src.python.build import build_fmu as build
-    except ImportError as exc:  # pythonfmu, fmpy or the FMU sources missing
+        from .fmu_src.build import build_fmus
+    except ImportError as exc:  # the FMU sources missing
+        raise CLIError(f"cannot build the FMUs: {exc} (install the 'fmu' extra: pip install 'tubefold[fmu]')") \
+            from None
+    try:
+        paths = build_fmus(args.models, kinds or None, fmi_version=args.fmi_version, out_dir=args.out)
+    except ImportError as exc:  # pythonfmu or fmpy missing
         raise CLIError(f"cannot build the FMU: {exc} (install the 'fmu' extra: pip install 'tubefold[fmu]')") from None
-    if args.fmi_version == 3:
-        out.write(f"{build(args.out or 'dist/fmi3', fmi_version=3)}\n")
-    else:
-        out.write(f"{build(args.out or 'dist')}\n")
+    for path in paths:
+        out.write(f"{path}\n")
 
 
 def _sweep(args, out) -> None:

@@ -19,10 +19,13 @@
  *  - FMU states: the layer's state (mode, time, last successful time) and the model's
  *    bytes, restored together by fmi2SetFMUstate; fmi2Reset restores the start.
  *
- * Model exchange: no continuous states; N_EVENT_INDICATORS event indicators; in
- * continuous-time mode the outputs are evaluated EVALUATE_ACTIVE (the model's discrete
- * state), elsewhere EVALUATE_FOLLOW; fmi2CompletedIntegratorStep asks for an event when
- * the input has left the active branch (model_step_completed).
+ * Model exchange: the model's N_CONTINUOUS_STATES continuous states and their
+ * derivatives, N_EVENT_INDICATORS event indicators, time events from
+ * fmi2NewDiscreteStates; in continuous-time mode the outputs are evaluated
+ * EVALUATE_ACTIVE (the model's discrete state), elsewhere EVALUATE_FOLLOW;
+ * fmi2CompletedIntegratorStep asks for an event when the model says one is due
+ * (model_step_completed).  Co-simulation: fmi2DoStep is cosim_step (cosim.h), which
+ * integrates the continuous states, if any, with the tolerance of fmi2SetupExperiment.
  */
 #include <math.h>
 #include <stdarg.h>
@@ -31,6 +34,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "cosim.h"
 #include "fmi2Functions.h"
 #include "fmi_common.h"
 #include "model.h"
@@ -81,7 +85,9 @@ typedef struct {
     Model *model;
     ModelLog log;
     double time, start_time, last_successful_time;
+    double tolerance;       /* fmi2SetupExperiment's, or 0: the solver's default */
     int step_discarded;     /* CS: fmi2Terminated status */
+    CoSim cs;               /* CS: the solver */
 } Instance;
 
 #define LAYER_MAGIC 0x544b4632u /* "TKF2" */
@@ -89,7 +95,8 @@ typedef struct {
 typedef struct {
     FmiStateTag tag; /* magic LAYER_MAGIC */
     int32_t type, state, step_discarded, reserved;
-    double time, start_time, last_successful_time;
+    double time, start_time, last_successful_time, tolerance;
+    CoSim cs;
 } SavedLayer;
 
 /* ------------------------------------------------------------------ logging */
@@ -192,10 +199,10 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     if (!c)
         return NULL;
     c->name = (char *)malloc(strlen(name) + 1);
-    c->model = model_create();
+    c->model = fmi_model_new();
     if (!c->name || !c->model) {
         free(c->name);
-        model_free(c->model);
+        free(c->model);
         free(c);
         return NULL;
     }
@@ -207,6 +214,7 @@ fmi2Component fmi2Instantiate(fmi2String instanceName, fmi2Type fmuType, fmi2Str
     c->logging_on = loggingOn == fmi2True;
     c->log.log = model_logger;
     c->log.env = c;
+    cosim_init(&c->cs, 0.0);
     return c;
 }
 
@@ -215,7 +223,7 @@ void fmi2FreeInstance(fmi2Component comp)
     Instance *c = (Instance *)comp;
     if (!c)
         return;
-    model_free(c->model);
+    free(c->model);
     free(c->name);
     free(c);
 }
@@ -245,8 +253,6 @@ fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined,
 {
     Instance *c = (Instance *)comp;
     char a[32];
-    (void)toleranceDefined;
-    (void)tolerance;
     (void)stopTimeDefined;
     (void)stopTime;
     if (!enter(c, "fmi2SetupExperiment", S_INSTANTIATED))
@@ -255,7 +261,13 @@ fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined,
         log_message(c, STATUS_ERROR, NULL, "startTime = %s s is not finite", model_repr(startTime, a));
         return fmi2Error;
     }
+    if (toleranceDefined && !(isfinite(tolerance) && tolerance > 0.0)) {
+        log_message(c, STATUS_ERROR, NULL, "tolerance = %s is not a finite number > 0", model_repr(tolerance, a));
+        return fmi2Error;
+    }
+    c->tolerance = toleranceDefined ? tolerance : 0.0;
     c->time = c->start_time = c->last_successful_time = startTime;
+    model_set_time(c->model, startTime);
     return fmi2OK;
 }
 
@@ -275,6 +287,11 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
         return fmi2Error;
     if (model_configure(c->model, &c->log) != STATUS_OK)
         return fmi2Error; /* stays in initialization mode: the parameters can be corrected */
+    if (c->type == fmi2CoSimulation) {
+        cosim_init(&c->cs, c->tolerance);
+        if (cosim_start(&c->cs, c->model, c->time, &c->log) != STATUS_OK)
+            return fmi2Error;
+    }
     c->state = c->type == fmi2ModelExchange ? S_EVENT : S_STEP_COMPLETE;
     return fmi2OK;
 }
@@ -295,8 +312,9 @@ fmi2Status fmi2Reset(fmi2Component comp)
         return fmi2Error;
     model_reset(c->model);
     c->state = S_INSTANTIATED;
-    c->time = c->start_time = c->last_successful_time = 0.0;
+    c->time = c->start_time = c->last_successful_time = c->tolerance = 0.0;
     c->step_discarded = 0;
+    cosim_init(&c->cs, 0.0);
     return fmi2OK;
 }
 
@@ -457,16 +475,21 @@ fmi2Status fmi2EnterEventMode(fmi2Component comp)
 fmi2Status fmi2NewDiscreteStates(fmi2Component comp, fmi2EventInfo *info)
 {
     Instance *c = (Instance *)comp;
+    ModelEvent ev;
+    Status st;
     if (!enter(c, "fmi2NewDiscreteStates", S_EVENT) || null_argument(c, "fmi2EventInfo", info, 1))
         return fmi2Error;
-    model_update_discrete_states(c->model, &c->log);
-    info->newDiscreteStatesNeeded = fmi2False;
-    info->terminateSimulation = fmi2False;
-    info->nominalsOfContinuousStatesChanged = fmi2False;
-    info->valuesOfContinuousStatesChanged = fmi2False;
-    info->nextEventTimeDefined = fmi2False;
-    info->nextEventTime = 0.0;
-    return fmi2OK;
+    memset(&ev, 0, sizeof ev);
+    st = model_update_discrete_states(c->model, &ev, &c->log);
+    if (st >= STATUS_ERROR)
+        return (fmi2Status)st;
+    info->newDiscreteStatesNeeded = ev.again ? fmi2True : fmi2False;
+    info->terminateSimulation = ev.terminate ? fmi2True : fmi2False;
+    info->nominalsOfContinuousStatesChanged = ev.nominals_changed ? fmi2True : fmi2False;
+    info->valuesOfContinuousStatesChanged = ev.states_changed ? fmi2True : fmi2False;
+    info->nextEventTimeDefined = ev.next_time_defined ? fmi2True : fmi2False;
+    info->nextEventTime = ev.next_time_defined ? ev.next_time : 0.0;
+    return (fmi2Status)st;
 }
 
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component comp)
@@ -503,60 +526,91 @@ fmi2Status fmi2SetTime(fmi2Component comp, fmi2Real time)
         return fmi2Error;
     }
     c->time = time;
+    model_set_time(c->model, time);
     return fmi2OK;
 }
 
-static int no_states(Instance *c, size_t nx)
+/* Enter a function on an array of the model's continuous states (what = "continuous
+ * states", count = "nx") or event indicators: the count checked, the array not NULL and,
+ * if `configure`, the model configured. */
+static int array_call(Instance *c, const char *fn, int allowed, const void *p, size_t n, size_t expected,
+                      const char *what, const char *count, int configure)
 {
-    if (nx != N_CONTINUOUS_STATES) {
-        log_message(c, STATUS_ERROR, NULL, "nx = %u, but " MODEL_NAME " has %d continuous states", (unsigned)nx,
-                    N_CONTINUOUS_STATES);
+    if (!enter(c, fn, allowed) || null_argument(c, what, p, n))
+        return 0;
+    if (n != expected) {
+        log_message(c, STATUS_ERROR, NULL, "%s = %u, but " MODEL_NAME " has %u %s", count, (unsigned)n,
+                    (unsigned)expected, what);
         return 0;
     }
+    if (configure && n > 0 && !model_configured(c->model) && model_configure(c->model, &c->log) != STATUS_OK)
+        return 0;
     return 1;
 }
 
+#define STATES_CALL(fn, allowed, p, n, configure) \
+    array_call(c, fn, allowed, p, n, N_CONTINUOUS_STATES, "continuous states", "nx", configure)
+
 fmi2Status fmi2SetContinuousStates(fmi2Component comp, const fmi2Real x[], size_t nx)
 {
-    (void)x;
-    return enter((Instance *)comp, "fmi2SetContinuousStates", S_CONTINUOUS) && no_states((Instance *)comp, nx)
-         ? fmi2OK : fmi2Error;
+    Instance *c = (Instance *)comp;
+    if (!STATES_CALL("fmi2SetContinuousStates", S_CONTINUOUS, x, nx, 1))
+        return fmi2Error;
+#if N_CONTINUOUS_STATES > 0
+    if (!fmi_finite_states(x, nx, &c->log))
+        return fmi2Error;
+    return (fmi2Status)model_set_states(c->model, x, &c->log);
+#else
+    return fmi2OK;
+#endif
 }
 
 fmi2Status fmi2GetContinuousStates(fmi2Component comp, fmi2Real x[], size_t nx)
 {
-    (void)x;
-    return enter((Instance *)comp, "fmi2GetContinuousStates", S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_TERMINATED)
-        && no_states((Instance *)comp, nx) ? fmi2OK : fmi2Error;
+    Instance *c = (Instance *)comp;
+    if (!STATES_CALL("fmi2GetContinuousStates", S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_TERMINATED, x, nx, 1))
+        return fmi2Error;
+#if N_CONTINUOUS_STATES > 0
+    model_get_states(c->model, x);
+#endif
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real derivatives[], size_t nx)
 {
-    (void)derivatives;
-    return enter((Instance *)comp, "fmi2GetDerivatives", S_EVENT | S_CONTINUOUS | S_TERMINATED)
-        && no_states((Instance *)comp, nx) ? fmi2OK : fmi2Error;
+    Instance *c = (Instance *)comp;
+    if (!STATES_CALL("fmi2GetDerivatives", S_EVENT | S_CONTINUOUS | S_TERMINATED, derivatives, nx, 1))
+        return fmi2Error;
+#if N_CONTINUOUS_STATES > 0
+    return (fmi2Status)model_get_derivatives(c->model, derivatives, &c->log);
+#else
+    return fmi2OK;
+#endif
 }
 
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component comp, fmi2Real x_nominal[], size_t nx)
 {
-    (void)x_nominal;
-    return enter((Instance *)comp, "fmi2GetNominalsOfContinuousStates",
-                 S_INSTANTIATED | S_EVENT | S_CONTINUOUS | S_TERMINATED) && no_states((Instance *)comp, nx)
-         ? fmi2OK : fmi2Error;
+    Instance *c = (Instance *)comp;
+    if (!STATES_CALL("fmi2GetNominalsOfContinuousStates", S_INSTANTIATED | S_EVENT | S_CONTINUOUS | S_TERMINATED,
+                     x_nominal, nx, 0))
+        return fmi2Error;
+#if N_CONTINUOUS_STATES > 0
+    model_get_nominals(c->model, x_nominal);
+#endif
+    return fmi2OK;
 }
 
 fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real eventIndicators[], size_t ni)
 {
     Instance *c = (Instance *)comp;
-    if (!enter(c, "fmi2GetEventIndicators", S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_TERMINATED)
-        || null_argument(c, "eventIndicators", eventIndicators, ni))
+    if (!array_call(c, "fmi2GetEventIndicators", S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_TERMINATED,
+                    eventIndicators, ni, N_EVENT_INDICATORS, "event indicators", "ni", 1))
         return fmi2Error;
-    if (ni != N_EVENT_INDICATORS) {
-        log_message(c, STATUS_ERROR, NULL, "ni = %u, but " MODEL_NAME " has %d event indicators", (unsigned)ni,
-                    N_EVENT_INDICATORS);
-        return fmi2Error;
-    }
-    return (fmi2Status)model_event_indicators(c->model, eventIndicators, ni, &c->log);
+#if N_EVENT_INDICATORS > 0
+    return (fmi2Status)model_event_indicators(c->model, eventIndicators, &c->log);
+#else
+    return fmi2OK;
+#endif
 }
 
 /* ------------------------------------------------------------------ co-simulation */
@@ -566,27 +620,31 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
 {
     Instance *c = (Instance *)comp;
     char a[32], b[32];
+    double next, reached;
     Status s;
     (void)noSetFMUStatePriorToCurrentCommunicationPoint;
     if (!enter(c, "fmi2DoStep", S_STEP_COMPLETE))
         return fmi2Error;
-    if (!(isfinite(communicationStepSize) && communicationStepSize > 0.0) || !isfinite(currentCommunicationPoint)) {
+    next = currentCommunicationPoint + communicationStepSize;
+    if (!(isfinite(communicationStepSize) && communicationStepSize > 0.0) || !isfinite(currentCommunicationPoint)
+        || !(next > currentCommunicationPoint)) {
         log_message(c, STATUS_ERROR, NULL, "communicationStepSize = %s s at currentCommunicationPoint = %s s: the step "
                     "must be finite and > 0 and the point finite", model_repr(communicationStepSize, a),
                     model_repr(currentCommunicationPoint, b));
         return fmi2Error;
     }
-    s = model_check_domain(c->model, &c->log);
-    if (s != STATUS_OK) {
-        c->last_successful_time = currentCommunicationPoint;
+    s = cosim_step(&c->cs, c->model, currentCommunicationPoint, next, &reached, &c->log);
+    if (s >= STATUS_ERROR)
+        return (fmi2Status)s;
+    if (s == STATUS_DISCARD || c->cs.terminate) { /* the slave stops at fmi2LastSuccessfulTime */
+        c->time = c->last_successful_time = reached;
         c->step_discarded = 1;
         c->state = S_STEP_FAILED;
-        return s == STATUS_DISCARD ? fmi2Discard : (fmi2Status)s;
+        return fmi2Discard;
     }
-    c->time = currentCommunicationPoint + communicationStepSize;
-    c->last_successful_time = c->time;
+    c->time = c->last_successful_time = next;
     c->step_discarded = 0;
-    return fmi2OK;
+    return (fmi2Status)s;
 }
 
 static fmi2Status unsupported(Instance *c, const char *fn, int allowed, const char *why)
@@ -681,7 +739,8 @@ static Status restore(Instance *c, const unsigned char *blob)
     memcpy(&h, blob, sizeof h);
     if (h.tag.magic != LAYER_MAGIC || h.tag.size != blob_size() || h.type != (int32_t)c->type || !(h.state & states)
         || (h.state & (h.state - 1)) != 0 || !isfinite(h.time) || !isfinite(h.start_time)
-        || !isfinite(h.last_successful_time) || (h.step_discarded != 0 && h.step_discarded != 1)) {
+        || !isfinite(h.last_successful_time) || (h.step_discarded != 0 && h.step_discarded != 1)
+        || !(isfinite(h.tolerance) && h.tolerance >= 0.0) || !cosim_valid(&h.cs)) {
         log_message(c, STATUS_ERROR, NULL, "not an FMU state of this " MODEL_NAME " %s instance; state unchanged",
                     me ? "model-exchange" : "co-simulation");
         return STATUS_ERROR;
@@ -693,6 +752,9 @@ static Status restore(Instance *c, const unsigned char *blob)
     c->time = h.time;
     c->start_time = h.start_time;
     c->last_successful_time = h.last_successful_time;
+    c->tolerance = h.tolerance;
+    c->cs = h.cs;
+    model_set_time(c->model, c->time);
     return STATUS_OK;
 }
 
@@ -709,6 +771,8 @@ fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
     h.time = c->time;
     h.start_time = c->start_time;
     h.last_successful_time = c->last_successful_time;
+    h.tolerance = c->tolerance;
+    h.cs = c->cs;
     return fmi_state_save(FMUstate, LAYER_MAGIC, &h, sizeof h, c->model, &c->log) ? fmi2OK : fmi2Error;
 }
 

@@ -1,7 +1,8 @@
-/* fmi3.c: the FMI 3.0 layer of TubeKinkNative.fmu (Model Exchange and Co-Simulation).
+/* fmi3.c: the FMI 3.0 layer of the family's native FMUs (Model Exchange and
+ * Co-Simulation).
  *
  * A generic layer over model.h: it knows the variables only through model_variables[]
- * and config.h, and nothing of the kink law.  It owns the FMI 3.0 state machine
+ * and config.h, and nothing of any model.  It owns the FMI 3.0 state machine
  * (FMI 3.0, sections 2.3, 3.2, 4.2), the argument checks, the logging, time and the FMU
  * states; the model computes.  What it adds to the variable table:
  *
@@ -30,6 +31,7 @@
 #include <stdlib.h>
 #include <string.h>
 
+#include "cosim.h"
 #include "fmi3Functions.h"
 #include "fmi_common.h"
 #include "model.h"
@@ -62,8 +64,9 @@ typedef enum { MODEL_EXCHANGE, CO_SIMULATION } Interface;
 typedef struct {
     FmiStateTag tag; /* magic STATE_MAGIC */
     int interface, state;
-    double time, start_time, stop_time;
+    double time, start_time, stop_time, tolerance;
     int stop_defined;
+    CoSim cs;
 } StateHeader;
 
 typedef struct {
@@ -74,7 +77,9 @@ typedef struct {
     const char *fn;      /* the FMI function being served (message prefix) */
     int state;
     double time, start_time, stop_time;
+    double tolerance; /* fmi3EnterInitializationMode's, or 0: the solver's default */
     int stop_defined;
+    CoSim cs;         /* co-simulation: the solver */
     Model *model;
     ModelLog log;
 } Instance;
@@ -220,15 +225,17 @@ static Status get_real(Instance *c, fmi3ValueReference vr, double *value)
         *value = c->time;
         return STATUS_OK;
     }
+#if N_EVENT_INDICATORS > 0
     if (vr >= N_VARIABLES) {
         double z[N_EVENT_INDICATORS];
         Status st;
         if (!configured(c))
             return STATUS_ERROR;
-        st = model_event_indicators(c->model, z, N_EVENT_INDICATORS, &c->log);
+        st = model_event_indicators(c->model, z, &c->log);
         *value = z[vr - VR_FIRST_EVENT_INDICATOR];
         return st;
     }
+#endif
     if (model_variables[vr].causality == CAUSALITY_OUTPUT && !configured(c))
         return STATUS_ERROR;
     return model_get_real(c->model, vr, evaluation(c), value, &c->log);
@@ -255,7 +262,7 @@ static fmi3Instance instantiate(fmi3String instanceName, fmi3String instantiatio
     }
     c = (Instance *)calloc(1, sizeof *c);
     if (c)
-        c->model = model_create();
+        c->model = fmi_model_new();
     if (!c || !c->model) {
         free(c);
         if (logger)
@@ -269,6 +276,7 @@ static fmi3Instance instantiate(fmi3String instanceName, fmi3String instantiatio
     c->state = INSTANTIATED;
     c->log.log = model_logger;
     c->log.env = c;
+    cosim_init(&c->cs, 0.0);
     return c;
 }
 
@@ -348,7 +356,7 @@ FMI3_Export void fmi3FreeInstance(fmi3Instance instance)
     Instance *c = (Instance *)instance;
     if (!c)
         return;
-    model_free(c->model);
+    free(c->model);
     free(c);
 }
 
@@ -357,10 +365,13 @@ FMI3_Export fmi3Status fmi3EnterInitializationMode(fmi3Instance instance, fmi3Bo
                                                    fmi3Boolean stopTimeDefined, fmi3Float64 stopTime)
 {
     char a[32], b[32];
-    (void)toleranceDefined, (void)tolerance; /* no iterations inside */
     BEGIN("fmi3EnterInitializationMode", INSTANTIATED);
     if (!isfinite(startTime))
         return fail(c, "startTime = %s is not finite", model_repr(startTime, a));
+    if (toleranceDefined && !(isfinite(tolerance) && tolerance > 0.0))
+        return fail(c, "tolerance = %s is not a finite number > 0", model_repr(tolerance, a));
+    c->tolerance = toleranceDefined ? tolerance : 0.0;
+    model_set_time(c->model, startTime);
     if (stopTimeDefined && !(stopTime >= startTime))
         return fail(c, "stopTime = %s is before startTime = %s",
                     model_repr(stopTime, a), model_repr(startTime, b));
@@ -376,6 +387,10 @@ FMI3_Export fmi3Status fmi3ExitInitializationMode(fmi3Instance instance)
     fmi3Status st;
     BEGIN("fmi3ExitInitializationMode", INITIALIZATION_MODE);
     st = settle(c, model_configure(c->model, &c->log));
+    if (st <= fmi3Warning && c->interface == CO_SIMULATION) {
+        cosim_init(&c->cs, c->tolerance);
+        st = settle(c, cosim_start(&c->cs, c->model, c->time, &c->log));
+    }
     if (st <= fmi3Warning)
         c->state = c->interface == MODEL_EXCHANGE ? EVENT_MODE : STEP_MODE;
     return st;
@@ -400,9 +415,10 @@ FMI3_Export fmi3Status fmi3Reset(fmi3Instance instance)
     BEGIN("fmi3Reset", ANY_STATE);
     model_reset(c->model);
     c->state = INSTANTIATED;
-    c->time = c->start_time = 0.0;
+    c->time = c->start_time = c->tolerance = 0.0;
     c->stop_time = INFINITY;
     c->stop_defined = 0;
+    cosim_init(&c->cs, 0.0);
     return fmi3OK;
 }
 
@@ -705,6 +721,8 @@ FMI3_Export fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState *FMUS
     h.start_time = c->start_time;
     h.stop_time = c->stop_time;
     h.stop_defined = c->stop_defined;
+    h.tolerance = c->tolerance;
+    h.cs = c->cs;
     return fmi_state_save(FMUState, STATE_MAGIC, &h, sizeof h, c->model, &c->log) ? fmi3OK : settle(c, STATUS_ERROR);
 }
 
@@ -736,6 +754,9 @@ FMI3_Export fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUSt
     c->start_time = h.start_time;
     c->stop_time = h.stop_time;
     c->stop_defined = h.stop_defined;
+    c->tolerance = h.tolerance;
+    c->cs = h.cs;
+    model_set_time(c->model, c->time);
     return fmi3OK;
 }
 
@@ -864,21 +885,26 @@ FMI3_Export fmi3Status fmi3UpdateDiscreteStates(fmi3Instance instance, fmi3Boole
                                                 fmi3Boolean *valuesOfContinuousStatesChanged,
                                                 fmi3Boolean *nextEventTimeDefined, fmi3Float64 *nextEventTime)
 {
+    ModelEvent ev;
+    Status st;
     BEGIN("fmi3UpdateDiscreteStates", ME(EVENT_MODE));
-    model_update_discrete_states(c->model, &c->log); /* the model logs a branch change (logEvents) */
+    memset(&ev, 0, sizeof ev);
+    st = model_update_discrete_states(c->model, &ev, &c->log); /* the model logs its changes (logEvents) */
+    if (st >= STATUS_ERROR)
+        return settle(c, st);
     if (discreteStatesNeedUpdate)
-        *discreteStatesNeedUpdate = fmi3False;
+        *discreteStatesNeedUpdate = ev.again ? fmi3True : fmi3False;
     if (terminateSimulation)
-        *terminateSimulation = fmi3False;
+        *terminateSimulation = ev.terminate ? fmi3True : fmi3False;
     if (nominalsOfContinuousStatesChanged)
-        *nominalsOfContinuousStatesChanged = fmi3False;
+        *nominalsOfContinuousStatesChanged = ev.nominals_changed ? fmi3True : fmi3False;
     if (valuesOfContinuousStatesChanged)
-        *valuesOfContinuousStatesChanged = fmi3False;
+        *valuesOfContinuousStatesChanged = ev.states_changed ? fmi3True : fmi3False;
     if (nextEventTimeDefined)
-        *nextEventTimeDefined = fmi3False;
+        *nextEventTimeDefined = ev.next_time_defined ? fmi3True : fmi3False;
     if (nextEventTime)
-        *nextEventTime = 0.0;
-    return fmi3OK;
+        *nextEventTime = ev.next_time_defined ? ev.next_time : 0.0;
+    return (fmi3Status)st;
 }
 
 FMI3_Export fmi3Status fmi3EnterContinuousTimeMode(fmi3Instance instance)
@@ -909,45 +935,74 @@ FMI3_Export fmi3Status fmi3SetTime(fmi3Instance instance, fmi3Float64 time)
     if (!isfinite(time))
         return fail(c, "time = %s is not finite", model_repr(time, a));
     c->time = time;
+    model_set_time(c->model, time);
     return fmi3OK;
 }
 
-/* The continuous states: there are none. */
-static fmi3Status no_states(fmi3Instance instance, const char *function, int states, size_t n)
+/* Enter a function on the continuous states: the count checked, the array not NULL,
+ * the model configured. */
+static int states_call(Instance *c, const void *x, size_t n)
 {
-    BEGIN(function, ME(states));
     if (n != N_CONTINUOUS_STATES)
-        return fail(c, "nContinuousStates = %u, but this FMU has %u", (unsigned)n,
-                    (unsigned)N_CONTINUOUS_STATES);
-    return fmi3OK;
+        return !fail(c, "nContinuousStates = %u, but this FMU has %u", (unsigned)n, (unsigned)N_CONTINUOUS_STATES);
+    if (n > 0 && (null_argument(c, "continuousStates", x) || !configured(c)))
+        return 0;
+    return 1;
 }
 
 FMI3_Export fmi3Status fmi3SetContinuousStates(fmi3Instance instance, const fmi3Float64 continuousStates[],
                                                size_t nContinuousStates)
 {
-    (void)continuousStates;
-    return no_states(instance, "fmi3SetContinuousStates", CONTINUOUS_TIME_MODE, nContinuousStates);
+    BEGIN("fmi3SetContinuousStates", ME(CONTINUOUS_TIME_MODE));
+    if (!states_call(c, continuousStates, nContinuousStates))
+        return fmi3Error;
+#if N_CONTINUOUS_STATES > 0
+    if (!checked(c, fmi_finite_states(continuousStates, nContinuousStates, &c->log)))
+        return fmi3Error;
+    return settle(c, model_set_states(c->model, continuousStates, &c->log));
+#else
+    return fmi3OK;
+#endif
 }
 
 FMI3_Export fmi3Status fmi3GetContinuousStateDerivatives(fmi3Instance instance, fmi3Float64 derivatives_[],
                                                          size_t nContinuousStates)
 {
-    (void)derivatives_;
-    return no_states(instance, "fmi3GetContinuousStateDerivatives", EVALUATING & ~STEP_MODE, nContinuousStates);
+    BEGIN("fmi3GetContinuousStateDerivatives", ME(EVALUATING & ~STEP_MODE));
+    if (!states_call(c, derivatives_, nContinuousStates))
+        return fmi3Error;
+#if N_CONTINUOUS_STATES > 0
+    return settle(c, model_get_derivatives(c->model, derivatives_, &c->log));
+#else
+    return fmi3OK;
+#endif
 }
 
 FMI3_Export fmi3Status fmi3GetContinuousStates(fmi3Instance instance, fmi3Float64 continuousStates[],
                                                size_t nContinuousStates)
 {
-    (void)continuousStates;
-    return no_states(instance, "fmi3GetContinuousStates", EVALUATING & ~STEP_MODE, nContinuousStates);
+    BEGIN("fmi3GetContinuousStates", ME(EVALUATING & ~STEP_MODE));
+    if (!states_call(c, continuousStates, nContinuousStates))
+        return fmi3Error;
+#if N_CONTINUOUS_STATES > 0
+    model_get_states(c->model, continuousStates);
+#endif
+    return fmi3OK;
 }
 
 FMI3_Export fmi3Status fmi3GetNominalsOfContinuousStates(fmi3Instance instance, fmi3Float64 nominals[],
                                                          size_t nContinuousStates)
 {
-    (void)nominals;
-    return no_states(instance, "fmi3GetNominalsOfContinuousStates", EVALUATING & ~STEP_MODE, nContinuousStates);
+    BEGIN("fmi3GetNominalsOfContinuousStates", ME(EVALUATING & ~STEP_MODE));
+    if (nContinuousStates != N_CONTINUOUS_STATES)
+        return fail(c, "nContinuousStates = %u, but this FMU has %u", (unsigned)nContinuousStates,
+                    (unsigned)N_CONTINUOUS_STATES);
+    if (nContinuousStates > 0 && null_argument(c, "nominals", nominals))
+        return fmi3Error;
+#if N_CONTINUOUS_STATES > 0
+    model_get_nominals(c->model, nominals);
+#endif
+    return fmi3OK;
 }
 
 FMI3_Export fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64 eventIndicators[],
@@ -957,9 +1012,14 @@ FMI3_Export fmi3Status fmi3GetEventIndicators(fmi3Instance instance, fmi3Float64
     if (nEventIndicators != N_EVENT_INDICATORS)
         return fail(c, "nEventIndicators = %u, but this FMU has %u",
                     (unsigned)nEventIndicators, (unsigned)N_EVENT_INDICATORS);
+#if N_EVENT_INDICATORS > 0
     if (null_argument(c, "eventIndicators", eventIndicators) || !configured(c))
         return fmi3Error;
-    return settle(c, model_event_indicators(c->model, eventIndicators, nEventIndicators, &c->log));
+    return settle(c, model_event_indicators(c->model, eventIndicators, &c->log));
+#else
+    (void)eventIndicators;
+    return fmi3OK;
+#endif
 }
 
 FMI3_Export fmi3Status fmi3GetNumberOfEventIndicators(fmi3Instance instance, size_t *nEventIndicators)
@@ -988,7 +1048,7 @@ FMI3_Export fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentComm
                                   fmi3Boolean *earlyReturn, fmi3Float64 *lastSuccessfulTime)
 {
     char a[32], b[32], s[32];
-    double next;
+    double next, reached;
     fmi3Status st;
     (void)noSetFMUStatePriorToCurrentPoint;
     BEGIN("fmi3DoStep", c->interface == CO_SIMULATION ? STEP_MODE : 0);
@@ -1011,14 +1071,15 @@ FMI3_Export fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentComm
     *eventHandlingNeeded = fmi3False;
     *terminateSimulation = fmi3False;
     *earlyReturn = fmi3False;
-    st = settle(c, model_check_domain(c->model, &c->log));
+    st = settle(c, cosim_step(&c->cs, c->model, currentCommunicationPoint, next, &reached, &c->log));
     if (st == fmi3Discard) { /* the FMU stays where it was (FMI 3.0, section 2.2.3) */
         *lastSuccessfulTime = currentCommunicationPoint;
         return fmi3Discard;
     }
     if (st >= fmi3Error)
         return st;
-    c->time = next;
-    *lastSuccessfulTime = next;
+    c->time = reached;
+    *lastSuccessfulTime = reached;
+    *terminateSimulation = c->cs.terminate ? fmi3True : fmi3False;
     return st;
 }

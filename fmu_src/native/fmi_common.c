@@ -52,8 +52,9 @@ int fmi_settable(unsigned vr, VariableType type, const char *type_name, int init
     if (!fmi_readable(vr, type, type_name, log))
         return 0;
     v = &model_variables[vr];
-    if (v->causality == CAUSALITY_OUTPUT) {
-        log->log(log->env, STATUS_ERROR, NULL, "%s is an output; it cannot be set", v->name);
+    if (v->causality == CAUSALITY_OUTPUT || v->causality == CAUSALITY_LOCAL) {
+        log->log(log->env, STATUS_ERROR, NULL, "%s is %s; it cannot be set", v->name,
+                 v->causality == CAUSALITY_OUTPUT ? "an output" : "a calculated local variable");
         return 0;
     }
     if (v->causality == CAUSALITY_PARAMETER && v->variability == VARIABILITY_FIXED && initialized) {
@@ -124,6 +125,27 @@ int fmi_no_variables(const char *type_name, size_t nvr, unsigned first_vr, const
     log->log(log->env, STATUS_ERROR, NULL, "no %s variable with valueReference %u (" MODEL_NAME " has none)",
              type_name, first_vr);
     return 0;
+}
+
+Model *fmi_model_new(void)
+{
+    Model *m = (Model *)calloc(1, model_size());
+    if (m)
+        model_reset(m);
+    return m;
+}
+
+int fmi_finite_states(const double x[], size_t n, const ModelLog *log)
+{
+    size_t i;
+    char a[32];
+    for (i = 0; i < n; i++)
+        if (!isfinite(x[i])) {
+            log->log(log->env, STATUS_ERROR, NULL, "continuous state %u = %s rejected: not a finite number "
+                     "(the states unchanged)", (unsigned)i, model_repr(x[i], a));
+            return 0;
+        }
+    return 1;
 }
 
 /* ------------------------------------------------------------------ FMU states */

@@ -39,6 +39,13 @@ MODEL_INTERNAL int fmi_integer_value(unsigned vr, long long value, const ModelLo
  * (nvr = 0), else 0 and the message for the first value reference. */
 MODEL_INTERNAL int fmi_no_variables(const char *type_name, size_t nvr, unsigned first_vr, const ModelLog *log);
 
+/* A new model with its start values (model_size, model_reset), or NULL if out of memory;
+ * free() frees it. */
+MODEL_INTERNAL Model *fmi_model_new(void);
+
+/* Values for the continuous states: every one finite (else the message for the first). */
+MODEL_INTERNAL int fmi_finite_states(const double x[], size_t n, const ModelLog *log);
+
 /* FMU states.  A state is one block: the layer's header, which begins with an FmiStateTag,
  * then the model's state (model_state_save).  A layer keeps its own header fields and
  * their checks; these functions frame the block. */

@@ -1,21 +1,23 @@
 """Build TubeKink.fmu: the kink joint law as an FMI 2.0 co-simulation FMU (pythonfmu).
 
-``build_fmu(out_dir)`` (behind ``tubefold build-fmu [--out DIR]``):
+``build_fmu(out_dir)`` (behind ``tubefold build-fmu TubeKink --kind python [--out DIR]``):
 
-1. builds the kink table of each partition with ``tubefold.kink.table.KinkTable``;
+1. builds the kink table of each partition (the model's table loop,
+   ``fmu_src.models.TubeKink.tables.build_tables``);
 2. stages the entry script ``tubekink_slave.py`` next to a private package
    ``_tubekink_rt`` holding the slave (``slave.py``), copies of the modules of
    :func:`runtime_modules` (tubefold's ``joint`` and what it imports, the geometry of
-   the straight domain, ``fmu_src/variables.py``) and the tables
+   the straight domain), the model's variable table as a self-contained module
+   (``variables.py``, :func:`runtime_variables`) and the tables
    (``tables/<partition>.npz``);
 3. runs pythonfmu's builder in a subprocess (it imports and instantiates the slave
    class, and leaves the module in ``sys.modules`` and its folder on ``sys.path``: in the
    calling process that would shadow the FMU's own copy when the FMU is later loaded);
-4. writes modelDescription.xml from ``fmu_src/variables.py`` (:mod:`fmu_src.model_description`;
+4. writes modelDescription.xml from the model's table (:mod:`..model_description`;
    the GUID from the content), renames pythonfmu's linux64 wrapper and puts ``guard.c``,
-   compiled with that GUID, in front of it; adds the README as the FMU's documentation;
-   packs the files in a fixed order with fixed time stamps and validates the result
-   with fmpy.
+   compiled with that GUID, in front of it; adds the README and the licenses (the
+   project's, pythonfmu's) as the FMU's documentation; packs the files in a fixed order
+   with fixed time stamps and validates the result with fmpy (:mod:`..archive`).
 
 The FMU needs only numpy (and the Python that loads it) at run time; see README.md.
 """
@@ -23,7 +25,6 @@ from __future__ import annotations
 
 import argparse
 import ast
-import html
 import io
 import os
 import shutil
@@ -35,63 +36,80 @@ import zipfile
 from pathlib import Path
 from typing import Iterable, Mapping
 
+from .. import archive
 from ..model_description import model_description, rewrite_model_description
-from ..variables import PARTITIONS
+from ..models.TubeKink import SPEC
+from ..models.TubeKink.tables import STRAIGHT_TABLE_SLENDERNESS, TOLERANCE, build_tables
+from ..models.TubeKink.variables import HALF_PI, PARTITIONS
 
-__all__ = ["build_fmu", "assemble_fmu", "runtime_modules", "PARTITIONS", "FMU_NAME"]
+__all__ = ["build_fmu", "assemble_fmu", "runtime_modules", "runtime_variables", "slave_variables", "PARTITIONS",
+           "FMU_NAME", "STRAIGHT_TABLE_SLENDERNESS"]
 
 HERE = Path(__file__).resolve().parent
 SLAVE_SCRIPT = HERE / "tubekink_slave.py"  # the FMU's entry script (tiny)
 SLAVE_MODULE = HERE / "slave.py"  # the implementation, copied to _tubekink_rt/slave.py
 GUARD_SOURCE = HERE / "guard.c"  # binaries/linux64/TubeKink.so, in front of pythonfmu's wrapper
-MODEL_IDENTIFIER = "TubeKink"
+MODEL_IDENTIFIER = SPEC.identifier("python")
 WRAPPED_LIBRARY = "TubeKink_pythonfmu.so"  # pythonfmu's linux64 wrapper, renamed (guard.c loads it)
-#: time stamp of every file in the FMU (the zip format cannot go earlier): identical
-#: builds give byte-identical FMUs
-ZIP_DATE = (1980, 1, 1, 0, 0, 0)
-README = HERE.parent / "README.md"
-FMU_NAME = "TubeKink.fmu"
+README = SPEC.readme["python"]
+FMU_NAME = MODEL_IDENTIFIER + ".fmu"
 RUNTIME_PACKAGE = "_tubekink_rt"
-#: The straight partition's table ends where the kink region fills the half tube of
-#: this L/R0 (its moment grows without bound as phi -> pi/2); the FMU's straight domain
-#: is min(that end, straight_domain_end(L/R0)) of the tube at hand.
-STRAIGHT_TABLE_SLENDERNESS = 1.0e4
 #: third-party modules the runtime copies may import (besides the standard library)
 _ALLOWED_THIRD_PARTY = {"numpy"}
+#: The fields of a variable the slave reads (runtime_variables).
+_SLAVE_FIELDS = ("name", "value_reference", "causality", "variability", "type", "unit", "start", "min", "max",
+                 "initial")
 
 
-def build_fmu(out_dir: str | Path = "dist", *, tolerance: float = 1e-9) -> Path:
+def slave_variables() -> tuple:
+    """The variables the slave serves: the model's table."""
+    return SPEC.variables
+
+
+def build_fmu(out_dir: str | Path = "dist", *, tolerance: float = TOLERANCE) -> Path:
     """Build ``out_dir/TubeKink.fmu`` and return its path.
 
-    Builds one kink table per partition (``KinkTable.build(partition, tolerance)``),
-    packs it with the slave and tubefold's self-contained runtime modules, rewrites
-    and validates the modelDescription.xml.  Raises RuntimeError if pythonfmu fails or
+    Builds one kink table per partition (the model's :func:`build_tables`), packs it
+    with the slave and tubefold's self-contained runtime modules, rewrites and
+    validates the modelDescription.xml.  Raises RuntimeError if pythonfmu fails or
     ``fmpy validate`` reports a problem.
     """
     import tubefold
-    from tubefold.kink.geometry import straight_domain_end
-    from tubefold.kink.table import KinkTable
 
     with tempfile.TemporaryDirectory(prefix="tubekink_tables_") as tmp:
         tables = {}
-        for name in PARTITIONS:
-            path = Path(tmp) / f"{name}.npz"
-            phi_max = straight_domain_end(STRAIGHT_TABLE_SLENDERNESS) if name == "straight" else None
-            KinkTable.build(name, tolerance=tolerance, phi_max=phi_max).save(path)
-            tables[name] = path
+        for name, table in build_tables(tolerance).items():
+            tables[name] = Path(tmp) / f"{name}.npz"
+            table.save(tables[name])
         return assemble_fmu(out_dir, tables=tables, runtime_modules=runtime_modules(), version=tubefold.__version__)
 
 
 def runtime_modules() -> dict[str, Path]:
     """The modules the FMU's run-time package ``_tubekink_rt`` copies (file name -> source):
-    the joint law (tubefold.joint) and what it imports, the geometry of the straight
-    partition's domain, and the one table of FMU variables."""
+    the joint law (tubefold.joint) and what it imports, and the geometry of the straight
+    partition's domain."""
     import tubefold
 
     package = Path(tubefold.__file__).resolve().parent
     return {"joint.py": package / "joint.py", "piecewise.py": package / "piecewise.py",
-            "validation.py": package / "validation.py", "geometry.py": package / "kink" / "geometry.py",
-            "variables.py": HERE.parent / "variables.py"}
+            "validation.py": package / "validation.py", "geometry.py": package / "kink" / "geometry.py"}
+
+
+def runtime_variables(variables: Iterable = None) -> str:
+    """``_tubekink_rt/variables.py``: the slave's variable table as a self-contained
+    module (the standard library only): ``VARIABLES`` (rows with the fields the slave
+    reads), ``PARTITIONS`` and ``HALF_PI``."""
+    rows = []
+    for v in slave_variables() if variables is None else variables:
+        fields = ", ".join(f"{f}={getattr(v, f)!r}" for f in _SLAVE_FIELDS)
+        rows.append(f"    Variable({fields}),")
+    return ('"""The variables of TubeKink.fmu: written by fmu_src/python/build.py from '
+            'fmu_src/models/TubeKink/variables.py."""\n'
+            "from collections import namedtuple\n\n"
+            f"Variable = namedtuple(\"Variable\", {list(_SLAVE_FIELDS)!r})\n\n"
+            f"HALF_PI = {HALF_PI!r}\n"
+            f"PARTITIONS = {tuple(PARTITIONS)!r}\n"
+            "VARIABLES = (\n" + "\n".join(rows) + "\n)\n")
 
 
 def assemble_fmu(out_dir: str | Path, *, tables: Mapping[str, str | Path],
@@ -118,6 +136,7 @@ def assemble_fmu(out_dir: str | Path, *, tables: Mapping[str, str | Path],
         shutil.copy2(SLAVE_MODULE, pkg / "slave.py")
         for name, src in runtime_modules.items():
             shutil.copy2(src, pkg / name)
+        (pkg / "variables.py").write_text(runtime_variables(), encoding="utf-8")
         for name in PARTITIONS:
             shutil.copy2(tables[name], pkg / "tables" / f"{name}.npz")
 
@@ -130,22 +149,25 @@ def assemble_fmu(out_dir: str | Path, *, tables: Mapping[str, str | Path],
         if res.returncode != 0 or not raw.is_file():
             raise RuntimeError(f"pythonfmu build failed ({res.returncode}):\n{res.stdout}\n{res.stderr}")
 
-        out_dir.mkdir(parents=True, exist_ok=True)
-        target = out_dir / FMU_NAME
-        partial = out_dir / (FMU_NAME + ".part")
-        _rewrite_fmu(raw, partial, version, Path(tmp))
-        problems = _validate(partial)
-        if problems:
-            partial.unlink()
-            raise RuntimeError("fmpy validate reports problems in TubeKink.fmu:\n" + "\n".join(problems))
-        os.replace(partial, target)
-    return target
+        return archive.finish(_rewrite_fmu(raw, version, Path(tmp)), out_dir, FMU_NAME)
 
 
-def _rewrite_fmu(raw: Path, dest: Path, version: str | None, work: Path) -> None:
-    """pythonfmu's FMU ``raw`` -> ``dest``: the modelDescription rewritten with the GUID of
-    the content, pythonfmu's linux64 wrapper renamed to WRAPPED_LIBRARY behind the guard
-    (``guard.c``, compiled in ``work``), the README as documentation."""
+def _pythonfmu_license() -> bytes:
+    """pythonfmu's license text (its wrapper binaries and Python files are in the FMU)."""
+    from importlib.metadata import distribution
+
+    dist = distribution("pythonfmu")
+    for f in dist.files or []:
+        if Path(str(f)).name in ("LICENSE", "LICENSE.txt", "LICENSE.md"):
+            return Path(dist.locate_file(f)).read_bytes()
+    raise RuntimeError("pythonfmu's license file is missing from its installation; TubeKink.fmu must carry it")
+
+
+def _rewrite_fmu(raw: Path, version: str | None, work: Path) -> dict[str, bytes]:
+    """pythonfmu's FMU ``raw`` -> the files of TubeKink.fmu: the modelDescription
+    rewritten with the GUID of the content, pythonfmu's linux64 wrapper renamed to
+    WRAPPED_LIBRARY behind the guard (``guard.c``, compiled in ``work``), the README and
+    the licenses as documentation."""
     with zipfile.ZipFile(raw) as zin:
         files = {info.filename: zin.read(info.filename) for info in zin.infolist()
                  if not info.is_dir() and "__pycache__" not in info.filename
@@ -153,17 +175,14 @@ def _rewrite_fmu(raw: Path, dest: Path, version: str | None, work: Path) -> None
     raw_md = files.pop("modelDescription.xml")
     files[f"binaries/linux64/{WRAPPED_LIBRARY}"] = files.pop(f"binaries/linux64/{MODEL_IDENTIFIER}.so")
     files[f"documentation/{GUARD_SOURCE.name}"] = GUARD_SOURCE.read_bytes()
-    text = README.read_text(encoding="utf-8")
-    files["documentation/README.md"] = text.encode("utf-8")
-    files["documentation/index.html"] = (
-        "<!DOCTYPE html>\n<html><head><meta charset=\"utf-8\"><title>TubeKink</title></head>"
-        f"<body><pre>{html.escape(text)}</pre></body></html>\n").encode("utf-8")
+    files.update(archive.documentation(README, MODEL_IDENTIFIER, {"LICENSE.txt": archive.project_license(),
+                                                                  "pythonfmu-LICENSE.txt": _pythonfmu_license()}))
 
     tool = f"tubefold {version or '?'} build-fmu (PythonFMU {_version_of('pythonfmu')})"
-    rewrite_model_description(raw_md)  # raises ValueError if the slave and fmu_src.variables differ
+    rewrite_model_description(SPEC, raw_md, variables=slave_variables())  # ValueError if the slave and table differ
     src = ET.fromstring(raw_md)
     md = model_description(
-        MODEL_IDENTIFIER, interfaces=("CoSimulation",), guid_content=_content(files),
+        SPEC, MODEL_IDENTIFIER, interfaces=("CoSimulation",), guid_content=_content(files), variables=slave_variables(),
         description=src.get("description", ""), version=version or src.get("version", ""), generation_tool=tool,
         # the FMU runs in a Python interpreter with numpy: the host's, or the libpython a
         # native host preloads (README, "Native hosts")
@@ -172,12 +191,7 @@ def _rewrite_fmu(raw: Path, dest: Path, version: str | None, work: Path) -> None
     files["modelDescription.xml"] = md
     guid = ET.fromstring(md).get("guid")
     files[f"binaries/linux64/{MODEL_IDENTIFIER}.so"] = _compile_guard(guid, work).read_bytes()
-    with zipfile.ZipFile(dest, "w", zipfile.ZIP_DEFLATED) as zout:
-        for name in sorted(files):
-            info = zipfile.ZipInfo(name, date_time=ZIP_DATE)
-            info.compress_type = zipfile.ZIP_DEFLATED
-            info.external_attr = 0o644 << 16
-            zout.writestr(info, files[name])
+    return files
 
 
 def _content(files: Mapping[str, bytes]) -> list[bytes]:
@@ -198,16 +212,10 @@ def _content(files: Mapping[str, bytes]) -> list[bytes]:
 
 def _compile_guard(guid: str, work: Path) -> Path:
     """guard.c compiled into work/TubeKink.so for this GUID (C compiler: $CC, else gcc)."""
-    from ..build_native import compile_shared_library
+    from ..native.build import compile_shared_library
 
     return compile_shared_library([GUARD_SOURCE], work / f"{MODEL_IDENTIFIER}.so",
                                   extra_flags=[f'-DTUBEKINK_GUID="{guid}"', "-ldl", "-lpthread"])
-
-
-def _validate(fmu: Path) -> list[str]:
-    from fmpy.validation import validate_fmu
-
-    return list(validate_fmu(str(fmu)))
 
 
 def _version_of(distribution: str) -> str:
@@ -257,7 +265,8 @@ def _importable(module: str) -> bool:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="tubefold build-fmu", description="Build TubeKink.fmu.")
+    parser = argparse.ArgumentParser(prog="tubefold build-fmu TubeKink --kind python",
+                                     description="Build TubeKink.fmu.")
     parser.add_argument("--out", default="dist", help="output directory (default: dist)")
     args = parser.parse_args(argv)
     path = build_fmu(args.out)

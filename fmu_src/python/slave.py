@@ -3,8 +3,9 @@ co-simulation slave for pythonfmu.
 
 Inside the FMU this module is ``resources/_tubekink_rt/slave.py``.  The package also
 holds copies of tubefold's ``joint`` (the law: :class:`JointLaw`), ``piecewise``,
-``validation`` and ``kink/geometry`` modules, of ``fmu_src/variables.py`` (the one table
-of FMU variables: names, value references, defaults, bounds) and one precomputed table
+``validation`` and ``kink/geometry`` modules, the model's variable table (``variables.py``,
+written by the build from fmu_src/models/TubeKink/variables.py: names, value references,
+defaults, bounds) and one precomputed table
 per partition (``tables/<partition>.npz``).  The FMU's entry script
 ``tubekink_slave.py`` only imports :class:`TubeKink` from here.
 
@@ -45,7 +46,7 @@ VR_PHI, VR_PARTITION = _VR["phi"], _VR["partition"]
 VR_M, VR_Q, VR_DELTA, VR_MSTAR, VR_QSTAR, VR_DMDPHI = (_VR[n] for n in ("M", "Q", "delta", "M_star", "Q_star",
                                                                       "dM_dphi"))
 if (VR_PHI, VR_M, VR_Q, VR_DELTA, VR_MSTAR, VR_QSTAR, VR_DMDPHI) != tuple(range(7)):  # TubeKink._values
-    raise ImportError("fmu_src/variables.py: phi, M, Q, delta, M_star, Q_star, dM_dphi must have the value "
+    raise ImportError("the variable table: phi, M, Q, delta, M_star, Q_star, dM_dphi must have the value "
                       "references 0 .. 6 (the slave indexes its outputs by them); pythonfmu's build fails here")
 _REAL_PARAMETERS = {v.value_reference: v for v in variables.VARIABLES
                     if v.causality == "parameter" and v.type == "Real"}

@@ -1,5 +1,5 @@
 /* A plain C FMI 3.0 master for TubeKinkNative.fmu (tests/test_fmu_native_fmi3.py,
- * benchmarks/native_step_cost_fmi3.py): no Python in the process; builds for Linux
+ * benchmarks/native_step_cost.py): no Python in the process; builds for Linux
  * (dlopen) and for Windows (LoadLibrary; cross-compiled with mingw-w64, run under Wine).
  *
  *   host_fmi3 LIB TOKEN cs PARTITION P R0 L PHI_REG PHI...
@@ -22,7 +22,7 @@
  *       times: "ns_per_step MIN MEDIAN".
  *
  * Value references: phi 0, outputs 1..6, p 7, R0 8, L 9, partition 10, phi_reg 11
- * (fmu_src/variables.py).  Log messages print as "log STATUS CATEGORY MESSAGE".
+ * (fmu_src/models/TubeKink/variables.py).  Log messages print as "log STATUS CATEGORY MESSAGE".
  * Exit status: 0 done, 1 usage, 2 load or instantiation failed.
  */
 #include <math.h>

@@ -158,14 +158,12 @@ def _fmu_settings(study: Study, store: ResultStore) -> RunSettings:
         path = where / s.law
         if not path.is_file():
             try:
-                if native:
-                    from ..fmu_src.build_native import build_native_fmu as build
-                else:
-                    from ..fmu_src.python.build import build_fmu as build
+                from ..fmu_src.build import build_fmu
+
+                path = Path(build_fmu(where, "TubeKink", kind="native" if native else "python"))
             except ImportError as exc:
                 raise RuntimeError(f"cannot build {s.law} for the study: {exc} "
                                    "(install the 'fmu' extra, or give run.fmu in the spec)") from None
-            path = Path(build(where))
     digest = hashlib.sha256(Path(path).read_bytes()).hexdigest()
     return dataclasses.replace(s, fmu=str(path), fmu_digest=digest)
 

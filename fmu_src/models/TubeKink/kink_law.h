@@ -2,7 +2,7 @@
  * derivatives.
  *
  * Plain C99, no FMI types: model.c wraps it.  The tables (kink_tables.c)
- * are generated at build time by fmu_src/native/generate.py from tubefold's verified
+ * are generated at build time by tables.py (this folder) from tubefold's verified
  * KinkTable of each partition; this file only declares their layout.
  *
  * A piecewise polynomial holds, for each interval j of its break points, the

@@ -1,9 +1,10 @@
-/* model.c: the kink joint of TubeKinkNative.fmu as a model behind model.h.
+/* model.c: the kink joint of TubeKinkNative.fmu as a model behind model.h
+ * (fmu_src/native/model.h).
  *
  * Variables (config.h): the input phi, the outputs M, Q, delta, M_star, Q_star, dM_dphi
  * (kink_law.c computes them from the tables) and the fixed parameters p, R0, L,
  * partition, phi_reg.  The parameters are checked one by one by the layer (the bounds of
- * fmu_src/variables.py) and together here (model_configure: the tube long enough for the
+ * variables.py of this folder) and together here (model_configure: the tube long enough for the
  * partition's kink, phi_reg below the end of the domain).
  *
  * Discrete state: the active branch, signed: 0 for |phi| in [0, b0], +-k for +-phi in
@@ -66,17 +67,9 @@ typedef struct {
 
 /* ------------------------------------------------------------------ life cycle */
 
-Model *model_create(void)
+size_t model_size(void)
 {
-    Model *m = (Model *)calloc(1, sizeof *m);
-    if (m)
-        model_reset(m);
-    return m;
-}
-
-void model_free(Model *m)
-{
-    free(m);
+    return sizeof(struct Model);
 }
 
 void model_reset(Model *m)
@@ -192,22 +185,26 @@ static int desired_branch(const Model *m)
     return natural_branch(m);
 }
 
-int model_update_discrete_states(Model *m, const ModelLog *log)
+Status model_update_discrete_states(Model *m, ModelEvent *ev, const ModelLog *log)
 {
     int next;
+    char a[32];
+    (void)ev; /* no time events, no continuous states: nothing else happens */
     if (!m->configured)
-        return 0;
+        return STATUS_OK;
     next = desired_branch(m);
     if (next == m->branch)
-        return 0;
-    {
-        char a[32];
-        log->log(log->env, STATUS_OK, "logEvents", "branch %d -> %d at phi = %s rad", m->branch, next,
-                 model_repr(m->phi, a));
-    }
+        return STATUS_OK;
+    log->log(log->env, STATUS_OK, "logEvents", "branch %d -> %d at phi = %s rad", m->branch, next,
+             model_repr(m->phi, a));
     m->branch = next;
     m->fresh = m->fresh_m = m->fresh_d = 0;
-    return 1;
+    return STATUS_OK;
+}
+
+void model_set_time(Model *m, double time)
+{
+    (void)m, (void)time; /* the law does not depend on time */
 }
 
 int model_step_completed(Model *m)
@@ -323,13 +320,13 @@ Status model_get_integer(Model *m, unsigned vr, int *value, const ModelLog *log)
     return STATUS_OK;
 }
 
-Status model_event_indicators(Model *m, double z[], size_t nz, const ModelLog *log)
+Status model_event_indicators(Model *m, double z[], const ModelLog *log)
 {
     size_t i;
     Status s = ensure_configured(m, log);
     if (s != STATUS_OK)
         return s;
-    for (i = 0; i < nz; i++) {
+    for (i = 0; i < N_EVENT_INDICATORS; i++) {
         size_t k = i / 2;
         if ((int)k < m->law.n_breaks)
             z[i] = (i % 2 == 0 ? m->phi : -m->phi) - m->law.breaks[k];
@@ -407,20 +404,14 @@ void model_state_save(const Model *m, unsigned char *bytes)
     memcpy(bytes, &s, sizeof s);
 }
 
-static int in_bounds(unsigned vr, double v)
-{
-    const VariableInfo *info = &model_variables[vr];
-    return isfinite(v) && (!info->bounded || (info->min <= v && v <= info->max));
-}
-
 Status model_state_restore(Model *m, const unsigned char *bytes, const ModelLog *log)
 {
     SavedState s;
     Model next;
     memcpy(&s, bytes, sizeof s);
-    if (s.magic != STATE_MAGIC || s.size != sizeof s || !isfinite(s.phi) || !in_bounds(VR_P, s.p)
-        || !in_bounds(VR_R0, s.R0) || !in_bounds(VR_L, s.L) || !in_bounds(VR_PHI_REG, s.phi_reg)
-        || !in_bounds(VR_PARTITION, (double)s.partition) || (s.configured != 0 && s.configured != 1)) {
+    if (s.magic != STATE_MAGIC || s.size != sizeof s || !isfinite(s.phi) || !model_in_bounds(VR_P, s.p)
+        || !model_in_bounds(VR_R0, s.R0) || !model_in_bounds(VR_L, s.L) || !model_in_bounds(VR_PHI_REG, s.phi_reg)
+        || !model_in_bounds(VR_PARTITION, (double)s.partition) || (s.configured != 0 && s.configured != 1)) {
         log->log(log->env, STATUS_ERROR, NULL, "not a state of this model (bad header or values); state unchanged");
         return STATUS_ERROR;
     }
