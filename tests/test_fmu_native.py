@@ -150,13 +150,15 @@ def test_model_description_has_both_interfaces_from_the_table(native_dir):
 
 
 def test_guid_names_the_content(native_fmu, native_dir, tmp_path):
-    """Two builds of the same sources: the same GUID, the same modelDescription."""
+    """Two builds of the same sources, in other folders: the same GUID, the same bytes
+    (the win64 DLL included: no PE time stamp, a fixed image base)."""
     from tubefold.fmu_src.build import build_fmu
 
-    again = build_fmu(tmp_path / "again", "TubeKink", platforms=["x86_64-linux"])
+    again = build_fmu(tmp_path / "again", "TubeKink")
     with zipfile.ZipFile(again) as z:
         xml = z.read("modelDescription.xml")
     assert xml == (native_dir / "modelDescription.xml").read_bytes()
+    assert again.read_bytes() == native_fmu.read_bytes()
     assert re.fullmatch(r"\{[0-9a-f-]{36}\}", native_guid(native_dir))
     with zipfile.ZipFile(native_fmu) as z:
         assert native_guid(native_dir).encode() in z.read("sources/token.c")
@@ -311,6 +313,9 @@ def test_numbers_in_messages_are_python_reprs(native_dir):
         status, _, msgs = f.call(f.s.setReal, [VR["R0"]], [x])
         assert status == 3 and msgs[0][2] == (f"fmi2SetReal: R0 = {x!r} m rejected: outside its range "
                                               "[1e-09, 1000.0] m (R0 unchanged)"), msgs
+        f.s.reset()  # out of FMI 2.0's error state
+        f.s.setupExperiment(startTime=0.0)
+        f.s.enterInitializationMode()
     f.s.freeInstance()
 
 
@@ -376,7 +381,7 @@ def test_directional_derivative_misuse(native_dir):
     assert status == 3 and "valueReference 7 is not an output" in msgs[0][2]
     status, _, msgs = f.call(f.s.getDirectionalDerivative, [VR["M"]], [VR["partition"]], [1.0])
     assert status == 3 and "valueReference 10 is neither the input phi nor a Real parameter" in msgs[0][2]
-    f.close()
+    f.s.freeInstance()  # in FMI 2.0's error state: no fmi2Terminate
 
 
 # ---------------------------------------------------------------------------- FMU states
@@ -403,7 +408,57 @@ def test_fmu_state_round_trip_and_serialization(native_dir):
         assert status == 3 and "not an FMU state" in msgs[0][2], msgs
     assert b.s.getReal(VR_OUT) == at_03  # unchanged
     a.close()
-    b.close()
+    b.s.freeInstance()  # in FMI 2.0's error state: no fmi2Terminate
+
+
+#: fields of the FMI 2.0 layer's state header: (offset, struct format)
+_HEADER = {"type": (8, "<i"), "state": (12, "<i"), "step_discarded": (16, "<i"), "time": (24, "<d"),
+           "last_successful_time": (40, "<d")}
+
+
+@pytest.mark.parametrize("field, value", [("state", 0), ("state", 0x40 << 2), ("state", 1 << 2), ("state", 3),
+                                          ("type", 0), ("step_discarded", 2), ("time", math.nan),
+                                          ("last_successful_time", math.inf)])
+def test_fmu_state_with_a_bad_header_is_refused(native_dir, field, value):
+    """fmi2SetFMUstate refuses a state of the other interface, with a mode that is none
+    or several or the other interface's (Event Mode in co-simulation), times not finite
+    or flags not 0 or 1; the instance keeps its values."""
+    import struct
+
+    f = Slave(native_dir).start({"partition": 2})
+    at = f.outputs_at(0.4)
+    blob = bytearray(f.s.serializeFMUstate(f.s.getFMUstate()))
+    struct.pack_into(_HEADER[field][1], blob, _HEADER[field][0], value)
+    state = f.s.deSerializeFMUstate(bytes(blob))  # only the size and the tag are checked here
+    status, _, msgs = f.call(f.s.setFMUstate, state)
+    assert status == 3 and "not an FMU state of this TubeKinkNative co-simulation instance" in msgs[0][2], msgs
+    assert f.s.getReal(VR_OUT) == at
+    f.s.freeInstance()
+
+
+def test_error_state_after_fmi2_error(native_dir):
+    """After an fmi2Error the instance is in FMI 2.0's error state: fmi2DoStep and the
+    setters are refused, the getters, fmi2SetFMUstate and fmi2Reset are not."""
+    f = Slave(native_dir).start()
+    at = f.outputs_at(0.2)
+    state = f.s.getFMUstate()
+    status, _, msgs = f.call(f.s.setReal, [VR["p"]], [7000.0])  # a fixed parameter after initialization
+    assert status == 3 and "fixed parameter" in msgs[0][2]
+    for call, args in ((f.s.doStep, (1e-3, 1e-3)), (f.s.setReal, ([VR["phi"]], [0.3])), (f.s.terminate, ()),
+                       (f.s.getRealStatus, (2,))):
+        status, _, msgs = f.call(call, *args)
+        assert status == 3 and msgs == [(3, "logStatusError", f"fmi2{call.__name__[0].upper()}"
+                                         f"{call.__name__[1:]}: illegal call sequence: not allowed in Error")], msgs
+    assert f.s.getReal(VR_OUT) == at  # getters: the values as they stand
+    f.s.setFMUstate(state)  # back to the saved state
+    f.s.doStep(1e-3, 1e-3)
+    f.s.setReal([VR["phi"]], [0.5])
+    assert f.call(f.s.setReal, [VR["phi"]], [float("nan")])[0] == 3
+    f.s.reset()  # or to the start
+    f.start({"partition": 1})
+    f.outputs_at(0.3)
+    f.s.freeFMUstate(state)
+    f.close()
 
 
 def test_libcosim_runs_the_native_fmu(native_fmu, native_dir):

@@ -557,6 +557,42 @@ def test_fmu_state_get_set_serialize(fmi3, kind):
         inst.freeInstance()
 
 
+#: fields of the FMI 3.0 layer's state header: (offset, struct format)
+_HEADER = {"state": (12, "<i"), "time": (16, "<d"), "start": (24, "<d"), "stop": (32, "<d"), "stop_defined": (48, "<i")}
+MODES = {"instantiated": 1, "initialization": 2, "event": 4, "continuous-time": 8, "step": 16, "terminated": 32}
+
+
+@pytest.mark.parametrize("kind, field, value", [
+    ("cs", "state", 0), ("cs", "state", 0x40), ("cs", "state", MODES["event"]), ("cs", "state", 3),
+    ("me", "state", MODES["step"]), ("me", "state", 0), ("cs", "time", math.nan), ("me", "time", math.inf),
+    ("cs", "start", math.nan), ("cs", "stop_defined", 2), ("cs", "stop", 1.0),
+])
+def test_fmu_state_with_a_bad_header_is_refused(fmi3, kind, field, value):
+    """fmi3SetFMUState (and fmi3DeserializeFMUState) refuse a state whose mode is none or
+    several of the interface's, or another interface's, whose times are not finite, or
+    whose flags are not 0 or 1; the message says so and the instance keeps its values."""
+    import struct
+
+    log: list = []
+    f = fmi3.open(kind, log=log)
+    f.setFloat64([VR["phi"]], [0.3])
+    blob = bytearray(f.serializeFMUState(f.getFMUState()))
+    good = bytes(blob)
+    offset, fmt = _HEADER[field]
+    struct.pack_into(fmt, blob, offset, value)
+    assert status_of(f.deserializeFMUState, bytes(blob)) == ERROR
+    assert "not an FMU state of this FMU's" in log[-1][2] and "interface" in log[-1][2], log[-1]
+    g = fmi3.open(kind, log=log)
+    state = g.deserializeFMUState(good)  # a good state, then its bytes changed in place
+    ctypes.memmove(state, bytes(blob), len(blob))
+    before = g.getFloat64(VR_OUT)
+    assert status_of(g.setFMUState, state) == ERROR
+    assert "not an FMU state of this FMU's" in log[-1][2]
+    assert g.getFloat64(VR_OUT) == before  # nothing restored
+    for inst in (f, g):
+        inst.freeInstance()
+
+
 def test_fmu_state_of_the_other_interface_is_refused(fmi3):
     cs, me = fmi3.open("cs"), fmi3.open("me", log=[])
     blob = cs.serializeFMUState(cs.getFMUState())
@@ -724,8 +760,8 @@ def test_cli_builds_fmi3(tmp_path):
     old = cli("--native", "--fmi-version", "3", "--out", tmp_path / "old")
     assert old.returncode == 0 and "--kind native" in old.stderr, old.stdout + old.stderr
     fmu = tmp_path / "new" / "TubeKinkNative.fmu"
-    with zipfile.ZipFile(fmu) as z, zipfile.ZipFile(tmp_path / "old" / "TubeKinkNative.fmu") as y:
-        assert z.read("modelDescription.xml") == y.read("modelDescription.xml")
+    assert fmu.read_bytes() == (tmp_path / "old" / "TubeKinkNative.fmu").read_bytes()  # byte-reproducible
+    with zipfile.ZipFile(fmu) as z:
         assert ET.fromstring(z.read("modelDescription.xml")).get("fmiVersion") == "3.0"
     bad = cli("TubeKink", "--kind", "python", "--fmi-version", "3", "--out", tmp_path)
     assert bad.returncode == 2 and "TubeKink.fmu (--kind python) is FMI 2.0 only" in bad.stderr, bad.stderr
@@ -734,7 +770,8 @@ def test_cli_builds_fmi3(tmp_path):
 # ---------------------------------------------------------------------------- rebuilt from sources/
 def test_rebuild_from_sources(fmi3, tmp_path):
     """sources/ and its buildDescription rebuild the x86_64-linux binary with fmpy's CMake
-    build; the rebuilt FMU passes fmpy validate and gives the same outputs (2 ulp)."""
+    build and its defaults; the rebuilt FMU passes fmpy validate and gives the same
+    outputs (2 ulp)."""
     from fmpy.build import build_platform_binary
     from fmpy.validation import validate_fmu
 
@@ -744,8 +781,7 @@ def test_rebuild_from_sources(fmi3, tmp_path):
     shutil.copytree(fmi3.dir, d)
     shutil.rmtree(d / "binaries")
     (tmp_path / "build").mkdir()
-    build_platform_binary(d, build_dir=tmp_path / "build",
-                          cmake_options={"CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm"})
+    build_platform_binary(d, build_dir=tmp_path / "build")
     assert (d / "binaries" / "x86_64-linux" / "TubeKinkNative.so").is_file()
     assert validate_fmu(str(d)) == []
     rebuilt = Unzipped(d)

@@ -35,26 +35,33 @@ STATUS = {
     "phi_reg_below_pi_2": OK, "p_at_min": OK, "p_at_max": OK, "p_above_max": ERROR,
     "phi_nan": ERROR, "phi_inf": ERROR, "partition_7": ERROR, "partition_-1": ERROR, "partition_1": OK,
     "straight_short_tube_exit": OK, "straight_phi_reg_beyond_domain_at_exit": ERROR,
-    "straight_phi_reg_fixed_then_exit": OK,
-    # wrong state, wrong variable
+    "error_state_refuses_a_setter": ERROR, "error_state_reset": OK, "straight_phi_reg_fixed_then_exit": OK,
+    # wrong state, wrong variable, wrong interface (each on a fresh instance)
     "exit_without_enter": ERROR, "dostep_before_init": ERROR, "get_outputs_instantiated": ERROR,
-    "enter_init_twice": ERROR, "setup_after_init": ERROR, "set_fixed_p_after_init": ERROR,
-    "set_fixed_partition_after_init": ERROR, "set_output_M": ERROR, "set_unknown_vr_99": ERROR,
-    "set_real_on_integer_vr": ERROR, "get_integer_on_real_vr": ERROR, "get_unknown_vr_12": ERROR,
-    "set_boolean": ERROR, "me_function_in_cs": ERROR,
-    # co-simulation steps
-    "dostep_zero": ERROR, "dostep_negative": ERROR, "dostep_nan": ERROR, "dostep_inf": ERROR, "dostep_ok": OK,
+    "status_in_instantiated": ERROR, "enter_init_twice": ERROR, "setup_after_init": ERROR,
+    "set_fixed_p_after_init": ERROR, "set_fixed_partition_after_init": ERROR, "set_output_M": ERROR,
+    "set_unknown_vr_99": ERROR, "set_real_on_integer_vr": ERROR, "get_integer_on_real_vr": ERROR,
+    "get_unknown_vr_99": ERROR, "set_boolean": ERROR, "dostep_zero": ERROR, "dostep_negative": ERROR,
+    "dostep_nan": ERROR, "dostep_inf": ERROR, "me_function_in_cs": ERROR, "cs_get_event_indicators": ERROR,
+    "cs_get_nominals": ERROR, "cs_get_continuous_states": ERROR, "cs_new_discrete_states": ERROR,
+    "set_fmu_state_garbage": ERROR,
+    # FMI 2.0's error state: after an fmi2Error only what its state tables allow there
+    "dostep_ok": OK, "error_then": ERROR, "error_state_dostep": ERROR, "error_state_set_phi": ERROR,
+    "error_state_terminate": ERROR, "error_state_status": ERROR, "error_state_get_outputs": OK,
+    "error_state_derivative": OK, "error_state_logging": OK, "error_state_set_fmu_state": OK,
+    "dostep_after_set_fmu_state": OK,
+    # co-simulation steps outside the domain, terminate, reset
     "set_phi_beyond_pi_2_ok": OK, "dostep_phi_outside_domain": DISCARD, "get_outputs_step_failed": DISCARD,
-    "dostep_in_step_failed": ERROR, "set_phi_in_step_failed": ERROR, "set_fmu_state": OK,
-    "dostep_after_set_fmu_state": OK, "set_fmu_state_garbage": ERROR, "terminate": OK,
-    "dostep_after_terminate": ERROR, "terminate_twice": ERROR, "get_outputs_terminated": OK, "reset": OK, "status_in_instantiated": ERROR,
+    "set_fmu_state": OK, "dostep_in_step_failed": ERROR, "set_phi_in_step_failed": ERROR, "terminate": OK,
+    "get_outputs_terminated": OK, "terminate_twice": ERROR, "dostep_after_terminate": ERROR, "reset": OK,
     "set_p_after_reset": OK, "enter_init_after_reset": OK, "exit_init_after_reset": OK,
     # model exchange
-    "me_set_fixed_p_in_event_mode": ERROR, "me_continuous_before_new_discrete_states": OK,
-    "me_new_discrete_states": OK, "me_completed_step_in_event_mode": ERROR, "me_enter_continuous": OK,
-    "me_new_discrete_states_in_continuous": ERROR, "me_set_integer_in_continuous": ERROR,
-    "me_set_phi_in_continuous": OK, "me_dostep": ERROR, "me_event_indicators_wrong_count": ERROR,
-    "me_event_indicators": OK, "me_phi_outside_straight_domain_ok": OK, "me_get_outputs_outside_domain": DISCARD,
+    "me_set_fixed_p_in_event_mode": ERROR, "me_get_real_status": ERROR, "me_dostep": ERROR,
+    "me_completed_step_in_event_mode": ERROR, "me_continuous_before_new_discrete_states": OK,
+    "me_new_discrete_states": OK, "me_enter_continuous": OK, "me_new_discrete_states_in_continuous": ERROR,
+    "me_set_integer_in_continuous": ERROR, "me_event_indicators_wrong_count": ERROR,
+    "me_continuous_states_wrong_count": ERROR, "me_set_phi_in_continuous": OK, "me_event_indicators": OK,
+    "me_nominals": OK, "me_phi_outside_straight_domain_ok": OK, "me_get_outputs_outside_domain": DISCARD,
     "me_derivative_outside_domain": DISCARD, "me_get_outputs_back_in_domain": OK, "me_terminate": OK,
     "me_reset": OK,
     "instantiate_wrong_guid": ERROR, "instantiate_bad_type": ERROR,
@@ -107,13 +114,23 @@ def test_state_machine_and_bad_inputs_table(linux_host):
     assert values == VALUES
     for name, status in statuses.items():
         if status == ERROR:  # every error names its reason
-            assert messages[name] and all(m.startswith("3 logStatusError ") for m in messages[name]), name
+            assert messages[name] and messages[name][-1].startswith("3 logStatusError "), name
         if status == OK:
             assert not [m for m in messages[name] if m.startswith(("2 ", "3 "))], (name, messages[name])
-    wrong_state = ["exit_without_enter", "status_in_instantiated", "dostep_before_init", "enter_init_twice", "dostep_after_terminate",
-                   "set_fixed_p_after_init", "me_new_discrete_states_in_continuous", "dostep_in_step_failed"]
+    wrong_state = ["exit_without_enter", "status_in_instantiated", "dostep_before_init", "enter_init_twice",
+                   "dostep_after_terminate", "set_fixed_p_after_init", "me_new_discrete_states_in_continuous",
+                   "dostep_in_step_failed"]
     for name in wrong_state:
-        assert "illegal call sequence" in messages[name][0], (name, messages[name])
+        assert "illegal call sequence" in messages[name][-1], (name, messages[name])
+    for name in ("error_state_refuses_a_setter", "error_state_dostep", "error_state_set_phi", "error_state_terminate",
+                 "error_state_status"):
+        assert messages[name] == [messages[name][0]] and "illegal call sequence: not allowed in Error" in \
+            messages[name][0], (name, messages[name])
+    for name in ("cs_get_event_indicators", "cs_get_nominals", "cs_get_continuous_states", "cs_new_discrete_states",
+                 "me_function_in_cs"):
+        assert "a model-exchange function, and this instance is for co-simulation" in messages[name][0], name
+    for name in ("me_get_real_status", "me_dostep"):
+        assert "a co-simulation function, and this instance is for model exchange" in messages[name][0], name
     assert "L = 0.1 m rejected: the tube is too short" in messages["L_0.1_at_exit"][0]
     assert "phi = 1.6 rad is outside the domain" in messages["dostep_phi_outside_domain"][0]
 
@@ -176,19 +193,48 @@ def _needed(so: Path) -> list[str]:
     return [ln.split()[1] for ln in out.splitlines() if "NEEDED" in ln]
 
 
-def test_sources_rebuild_with_fmpy_and_pass_the_checker(native_fmu, tmp_path):
-    """sources/ alone builds the FMU with fmpy's CMake project (libm passed on, see
-    README); the rebuilt FMU passes the checker (a C host: no libm preloaded)."""
+def _rebuilt(native_fmu: Path, tmp: Path, **options) -> Path:
+    """The FMU's sources/ alone (no binaries), built by fmpy.build.build_platform_binary
+    with ``options``: the extracted folder."""
     if shutil.which("cmake") is None:
         pytest.skip("cmake not installed (fmpy.build.build_platform_binary needs it)")
     from fmpy.build import build_platform_binary
 
-    d = tmp_path / "src"
-    with zipfile.ZipFile(_without_binaries(native_fmu, tmp_path / "src.fmu")) as z:
+    d = tmp / "src"
+    with zipfile.ZipFile(_without_binaries(native_fmu, tmp / "src.fmu")) as z:
         z.extractall(d)
-    (tmp_path / "build").mkdir()
-    build_platform_binary(d, build_dir=tmp_path / "build", all_warnings=True,
-                          cmake_options={"CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm"})
+    (tmp / "build").mkdir()
+    build_platform_binary(d, build_dir=tmp / "build", **options)
+    return d
+
+
+def test_sources_rebuild_with_fmpys_defaults(native_fmu, native_dir, tmp_path):
+    """sources/ alone builds with fmpy.build.build_platform_binary and nothing else (no
+    libm: fmpy's CMake project ignores the buildDescription's libraries), and the rebuilt
+    binary, in fmpy, gives the shipped one's outputs bit for bit."""
+    from support import FMU, NATIVE_OUTPUTS
+
+    d = _rebuilt(native_fmu, tmp_path)
+    assert "libm.so.6" not in _needed(d / "binaries" / "linux64" / "TubeKinkNative.so")
+    shipped, rebuilt = FMU(native_dir), FMU(d)
+    a, b = shipped.slave("shipped"), rebuilt.slave("rebuilt")
+    for f, s in ((shipped, a), (rebuilt, b)):
+        f.initialize(s, integers={"partition": 1})
+    vr = [shipped.vr[n] for n in NATIVE_OUTPUTS]
+    for k, phi in enumerate(np.linspace(-1.52, 1.52, 301)):
+        for s in (a, b):
+            s.setReal([shipped.vr["phi"]], [float(phi)])
+            s.doStep(1e-3 * k, 1e-3)
+        assert a.getReal(vr) == b.getReal(vr), phi
+    for s in (a, b):
+        FMU.release(s)
+
+
+def test_sources_rebuild_with_fmpy_and_pass_the_checker(native_fmu, tmp_path):
+    """sources/ alone builds the FMU with fmpy's CMake project, told to link libm (see
+    README: the Compliance Checker, statically linked, has no libm for the binary to use);
+    the rebuilt FMU passes the checker."""
+    d = _rebuilt(native_fmu, tmp_path, all_warnings=True, cmake_options={"CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm"})
     so = d / "binaries" / "linux64" / "TubeKinkNative.so"
     assert "libm.so.6" in _needed(so)
     rebuilt = tmp_path / "rebuilt.fmu"

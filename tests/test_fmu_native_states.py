@@ -213,8 +213,8 @@ def test_bad_calls_on_states_are_refused_with_a_message(fmus):
     with pytest.raises(FMICallException):
         m2.getContinuousStates(x, 3)
     assert "nx = 3, but SpringDamper has 2 continuous states" in log[-1][2]
-    FMU.release(m)
-    FMU.release(m2)
+    for inst in (m, m2):  # in FMI 2.0's error state: no fmi2Terminate
+        inst.freeInstance()
 
 
 @pytest.mark.parametrize("v", [2, 3])
@@ -246,6 +246,18 @@ def test_fmu_state_with_continuous_states_replays_bit_for_bit(fmus, v):
         assert again == first
     FMU.release(s)
     FMU.release(b)
+
+
+def test_binary_needs_glibc_2_17_at_most(fmus, tmp_path):
+    """The solver uses no exp, log or pow (their glibc 2.29 symbol versions): a model with
+    states loads on glibc 2.17 as TubeKinkNative.fmu does."""
+    if shutil.which("objdump") is None:
+        pytest.skip("objdump (binutils) not installed")
+    with zipfile.ZipFile(fmus[2]) as z:
+        (tmp_path / "s.so").write_bytes(z.read("binaries/linux64/SpringDamper.so"))
+    dyn = subprocess.run(["objdump", "-T", str(tmp_path / "s.so")], capture_output=True, text=True, check=True).stdout
+    versions = sorted({tuple(map(int, v.split("."))) for v in re.findall(r"GLIBC_([0-9.]+)", dyn)})
+    assert versions and max(versions) <= (2, 17), versions
 
 
 @pytest.mark.parametrize("kind", ["me", "cs"])

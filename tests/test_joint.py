@@ -160,8 +160,8 @@ def test_pressure_scales_the_loads_and_not_the_shape():
         for x in phi.tolist():
             assert law.moment(x, p) == got.moment[phi.tolist().index(x)]
             assert law.evaluate(x, p) == tuple(v[phi.tolist().index(x)] for v in got)
-        assert law.wrinkling_moment_at(p) == p * math.pi * 0.03 ** 3 / 2 or \
-            rel_error(law.wrinkling_moment_at(p), p * math.pi * 0.03 ** 3 / 2) < 3e-16
+        # each side rounds three or four times (the law: R0 R0 R0, times pi/2, times p)
+        assert rel_error(law.wrinkling_moment_at(p), p * math.pi * 0.03 ** 3 / 2) < 8e-16
     for p in (0.0, -0.0, -1.0, -1e5):
         slack = law.evaluate(phi, p)
         assert not np.any(slack.moment) and not np.any(slack.stiffness) and not np.any(slack.end_force)

@@ -156,8 +156,9 @@ class JointLaw:
         self._mv = PiecewiseSet((moment, volume))
         self._volume = volume
         #: M_w per pascal, pi R0^3 / 2 [m^3]: M_w = p * this (Eq. 2)
-        self._mw_unit = _HALF_PI * self.radius ** 3
-        self._v_unit = 2.0 * self.radius ** 3  # volume of both halves per dimensionless half volume [m^3]
+        r3 = self.radius * self.radius * self.radius  # two products, as the native FMU has it (no pow)
+        self._mw_unit = _HALF_PI * r3
+        self._v_unit = 2.0 * r3  # volume of both halves per dimensionless half volume [m^3]
         self._v_straight = _HALF_PI * lam  # the straight half tube, pi lam / 2 (R0 = 1)
         self._Mw = self._mw_of(self.pressure)
         self._half_lam = 0.5 * lam

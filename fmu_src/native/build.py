@@ -74,9 +74,11 @@ PLATFORMS: tuple[Platform, ...] = (
     Platform("x86_64-linux", {2: "linux64", 3: "x86_64-linux"}, "gcc", "CC", CFLAGS + ("-fPIC", "-fvisibility=hidden"),
              ".so", "gcc", native=True),
     # mingw-w64: no -fPIC (PE), libgcc linked in (the DLL needs no MinGW runtime DLL),
-    # symbols stripped
+    # symbols stripped; byte-reproducible: no time stamp in the PE header and export
+    # table, and the default image base (ld would derive one from the output's path)
     Platform("x86_64-windows", {2: "win64", 3: "x86_64-windows"}, "x86_64-w64-mingw32-gcc", "MINGW_CC",
-             CFLAGS + ("-static-libgcc", "-s"), ".dll", "gcc-mingw-w64-x86-64"),
+             CFLAGS + ("-static-libgcc", "-s", "-Wl,--no-insert-timestamp", "-Wl,--disable-auto-image-base"),
+             ".dll", "gcc-mingw-w64-x86-64"),
 )
 
 
@@ -139,7 +141,8 @@ def build_description(model_identifier: str, source_files: Sequence[str], *, fmi
     for name in source_files:
         ET.SubElement(sfs, "SourceFile", {"name": name})
     ET.SubElement(bc, "Library", {"name": "m", "external": "true",
-                                  "description": "the C math library (libm): sin, cos, sqrt, fmin, nextafter"})
+                                  "description": "the C math library (libm): sin, cos, sqrt, cbrt, fmin, fmax, "
+                                                 "nextafter"})
     ET.indent(root, space="  ")
     return b'<?xml version="1.0" encoding="UTF-8"?>\n' + ET.tostring(root, encoding="utf-8") + b"\n"
 

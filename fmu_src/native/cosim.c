@@ -168,12 +168,15 @@ static double error_norm(double rtol, const double x[], const double x5[], const
     return sqrt(sum / NX);
 }
 
-/* Growth of the step after an accepted one with error norm e. */
-static double growth(double e)
+/* The step's factor for an error norm e: 0.9 e^(-1/6), within [0.2, 5] (the sixth root,
+ * a little more cautious than the fifth the error's order suggests, from sqrt and cbrt:
+ * no exp, log or pow, whose glibc 2.29 symbol versions would raise the glibc the
+ * binary needs). */
+static double factor(double e)
 {
     if (!(e > 0.0))
         return 5.0;
-    return fmin(5.0, fmax(0.2, 0.9 * pow(e, -0.2)));
+    return fmin(5.0, fmax(0.2, 0.9 / sqrt(cbrt(e))));
 }
 
 #if N_EVENT_INDICATORS > 0
@@ -283,7 +286,7 @@ Status cosim_step(CoSim *s, Model *m, double t0, double t1, double *reached, con
             FAIL(st);
         e = st == STATUS_DISCARD ? INFINITY : error_norm(s->rtol, x, x5, err, nominal);
         if (!(e <= 1.0)) { /* rejected: a smaller step */
-            h_prop = st == STATUS_DISCARD || isnan(e) ? 0.25 * h : h * fmax(0.2, 0.9 * pow(e, -0.2));
+            h_prop = st == STATUS_DISCARD || isnan(e) ? 0.25 * h : h * factor(e);
             if (h_prop < tol_t) {
                 st = give_up(m, saved, t0, t, st == STATUS_DISCARD ? "the model refuses the states of every "
                              "step, however small" : "the step size underflows", log);
@@ -319,9 +322,9 @@ Status cosim_step(CoSim *s, Model *m, double t0, double t1, double *reached, con
         }
 #endif
         if (h < h_prop)
-            h_prop = fmax(h_prop, h * growth(e));
+            h_prop = fmax(h_prop, h * factor(e));
         else
-            h_prop = h * growth(e);
+            h_prop = h * factor(e);
         t = t_new;
         for (i = 0; i < NX; i++) {
             x[i] = x5[i];

@@ -1,11 +1,16 @@
 /* fmi2.c: a generic FMI 2.0 layer (model exchange and co-simulation) over model.h.
  *
- * It knows no kink: the variables come from model_variables[] and config.h, the values
+ * It knows no model: the variables come from model_variables[] and config.h, the values
  * and their meaning from the model.  It owns
  *
  *  - the state machine of FMI 2.0 (sections 3.2.3 and 4.2.4): every function checks the
- *    state it is called in and otherwise returns fmi2Error with the message "illegal call
- *    sequence" (the state does not change);
+ *    interface the instance was made for and the state it is called in, and otherwise
+ *    returns fmi2Error with the message "illegal call sequence";
+ *  - FMI 2.0's error state: after any fmi2Error the instance is in state Error, where
+ *    only the getters (values as they stand), directional derivatives, the model-exchange
+ *    getters of states, derivatives, nominals and event indicators, the FMU state
+ *    functions (fmi2SetFMUstate restores a saved state), fmi2SetDebugLogging, fmi2Reset
+ *    and fmi2FreeInstance are allowed;
  *  - the checks the variable table decides: unknown value reference, wrong type,
  *    setting an output, a fixed parameter after initialization, a non-finite value, a
  *    parameter outside its declared min/max: fmi2Error, the value is not stored;
@@ -48,8 +53,13 @@ typedef enum {
     S_CONTINUOUS = 1 << 3,     /* ME */
     S_STEP_COMPLETE = 1 << 4,  /* CS */
     S_STEP_FAILED = 1 << 5,    /* CS */
-    S_TERMINATED = 1 << 6
+    S_TERMINATED = 1 << 6,
+    S_ERROR = 1 << 7           /* after fmi2Error (FMI 2.0, sections 3.2.3, 4.2.4) */
 } LayerState;
+
+/* Flags of `allowed` beyond the states: a function of one interface only. */
+#define ME_ONLY (1 << 16)
+#define CS_ONLY (1 << 17)
 
 static const char *state_name(int s)
 {
@@ -61,17 +71,21 @@ static const char *state_name(int s)
     case S_STEP_COMPLETE: return "StepComplete";
     case S_STEP_FAILED: return "StepFailed";
     case S_TERMINATED: return "Terminated";
+    case S_ERROR: return "Error";
     default: return "?";
     }
 }
 
 #define ANY_STATE (S_INSTANTIATED | S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_STEP_COMPLETE | S_STEP_FAILED \
-                   | S_TERMINATED)
-#define READABLE (S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED)
+                   | S_TERMINATED | S_ERROR)
+/* getters and directional derivatives: FMI 2.0 allows them in the error state too */
+#define READABLE (S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED | S_ERROR)
 #define SET_REAL (S_INSTANTIATED | S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_STEP_COMPLETE)
 #define SET_OTHER (S_INSTANTIATED | S_INITIALIZATION | S_EVENT | S_STEP_COMPLETE)
 #define BEFORE_INIT_END (S_INSTANTIATED | S_INITIALIZATION)
-#define CS_STATUS (S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED)
+#define CS_STATUS (S_STEP_COMPLETE | S_STEP_FAILED | S_TERMINATED | CS_ONLY)
+/* the model-exchange getters of states, derivatives, nominals, event indicators */
+#define ME_READABLE (S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_TERMINATED | S_ERROR | ME_ONLY)
 
 typedef struct {
     fmi2Type type;
@@ -140,17 +154,39 @@ static void model_logger(void *env, Status status, const char *category, const c
     va_end(ap);
 }
 
-/* Enter an FMI function: NULL instance -> 0; a state outside `allowed` -> 0 and the message. */
+/* Enter an FMI function: NULL instance -> 0; a function of the other interface, or a
+ * state outside `allowed` -> 0 and the message. */
 static int enter(Instance *c, const char *fn, int allowed)
 {
+    int me = c && c->type == fmi2ModelExchange;
     if (!c)
         return 0;
     c->fn = fn;
+    if ((allowed & ME_ONLY && !me) || (allowed & CS_ONLY && me)) {
+        log_message(c, STATUS_ERROR, NULL, "illegal call sequence: a %s function, and this instance is for %s",
+                    me ? "co-simulation" : "model-exchange", me ? "model exchange" : "co-simulation");
+        return 0;
+    }
     if (!(c->state & allowed)) {
         log_message(c, STATUS_ERROR, NULL, "illegal call sequence: not allowed in %s", state_name(c->state));
         return 0;
     }
     return 1;
+}
+
+/* fmi2Error: the instance enters FMI 2.0's error state, where only getters, the FMU
+ * state functions, fmi2SetDebugLogging, fmi2Reset and fmi2FreeInstance remain. */
+static fmi2Status failed(Instance *c)
+{
+    if (c)
+        c->state = S_ERROR;
+    return fmi2Error;
+}
+
+/* The status of a model call: fmi2Error (or fmi2Fatal) enters the error state. */
+static fmi2Status settled(Instance *c, Status s)
+{
+    return s >= STATUS_ERROR ? (failed(c), (fmi2Status)s) : (fmi2Status)s;
 }
 
 static int null_argument(Instance *c, const char *what, const void *p, size_t n)
@@ -234,11 +270,11 @@ fmi2Status fmi2SetDebugLogging(fmi2Component comp, fmi2Boolean loggingOn, size_t
     Instance *c = (Instance *)comp;
     size_t i;
     if (!enter(c, "fmi2SetDebugLogging", ANY_STATE) || null_argument(c, "categories", categories, nCategories))
-        return fmi2Error;
+        return failed(c);
     for (i = 0; i < nCategories; i++)
         if (fmi_category_index(categories[i]) < 0) {
             log_message(c, STATUS_ERROR, NULL, "unknown log category \"%s\"", categories[i] ? categories[i] : "NULL");
-            return fmi2Error;
+            return failed(c);
         }
     c->logging_on = loggingOn == fmi2True;
     c->filter = nCategories > 0;
@@ -256,14 +292,14 @@ fmi2Status fmi2SetupExperiment(fmi2Component comp, fmi2Boolean toleranceDefined,
     (void)stopTimeDefined;
     (void)stopTime;
     if (!enter(c, "fmi2SetupExperiment", S_INSTANTIATED))
-        return fmi2Error;
+        return failed(c);
     if (!isfinite(startTime)) {
         log_message(c, STATUS_ERROR, NULL, "startTime = %s s is not finite", model_repr(startTime, a));
-        return fmi2Error;
+        return failed(c);
     }
     if (toleranceDefined && !(isfinite(tolerance) && tolerance > 0.0)) {
         log_message(c, STATUS_ERROR, NULL, "tolerance = %s is not a finite number > 0", model_repr(tolerance, a));
-        return fmi2Error;
+        return failed(c);
     }
     c->tolerance = toleranceDefined ? tolerance : 0.0;
     c->time = c->start_time = c->last_successful_time = startTime;
@@ -275,7 +311,7 @@ fmi2Status fmi2EnterInitializationMode(fmi2Component comp)
 {
     Instance *c = (Instance *)comp;
     if (!enter(c, "fmi2EnterInitializationMode", S_INSTANTIATED))
-        return fmi2Error;
+        return failed(c);
     c->state = S_INITIALIZATION;
     return fmi2OK;
 }
@@ -284,13 +320,13 @@ fmi2Status fmi2ExitInitializationMode(fmi2Component comp)
 {
     Instance *c = (Instance *)comp;
     if (!enter(c, "fmi2ExitInitializationMode", S_INITIALIZATION))
-        return fmi2Error;
+        return failed(c);
     if (model_configure(c->model, &c->log) != STATUS_OK)
-        return fmi2Error; /* stays in initialization mode: the parameters can be corrected */
+        return failed(c); /* stays in initialization mode: the parameters can be corrected */
     if (c->type == fmi2CoSimulation) {
         cosim_init(&c->cs, c->tolerance);
         if (cosim_start(&c->cs, c->model, c->time, &c->log) != STATUS_OK)
-            return fmi2Error;
+            return failed(c);
     }
     c->state = c->type == fmi2ModelExchange ? S_EVENT : S_STEP_COMPLETE;
     return fmi2OK;
@@ -300,7 +336,7 @@ fmi2Status fmi2Terminate(fmi2Component comp)
 {
     Instance *c = (Instance *)comp;
     if (!enter(c, "fmi2Terminate", S_EVENT | S_CONTINUOUS | S_STEP_COMPLETE | S_STEP_FAILED))
-        return fmi2Error;
+        return failed(c);
     c->state = S_TERMINATED;
     return fmi2OK;
 }
@@ -309,7 +345,7 @@ fmi2Status fmi2Reset(fmi2Component comp)
 {
     Instance *c = (Instance *)comp;
     if (!enter(c, "fmi2Reset", ANY_STATE))
-        return fmi2Error;
+        return failed(c);
     model_reset(c->model);
     c->state = S_INSTANTIATED;
     c->time = c->start_time = c->last_successful_time = c->tolerance = 0.0;
@@ -332,12 +368,12 @@ fmi2Status fmi2SetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     Instance *c = (Instance *)comp;
     size_t i;
     if (!enter(c, "fmi2SetReal", SET_REAL) || null_argument(c, "vr", vr, nvr) || null_argument(c, "value", value, nvr))
-        return fmi2Error;
+        return failed(c);
     for (i = 0; i < nvr; i++) {
         if (!settable(c, vr[i], TYPE_REAL, " Real") || !fmi_real_value(vr[i], value[i], &c->log))
-            return fmi2Error;
+            return failed(c);
         if (model_set_real(c->model, vr[i], value[i], &c->log) != STATUS_OK)
-            return fmi2Error;
+            return failed(c);
     }
     return fmi2OK;
 }
@@ -348,12 +384,12 @@ fmi2Status fmi2SetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
     size_t i;
     if (!enter(c, "fmi2SetInteger", SET_OTHER) || null_argument(c, "vr", vr, nvr)
         || null_argument(c, "value", value, nvr))
-        return fmi2Error;
+        return failed(c);
     for (i = 0; i < nvr; i++) {
         if (!settable(c, vr[i], TYPE_INTEGER, "n Integer") || !fmi_integer_value(vr[i], value[i], &c->log))
-            return fmi2Error;
+            return failed(c);
         if (model_set_integer(c->model, vr[i], value[i], &c->log) != STATUS_OK)
-            return fmi2Error;
+            return failed(c);
     }
     return fmi2OK;
 }
@@ -365,19 +401,19 @@ fmi2Status fmi2GetReal(fmi2Component comp, const fmi2ValueReference vr[], size_t
     Status worst = STATUS_OK;
     Evaluation how;
     if (!enter(c, "fmi2GetReal", READABLE) || null_argument(c, "vr", vr, nvr) || null_argument(c, "value", value, nvr))
-        return fmi2Error;
+        return failed(c);
     how = evaluation(c);
     for (i = 0; i < nvr; i++) {
         Status s;
         if (!fmi_readable(vr[i], TYPE_REAL, " Real", &c->log))
-            return fmi2Error;
+            return failed(c);
         s = model_get_real(c->model, vr[i], how, &value[i], &c->log);
         if (s >= STATUS_ERROR)
-            return (fmi2Status)s;
+            return settled(c, s);
         if (s > worst)
             worst = s;
     }
-    return (fmi2Status)worst;
+    return settled(c, worst);
 }
 
 fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, fmi2Integer value[])
@@ -386,11 +422,11 @@ fmi2Status fmi2GetInteger(fmi2Component comp, const fmi2ValueReference vr[], siz
     size_t i;
     if (!enter(c, "fmi2GetInteger", READABLE) || null_argument(c, "vr", vr, nvr)
         || null_argument(c, "value", value, nvr))
-        return fmi2Error;
+        return failed(c);
     for (i = 0; i < nvr; i++) {
         int v;
         if (!fmi_readable(vr[i], TYPE_INTEGER, "n Integer", &c->log) || model_get_integer(c->model, vr[i], &v, &c->log) != STATUS_OK)
-            return fmi2Error;
+            return failed(c);
         value[i] = v;
     }
     return fmi2OK;
@@ -401,8 +437,8 @@ static fmi2Status no_variables(Instance *c, const char *fn, int allowed, const f
                                const char *type_name)
 {
     if (!enter(c, fn, allowed) || null_argument(c, "vr", vr, nvr))
-        return fmi2Error;
-    return fmi_no_variables(type_name, nvr, nvr ? vr[0] : 0, &c->log) ? fmi2OK : fmi2Error;
+        return failed(c);
+    return fmi_no_variables(type_name, nvr, nvr ? vr[0] : 0, &c->log) ? fmi2OK : failed(c);
 }
 
 fmi2Status fmi2SetBoolean(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr, const fmi2Boolean value[])
@@ -442,7 +478,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
     if (!enter(c, "fmi2GetDirectionalDerivative", READABLE) || null_argument(c, "vUnknown_ref", vUnknown_ref, nUnknown)
         || null_argument(c, "dvUnknown", dvUnknown, nUnknown) || null_argument(c, "vKnown_ref", vKnown_ref, nKnown)
         || null_argument(c, "dvKnown", dvKnown, nKnown))
-        return fmi2Error;
+        return failed(c);
     how = evaluation(c);
     for (i = 0; i < nUnknown; i++) {
         double sum = 0.0;
@@ -450,7 +486,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
             double d;
             Status s = model_partial_derivative(c->model, vUnknown_ref[i], vKnown_ref[j], how, &d, &c->log);
             if (s >= STATUS_ERROR)
-                return (fmi2Status)s;
+                return settled(c, s);
             if (s > worst)
                 worst = s;
             if (dvKnown[j] != 0.0)
@@ -458,7 +494,7 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
         }
         dvUnknown[i] = sum;
     }
-    return (fmi2Status)worst;
+    return settled(c, worst);
 }
 
 /* ------------------------------------------------------------------ model exchange */
@@ -466,8 +502,8 @@ fmi2Status fmi2GetDirectionalDerivative(fmi2Component comp, const fmi2ValueRefer
 fmi2Status fmi2EnterEventMode(fmi2Component comp)
 {
     Instance *c = (Instance *)comp;
-    if (!enter(c, "fmi2EnterEventMode", S_EVENT | S_CONTINUOUS))
-        return fmi2Error;
+    if (!enter(c, "fmi2EnterEventMode", S_EVENT | S_CONTINUOUS | ME_ONLY))
+        return failed(c);
     c->state = S_EVENT;
     return fmi2OK;
 }
@@ -477,26 +513,26 @@ fmi2Status fmi2NewDiscreteStates(fmi2Component comp, fmi2EventInfo *info)
     Instance *c = (Instance *)comp;
     ModelEvent ev;
     Status st;
-    if (!enter(c, "fmi2NewDiscreteStates", S_EVENT) || null_argument(c, "fmi2EventInfo", info, 1))
-        return fmi2Error;
+    if (!enter(c, "fmi2NewDiscreteStates", S_EVENT | ME_ONLY) || null_argument(c, "fmi2EventInfo", info, 1))
+        return failed(c);
     memset(&ev, 0, sizeof ev);
     st = model_update_discrete_states(c->model, &ev, &c->log);
     if (st >= STATUS_ERROR)
-        return (fmi2Status)st;
+        return settled(c, st);
     info->newDiscreteStatesNeeded = ev.again ? fmi2True : fmi2False;
     info->terminateSimulation = ev.terminate ? fmi2True : fmi2False;
     info->nominalsOfContinuousStatesChanged = ev.nominals_changed ? fmi2True : fmi2False;
     info->valuesOfContinuousStatesChanged = ev.states_changed ? fmi2True : fmi2False;
     info->nextEventTimeDefined = ev.next_time_defined ? fmi2True : fmi2False;
     info->nextEventTime = ev.next_time_defined ? ev.next_time : 0.0;
-    return (fmi2Status)st;
+    return settled(c, st);
 }
 
 fmi2Status fmi2EnterContinuousTimeMode(fmi2Component comp)
 {
     Instance *c = (Instance *)comp;
-    if (!enter(c, "fmi2EnterContinuousTimeMode", S_EVENT))
-        return fmi2Error;
+    if (!enter(c, "fmi2EnterContinuousTimeMode", S_EVENT | ME_ONLY))
+        return failed(c);
     model_step_completed(c->model); /* the first accepted point */
     c->state = S_CONTINUOUS;
     return fmi2OK;
@@ -507,9 +543,9 @@ fmi2Status fmi2CompletedIntegratorStep(fmi2Component comp, fmi2Boolean noSetFMUS
 {
     Instance *c = (Instance *)comp;
     (void)noSetFMUStatePriorToCurrentPoint;
-    if (!enter(c, "fmi2CompletedIntegratorStep", S_CONTINUOUS) || null_argument(c, "enterEventMode", enterEventMode, 1)
+    if (!enter(c, "fmi2CompletedIntegratorStep", S_CONTINUOUS | ME_ONLY) || null_argument(c, "enterEventMode", enterEventMode, 1)
         || null_argument(c, "terminateSimulation", terminateSimulation, 1))
-        return fmi2Error;
+        return failed(c);
     *enterEventMode = model_step_completed(c->model) ? fmi2True : fmi2False;
     *terminateSimulation = fmi2False;
     return fmi2OK;
@@ -519,11 +555,11 @@ fmi2Status fmi2SetTime(fmi2Component comp, fmi2Real time)
 {
     Instance *c = (Instance *)comp;
     char a[32];
-    if (!enter(c, "fmi2SetTime", S_EVENT | S_CONTINUOUS))
-        return fmi2Error;
+    if (!enter(c, "fmi2SetTime", S_EVENT | S_CONTINUOUS | ME_ONLY))
+        return failed(c);
     if (!isfinite(time)) {
         log_message(c, STATUS_ERROR, NULL, "time = %s s is not finite", model_repr(time, a));
-        return fmi2Error;
+        return failed(c);
     }
     c->time = time;
     model_set_time(c->model, time);
@@ -554,12 +590,12 @@ static int array_call(Instance *c, const char *fn, int allowed, const void *p, s
 fmi2Status fmi2SetContinuousStates(fmi2Component comp, const fmi2Real x[], size_t nx)
 {
     Instance *c = (Instance *)comp;
-    if (!STATES_CALL("fmi2SetContinuousStates", S_CONTINUOUS, x, nx, 1))
-        return fmi2Error;
+    if (!STATES_CALL("fmi2SetContinuousStates", S_CONTINUOUS | ME_ONLY, x, nx, 1))
+        return failed(c);
 #if N_CONTINUOUS_STATES > 0
     if (!fmi_finite_states(x, nx, &c->log))
-        return fmi2Error;
-    return (fmi2Status)model_set_states(c->model, x, &c->log);
+        return failed(c);
+    return settled(c, model_set_states(c->model, x, &c->log));
 #else
     return fmi2OK;
 #endif
@@ -568,8 +604,8 @@ fmi2Status fmi2SetContinuousStates(fmi2Component comp, const fmi2Real x[], size_
 fmi2Status fmi2GetContinuousStates(fmi2Component comp, fmi2Real x[], size_t nx)
 {
     Instance *c = (Instance *)comp;
-    if (!STATES_CALL("fmi2GetContinuousStates", S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_TERMINATED, x, nx, 1))
-        return fmi2Error;
+    if (!STATES_CALL("fmi2GetContinuousStates", ME_READABLE, x, nx, 1))
+        return failed(c);
 #if N_CONTINUOUS_STATES > 0
     model_get_states(c->model, x);
 #endif
@@ -579,10 +615,10 @@ fmi2Status fmi2GetContinuousStates(fmi2Component comp, fmi2Real x[], size_t nx)
 fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real derivatives[], size_t nx)
 {
     Instance *c = (Instance *)comp;
-    if (!STATES_CALL("fmi2GetDerivatives", S_EVENT | S_CONTINUOUS | S_TERMINATED, derivatives, nx, 1))
-        return fmi2Error;
+    if (!STATES_CALL("fmi2GetDerivatives", (ME_READABLE & ~S_INITIALIZATION), derivatives, nx, 1))
+        return failed(c);
 #if N_CONTINUOUS_STATES > 0
-    return (fmi2Status)model_get_derivatives(c->model, derivatives, &c->log);
+    return settled(c, model_get_derivatives(c->model, derivatives, &c->log));
 #else
     return fmi2OK;
 #endif
@@ -591,9 +627,9 @@ fmi2Status fmi2GetDerivatives(fmi2Component comp, fmi2Real derivatives[], size_t
 fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component comp, fmi2Real x_nominal[], size_t nx)
 {
     Instance *c = (Instance *)comp;
-    if (!STATES_CALL("fmi2GetNominalsOfContinuousStates", S_INSTANTIATED | S_EVENT | S_CONTINUOUS | S_TERMINATED,
-                     x_nominal, nx, 0))
-        return fmi2Error;
+    if (!STATES_CALL("fmi2GetNominalsOfContinuousStates",
+                     ((ME_READABLE & ~S_INITIALIZATION) | S_INSTANTIATED), x_nominal, nx, 0))
+        return failed(c);
 #if N_CONTINUOUS_STATES > 0
     model_get_nominals(c->model, x_nominal);
 #endif
@@ -603,11 +639,11 @@ fmi2Status fmi2GetNominalsOfContinuousStates(fmi2Component comp, fmi2Real x_nomi
 fmi2Status fmi2GetEventIndicators(fmi2Component comp, fmi2Real eventIndicators[], size_t ni)
 {
     Instance *c = (Instance *)comp;
-    if (!array_call(c, "fmi2GetEventIndicators", S_INITIALIZATION | S_EVENT | S_CONTINUOUS | S_TERMINATED,
-                    eventIndicators, ni, N_EVENT_INDICATORS, "event indicators", "ni", 1))
-        return fmi2Error;
+    if (!array_call(c, "fmi2GetEventIndicators", ME_READABLE, eventIndicators, ni, N_EVENT_INDICATORS,
+                    "event indicators", "ni", 1))
+        return failed(c);
 #if N_EVENT_INDICATORS > 0
-    return (fmi2Status)model_event_indicators(c->model, eventIndicators, &c->log);
+    return settled(c, model_event_indicators(c->model, eventIndicators, &c->log));
 #else
     return fmi2OK;
 #endif
@@ -623,19 +659,19 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
     double next, reached;
     Status s;
     (void)noSetFMUStatePriorToCurrentCommunicationPoint;
-    if (!enter(c, "fmi2DoStep", S_STEP_COMPLETE))
-        return fmi2Error;
+    if (!enter(c, "fmi2DoStep", S_STEP_COMPLETE | CS_ONLY))
+        return failed(c);
     next = currentCommunicationPoint + communicationStepSize;
     if (!(isfinite(communicationStepSize) && communicationStepSize > 0.0) || !isfinite(currentCommunicationPoint)
         || !(next > currentCommunicationPoint)) {
         log_message(c, STATUS_ERROR, NULL, "communicationStepSize = %s s at currentCommunicationPoint = %s s: the step "
                     "must be finite and > 0 and the point finite", model_repr(communicationStepSize, a),
                     model_repr(currentCommunicationPoint, b));
-        return fmi2Error;
+        return failed(c);
     }
     s = cosim_step(&c->cs, c->model, currentCommunicationPoint, next, &reached, &c->log);
     if (s >= STATUS_ERROR)
-        return (fmi2Status)s;
+        return settled(c, s);
     if (s == STATUS_DISCARD || c->cs.terminate) { /* the slave stops at fmi2LastSuccessfulTime */
         c->time = c->last_successful_time = reached;
         c->step_discarded = 1;
@@ -644,14 +680,14 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
     }
     c->time = c->last_successful_time = next;
     c->step_discarded = 0;
-    return (fmi2Status)s;
+    return settled(c, s);
 }
 
 static fmi2Status unsupported(Instance *c, const char *fn, int allowed, const char *why)
 {
     if (enter(c, fn, allowed))
         log_message(c, STATUS_ERROR, NULL, "not supported (%s)", why);
-    return fmi2Error;
+    return failed(c);
 }
 
 fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
@@ -659,28 +695,28 @@ fmi2Status fmi2SetRealInputDerivatives(fmi2Component comp, const fmi2ValueRefere
 {
     (void)vr, (void)nvr, (void)order, (void)value;
     return unsupported((Instance *)comp, "fmi2SetRealInputDerivatives", S_INSTANTIATED | S_INITIALIZATION
-                       | S_STEP_COMPLETE, "canInterpolateInputs=\"false\"");
+                       | S_STEP_COMPLETE | CS_ONLY, "canInterpolateInputs=\"false\"");
 }
 
 fmi2Status fmi2GetRealOutputDerivatives(fmi2Component comp, const fmi2ValueReference vr[], size_t nvr,
                                         const fmi2Integer order[], fmi2Real value[])
 {
     (void)vr, (void)nvr, (void)order, (void)value;
-    return unsupported((Instance *)comp, "fmi2GetRealOutputDerivatives", CS_STATUS,
+    return unsupported((Instance *)comp, "fmi2GetRealOutputDerivatives", CS_STATUS | S_ERROR,
                        "maxOutputDerivativeOrder=\"0\"");
 }
 
 fmi2Status fmi2CancelStep(fmi2Component comp)
 {
     Instance *c = (Instance *)comp;
-    enter(c, "fmi2CancelStep", 0); /* fmi2DoStep never returns fmi2Pending: never a step in progress */
-    return fmi2Error;
+    enter(c, "fmi2CancelStep", CS_ONLY); /* fmi2DoStep never returns fmi2Pending: never a step in progress */
+    return failed(c);
 }
 
 static fmi2Status status_not_available(Instance *c, const char *fn, fmi2StatusKind s, const void *value)
 {
     if (!enter(c, fn, CS_STATUS) || null_argument(c, "value", value, 1))
-        return fmi2Error;
+        return failed(c);
     log_message(c, STATUS_DISCARD, NULL, "status kind %d is not available", (int)s);
     return fmi2Discard;
 }
@@ -696,7 +732,7 @@ fmi2Status fmi2GetRealStatus(fmi2Component comp, const fmi2StatusKind s, fmi2Rea
     if (s != fmi2LastSuccessfulTime)
         return status_not_available(c, "fmi2GetRealStatus", s, value);
     if (!enter(c, "fmi2GetRealStatus", CS_STATUS) || null_argument(c, "value", value, 1))
-        return fmi2Error;
+        return failed(c);
     *value = c->last_successful_time;
     return fmi2OK;
 }
@@ -712,7 +748,7 @@ fmi2Status fmi2GetBooleanStatus(fmi2Component comp, const fmi2StatusKind s, fmi2
     if (s != fmi2Terminated)
         return status_not_available(c, "fmi2GetBooleanStatus", s, value);
     if (!enter(c, "fmi2GetBooleanStatus", CS_STATUS) || null_argument(c, "value", value, 1))
-        return fmi2Error;
+        return failed(c);
     *value = c->step_discarded ? fmi2True : fmi2False;
     return fmi2OK;
 }
@@ -734,7 +770,7 @@ static Status restore(Instance *c, const unsigned char *blob)
 {
     SavedLayer h;
     int me = c->type == fmi2ModelExchange;
-    int states = S_INSTANTIATED | S_INITIALIZATION | S_TERMINATED
+    int states = S_INSTANTIATED | S_INITIALIZATION | S_TERMINATED | S_ERROR
                | (me ? S_EVENT | S_CONTINUOUS : S_STEP_COMPLETE | S_STEP_FAILED);
     memcpy(&h, blob, sizeof h);
     if (h.tag.magic != LAYER_MAGIC || h.tag.size != blob_size() || h.type != (int32_t)c->type || !(h.state & states)
@@ -763,7 +799,7 @@ fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
     Instance *c = (Instance *)comp;
     SavedLayer h;
     if (!enter(c, "fmi2GetFMUstate", ANY_STATE) || null_argument(c, "FMUstate", FMUstate, 1))
-        return fmi2Error;
+        return failed(c);
     memset(&h, 0, sizeof h);
     h.type = (int32_t)c->type;
     h.state = c->state;
@@ -773,22 +809,22 @@ fmi2Status fmi2GetFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
     h.last_successful_time = c->last_successful_time;
     h.tolerance = c->tolerance;
     h.cs = c->cs;
-    return fmi_state_save(FMUstate, LAYER_MAGIC, &h, sizeof h, c->model, &c->log) ? fmi2OK : fmi2Error;
+    return fmi_state_save(FMUstate, LAYER_MAGIC, &h, sizeof h, c->model, &c->log) ? fmi2OK : failed(c);
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component comp, fmi2FMUstate FMUstate)
 {
     Instance *c = (Instance *)comp;
     if (!enter(c, "fmi2SetFMUstate", ANY_STATE) || null_argument(c, "FMUstate", FMUstate, 1))
-        return fmi2Error;
-    return restore(c, (const unsigned char *)FMUstate) == STATUS_OK ? fmi2OK : fmi2Error;
+        return failed(c);
+    return restore(c, (const unsigned char *)FMUstate) == STATUS_OK ? fmi2OK : failed(c);
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component comp, fmi2FMUstate *FMUstate)
 {
     Instance *c = (Instance *)comp;
     if (!enter(c, "fmi2FreeFMUstate", ANY_STATE) || null_argument(c, "FMUstate", FMUstate, 1))
-        return fmi2Error;
+        return failed(c);
     free(*FMUstate);
     *FMUstate = NULL;
     return fmi2OK;
@@ -799,7 +835,7 @@ fmi2Status fmi2SerializedFMUstateSize(fmi2Component comp, fmi2FMUstate FMUstate,
     Instance *c = (Instance *)comp;
     if (!enter(c, "fmi2SerializedFMUstateSize", ANY_STATE) || null_argument(c, "FMUstate", FMUstate, 1)
         || null_argument(c, "size", size, 1))
-        return fmi2Error;
+        return failed(c);
     *size = blob_size();
     return fmi2OK;
 }
@@ -809,11 +845,11 @@ fmi2Status fmi2SerializeFMUstate(fmi2Component comp, fmi2FMUstate FMUstate, fmi2
     Instance *c = (Instance *)comp;
     if (!enter(c, "fmi2SerializeFMUstate", ANY_STATE) || null_argument(c, "FMUstate", FMUstate, 1)
         || null_argument(c, "serializedState", serializedState, 1))
-        return fmi2Error;
+        return failed(c);
     if (size < blob_size()) {
         log_message(c, STATUS_ERROR, NULL, "size = %u is below fmi2SerializedFMUstateSize's %u", (unsigned)size,
                     (unsigned)blob_size());
-        return fmi2Error;
+        return failed(c);
     }
     memcpy(serializedState, FMUstate, blob_size());
     return fmi2OK;
@@ -825,7 +861,7 @@ fmi2Status fmi2DeSerializeFMUstate(fmi2Component comp, const fmi2Byte serialized
     Instance *c = (Instance *)comp;
     if (!enter(c, "fmi2DeSerializeFMUstate", ANY_STATE) || null_argument(c, "serializedState", serializedState, 1)
         || null_argument(c, "FMUstate", FMUstate, 1))
-        return fmi2Error;
+        return failed(c);
     return fmi_state_tagged(serializedState, size, LAYER_MAGIC, sizeof(SavedLayer), &c->log)
-        && fmi_state_copy(FMUstate, serializedState, size, &c->log) ? fmi2OK : fmi2Error;
+        && fmi_state_copy(FMUstate, serializedState, size, &c->log) ? fmi2OK : failed(c);
 }

@@ -47,6 +47,9 @@ enum {
     TERMINATED = 1 << 5
 };
 #define ANY_STATE (INSTANTIATED | INITIALIZATION_MODE | EVENT_MODE | CONTINUOUS_TIME_MODE | STEP_MODE | TERMINATED)
+/* the states an instance of each interface can be in */
+#define ME_STATES (INSTANTIATED | INITIALIZATION_MODE | EVENT_MODE | CONTINUOUS_TIME_MODE | TERMINATED)
+#define CS_STATES (INSTANTIATED | INITIALIZATION_MODE | STEP_MODE | TERMINATED)
 #define RUNNING (EVENT_MODE | CONTINUOUS_TIME_MODE | STEP_MODE)
 /* where outputs and derivatives can be computed */
 #define EVALUATING (INITIALIZATION_MODE | RUNNING | TERMINATED)
@@ -276,6 +279,7 @@ static fmi3Instance instantiate(fmi3String instanceName, fmi3String instantiatio
     c->state = INSTANTIATED;
     c->log.log = model_logger;
     c->log.env = c;
+    c->stop_time = INFINITY;
     cosim_init(&c->cs, 0.0);
     return c;
 }
@@ -736,6 +740,13 @@ static int read_header(Instance *c, const void *bytes, size_t size, StateHeader 
         return !fail(c, "an FMU state of the %s interface cannot be set in a %s instance",
                      h->interface == MODEL_EXCHANGE ? "model-exchange" : "co-simulation",
                      c->interface == MODEL_EXCHANGE ? "model-exchange" : "co-simulation");
+    /* one state of this interface, finite times in order, flags 0 or 1, a solver's values */
+    if ((h->state & (c->interface == MODEL_EXCHANGE ? ME_STATES : CS_STATES)) == 0 || (h->state & (h->state - 1)) != 0
+        || !isfinite(h->time) || !isfinite(h->start_time) || (h->stop_defined != 0 && h->stop_defined != 1)
+        || (h->stop_defined ? !(isfinite(h->stop_time) && h->stop_time >= h->start_time) : h->stop_time != INFINITY)
+        || !(isfinite(h->tolerance) && h->tolerance >= 0.0) || !cosim_valid(&h->cs))
+        return !fail(c, "not an FMU state of this FMU's %s interface (its mode, times or flags are not this "
+                     "FMU's); state unchanged", c->interface == MODEL_EXCHANGE ? "model-exchange" : "co-simulation");
     return 1;
 }
 

@@ -88,6 +88,7 @@ FN(Terminate); FN(Reset); FN(SetReal); FN(GetReal); FN(SetInteger); FN(GetIntege
 FN(GetDirectionalDerivative); FN(EnterEventMode); FN(NewDiscreteStates); FN(EnterContinuousTimeMode);
 FN(CompletedIntegratorStep); FN(GetEventIndicators); FN(SetTime); FN(GetRealStatus); FN(GetBooleanStatus);
 FN(GetFMUstate); FN(SetFMUstate); FN(FreeFMUstate); FN(DeSerializeFMUstate); FN(SetBoolean);
+FN(GetNominalsOfContinuousStates); FN(GetContinuousStates); FN(SetDebugLogging);
 #define LOAD(name) *(void **)(&name) = sym("fmi2" #name)
 
 static const fmi2ValueReference OUTS[6] = {1, 2, 3, 4, 5, 6};
@@ -255,11 +256,33 @@ static void done(fmi2Component c)
     FreeInstance(c);
 }
 
+/* Fresh instances: co-simulation past initialization (phi = 0.3); model exchange past
+ * initialization and the event iteration, in continuous-time mode (straight partition). */
+static fmi2Component cs(void)
+{
+    return start(fmi2CoSimulation, 0, DEF, 0.3);
+}
+
+static fmi2Component me_continuous(void)
+{
+    fmi2Component c = start(fmi2ModelExchange, 1, DEF, 0.3);
+    event_iteration(c);
+    return c;
+}
+
+/* Report the status of one call on a fresh instance, then free it. */
+#define ALONE(name, make_instance, call)                                                                      \
+    do {                                                                                                      \
+        c = make_instance;                                                                                    \
+        report(name, call);                                                                                   \
+        done(c);                                                                                              \
+    } while (0)
+
 static int cases(void)
 {
     fmi2Component c;
     fmi2Status s;
-    double v, out[6], z[6];
+    double v, out[6], z[6], x[1];
     fmi2Integer iv;
     fmi2Boolean b, ev, term;
     fmi2FMUstate st = NULL;
@@ -284,8 +307,12 @@ static int cases(void)
     c = init_mode(fmi2CoSimulation);
     iv = 7;
     report("partition_7", SetInteger(c, &VR_PARTITION, 1, &iv));
+    done(c);
+    c = init_mode(fmi2CoSimulation);
     iv = -1;
     report("partition_-1", SetInteger(c, &VR_PARTITION, 1, &iv));
+    done(c);
+    c = init_mode(fmi2CoSimulation);
     iv = 1;
     report("partition_1", SetInteger(c, &VR_PARTITION, 1, &iv));
     set1(c, VR_L, 0.1); /* straight: L/R0 = 3.3, the domain ends at 0.83 > phi_reg: fits */
@@ -296,36 +323,57 @@ static int cases(void)
     SetInteger(c, &VR_PARTITION, 1, &iv);
     set1(c, VR_PHI_REG, 1.55); /* beyond the straight domain's end for L/R0 = 46, 1.524 */
     report("straight_phi_reg_beyond_domain_at_exit", ExitInitializationMode(c));
-    report("straight_phi_reg_fixed_then_exit", set1(c, VR_PHI_REG, 1.5) == fmi2OK ? ExitInitializationMode(c)
-                                                                                   : fmi2Error);
+    report("error_state_refuses_a_setter", set1(c, VR_PHI_REG, 1.5)); /* FMI 2.0's error state */
+    report("error_state_reset", Reset(c));
+    report("straight_phi_reg_fixed_then_exit", EnterInitializationMode(c) == fmi2OK
+                                                   && SetInteger(c, &VR_PARTITION, 1, &iv) == fmi2OK
+                                                   && set1(c, VR_PHI_REG, 1.5) == fmi2OK
+                                                   ? ExitInitializationMode(c) : fmi2Error);
     done(c);
-    /* wrong state */
-    c = make(fmi2CoSimulation);
-    report("exit_without_enter", ExitInitializationMode(c));
-    report("dostep_before_init", DoStep(c, 0.0, 0.001, fmi2True));
-    report("get_outputs_instantiated", GetReal(c, OUTS, 6, out));
-    done(c);
-    c = start(fmi2CoSimulation, 0, DEF, 0.3);
-    GetFMUstate(c, &st); /* at the start: last successful time 0 */
-    report("enter_init_twice", EnterInitializationMode(c));
-    report("setup_after_init", SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0));
-    report("set_fixed_p_after_init", set1(c, VR_P, 7000.0));
+    /* wrong state, wrong variable, wrong interface: each on a fresh instance */
+    ALONE("exit_without_enter", make(fmi2CoSimulation), ExitInitializationMode(c));
+    ALONE("dostep_before_init", make(fmi2CoSimulation), DoStep(c, 0.0, 0.001, fmi2True));
+    ALONE("get_outputs_instantiated", make(fmi2CoSimulation), GetReal(c, OUTS, 6, out));
+    ALONE("status_in_instantiated", make(fmi2CoSimulation), GetRealStatus(c, fmi2LastSuccessfulTime, &v));
+    ALONE("enter_init_twice", cs(), EnterInitializationMode(c));
+    ALONE("setup_after_init", cs(), SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0));
+    ALONE("set_fixed_p_after_init", cs(), set1(c, VR_P, 7000.0));
     iv = 1;
-    report("set_fixed_partition_after_init", SetInteger(c, &VR_PARTITION, 1, &iv));
-    report("set_output_M", set1(c, 1, 1.0));
-    report("set_unknown_vr_99", set1(c, 99, 1.0));
-    report("set_real_on_integer_vr", set1(c, VR_PARTITION, 1.0));
-    iv = 0;
-    report("get_integer_on_real_vr", GetInteger(c, &VR_PHI, 1, &iv));
-    report("get_unknown_vr_12", GetReal(c, (const fmi2ValueReference[]){12}, 1, out));
+    ALONE("set_fixed_partition_after_init", cs(), SetInteger(c, &VR_PARTITION, 1, &iv));
+    ALONE("set_output_M", cs(), set1(c, 1, 1.0));
+    ALONE("set_unknown_vr_99", cs(), set1(c, 99, 1.0));
+    ALONE("set_real_on_integer_vr", cs(), set1(c, VR_PARTITION, 1.0));
+    ALONE("get_integer_on_real_vr", cs(), GetInteger(c, &VR_PHI, 1, &iv));
+    ALONE("get_unknown_vr_99", cs(), GetReal(c, (const fmi2ValueReference[]){99}, 1, out));
     b = fmi2True;
-    report("set_boolean", SetBoolean(c, &VR_PHI, 1, &b));
-    report("dostep_zero", DoStep(c, 0.0, 0.0, fmi2True));
-    report("dostep_negative", DoStep(c, 0.0, -0.001, fmi2True));
-    report("dostep_nan", DoStep(c, 0.0, NAN, fmi2True));
-    report("dostep_inf", DoStep(c, 0.0, INFINITY, fmi2True));
+    ALONE("set_boolean", cs(), SetBoolean(c, &VR_PHI, 1, &b));
+    ALONE("dostep_zero", cs(), DoStep(c, 0.0, 0.0, fmi2True));
+    ALONE("dostep_negative", cs(), DoStep(c, 0.0, -0.001, fmi2True));
+    ALONE("dostep_nan", cs(), DoStep(c, 0.0, NAN, fmi2True));
+    ALONE("dostep_inf", cs(), DoStep(c, 0.0, INFINITY, fmi2True));
+    ALONE("me_function_in_cs", cs(), EnterEventMode(c));
+    ALONE("cs_get_event_indicators", cs(), GetEventIndicators(c, z, 6));
+    ALONE("cs_get_nominals", cs(), GetNominalsOfContinuousStates(c, x, 0));
+    ALONE("cs_get_continuous_states", cs(), GetContinuousStates(c, x, 0));
+    ALONE("cs_new_discrete_states", cs(), NewDiscreteStates(c, &info));
+    ALONE("set_fmu_state_garbage", cs(), DeSerializeFMUstate(c, (const fmi2Byte *)"garbage", 7, &st));
+    /* FMI 2.0's error state: after fmi2Error only getters, the FMU state functions,
+     * fmi2SetDebugLogging, fmi2Reset and fmi2FreeInstance */
+    c = cs();
+    GetFMUstate(c, &st); /* at the start: last successful time 0 */
     report("dostep_ok", DoStep(c, 0.0, 0.001, fmi2True));
-    report("me_function_in_cs", EnterEventMode(c));
+    report("error_then", set1(c, VR_P, 7000.0));
+    report("error_state_dostep", DoStep(c, 0.001, 0.001, fmi2True));
+    report("error_state_set_phi", set1(c, VR_PHI, 0.4));
+    report("error_state_terminate", Terminate(c));
+    report("error_state_status", GetRealStatus(c, fmi2LastSuccessfulTime, &v));
+    report("error_state_get_outputs", GetReal(c, OUTS, 6, out));
+    v = 1.0;
+    report("error_state_derivative", GetDirectionalDerivative(c, OUTS, 1, &VR_PHI, 1, &v, out));
+    report("error_state_logging", SetDebugLogging(c, fmi2True, 0, NULL));
+    report("error_state_set_fmu_state", SetFMUstate(c, st));
+    report("dostep_after_set_fmu_state", DoStep(c, 0.0, 0.001, fmi2True));
+    /* a step outside the domain: StepFailed */
     report("set_phi_beyond_pi_2_ok", set1(c, VR_PHI, 1.6));
     report("dostep_phi_outside_domain", DoStep(c, 0.001, 0.001, fmi2True));
     GetRealStatus(c, fmi2LastSuccessfulTime, &v);
@@ -333,20 +381,21 @@ static int cases(void)
     GetBooleanStatus(c, fmi2Terminated, &b);
     printf("value terminated_after_discard %d\n", (int)b);
     report("get_outputs_step_failed", GetReal(c, OUTS, 6, out));
-    report("dostep_in_step_failed", DoStep(c, 0.001, 0.001, fmi2True));
-    report("set_phi_in_step_failed", set1(c, VR_PHI, 0.3));
     report("set_fmu_state", SetFMUstate(c, st));
     GetRealStatus(c, fmi2LastSuccessfulTime, &v);
     printf("value last_successful_time_after_set_fmu_state %.17g\n", v);
-    report("dostep_after_set_fmu_state", DoStep(c, 0.0, 0.001, fmi2True));
-    report("set_fmu_state_garbage", DeSerializeFMUstate(c, (const fmi2Byte *)"garbage", 7, &st));
+    report("dostep_in_step_failed", set1(c, VR_PHI, 1.6) == fmi2OK && DoStep(c, 0.0, 0.001, fmi2True) == fmi2Discard
+                                        ? DoStep(c, 0.001, 0.001, fmi2True) : fmi2OK);
     FreeFMUstate(c, &st);
+    done(c);
+    ALONE("set_phi_in_step_failed", cs(), set1(c, VR_PHI, 1.6) == fmi2OK && DoStep(c, 0.0, 0.001, fmi2True)
+                                              == fmi2Discard ? set1(c, VR_PHI, 0.3) : fmi2OK);
+    c = cs();
     report("terminate", Terminate(c));
-    report("dostep_after_terminate", DoStep(c, 0.002, 0.001, fmi2True));
-    report("terminate_twice", Terminate(c));
     report("get_outputs_terminated", GetReal(c, OUTS, 6, out));
+    report("terminate_twice", Terminate(c));
+    report("dostep_after_terminate", DoStep(c, 0.002, 0.001, fmi2True));
     report("reset", Reset(c));
-    report("status_in_instantiated", GetRealStatus(c, fmi2LastSuccessfulTime, &v));
     report("set_p_after_reset", set1(c, VR_P, 7000.0));
     report("enter_init_after_reset", EnterInitializationMode(c));
     report("exit_init_after_reset", ExitInitializationMode(c));
@@ -354,20 +403,27 @@ static int cases(void)
     printf("value last_successful_time_after_reset %.17g\n", v);
     done(c);
     /* model exchange */
+    ALONE("me_set_fixed_p_in_event_mode", start(fmi2ModelExchange, 1, DEF, 0.3), set1(c, VR_P, 7000.0));
+    ALONE("me_get_real_status", start(fmi2ModelExchange, 1, DEF, 0.3),
+          GetRealStatus(c, fmi2LastSuccessfulTime, &v));
+    ALONE("me_dostep", start(fmi2ModelExchange, 1, DEF, 0.3), DoStep(c, 0.0, 0.001, fmi2True));
+    ALONE("me_completed_step_in_event_mode", start(fmi2ModelExchange, 1, DEF, 0.3),
+          CompletedIntegratorStep(c, fmi2True, &ev, &term));
     c = start(fmi2ModelExchange, 1, DEF, 0.3);
-    report("me_set_fixed_p_in_event_mode", set1(c, VR_P, 7000.0));
     report("me_continuous_before_new_discrete_states", EnterContinuousTimeMode(c) == fmi2OK
                                                            ? EnterEventMode(c) : fmi2Error);
     report("me_new_discrete_states", NewDiscreteStates(c, &info));
-    report("me_completed_step_in_event_mode", CompletedIntegratorStep(c, fmi2True, &ev, &term));
     report("me_enter_continuous", EnterContinuousTimeMode(c));
-    report("me_new_discrete_states_in_continuous", NewDiscreteStates(c, &info));
+    done(c);
+    ALONE("me_new_discrete_states_in_continuous", me_continuous(), NewDiscreteStates(c, &info));
     iv = 2;
-    report("me_set_integer_in_continuous", SetInteger(c, &VR_PARTITION, 1, &iv));
+    ALONE("me_set_integer_in_continuous", me_continuous(), SetInteger(c, &VR_PARTITION, 1, &iv));
+    ALONE("me_event_indicators_wrong_count", me_continuous(), GetEventIndicators(c, z, 5));
+    ALONE("me_continuous_states_wrong_count", me_continuous(), GetContinuousStates(c, x, 1));
+    c = me_continuous();
     report("me_set_phi_in_continuous", set1(c, VR_PHI, 0.9));
-    report("me_dostep", DoStep(c, 0.0, 0.001, fmi2True));
-    report("me_event_indicators_wrong_count", GetEventIndicators(c, z, 5));
     report("me_event_indicators", GetEventIndicators(c, z, 6));
+    report("me_nominals", GetNominalsOfContinuousStates(c, x, 0));
     report("me_phi_outside_straight_domain_ok", set1(c, VR_PHI, 1.56));
     report("me_get_outputs_outside_domain", GetReal(c, OUTS, 6, out));
     v = 1.0;
@@ -458,7 +514,8 @@ int main(int argc, char **argv)
     LOAD(GetInteger); LOAD(DoStep); LOAD(GetDirectionalDerivative); LOAD(EnterEventMode); LOAD(NewDiscreteStates);
     LOAD(EnterContinuousTimeMode); LOAD(CompletedIntegratorStep); LOAD(GetEventIndicators); LOAD(SetTime);
     LOAD(GetRealStatus); LOAD(GetBooleanStatus); LOAD(GetFMUstate); LOAD(SetFMUstate); LOAD(FreeFMUstate);
-    LOAD(DeSerializeFMUstate); LOAD(SetBoolean);
+    LOAD(DeSerializeFMUstate); LOAD(SetBoolean); LOAD(GetNominalsOfContinuousStates); LOAD(GetContinuousStates);
+    LOAD(SetDebugLogging);
     cb.logger = logger;
     if (strcmp(argv[3], "sweep") == 0 && argc >= 9)
         rc = sweep(argc, argv);

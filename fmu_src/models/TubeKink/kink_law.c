@@ -19,11 +19,6 @@
 #include <math.h>
 #include <stdio.h>
 
-/* glibc 2.29 gave pow a new symbol version; bind the one every glibc since 2.2.5 has
- * (the same function), so that the binary loads on glibc 2.17 (RHEL 7, 8). */
-#if defined(__linux__) && defined(__x86_64__) && defined(__GLIBC__)
-__asm__(".symver pow,pow@GLIBC_2.2.5");
-#endif
 #include <stdlib.h>
 #include <string.h>
 
@@ -296,7 +291,9 @@ int tk_configure(TkLaw *law, const TkParams *par, char *problem, size_t size)
     law->R0 = par->R0;
     law->L = par->L;
     law->phi_reg = par->phi_reg;
-    law->Mw = par->p * TK_PI * pow(par->R0, 3.0) / 2.0;
+    /* M_w = p (pi/2 R0^3), as tubefold/joint.py has it (R0^3 as two products: no pow, whose
+     * glibc 2.29 symbol version would raise the glibc the binary needs) */
+    law->Mw = par->p * (TK_HALF_PI * (par->R0 * par->R0 * par->R0));
     law->half_lam = 0.5 * lam;
     law->reg_slope = m_star(tb, par->phi_reg) / par->phi_reg;
     law->limit = limit;
