@@ -10,7 +10,7 @@ import numbers
 
 import numpy as np
 
-__all__ = ["check_positive", "check_nonnegative", "real_input"]
+__all__ = ["check_positive", "check_nonnegative", "check_real", "real_input"]
 
 
 def check_positive(name: str, value: object) -> float:
@@ -54,4 +54,15 @@ def check_nonnegative(name: str, value: object) -> float:
     x = float(value)
     if not math.isfinite(x) or x < 0.0:
         raise ValueError(f"{name} must be a finite real number >= 0, got {value!r}")
+    return x
+
+
+def check_real(name: str, value: object) -> float:
+    """``value`` as a float, or ValueError naming ``name`` and ``value`` unless it is a
+    finite real number (bool, strings and other non-real objects are rejected)."""
+    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{name} must be a finite real number, got {value!r}")
+    x = float(value)
+    if not math.isfinite(x):
+        raise ValueError(f"{name} must be a finite real number, got {value!r}")
     return x

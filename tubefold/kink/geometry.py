@@ -8,6 +8,9 @@ Case (a), phi <= 1, and case (c), phi > 1 with a wrinkled partition:
 Case (b), phi > 1 with a straight partition:
     sin(beta) / beta = sin(phi)                           Eq. (47)
     r_b = 2 sin(phi) / (sin(phi) - sin(phi - beta))       Eq. (48)
+The section at the plane of symmetry, the narrowest of the kink (the gas's way through a
+fold; docs/theory.md §12):
+    A = pi (1 - phi^2)  (|phi| < 1),   0  (|phi| >= 1)    Eq. (5) with H = 2 - 2 |phi|
 
 This module is self-contained on purpose (it imports only math and numpy): the FMU
 build copies it into the FMU's resources, where tubefold is not installed.
@@ -33,6 +36,8 @@ __all__ = [
     "min_slenderness",
     "shift",
     "cos_complement",
+    "symmetry_section_area",
+    "fold_flow_area",
 ]
 
 #: pi/2 split in two floats, so that pi/2 - phi is exact for phi near pi/2.
@@ -259,3 +264,41 @@ def shift(phi: np.ndarray, r_b: np.ndarray, beta: np.ndarray, dr_b: np.ndarray, 
     h = 2.0 * sin(phi) + r_b * bracket
     dh = 2.0 * cos_phi + dr_b * bracket + r_b * dbracket
     return h, dh
+
+
+def symmetry_section_area(phi):
+    """A / R0^2 of the tube's section at the kink's plane of symmetry (docs/theory.md §12).
+
+    There (w = 0) H = |P - S| = 2 - 2 |phi| in case (a), so Eq. (5) gives
+    A = pi H (1 - H/4) = pi (1 - phi^2); for |phi| >= 1 (cases (b) and (c)) the partition
+    touches the bottom generator there and A = 0.  Even in phi; ``phi`` a float (float
+    result) or an array, |phi| <= pi/2 (not checked here)."""
+    if type(phi) is float:
+        x = abs(phi)
+        return math.pi * (1.0 - x) * (1.0 + x) if x < KINK_CONTACT_ANGLE else 0.0
+    x = np.abs(np.asarray(phi, dtype=float))
+    return np.where(x < KINK_CONTACT_ANGLE, math.pi * (1.0 - x) * (1.0 + x), 0.0)
+
+
+def fold_flow_area(phi, radius: float, leak_fraction: float = 0.0):
+    """The flow area [m^2] of a fold at kink angle phi [rad], |phi| <= pi/2, for a tube of
+    radius R0 = ``radius`` [m] > 0: R0^2 max(symmetry_section_area(phi), pi leak_fraction).
+
+    ``leak_fraction`` in [0, 1]: the area left open where the paper's section closes
+    (|phi| >= 1, the partition on the bottom generator; in the wrinkles the wall does not
+    seal), as a fraction of pi R0^2 (docs/theory.md §12); 0: closed."""
+    r = float(radius)
+    f = float(leak_fraction)
+    if not (0.0 < r < math.inf):
+        raise ValueError(f"radius R0 [m] must be finite and > 0, got {radius!r}")
+    if not 0.0 <= f <= 1.0:
+        raise ValueError(f"leak_fraction must be in [0, 1], got {leak_fraction!r}")
+    if type(phi) is float:
+        if not abs(phi) <= HALF_PI:
+            raise ValueError(f"kink angle phi must be in [-pi/2, pi/2] rad, got {phi!r}")
+        return r * r * max(symmetry_section_area(phi), math.pi * f)
+    x = np.asarray(phi, dtype=float)
+    bad = ~(np.abs(x) <= HALF_PI)
+    if bad.any():
+        raise ValueError(f"kink angle phi must be in [-pi/2, pi/2] rad, got {x[bad].flat[0]!r}")
+    return r * r * np.maximum(symmetry_section_area(x), math.pi * f)

@@ -1,0 +1,557 @@
+"""The gas per segment: one control volume per segment of the z-fold, joined through
+each fold by an orifice (docs/theory.md §12).
+
+Segment j (j = 0 .. n-1 here, 0 the clamped one at the base) holds m_j, U_j in V_j(t).
+Orifice 0 is the supply, into segment 0; orifice k >= 1 is fold k, between segments k-1
+and k, of flow area A_k(t) (the caller's, from the kink geometry:
+tubefold.kink.geometry.fold_flow_area).  w_k [kg/s] is the mass flow through orifice k
+towards the tip (negative: towards the base), isentropic from the upstream side (the
+higher pressure) to the downstream one (tubefold.gas.orifice), and e_k = c_p T_up w_k
+the enthalpy it carries (e_0 = c_p T_s w_0):
+
+    dm_j/dt = w_j - w_{j+1}                                 (w_n = 0)
+    adiabatic:   dU_j/dt = e_j - e_{j+1} - p_j dV_j/dt
+    isothermal:  T_j = T0
+
+The step (:meth:`ControlVolumeChain.advance`) is the two-stage, L-stable, stiffly
+accurate SDIRK method of order 2 (gamma_s = 1 - 1/sqrt 2), written in the orifices' flows:
+each stage solves for the flows by Newton's method on w|w| = G (the signed square of the
+orifice law, smooth where the pressures are equal), and the segments follow from the
+flows, so that what leaves one segment enters the next exactly.  Wide open folds make
+the network stiff (time constants V_j / (C_d A_k c_sound) and shorter near equal
+pressures, where dmdot/dp is unbounded); the implicit stages take them at any step.
+"""
+from __future__ import annotations
+
+import math
+from typing import NamedTuple, Sequence
+
+from ..validation import check_positive
+from .orifice import FlowFunction, signed_flow_squared
+from .volume import ControlVolume, check_step, check_volume, MATCH_TOLERANCE
+
+__all__ = ["ChainState", "ControlVolumeChain", "chain_volumes", "SDIRK_GAMMA", "NEWTON_TOLERANCE",
+           "NEWTON_ITERATIONS"]
+
+#: The diagonal coefficient of the SDIRK method, 1 - 1/sqrt(2) (L-stable, order 2).
+SDIRK_GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
+#: Newton stops when the last correction moves no segment's mass (energy) by more than
+#: this fraction of the mass (energy) of the segments its orifice joins.
+NEWTON_TOLERANCE = 1e-13
+#: Newton's iterations per stage before the step is refused.
+NEWTON_ITERATIONS = 40
+_new_tuple = tuple.__new__
+
+
+class ChainState(NamedTuple):
+    """The gas of every segment at time t, with the books since the start (SI units).
+    Tuples run from the base (segment 1, the clamped one) to the tip."""
+
+    #: time [s]
+    t: float
+    #: gas mass of each segment [kg]
+    m: tuple
+    #: temperature of each segment [K]
+    T: tuple
+    #: volume of each segment [m^3]
+    V: tuple
+    #: absolute pressure of each segment [Pa]
+    p_abs: tuple
+    #: gauge pressure of each segment, p_abs - p_ambient [Pa]
+    p: tuple
+    #: internal energy of each segment [J]
+    U: tuple
+    #: flow area of each fold at t [m^2] (n - 1)
+    areas: tuple
+    #: the supply's mass flow into segment 1 at t [kg/s]
+    mdot: float
+    #: mass flow through each fold at t, towards the tip [kg/s] (n - 1)
+    flows: tuple
+    #: mass passed through each fold since the start, towards the tip [kg] (n - 1)
+    passed: tuple
+    #: mass supplied since the start [kg]
+    mass_supplied: float
+    #: enthalpy supplied since the start [J]
+    enthalpy_supplied: float
+    #: work of the gas on the volumes since the start, sum_j int p_abs,j dV_j [J]
+    work: float
+
+    @property
+    def mass(self) -> float:
+        """The gas mass of all segments [kg]."""
+        return math.fsum(self.m)
+
+    @property
+    def internal_energy(self) -> float:
+        """The internal energy of all segments [J]."""
+        return math.fsum(self.U)
+
+    @property
+    def fold_pressures(self) -> tuple:
+        """The gauge pressure each fold's law takes [Pa], the mean of its two segments'
+        (docs/theory.md §12): (p_j + p_{j+1}) / 2 (n - 1)."""
+        p = self.p
+        return tuple(0.5 * (p[j] + p[j + 1]) for j in range(len(p) - 1))
+
+
+def chain_volumes(fold_volumes: Sequence[float], end_volume: float) -> tuple:
+    """The segments' volumes [m^3] from the folds' (docs/theory.md §12).
+
+    ``fold_volumes``: V_j of each fold [m^3], both halves of its tube (JointLaw.volume),
+    one half in each of the two segments it joins; ``end_volume`` [m^3] >= 0: the straight
+    half segment at each end (pi R0^2 L_seg / 2).  Segment 1 holds end + V_1/2, segment j
+    V_{j-1}/2 + V_j/2, the last V_{n-1}/2 + end."""
+    halves = [0.5 * check_volume(f"fold {j + 1}'s volume", v) for j, v in enumerate(fold_volumes)]
+    end = float(end_volume)
+    if not (0.0 <= end < math.inf):
+        raise ValueError(f"end volume [m^3] must be finite and >= 0, got {end_volume!r}")
+    if not halves:
+        raise ValueError("chain_volumes needs at least one fold volume")
+    return tuple([end + halves[0]] + [halves[j - 1] + halves[j] for j in range(1, len(halves))]
+                 + [halves[-1] + end])
+
+
+def _tridiagonal(sub: list, diag: list, sup: list, rhs: list) -> list:
+    """Solve the tridiagonal system (Thomas algorithm; sub[0], sup[-1] unused)."""
+    n = len(diag)
+    c = [0.0] * n
+    d = [0.0] * n
+    den = diag[0]
+    c[0] = sup[0] / den if n > 1 else 0.0
+    d[0] = rhs[0] / den
+    for i in range(1, n):
+        den = diag[i] - sub[i] * c[i - 1]
+        if i < n - 1:
+            c[i] = sup[i] / den
+        d[i] = (rhs[i] - sub[i] * d[i - 1]) / den
+    x = d
+    for i in range(n - 2, -1, -1):
+        x[i] = d[i] - c[i] * x[i + 1]
+    return x
+
+
+def _block_tridiagonal(sub: list, diag: list, sup: list, rhs: list) -> list:
+    """Solve the block tridiagonal system of 2x2 blocks (a, b, c, d) = [[a, b], [c, d]]
+    and 2-vectors (x, y); sub[0] and sup[-1] unused."""
+    n = len(diag)
+    cs = [None] * n  # D'_i^-1 U_i
+    ds = [None] * n  # D'_i^-1 r'_i
+    prev_c = (0.0, 0.0, 0.0, 0.0)
+    prev_d = (0.0, 0.0)
+    for i in range(n):
+        a, b, c, d = diag[i]
+        r0, r1 = rhs[i]
+        if i:
+            la, lb, lc, ld = sub[i]
+            pa, pb, pc, pd = prev_c
+            a, b, c, d = a - (la * pa + lb * pc), b - (la * pb + lb * pd), c - (lc * pa + ld * pc), d - (lc * pb + ld * pd)
+            q0, q1 = prev_d
+            r0, r1 = r0 - (la * q0 + lb * q1), r1 - (lc * q0 + ld * q1)
+        det = a * d - b * c
+        ia, ib, ic, id_ = d / det, -b / det, -c / det, a / det
+        if i < n - 1:
+            ua, ub, uc, ud = sup[i]
+            prev_c = (ia * ua + ib * uc, ia * ub + ib * ud, ic * ua + id_ * uc, ic * ub + id_ * ud)
+            cs[i] = prev_c
+        prev_d = (ia * r0 + ib * r1, ic * r0 + id_ * r1)
+        ds[i] = prev_d
+    x = [None] * n
+    x[n - 1] = ds[n - 1]
+    for i in range(n - 2, -1, -1):
+        pa, pb, pc, pd = cs[i]
+        x0, x1 = x[i + 1]
+        q0, q1 = ds[i]
+        x[i] = (q0 - (pa * x0 + pb * x1), q1 - (pc * x0 + pd * x1))
+    return x
+
+
+class ControlVolumeChain:
+    """The gas of ``volume`` (a ControlVolume: gas, thermal model, supply, ambient,
+    temperature and residual gas) divided into ``segments`` >= 1 control volumes in a row,
+    joined by orifices of discharge coefficient ``discharge`` in (0, 1] through the folds.
+
+    The supply feeds the first segment (the clamped one at the base).  The residual gas
+    starts at one pressure and temperature everywhere: a start pressure is every
+    segment's; a start mass is shared in proportion to the start volumes.
+    """
+
+    def __init__(self, volume: ControlVolume, segments: int, discharge: float = 1.0) -> None:
+        if not isinstance(volume, ControlVolume):
+            raise ValueError(f"volume must be a tubefold.gas.ControlVolume, got {volume!r}")
+        if isinstance(segments, bool) or not isinstance(segments, int) or segments < 1:
+            raise ValueError(f"segments must be an integer >= 1, got {segments!r}")
+        cd = check_positive("fold discharge coefficient C_d", discharge)
+        if cd > 1.0:
+            raise ValueError(f"fold discharge coefficient C_d must be in (0, 1], got {discharge!r}")
+        self.volume = volume
+        self.segments = segments
+        self.discharge = cd
+        gas = volume.gas
+        self.adiabatic = volume.adiabatic
+        self.prescribed = volume.prescribed
+        self._flow = FlowFunction(gas.gamma)
+        self._R, self._gm1, self._cv, self._cp = gas.R, gas.gamma - 1.0, gas.cv, gas.cp
+        supply = volume.supply
+        self._Ts = supply.temperature
+        self._cpTs = gas.cp * supply.temperature
+        # (C_d A)^2 gamma / R per m^4 of area: the folds' k2 is this times A^2
+        self._k2_unit = cd * cd * gas.gamma / gas.R
+        if not self.prescribed:
+            self._ps = supply.pressure
+            self._k2s = (supply.discharge * supply.area) ** 2 * gas.gamma / gas.R  # the supply's k2
+
+    def __repr__(self) -> str:
+        return f"ControlVolumeChain({self.volume!r}, segments={self.segments!r}, discharge={self.discharge!r})"
+
+    # ------------------------------------------------------------------ inputs
+    def _volumes(self, name: str, values) -> list:
+        vs = [check_volume(f"{name} of segment {j + 1}", v) for j, v in enumerate(values)]
+        if len(vs) != self.segments:
+            raise ValueError(f"{name} must give {self.segments} segment volumes, got {len(vs)}")
+        return vs
+
+    def _areas(self, name: str, values) -> list:
+        out = []
+        for k, a in enumerate(values):
+            x = float(a) if isinstance(a, (int, float)) and not isinstance(a, bool) else math.nan
+            if not (0.0 <= x < math.inf):
+                raise ValueError(f"{name}: fold {k + 1}'s flow area [m^2] must be finite and >= 0, got {a!r}")
+            out.append(x)
+        if len(out) != self.segments - 1:
+            raise ValueError(f"{name} must give {self.segments - 1} fold flow areas, got {len(out)}")
+        return out
+
+    # ------------------------------------------------------------------ the ODE
+    def _fold_flows(self, p: list, T: list, areas: list) -> list:
+        """The folds' mass flows [kg/s] towards the tip (explicit, from the orifice law)."""
+        out = []
+        for k in range(1, self.segments):
+            A = areas[k - 1]
+            if A == 0.0:
+                out.append(0.0)
+                continue
+            G = signed_flow_squared(self._flow, self._k2_unit * A * A, p[k - 1], T[k - 1], p[k], T[k])[0]
+            out.append(math.copysign(math.sqrt(abs(G)), G))
+        return out
+
+    def rates(self, t: float, m: Sequence[float], T: Sequence[float], V: Sequence[float],
+              dV_dt: Sequence[float], areas: Sequence[float]) -> tuple[tuple, tuple]:
+        """(dm_j/dt [kg/s], dT_j/dt [K/s]) of every segment: the ODE at time t [s] for the
+        segments' masses m [kg] > 0, temperatures T [K] > 0, volumes V [m^3] > 0, volume
+        rates dV_dt [m^3/s] and the folds' flow areas [m^2] >= 0 (docs/theory.md §12)."""
+        t, _ = check_step(t, 1.0)
+        n = self.segments
+        m = [check_positive(f"mass of segment {j + 1} [kg]", x) for j, x in enumerate(m)]
+        T = [check_positive(f"temperature of segment {j + 1} [K]", x) for j, x in enumerate(T)]
+        V = self._volumes("V", V)
+        dV = [float(x) for x in dV_dt]
+        if len(m) != n or len(T) != n or len(dV) != n or not all(math.isfinite(x) for x in dV):
+            raise ValueError(f"m, T and dV_dt must give {n} finite values each")
+        areas = self._areas("areas", areas)
+        R, cv = self._R, self._cv
+        p = [m[j] * R * T[j] / V[j] for j in range(n)]
+        w = [self.volume.supply.mass_flow(t, p[0])] + self._fold_flows(p, T, areas) + [0.0]
+        dm = tuple(w[j] - w[j + 1] for j in range(n))
+        if not self.adiabatic:
+            return dm, (0.0,) * n
+        cp = self._cp
+        e = [self._cpTs * w[0]] + [cp * (T[k - 1] if w[k] >= 0.0 else T[k]) * w[k] for k in range(1, n)] + [0.0]
+        dT = tuple((e[j] - e[j + 1] - p[j] * dV[j] - cv * T[j] * dm[j]) / (cv * m[j]) for j in range(n))
+        return dm, dT
+
+    # ------------------------------------------------------------------ start
+    def start(self, volumes: Sequence[float], areas: Sequence[float], t: float = 0.0) -> ChainState:
+        """The gas at the start time t [s] in the segments' volumes [m^3] > 0, with the folds'
+        flow areas [m^2] >= 0 at t; empty books."""
+        t, _ = check_step(t, 1.0)
+        V = self._volumes("volumes", volumes)
+        areas = self._areas("areas", areas)
+        cv = self.volume
+        T0 = cv.temperature
+        if cv.start_mass is not None:
+            total = math.fsum(V)
+            m = [cv.start_mass * v / total for v in V]
+        else:
+            m = [cv.start_pressure * v / (self._R * T0) for v in V]
+        U = [x * self._cv * T0 for x in m]
+        p = [self._gm1 * u / v for u, v in zip(U, V)]
+        T = [T0] * self.segments
+        flows = self._fold_flows(p, T, areas)
+        return self._state(t, m, U, V, areas, cv.supply.mass_flow(t, p[0]), flows,
+                           [0.0] * (self.segments - 1), 0.0, 0.0, 0.0)
+
+    def _state(self, t, m, U, V, areas, mdot, flows, passed, ms, hs, work) -> ChainState:
+        n = self.segments
+        if self.adiabatic:
+            T = tuple(U[j] / (self._cv * m[j]) for j in range(n))
+        else:
+            T = (self.volume.temperature,) * n
+        p_abs = tuple(self._gm1 * U[j] / V[j] for j in range(n))
+        amb = self.volume.ambient_pressure
+        return _new_tuple(ChainState, (t, tuple(m), T, tuple(V), p_abs, tuple(x - amb for x in p_abs), tuple(U),
+                                       tuple(areas), mdot, tuple(flows), tuple(passed), ms, hs, work))
+
+    # ------------------------------------------------------------------ the step
+    def advance(self, state: ChainState, t: float, h: float, v0: Sequence[float], v1: Sequence[float],
+                areas: Sequence[float]) -> ChainState:
+        """One second-order step from ``state`` at t [s] over h [s] > 0: the segments'
+        volumes linear in time from v0 (the state's) to v1 [m^3] > 0, the folds' flow areas
+        linear from the state's to ``areas`` [m^2] >= 0.  The gas at t + h.
+
+        SDIRK2 in the orifices' flows (docs/theory.md §12); the mass that leaves a segment
+        through a fold enters its neighbour exactly, the supplied mass enters segment 1,
+        and the books close to round-off.  ValueError for bad input, for t or v0 that are
+        not the state's, and where Newton's method does not converge in
+        NEWTON_ITERATIONS or a segment would be emptied (take a smaller step).
+        """
+        if not isinstance(state, ChainState):
+            raise ValueError(f"state must be a ChainState (from start() or advance()), got {state!r}")
+        t, h = check_step(t, h)
+        V0 = self._volumes("v0", v0)
+        V1 = self._volumes("v1", v1)
+        A1 = self._areas("areas", areas)
+        tol = MATCH_TOLERANCE
+        if abs(t - state.t) > tol * max(1.0, abs(t)):
+            raise ValueError(f"the step starts at t = {t!r} s but the state is at t = {state.t!r} s")
+        for j in range(self.segments):
+            if abs(V0[j] - state.V[j]) > tol * V0[j]:
+                raise ValueError(f"the step starts from segment {j + 1}'s volume {V0[j]!r} m^3 but the "
+                                 f"state's is {state.V[j]!r} m^3")
+        n = self.segments
+        g = SDIRK_GAMMA
+        t0 = state.t
+        tA, tB = t0 + g * h, t0 + h
+        VA = [V0[j] + g * (V1[j] - V0[j]) for j in range(n)]
+        A0 = state.areas
+        AA = [A0[k] + g * (A1[k] - A0[k]) for k in range(n - 1)]
+        dv = [V1[j] - V0[j] for j in range(n)]
+        c = g * h
+        supply = self.volume.supply
+        # stage A at t0 + g h: Y_A = y0 + g h f(Y_A)
+        fixed_A = supply.mass_flow(tA) if self.prescribed else None
+        wA, eA, mA, UA = self._stage(state.m, state.U, [state.mdot] + list(state.flows), None, c, VA, dv, h,
+                                     AA, fixed_A, state, tA, state.m, state.U)
+        # stage B at t0 + h: Y_B = y0 + (1 - g) h f(Y_A) + g h f(Y_B)
+        b = (1.0 - g) * h
+        mb = [state.m[j] + b * (wA[j] - (wA[j + 1] if j + 1 < n else 0.0)) for j in range(n)]
+        pA = [self._gm1 * UA[j] / VA[j] for j in range(n)]
+        if self.adiabatic:
+            Ub = [state.U[j] + b * (eA[j] - (eA[j + 1] if j + 1 < n else 0.0)) - (1.0 - g) * pA[j] * dv[j]
+                  for j in range(n)]
+        else:
+            Ub = None
+        if self.prescribed:  # the stage rates that make the step's supplied mass exact
+            fixed_B = (supply.supplied_mass(t0, tB) - b * wA[0]) / c
+        else:
+            fixed_B = None
+        wB, eB, mB, UB = self._stage(mb, Ub, wA, eA, c, V1, dv, h, A1, fixed_B, state, tB, mA, UA)
+        pB = [self._gm1 * UB[j] / V1[j] for j in range(n)]
+        dM = b * wA[0] + c * wB[0]
+        work = math.fsum(((1.0 - g) * pA[j] + g * pB[j]) * dv[j] for j in range(n))
+        passed = [state.passed[k - 1] + b * wA[k] + c * wB[k] for k in range(1, n)]
+        return self._state(tB, mB, UB, V1, A1, supply.mass_flow(tB, pB[0]), wB[1:], passed,
+                           state.mass_supplied + dM, state.enthalpy_supplied + self._cpTs * dM, state.work + work)
+
+    def _stage(self, mb, Ub, w_guess, e_guess, c, V, dv, h, areas, fixed, state, ts, fallback_m, fallback_U):
+        """Solve one implicit stage for the orifices' flows: returns (w, e, m, U) with
+        m_j = mb_j + c (w_j - w_{j+1}) and (adiabatic)
+        U_j (1 + c beta_j) = Ub_j + c (e_j - e_{j+1}), beta_j = (gamma - 1) (dV_j/dt) / V_j."""
+        if self.adiabatic:
+            return self._stage_adiabatic(mb, Ub, w_guess, e_guess, c, V, dv, h, areas, fixed, state, ts, fallback_m,
+                                         fallback_U)
+        return self._stage_isothermal(mb, w_guess, c, V, areas, fixed, state, ts, fallback_m)
+
+    def _fail(self, state, ts, why: str):
+        raise ValueError(f"the gas network's implicit stage at t = {ts!r} s (step from t = {state.t!r} s) "
+                         f"{why}: take a smaller step")
+
+    def _stage_isothermal(self, mb, w_guess, c, V, areas, fixed, state, ts, fallback_m):
+        n = self.segments
+        T0 = self.volume.temperature
+        kap = [self._R * T0 / V[j] for j in range(n)]
+        flow = self._flow
+        k2 = [0.0] + [self._k2_unit * a * a for a in areas]
+        w = list(w_guess)
+        if fixed is not None:
+            w[0] = fixed
+        m = self._masses(mb, w, c)
+        if min(m) <= 0.0:  # a guess that empties a segment: the flows that give the fallback's masses
+            w = self._flows_to(mb, fallback_m, c, fixed)
+            m = self._masses(mb, w, c)
+            if min(m) <= 0.0:
+                self._fail(state, ts, "empties a segment")
+        sub = [0.0] * n
+        diag = [0.0] * n
+        sup = [0.0] * n
+        res = [0.0] * n
+        for _ in range(NEWTON_ITERATIONS):
+            p = [m[j] * kap[j] for j in range(n)]
+            # orifice 0: the supply into segment 0
+            w0 = w[0]
+            if fixed is not None:
+                res[0], diag[0], sup[0] = w0 - fixed, 1.0, 0.0
+            elif p[0] < self._ps:
+                psi2, slope = flow.squared_slope(self._ps, p[0])
+                s = self._k2s / self._Ts
+                G = s * self._ps * self._ps * psi2
+                Gb = s * self._ps * slope
+                res[0] = w0 * abs(w0) - G
+                diag[0] = 2.0 * abs(w0) - c * Gb * kap[0]
+                sup[0] = c * Gb * kap[0]
+            else:  # the check valve is shut
+                res[0], diag[0], sup[0] = w0, 1.0, 0.0
+            for k in range(1, n):
+                wk = w[k]
+                if k2[k] == 0.0:
+                    res[k], sub[k], diag[k], sup[k] = wk, 0.0, 1.0, 0.0
+                    continue
+                G, Ga, Gb, _ = signed_flow_squared(flow, k2[k], p[k - 1], T0, p[k], T0)
+                res[k] = wk * abs(wk) - G
+                sub[k] = -c * Ga * kap[k - 1]
+                diag[k] = 2.0 * abs(wk) + c * (Ga * kap[k - 1] - Gb * kap[k])
+                sup[k] = c * Gb * kap[k] if k < n - 1 else 0.0
+            dw = _tridiagonal(sub, diag, sup, [-r for r in res])
+            lam = 1.0
+            while True:
+                w_new = [w[k] + lam * dw[k] for k in range(n)]
+                m_new = self._masses(mb, w_new, c)
+                if min(m_new) > 0.0:
+                    break
+                lam *= 0.5
+                if lam < 1e-12:
+                    self._fail(state, ts, "empties a segment")
+            done = abs(c * lam * dw[0]) <= NEWTON_TOLERANCE * m_new[0] and all(
+                abs(c * lam * dw[k]) <= NEWTON_TOLERANCE * (m_new[k - 1] + m_new[k]) for k in range(1, n))
+            w, m = w_new, m_new
+            if done:
+                return w, None, m, [x * self._cv * T0 for x in m]
+        self._fail(state, ts, f"did not converge in {NEWTON_ITERATIONS} Newton iterations")
+
+    @staticmethod
+    def _flows_to(base, target, c, first) -> list:
+        """Flows w with base_j + c (w_j - w_{j+1}) = target_j for j < n - 1 (w_0 = ``first``,
+        or the one that makes segment 0's target too; the last segment takes the rest)."""
+        n = len(base)
+        w = [0.0] * n
+        # w_0: given, or the one that makes the total match the targets' total
+        w[0] = (math.fsum(target) - math.fsum(base)) / c if first is None else first
+        for j in range(n - 1):
+            w[j + 1] = w[j] - (target[j] - base[j]) / c
+        return w
+
+    @staticmethod
+    def _masses(mb, w, c) -> list:
+        n = len(mb)
+        return [mb[j] + c * (w[j] - (w[j + 1] if j + 1 < n else 0.0)) for j in range(n)]
+
+    def _energies(self, Ub, e, c, d) -> list:
+        n = len(Ub)
+        return [(Ub[j] + c * (e[j] - (e[j + 1] if j + 1 < n else 0.0))) / d[j] for j in range(n)]
+
+    def _stage_adiabatic(self, mb, Ub, w_guess, e_guess, c, V, dv, h, areas, fixed, state, ts, fallback_m,
+                         fallback_U):
+        n = self.segments
+        gm1, cv, cp, cpTs = self._gm1, self._cv, self._cp, self._cpTs
+        flow = self._flow
+        k2 = [0.0] + [self._k2_unit * a * a for a in areas]
+        # U_j (1 + c beta_j) = Ub_j + c (e_j - e_{j+1}):  the work p_j dV_j/dt = beta_j U_j
+        d = [1.0 + c * gm1 * dv[j] / (h * V[j]) for j in range(n)]
+        if min(d) <= 0.0:
+            self._fail(state, ts, "compresses a segment too fast for one step")
+        w = list(w_guess)
+        if e_guess is None:  # the flows' enthalpy at the state
+            T = state.T
+            e = [cpTs * w[0]] + [cp * (T[k - 1] if w[k] >= 0.0 else T[k]) * w[k] for k in range(1, n)]
+        else:
+            e = list(e_guess)
+        if fixed is not None:
+            w[0], e[0] = fixed, cpTs * fixed
+        m = self._masses(mb, w, c)
+        U = self._energies(Ub, e, c, d)
+        if min(m) <= 0.0 or min(U) <= 0.0:  # as in _stage_isothermal
+            w = self._flows_to(mb, fallback_m, c, fixed)
+            e = self._flows_to(Ub, [fallback_U[j] * d[j] for j in range(n)], c,
+                               None if fixed is None else cpTs * fixed)
+            m = self._masses(mb, w, c)
+            U = self._energies(Ub, e, c, d)
+            if min(m) <= 0.0 or min(U) <= 0.0:
+                self._fail(state, ts, "empties a segment")
+        zero = (0.0, 0.0, 0.0, 0.0)
+        sub = [zero] * n
+        diag = [zero] * n
+        sup = [zero] * n
+        res = [(0.0, 0.0)] * n
+        for _ in range(NEWTON_ITERATIONS):
+            p = [gm1 * U[j] / V[j] for j in range(n)]
+            T = [U[j] / (cv * m[j]) for j in range(n)]
+            # orifice 0, the supply: rho_w = w|w| - G_s(p_0) (or w - fixed, or w: valve shut),
+            # rho_e = e - c_p T_s w
+            w0 = w[0]
+            if fixed is not None:
+                res[0] = (w0 - fixed, e[0] - cpTs * w0)
+                diag[0] = (1.0, 0.0, -cpTs, 1.0)
+                sup[0] = zero
+            elif p[0] < self._ps:
+                psi2, slope = flow.squared_slope(self._ps, p[0])
+                s = self._k2s / self._Ts
+                GU = s * self._ps * slope * gm1 / V[0]  # dG/dU_0
+                res[0] = (w0 * abs(w0) - s * self._ps * self._ps * psi2, e[0] - cpTs * w0)
+                diag[0] = (2.0 * abs(w0), -c * GU / d[0], -cpTs, 1.0)
+                sup[0] = (0.0, c * GU / d[0], 0.0, 0.0)
+            else:
+                res[0] = (w0, e[0] - cpTs * w0)
+                diag[0] = (1.0, 0.0, -cpTs, 1.0)
+                sup[0] = zero
+            for k in range(1, n):
+                a, bq = k - 1, k
+                wk, ek = w[k], e[k]
+                if k2[k] == 0.0:
+                    res[k] = (wk, ek)
+                    sub[k], diag[k], sup[k] = zero, (1.0, 0.0, 0.0, 1.0), zero
+                    continue
+                G, Gpa, Gpb, up_a = signed_flow_squared(flow, k2[k], p[a], T[a], p[bq], T[bq])
+                # rho_w = w|w| - G: G's upstream side is the higher pressure's
+                g_u = a if up_a else bq
+                GT = -G / T[g_u]  # dG/dT_upstream
+                gm = GT * T[g_u] / m[g_u]  # -dG/dm_upstream = -GT (-T/m)
+                gu = -GT / (cv * m[g_u])  # -GT dT/dU
+                rwma, rwua = (gm, gu) if up_a else (0.0, 0.0)
+                rwmb, rwub = (0.0, 0.0) if up_a else (gm, gu)
+                rwua -= Gpa * gm1 / V[a]
+                rwub -= Gpb * gm1 / V[bq]
+                # rho_e = e - c_p T_u w, the enthalpy from the side the flow w comes from
+                u = a if wk >= 0.0 else bq
+                Tu, mu = T[u], m[u]
+                emu = cp * wk * Tu / mu
+                euu = -cp * wk / (cv * mu)
+                rema, reua, remb, reub = (emu, euu, 0.0, 0.0) if u == a else (0.0, 0.0, emu, euu)
+                res[k] = (wk * abs(wk) - G, ek - cp * Tu * wk)
+                ca, cb = c / d[a], c / d[bq]
+                sub[k] = (rwma * c, rwua * ca, rema * c, reua * ca)
+                diag[k] = (2.0 * abs(wk) + c * (rwmb - rwma), rwub * cb - rwua * ca,
+                           -cp * Tu + c * (remb - rema), 1.0 + reub * cb - reua * ca)
+                sup[k] = (-rwmb * c, -rwub * cb, -remb * c, -reub * cb) if k < n - 1 else zero
+            dz = _block_tridiagonal(sub, diag, sup, [(-r0, -r1) for r0, r1 in res])
+            lam = 1.0
+            while True:
+                w_new = [w[k] + lam * dz[k][0] for k in range(n)]
+                e_new = [e[k] + lam * dz[k][1] for k in range(n)]
+                m_new = self._masses(mb, w_new, c)
+                U_new = self._energies(Ub, e_new, c, d)
+                if min(m_new) > 0.0 and min(U_new) > 0.0:
+                    break
+                lam *= 0.5
+                if lam < 1e-12:
+                    self._fail(state, ts, "empties a segment")
+            tol = NEWTON_TOLERANCE
+            done = True
+            for k in range(n):
+                sm = m_new[0] if k == 0 else m_new[k - 1] + m_new[k]
+                su = U_new[0] if k == 0 else U_new[k - 1] + U_new[k]
+                if abs(c * lam * dz[k][0]) > tol * sm or abs(c * lam * dz[k][1]) > tol * su:
+                    done = False
+                    break
+            w, e, m, U = w_new, e_new, m_new, U_new
+            if done:
+                return w, e, m, U
+        self._fail(state, ts, f"did not converge in {NEWTON_ITERATIONS} Newton iterations")
