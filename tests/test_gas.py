@@ -289,12 +289,12 @@ def _dvolume_mp(t):
 
 CASES = {
     # (thermal, supply, reference supply, start pressure, T0, t_end, what the scheme gets exactly):
-    # each stays in one regime of the orifice
-    "adiabatic-orifice-subsonic": ("adiabatic", lambda: _orifice(), lambda: _ref_orifice(), 4500.0, 280.0, 0.05, ()),
+    # each stays in one regime of the orifice (mp.odefun needs an analytic right-hand side)
+    "adiabatic-orifice-subsonic": ("adiabatic", lambda: _orifice(), lambda: _ref_orifice(), 5500.0, 280.0, 0.05, ()),
     # choked: the mass flow is constant, so m and H are exact
     "adiabatic-orifice-choked": ("adiabatic", lambda: _orifice(), lambda: _ref_orifice(), 300.0, 280.0, 0.05,
                                  ("m", "H")),
-    "isothermal-orifice-subsonic": ("isothermal", lambda: _orifice(), lambda: _ref_orifice(), 4500.0, 280.0, 0.05,
+    "isothermal-orifice-subsonic": ("isothermal", lambda: _orifice(), lambda: _ref_orifice(), 5500.0, 280.0, 0.05,
                                     ()),
     "adiabatic-table": ("adiabatic", lambda: MassFlowSupply(((0.0, 1e-4), (0.05, 6e-4)), TS),
                         lambda: ref.Prescribed(1e-4, 1e-2, TS), 2000.0, 280.0, 0.05, ("m", "H")),
@@ -325,11 +325,15 @@ def test_moving_volume_converges_at_order_2(name, trajectories):
     m, U, H, W, p = trajectories[name]
     errs = {"m": [], "p": [], "H": [], "W": []}
     for n in (40, 80, 160):
-        s = _run(cv, _volume, t_end, n)[-1]
+        states = _run(cv, _volume, t_end, n)
+        s = states[-1]
         errs["m"].append(_rel(s.m, m))
         errs["p"].append(_rel(s.p_abs, p))
         errs["H"].append(_rel(s.enthalpy_supplied, H))
         errs["W"].append(_rel(s.work, W))
+    if isinstance(cv.supply, OrificeSupply):  # the run stayed in the regime it started in
+        assert len({cv.supply.choke_indicator(x.p_abs) < 0.0 for x in states}) == 1
+        assert max(x.p_abs for x in states) < PS
     for key, e in errs.items():
         if key in exact:
             assert max(e) <= 1e-14, (key, e)

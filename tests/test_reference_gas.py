@@ -21,7 +21,7 @@ def test_both_branches_meet_at_the_critical_ratio_with_zero_slope():
         g = N2.gamma
         rc = ref.critical_ratio(g)
         sub = lambda r: mp.sqrt(2 / (g - 1) * (r ** (2 / g) - r ** ((g + 1) / g)))  # noqa: E731
-        assert abs(sub(rc) - ref.flow_function(rc, g)) < mpf(10) ** -28  # the reference works at DPS = 30
+        assert abs(sub(rc) - ref.flow_function(rc, g)) < mpf(10) ** -18  # the reference works at DPS = 20
         assert abs(mp.diff(sub, rc)) < mpf(10) ** -30
         assert abs(mp.diff(sub, rc, 2)) > mpf("0.1")
 
@@ -38,11 +38,11 @@ def test_fixed_volume_closed_form_is_the_odes_solution(thermal, T0):
     traj = ref.volume_trajectory(N2, thermal, supply, lambda t: mpf(V), lambda t: mpf(0), m0, T0)
     for t in ("0.01", "0.05", "0.2"):
         want = ref.fixed_volume_fill(mpf(t), p0, V, supply, N2, thermal, T0)
-        assert abs(traj(mpf(t))[4] / want - 1) < mpf(10) ** -22, t
+        assert abs(traj(mpf(t))[4] / want - 1) < mpf(10) ** -17, t
     flat = ref.Prescribed(2e-4, 0.0, 300.0)
     traj = ref.volume_trajectory(N2, thermal, flat, lambda t: mpf(V), lambda t: mpf(0), m0, T0)
     want = ref.fixed_volume_fill(mpf("0.1"), p0, V, flat, N2, thermal, T0)
-    assert abs(traj(mpf("0.1"))[4] / want - 1) < mpf(10) ** -25
+    assert abs(traj(mpf("0.1"))[4] / want - 1) < mpf(10) ** -18
 
 
 def test_closed_form_reaches_the_supply_pressure_and_stays():

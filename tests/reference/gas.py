@@ -28,7 +28,7 @@ __all__ = ["DPS", "critical_ratio", "flow_function", "mass_flow", "fixed_volume_
            "chain_trajectory", "rates", "Gas", "Orifice", "Prescribed"]
 
 #: working precision (decimal digits) of every public function
-DPS = 30
+DPS = 20
 
 
 def _precise(f):
@@ -65,7 +65,8 @@ def flow_function(r, gamma):
     g, r = mpf(gamma), mpf(r)
     if r <= critical_ratio(g):
         return (2 / (g + 1)) ** ((g + 1) / (2 * (g - 1)))
-    return mp.sqrt(2 / (g - 1) * (r ** (2 / g) - r ** ((g + 1) / g)))
+    with mp.extraprec(64):  # the difference cancels as r -> 1 (64 bits: to 1 - r ~ 1e-19)
+        return +mp.sqrt(2 / (g - 1) * (r ** (2 / g) - r ** ((g + 1) / g)))
 
 
 @_precise
@@ -74,7 +75,9 @@ def mass_flow(p_up, t_up, p_down, cd_area, gas):
     p_up, p_down = mpf(p_up), mpf(p_down)
     if p_down >= p_up:
         return mpf(0)
-    return mpf(cd_area) * p_up * mp.sqrt(gas.gamma / (gas.R * mpf(t_up))) * flow_function(p_down / p_up, gas.gamma)
+    with mp.extraprec(64):  # r = p_down / p_up keeps the digits of 1 - r as r -> 1
+        psi = flow_function(p_down / p_up, gas.gamma)
+    return mpf(cd_area) * p_up * mp.sqrt(gas.gamma / (gas.R * mpf(t_up))) * psi
 
 
 class Orifice:

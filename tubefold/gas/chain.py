@@ -24,14 +24,14 @@ pressures, where dmdot/dp is unbounded); the implicit stages take them at any st
 from __future__ import annotations
 
 import math
-from typing import NamedTuple, Sequence
+from typing import NamedTuple, Optional, Sequence
 
 from ..validation import check_positive
 from .orifice import FlowFunction, signed_flow_squared
 from .volume import ControlVolume, check_step, check_volume, MATCH_TOLERANCE
 
 __all__ = ["ChainState", "ControlVolumeChain", "chain_volumes", "SDIRK_GAMMA", "NEWTON_TOLERANCE",
-           "NEWTON_ITERATIONS"]
+           "NEWTON_ITERATIONS", "MAX_HALVINGS"]
 
 #: The diagonal coefficient of the SDIRK method, 1 - 1/sqrt(2) (L-stable, order 2).
 SDIRK_GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
@@ -40,7 +40,18 @@ SDIRK_GAMMA = 1.0 - 1.0 / math.sqrt(2.0)
 NEWTON_TOLERANCE = 1e-13
 #: Newton's iterations per stage before the step is refused.
 NEWTON_ITERATIONS = 40
+#: How many times a step that fails is halved before it is refused.
+MAX_HALVINGS = 16
 _new_tuple = tuple.__new__
+
+
+class _StageFailure(Exception):
+    """An implicit stage that Newton's method cannot solve (or whose solution empties a
+    segment) at the time t: the step is halved."""
+
+    def __init__(self, t: float, why: str) -> None:
+        super().__init__(why)
+        self.t, self.why = t, why
 
 
 class ChainState(NamedTuple):
@@ -109,6 +120,16 @@ def chain_volumes(fold_volumes: Sequence[float], end_volume: float) -> tuple:
         raise ValueError("chain_volumes needs at least one fold volume")
     return tuple([end + halves[0]] + [halves[j - 1] + halves[j] for j in range(1, len(halves))]
                  + [halves[-1] + end])
+
+
+def _slope(w: float, G: float) -> float:
+    """d(w|w|)/dw = 2|w| in Newton's matrix, but at least sqrt|G|: where an iterate has
+    far less flow than the orifice law gives (w = 0 between two choked outflows, whose
+    rows then depend on one pressure only) the exact matrix can be singular.  Near the
+    root |w| = sqrt|G| and the slope is exact (quadratic convergence kept)."""
+    a = 2.0 * abs(w)
+    b = math.sqrt(abs(G))
+    return a if a >= b else b
 
 
 def _tridiagonal(sub: list, diag: list, sup: list, rhs: list) -> list:
@@ -260,15 +281,22 @@ class ControlVolumeChain:
         return dm, dT
 
     # ------------------------------------------------------------------ start
-    def start(self, volumes: Sequence[float], areas: Sequence[float], t: float = 0.0) -> ChainState:
+    def start(self, volumes: Sequence[float], areas: Sequence[float], t: float = 0.0,
+              pressures: Optional[Sequence[float]] = None) -> ChainState:
         """The gas at the start time t [s] in the segments' volumes [m^3] > 0, with the folds'
-        flow areas [m^2] >= 0 at t; empty books."""
+        flow areas [m^2] >= 0 at t; empty books.  ``pressures``: each segment's start
+        pressure [Pa, absolute] > 0, instead of the volume's residual gas (all at T0)."""
         t, _ = check_step(t, 1.0)
         V = self._volumes("volumes", volumes)
         areas = self._areas("areas", areas)
         cv = self.volume
         T0 = cv.temperature
-        if cv.start_mass is not None:
+        if pressures is not None:
+            ps = [check_positive(f"start pressure of segment {j + 1} [Pa]", x) for j, x in enumerate(pressures)]
+            if len(ps) != self.segments:
+                raise ValueError(f"pressures must give {self.segments} start pressures, got {len(ps)}")
+            m = [ps[j] * V[j] / (self._R * T0) for j in range(self.segments)]
+        elif cv.start_mass is not None:
             total = math.fsum(V)
             m = [cv.start_mass * v / total for v in V]
         else:
@@ -300,9 +328,11 @@ class ControlVolumeChain:
 
         SDIRK2 in the orifices' flows (docs/theory.md §12); the mass that leaves a segment
         through a fold enters its neighbour exactly, the supplied mass enters segment 1,
-        and the books close to round-off.  ValueError for bad input, for t or v0 that are
-        not the state's, and where Newton's method does not converge in
-        NEWTON_ITERATIONS or a segment would be emptied (take a smaller step).
+        and the books close to round-off.  Where a stage cannot be solved (Newton's method
+        does not converge in NEWTON_ITERATIONS, or its solution would empty a segment: a
+        step far longer than the network's time scales) the step is taken as two half
+        steps, recursively, at most MAX_HALVINGS times.  ValueError for bad input, for t
+        or v0 that are not the state's, and where even the substeps fail.
         """
         if not isinstance(state, ChainState):
             raise ValueError(f"state must be a ChainState (from start() or advance()), got {state!r}")
@@ -317,10 +347,35 @@ class ControlVolumeChain:
             if abs(V0[j] - state.V[j]) > tol * V0[j]:
                 raise ValueError(f"the step starts from segment {j + 1}'s volume {V0[j]!r} m^3 but the "
                                  f"state's is {state.V[j]!r} m^3")
+        try:
+            return self._step(state, state.t + h, V1, A1, 0)
+        except _StageFailure as fail:
+            raise ValueError(f"the gas network's implicit stage at t = {fail.t!r} s {fail.why}, also in "
+                             f"{2 ** MAX_HALVINGS} substeps of the step from t = {state.t!r} s over h = {h!r} s: "
+                             f"take a smaller step") from None
+
+    def _step(self, state: ChainState, t_end: float, V1: list, A1: list, depth: int) -> ChainState:
+        """The SDIRK2 step to t_end; where a stage fails, two half steps (the volumes and
+        areas at the midpoint on their straight lines), down to h / 2^MAX_HALVINGS."""
+        try:
+            return self._sdirk(state, t_end, V1, A1)
+        except _StageFailure:
+            if depth == MAX_HALVINGS:
+                raise
+        t_mid = state.t + 0.5 * (t_end - state.t)
+        V_mid = [0.5 * (a + b) for a, b in zip(state.V, V1)]
+        A_mid = [0.5 * (a + b) for a, b in zip(state.areas, A1)]
+        mid = self._step(state, t_mid, V_mid, A_mid, depth + 1)
+        return self._step(mid, t_end, V1, A1, depth + 1)
+
+    def _sdirk(self, state: ChainState, tB: float, V1: list, A1: list) -> ChainState:
+        """One SDIRK2 step from ``state`` to tB (docs/theory.md §12)."""
         n = self.segments
         g = SDIRK_GAMMA
         t0 = state.t
-        tA, tB = t0 + g * h, t0 + h
+        h = tB - t0
+        tA = t0 + g * h
+        V0 = state.V
         VA = [V0[j] + g * (V1[j] - V0[j]) for j in range(n)]
         A0 = state.areas
         AA = [A0[k] + g * (A1[k] - A0[k]) for k in range(n - 1)]
@@ -361,9 +416,9 @@ class ControlVolumeChain:
                                          fallback_U)
         return self._stage_isothermal(mb, w_guess, c, V, areas, fixed, state, ts, fallback_m)
 
-    def _fail(self, state, ts, why: str):
-        raise ValueError(f"the gas network's implicit stage at t = {ts!r} s (step from t = {state.t!r} s) "
-                         f"{why}: take a smaller step")
+    @staticmethod
+    def _fail(state, ts, why: str):
+        raise _StageFailure(ts, why)
 
     def _stage_isothermal(self, mb, w_guess, c, V, areas, fixed, state, ts, fallback_m):
         n = self.segments
@@ -390,16 +445,13 @@ class ControlVolumeChain:
             w0 = w[0]
             if fixed is not None:
                 res[0], diag[0], sup[0] = w0 - fixed, 1.0, 0.0
-            elif p[0] < self._ps:
-                psi2, slope = flow.squared_slope(self._ps, p[0])
-                s = self._k2s / self._Ts
-                G = s * self._ps * self._ps * psi2
-                Gb = s * self._ps * slope
-                res[0] = w0 * abs(w0) - G
-                diag[0] = 2.0 * abs(w0) - c * Gb * kap[0]
-                sup[0] = c * Gb * kap[0]
-            else:  # the check valve is shut
-                res[0], diag[0], sup[0] = w0, 1.0, 0.0
+            else:
+                G, Gb = self._supply_squared(p[0])
+                r_open = w0 * abs(w0) - G
+                if r_open < w0:  # the valve's complementarity: min(w, w|w| - G) = 0
+                    res[0], diag[0], sup[0] = r_open, _slope(w0, G) - c * Gb * kap[0], c * Gb * kap[0]
+                else:  # shut: w = 0
+                    res[0], diag[0], sup[0] = w0, 1.0, 0.0
             for k in range(1, n):
                 wk = w[k]
                 if k2[k] == 0.0:
@@ -408,7 +460,7 @@ class ControlVolumeChain:
                 G, Ga, Gb, _ = signed_flow_squared(flow, k2[k], p[k - 1], T0, p[k], T0)
                 res[k] = wk * abs(wk) - G
                 sub[k] = -c * Ga * kap[k - 1]
-                diag[k] = 2.0 * abs(wk) + c * (Ga * kap[k - 1] - Gb * kap[k])
+                diag[k] = _slope(wk, G) + c * (Ga * kap[k - 1] - Gb * kap[k])
                 sup[k] = c * Gb * kap[k] if k < n - 1 else 0.0
             dw = _tridiagonal(sub, diag, sup, [-r for r in res])
             lam = 1.0
@@ -420,12 +472,21 @@ class ControlVolumeChain:
                 lam *= 0.5
                 if lam < 1e-12:
                     self._fail(state, ts, "empties a segment")
-            done = abs(c * lam * dw[0]) <= NEWTON_TOLERANCE * m_new[0] and all(
-                abs(c * lam * dw[k]) <= NEWTON_TOLERANCE * (m_new[k - 1] + m_new[k]) for k in range(1, n))
+            done = lam == 1.0 and abs(c * dw[0]) <= NEWTON_TOLERANCE * m_new[0] and all(
+                abs(c * dw[k]) <= NEWTON_TOLERANCE * (m_new[k - 1] + m_new[k]) for k in range(1, n))
             w, m = w_new, m_new
             if done:
                 return w, None, m, [x * self._cv * T0 for x in m]
         self._fail(state, ts, f"did not converge in {NEWTON_ITERATIONS} Newton iterations")
+
+    def _supply_squared(self, p: float) -> tuple[float, float]:
+        """(G_s, dG_s/dp) of the supply orifice into a segment at p [Pa]: G_s =
+        K^2 p_s^2 psi^2(p/p_s) / T_s, with psi^2's formula continued past r = 1, where it is
+        negative (the flow the check valve stops; docs/theory.md §12)."""
+        ps = self._ps
+        psi2, slope = self._flow.squared_slope(ps, p)
+        s = self._k2s / self._Ts
+        return s * ps * ps * psi2, s * ps * slope
 
     @staticmethod
     def _flows_to(base, target, c, first) -> list:
@@ -487,18 +548,20 @@ class ControlVolumeChain:
             # orifice 0, the supply: rho_w = w|w| - G_s(p_0) (or w - fixed, or w: valve shut),
             # rho_e = e - c_p T_s w
             w0 = w[0]
+            r_open = None
+            if fixed is None:
+                G, Gp = self._supply_squared(p[0])
+                r_open = w0 * abs(w0) - G
             if fixed is not None:
                 res[0] = (w0 - fixed, e[0] - cpTs * w0)
                 diag[0] = (1.0, 0.0, -cpTs, 1.0)
                 sup[0] = zero
-            elif p[0] < self._ps:
-                psi2, slope = flow.squared_slope(self._ps, p[0])
-                s = self._k2s / self._Ts
-                GU = s * self._ps * slope * gm1 / V[0]  # dG/dU_0
-                res[0] = (w0 * abs(w0) - s * self._ps * self._ps * psi2, e[0] - cpTs * w0)
-                diag[0] = (2.0 * abs(w0), -c * GU / d[0], -cpTs, 1.0)
+            elif r_open < w0:  # the valve's complementarity: min(w, w|w| - G) = 0
+                GU = Gp * gm1 / V[0]  # dG/dU_0
+                res[0] = (r_open, e[0] - cpTs * w0)
+                diag[0] = (_slope(w0, G), -c * GU / d[0], -cpTs, 1.0)
                 sup[0] = (0.0, c * GU / d[0], 0.0, 0.0)
-            else:
+            else:  # shut: w = 0
                 res[0] = (w0, e[0] - cpTs * w0)
                 diag[0] = (1.0, 0.0, -cpTs, 1.0)
                 sup[0] = zero
@@ -528,7 +591,7 @@ class ControlVolumeChain:
                 res[k] = (wk * abs(wk) - G, ek - cp * Tu * wk)
                 ca, cb = c / d[a], c / d[bq]
                 sub[k] = (rwma * c, rwua * ca, rema * c, reua * ca)
-                diag[k] = (2.0 * abs(wk) + c * (rwmb - rwma), rwub * cb - rwua * ca,
+                diag[k] = (_slope(wk, G) + c * (rwmb - rwma), rwub * cb - rwua * ca,
                            -cp * Tu + c * (remb - rema), 1.0 + reub * cb - reua * ca)
                 sup[k] = (-rwmb * c, -rwub * cb, -remb * c, -reub * cb) if k < n - 1 else zero
             dz = _block_tridiagonal(sub, diag, sup, [(-r0, -r1) for r0, r1 in res])
@@ -544,8 +607,8 @@ class ControlVolumeChain:
                 if lam < 1e-12:
                     self._fail(state, ts, "empties a segment")
             tol = NEWTON_TOLERANCE
-            done = True
-            for k in range(n):
+            done = lam == 1.0  # a damped step is no sign of convergence
+            for k in range(n if done else 0):
                 sm = m_new[0] if k == 0 else m_new[k - 1] + m_new[k]
                 su = U_new[0] if k == 0 else U_new[k - 1] + U_new[k]
                 if abs(c * lam * dz[k][0]) > tol * sm or abs(c * lam * dz[k][1]) > tol * su:
