@@ -122,6 +122,18 @@ def chain_volumes(fold_volumes: Sequence[float], end_volume: float) -> tuple:
                  + [halves[-1] + end])
 
 
+def _converged(size: float, prev: float) -> bool:
+    """Whether Newton's iteration has converged, from the size of its last correction
+    (the largest change it made to a segment's mass or energy, relative to the segments
+    its orifice joins; inf for a damped step) and of the one before: the correction is
+    below NEWTON_TOLERANCE, or the contraction theta = size / prev < 1 bounds the error
+    left, theta / (1 - theta) size, below it (Hairer & Wanner's estimate for simplified
+    iterations; for Newton it is pessimistic)."""
+    if size <= NEWTON_TOLERANCE:
+        return True
+    return size < prev < math.inf and size * size <= NEWTON_TOLERANCE * (prev - size)
+
+
 def _slope(w: float, G: float) -> float:
     """d(w|w|)/dw = 2|w| in Newton's matrix, but at least sqrt|G|: where an iterate has
     far less flow than the orifice law gives (w = 0 between two choked outflows, whose
@@ -399,7 +411,15 @@ class ControlVolumeChain:
             fixed_B = (supply.supplied_mass(t0, tB) - b * wA[0]) / c
         else:
             fixed_B = None
-        wB, eB, mB, UB = self._stage(mb, Ub, wA, eA, c, V1, dv, h, A1, fixed_B, state, tB, mA, UA)
+        # the guess: the flows extrapolated along the line through t0 and tA
+        x = (1.0 - g) / g
+        w0 = [state.mdot] + list(state.flows)
+        wG = [wA[k] + x * (wA[k] - w0[k]) for k in range(n)]
+        eG = None
+        if eA is not None:
+            e0 = self._enthalpy_flows(state, w0)
+            eG = [eA[k] + x * (eA[k] - e0[k]) for k in range(n)]
+        wB, eB, mB, UB = self._stage(mb, Ub, wG, eG, c, V1, dv, h, A1, fixed_B, state, tB, mA, UA)
         pB = [self._gm1 * UB[j] / V1[j] for j in range(n)]
         dM = b * wA[0] + c * wB[0]
         work = math.fsum(((1.0 - g) * pA[j] + g * pB[j]) * dv[j] for j in range(n))
@@ -415,6 +435,11 @@ class ControlVolumeChain:
             return self._stage_adiabatic(mb, Ub, w_guess, e_guess, c, V, dv, h, areas, fixed, state, ts, fallback_m,
                                          fallback_U)
         return self._stage_isothermal(mb, w_guess, c, V, areas, fixed, state, ts, fallback_m)
+
+    def _enthalpy_flows(self, state: ChainState, w: list) -> list:
+        """e_k = c_p T_up w_k of the flows w at the state's temperatures (e_0: the supply's)."""
+        T, cp = state.T, self._cp
+        return [self._cpTs * w[0]] + [cp * (T[k - 1] if w[k] >= 0.0 else T[k]) * w[k] for k in range(1, len(w))]
 
     @staticmethod
     def _fail(state, ts, why: str):
@@ -439,6 +464,7 @@ class ControlVolumeChain:
         diag = [0.0] * n
         sup = [0.0] * n
         res = [0.0] * n
+        prev = math.inf
         for _ in range(NEWTON_ITERATIONS):
             p = [m[j] * kap[j] for j in range(n)]
             # orifice 0: the supply into segment 0
@@ -472,11 +498,15 @@ class ControlVolumeChain:
                 lam *= 0.5
                 if lam < 1e-12:
                     self._fail(state, ts, "empties a segment")
-            done = lam == 1.0 and abs(c * dw[0]) <= NEWTON_TOLERANCE * m_new[0] and all(
-                abs(c * dw[k]) <= NEWTON_TOLERANCE * (m_new[k - 1] + m_new[k]) for k in range(1, n))
+            size = math.inf
+            if lam == 1.0:
+                size = abs(c * dw[0]) / m_new[0]
+                for k in range(1, n):
+                    size = max(size, abs(c * dw[k]) / (m_new[k - 1] + m_new[k]))
             w, m = w_new, m_new
-            if done:
+            if _converged(size, prev):
                 return w, None, m, [x * self._cv * T0 for x in m]
+            prev = size
         self._fail(state, ts, f"did not converge in {NEWTON_ITERATIONS} Newton iterations")
 
     def _supply_squared(self, p: float) -> tuple[float, float]:
@@ -520,11 +550,7 @@ class ControlVolumeChain:
         if min(d) <= 0.0:
             self._fail(state, ts, "compresses a segment too fast for one step")
         w = list(w_guess)
-        if e_guess is None:  # the flows' enthalpy at the state
-            T = state.T
-            e = [cpTs * w[0]] + [cp * (T[k - 1] if w[k] >= 0.0 else T[k]) * w[k] for k in range(1, n)]
-        else:
-            e = list(e_guess)
+        e = self._enthalpy_flows(state, w) if e_guess is None else list(e_guess)
         if fixed is not None:
             w[0], e[0] = fixed, cpTs * fixed
         m = self._masses(mb, w, c)
@@ -542,6 +568,7 @@ class ControlVolumeChain:
         diag = [zero] * n
         sup = [zero] * n
         res = [(0.0, 0.0)] * n
+        prev = math.inf
         for _ in range(NEWTON_ITERATIONS):
             p = [gm1 * U[j] / V[j] for j in range(n)]
             T = [U[j] / (cv * m[j]) for j in range(n)]
@@ -606,15 +633,15 @@ class ControlVolumeChain:
                 lam *= 0.5
                 if lam < 1e-12:
                     self._fail(state, ts, "empties a segment")
-            tol = NEWTON_TOLERANCE
-            done = lam == 1.0  # a damped step is no sign of convergence
-            for k in range(n if done else 0):
-                sm = m_new[0] if k == 0 else m_new[k - 1] + m_new[k]
-                su = U_new[0] if k == 0 else U_new[k - 1] + U_new[k]
-                if abs(c * lam * dz[k][0]) > tol * sm or abs(c * lam * dz[k][1]) > tol * su:
-                    done = False
-                    break
+            size = math.inf
+            if lam == 1.0:
+                size = 0.0
+                for k in range(n):
+                    sm = m_new[0] if k == 0 else m_new[k - 1] + m_new[k]
+                    su = U_new[0] if k == 0 else U_new[k - 1] + U_new[k]
+                    size = max(size, abs(c * dz[k][0]) / sm, abs(c * dz[k][1]) / su)
             w, e, m, U = w_new, e_new, m_new, U_new
-            if done:
+            if _converged(size, prev):
                 return w, e, m, U
+            prev = size
         self._fail(state, ts, f"did not converge in {NEWTON_ITERATIONS} Newton iterations")
