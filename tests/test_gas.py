@@ -382,7 +382,8 @@ def test_mass_is_start_plus_supplied(thermal, supply):
 @pytest.mark.parametrize("thermal", ["isothermal", "adiabatic"])
 def test_rates_are_the_references(thermal):
     """rates(t, m, T, V, dV/dt) equals the reference's (dm/dt, dT/dt), written from
-    d(m c_v T)/dt = mdot c_p T_s - p dV/dt, at choked, subsonic and shut states."""
+    d(m c_v T)/dt = mdot c_p T_s - p dV/dt, at choked, subsonic and shut states; and
+    energy_rates(t, m, U, V, dV/dt) is the same ODE in (m, U)."""
     cv = ControlVolume(NITROGEN, thermal, _orifice(), start_pressure=100.0)
     for m, T, V, dv in ((1e-5, 250.0, 3e-3, 0.02), (2e-4, 320.0, 3e-3, -0.01), (3e-4, 300.0, 3.5e-3, 0.0),
                         (4e-4, 300.0, 3e-3, 0.1)):
@@ -390,6 +391,15 @@ def test_rates_are_the_references(thermal):
         want = ref.rates(N2, thermal, _ref_orifice(), 0, m, T, V, dv)
         assert abs(got[0] - float(want[0])) <= 1e-15 * abs(float(want[0])) + 1e-300
         assert abs(got[1] - float(want[1])) <= 1e-13 * (abs(float(want[1])) + 1e-9)
+        # the (m, U) form: dU/dt = c_v (T dm/dt + m dT/dt) of the reference's rates
+        U = m * NITROGEN.cv * (T if thermal == "adiabatic" else cv.temperature)
+        dm, dU = cv.energy_rates(0.0, m, U, V, dv)
+        with mp.workdps(30):
+            T_used = T if thermal == "adiabatic" else cv.temperature
+            want = ref.rates(N2, thermal, _ref_orifice(), 0, m, T_used, V, dv)
+            want_dU = N2.cv * (T_used * want[0] + m * want[1])
+        assert abs(dm - float(want[0])) <= 1e-15 * abs(float(want[0]))
+        assert abs(dU - float(want_dU)) <= 1e-13 * (abs(float(want_dU)) + 1e-9)
 
 
 def test_gauge_pressure_and_the_slack_tube():

@@ -247,3 +247,25 @@ class ControlVolume:
             return mdot, 0.0
         g = self.gas.gamma
         return mdot, mdot * (g * self.supply.temperature - T) / m - (g - 1.0) * T * dV_dt / V
+
+    def energy_rates(self, t: float, m: float, U: float, V: float, dV_dt: float) -> tuple[float, float]:
+        """(dm/dt [kg/s], dU/dt [W]): the ODE in the step's variables, at time t [s], mass
+        m [kg] >= 0, internal energy U [J] >= 0 (adiabatic; isothermal: U = m c_v T0 is
+        implied and ``U`` is not used), volume V [m^3] > 0 and its rate dV_dt [m^3/s]
+        (docs/theory.md §12).  No division by m: a model-exchange FMU integrates these.
+
+            p_abs = (gamma - 1) U / V  (adiabatic),  m R T0 / V  (isothermal)
+            dm/dt = mdot(t, p_abs)
+            dU/dt = mdot c_p T_s - p_abs dV/dt  (adiabatic),  c_v T0 dm/dt  (isothermal)
+        """
+        t = check_real("time t [s]", t)
+        m = check_nonnegative("mass m [kg]", m)
+        U = check_nonnegative("internal energy U [J]", U)
+        V = check_volume("volume V", V)
+        dV_dt = check_real("volume rate dV/dt [m^3/s]", dV_dt)
+        if self.adiabatic:
+            p = self._gm1 * U / V
+            mdot = self.supply.mass_flow(t, p)
+            return mdot, mdot * self._cpTs - p * dV_dt
+        mdot = self.supply.mass_flow(t, m * self._R * self.temperature / V)
+        return mdot, mdot * self._cv * self.temperature
