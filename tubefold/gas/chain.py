@@ -549,6 +549,8 @@ class ControlVolumeChain:
         d = [1.0 + c * gm1 * dv[j] / (h * V[j]) for j in range(n)]
         if min(d) <= 0.0:
             self._fail(state, ts, "compresses a segment too fast for one step")
+        cd = [c / x for x in d]
+        gv = [gm1 / x for x in V]  # dp_j/dU_j
         w = list(w_guess)
         e = self._enthalpy_flows(state, w) if e_guess is None else list(e_guess)
         if fixed is not None:
@@ -564,64 +566,68 @@ class ControlVolumeChain:
             if min(m) <= 0.0 or min(U) <= 0.0:
                 self._fail(state, ts, "empties a segment")
         zero = (0.0, 0.0, 0.0, 0.0)
+        shut = (1.0, 0.0, -cpTs, 1.0)
         sub = [zero] * n
         diag = [zero] * n
         sup = [zero] * n
-        res = [(0.0, 0.0)] * n
+        rhs = [(0.0, 0.0)] * n
+        p = [0.0] * n
+        T = [0.0] * n
         prev = math.inf
         for _ in range(NEWTON_ITERATIONS):
-            p = [gm1 * U[j] / V[j] for j in range(n)]
-            T = [U[j] / (cv * m[j]) for j in range(n)]
+            for j in range(n):
+                p[j] = U[j] * gv[j]
+                T[j] = U[j] / (cv * m[j])
             # orifice 0, the supply: rho_w = w|w| - G_s(p_0) (or w - fixed, or w: valve shut),
-            # rho_e = e - c_p T_s w
+            # rho_e = e - c_p T_s w; the right-hand sides are -rho
             w0 = w[0]
-            r_open = None
-            if fixed is None:
+            re0 = cpTs * w0 - e[0]
+            if fixed is not None:
+                rhs[0], diag[0], sup[0] = (fixed - w0, re0), shut, zero
+            else:
                 G, Gp = self._supply_squared(p[0])
                 r_open = w0 * abs(w0) - G
-            if fixed is not None:
-                res[0] = (w0 - fixed, e[0] - cpTs * w0)
-                diag[0] = (1.0, 0.0, -cpTs, 1.0)
-                sup[0] = zero
-            elif r_open < w0:  # the valve's complementarity: min(w, w|w| - G) = 0
-                GU = Gp * gm1 / V[0]  # dG/dU_0
-                res[0] = (r_open, e[0] - cpTs * w0)
-                diag[0] = (_slope(w0, G), -c * GU / d[0], -cpTs, 1.0)
-                sup[0] = (0.0, c * GU / d[0], 0.0, 0.0)
-            else:  # shut: w = 0
-                res[0] = (w0, e[0] - cpTs * w0)
-                diag[0] = (1.0, 0.0, -cpTs, 1.0)
-                sup[0] = zero
+                if r_open < w0:  # the valve's complementarity: min(w, w|w| - G) = 0
+                    x = c * Gp * gv[0] / d[0]  # c dG/dU_0 / d_0
+                    slope = 2.0 * abs(w0)
+                    floor = math.sqrt(abs(G))
+                    rhs[0] = (-r_open, re0)
+                    diag[0] = (slope if slope >= floor else floor, -x, -cpTs, 1.0)
+                    sup[0] = (0.0, x, 0.0, 0.0)
+                else:  # shut: w = 0
+                    rhs[0], diag[0], sup[0] = (-w0, re0), shut, zero
             for k in range(1, n):
-                a, bq = k - 1, k
-                wk, ek = w[k], e[k]
+                a = k - 1
+                wk = w[k]
                 if k2[k] == 0.0:
-                    res[k] = (wk, ek)
+                    rhs[k] = (-wk, -e[k])
                     sub[k], diag[k], sup[k] = zero, (1.0, 0.0, 0.0, 1.0), zero
                     continue
-                G, Gpa, Gpb, up_a = signed_flow_squared(flow, k2[k], p[a], T[a], p[bq], T[bq])
-                # rho_w = w|w| - G: G's upstream side is the higher pressure's
-                g_u = a if up_a else bq
-                GT = -G / T[g_u]  # dG/dT_upstream
-                gm = GT * T[g_u] / m[g_u]  # -dG/dm_upstream = -GT (-T/m)
-                gu = -GT / (cv * m[g_u])  # -GT dT/dU
-                rwma, rwua = (gm, gu) if up_a else (0.0, 0.0)
-                rwmb, rwub = (0.0, 0.0) if up_a else (gm, gu)
-                rwua -= Gpa * gm1 / V[a]
-                rwub -= Gpb * gm1 / V[bq]
+                Ta, Tb = T[a], T[k]
+                G, Gpa, Gpb, up_a = signed_flow_squared(flow, k2[k], p[a], Ta, p[k], Tb)
+                # rho_w = w|w| - G: G's upstream side is the higher pressure's;
+                # d rho_w/dm_up = G/m_up (through T_up), d rho_w/dU_up = G/U_up - dG/dp dp/dU
+                if up_a:
+                    rwma, rwua, rwmb, rwub = -G / m[a], G / U[a] - Gpa * gv[a], 0.0, -Gpb * gv[k]
+                else:
+                    rwma, rwua, rwmb, rwub = 0.0, -Gpa * gv[a], -G / m[k], G / U[k] - Gpb * gv[k]
                 # rho_e = e - c_p T_u w, the enthalpy from the side the flow w comes from
-                u = a if wk >= 0.0 else bq
-                Tu, mu = T[u], m[u]
-                emu = cp * wk * Tu / mu
-                euu = -cp * wk / (cv * mu)
-                rema, reua, remb, reub = (emu, euu, 0.0, 0.0) if u == a else (0.0, 0.0, emu, euu)
-                res[k] = (wk * abs(wk) - G, ek - cp * Tu * wk)
-                ca, cb = c / d[a], c / d[bq]
+                if wk >= 0.0:
+                    Tu = Ta
+                    rema, reua, remb, reub = cp * wk * Ta / m[a], -cp * wk / (cv * m[a]), 0.0, 0.0
+                else:
+                    Tu = Tb
+                    rema, reua, remb, reub = 0.0, 0.0, cp * wk * Tb / m[k], -cp * wk / (cv * m[k])
+                rhs[k] = (G - wk * abs(wk), cp * Tu * wk - e[k])
+                ca, cb = cd[a], cd[k]
+                slope = 2.0 * abs(wk)
+                floor = math.sqrt(abs(G))
                 sub[k] = (rwma * c, rwua * ca, rema * c, reua * ca)
-                diag[k] = (_slope(wk, G) + c * (rwmb - rwma), rwub * cb - rwua * ca,
+                diag[k] = ((slope if slope >= floor else floor) + c * (rwmb - rwma), rwub * cb - rwua * ca,
                            -cp * Tu + c * (remb - rema), 1.0 + reub * cb - reua * ca)
-                sup[k] = (-rwmb * c, -rwub * cb, -remb * c, -reub * cb) if k < n - 1 else zero
-            dz = _block_tridiagonal(sub, diag, sup, [(-r0, -r1) for r0, r1 in res])
+                if k < n - 1:
+                    sup[k] = (-rwmb * c, -rwub * cb, -remb * c, -reub * cb)
+            dz = _block_tridiagonal(sub, diag, sup, rhs)
             lam = 1.0
             while True:
                 w_new = [w[k] + lam * dz[k][0] for k in range(n)]
@@ -635,11 +641,13 @@ class ControlVolumeChain:
                     self._fail(state, ts, "empties a segment")
             size = math.inf
             if lam == 1.0:
-                size = 0.0
-                for k in range(n):
-                    sm = m_new[0] if k == 0 else m_new[k - 1] + m_new[k]
-                    su = U_new[0] if k == 0 else U_new[k - 1] + U_new[k]
-                    size = max(size, abs(c * dz[k][0]) / sm, abs(c * dz[k][1]) / su)
+                dw0, de0 = dz[0]
+                size = max(abs(c * dw0) / m_new[0], abs(c * de0) / U_new[0])
+                for k in range(1, n):
+                    dwk, dek = dz[k]
+                    x = max(abs(c * dwk) / (m_new[k - 1] + m_new[k]), abs(c * dek) / (U_new[k - 1] + U_new[k]))
+                    if x > size:
+                        size = x
             w, e, m, U = w_new, e_new, m_new, U_new
             if _converged(size, prev):
                 return w, e, m, U
