@@ -489,15 +489,13 @@ class ControlVolumeChain:
                 diag[k] = _slope(wk, G) + c * (Ga * kap[k - 1] - Gb * kap[k])
                 sup[k] = c * Gb * kap[k] if k < n - 1 else 0.0
             dw = _tridiagonal(sub, diag, sup, [-r for r in res])
-            lam = 1.0
-            while True:
+
+            def trial(lam):
                 w_new = [w[k] + lam * dw[k] for k in range(n)]
                 m_new = self._masses(mb, w_new, c)
-                if min(m_new) > 0.0:
-                    break
-                lam *= 0.5
-                if lam < 1e-12:
-                    self._fail(state, ts, "empties a segment")
+                return (w_new, m_new) if min(m_new) > 0.0 else None
+
+            lam, (w_new, m_new) = self._damped(trial, state, ts)
             size = math.inf
             if lam == 1.0:
                 size = abs(c * dw[0]) / m_new[0]
@@ -517,6 +515,19 @@ class ControlVolumeChain:
         psi2, slope = self._flow.squared_slope(ps, p)
         s = self._k2s / self._Ts
         return s * ps * ps * psi2, s * ps * slope
+
+    def _damped(self, trial, state, ts) -> tuple:
+        """(lam, trial(lam)) for the first lam = 1, 1/2, 1/4, ... at which Newton's
+        correction, scaled by lam, leaves every segment some mass and energy (``trial``
+        returns None where it does not)."""
+        lam = 1.0
+        while True:
+            out = trial(lam)
+            if out is not None:
+                return lam, out
+            lam *= 0.5
+            if lam < 1e-12:
+                self._fail(state, ts, "empties a segment")
 
     @staticmethod
     def _flows_to(base, target, c, first) -> list:
@@ -628,17 +639,15 @@ class ControlVolumeChain:
                 if k < n - 1:
                     sup[k] = (-rwmb * c, -rwub * cb, -remb * c, -reub * cb)
             dz = _block_tridiagonal(sub, diag, sup, rhs)
-            lam = 1.0
-            while True:
+
+            def trial(lam):
                 w_new = [w[k] + lam * dz[k][0] for k in range(n)]
                 e_new = [e[k] + lam * dz[k][1] for k in range(n)]
                 m_new = self._masses(mb, w_new, c)
                 U_new = self._energies(Ub, e_new, c, d)
-                if min(m_new) > 0.0 and min(U_new) > 0.0:
-                    break
-                lam *= 0.5
-                if lam < 1e-12:
-                    self._fail(state, ts, "empties a segment")
+                return (w_new, e_new, m_new, U_new) if min(m_new) > 0.0 and min(U_new) > 0.0 else None
+
+            lam, (w_new, e_new, m_new, U_new) = self._damped(trial, state, ts)
             size = math.inf
             if lam == 1.0:
                 dw0, de0 = dz[0]
