@@ -98,32 +98,76 @@ def test_joint_moment_is_minus_pressure_d_volume_d_psi(fmu):
     phis = np.array([0.3, 0.8, 1.1, 1.4])
     d = 1e-6
     dV2_dpsi = (2 * law.volume(phis + d) - 2 * law.volume(phis - d)) / (4 * d)  # dpsi = 2 dphi
+    p = [ZF.pressure] * 4
     with zf.FMUJoints(ZF.replace(segments=5), fmu) as fl:
-        m_fmu = fl.start(phis)
+        m_fmu = fl.start(phis, p)
     np.testing.assert_allclose(m_fmu, -ZF.pressure * dV2_dpsi, rtol=1e-6)
     with zf.LibraryJoints(ZF.replace(segments=5)) as ll:
-        np.testing.assert_allclose(ll.start(-phis), -m_fmu, rtol=1e-12)  # odd
+        np.testing.assert_allclose(ll.start(-phis, p), -np.asarray(m_fmu), rtol=1e-12)  # odd
 
 
-@pytest.mark.parametrize("segments, tip, zeta", [(3, 0.0, 0.0), (6, 0.0, 0.0), (6, 0.2, 0.5), (20, 0.0, 0.5)])
-def test_kernel_against_dense_solves(segments, tip, zeta):
-    """The master's O(n) kernel (quasiseparable LDL^T, B omega^2 by running sums) against
-    the dense equations of PlanarChain.terms solved with numpy, at a random configuration:
-    the velocity fixed point, the accelerations, the kinetic energy."""
+def dense_terms(chain, psi):
+    """The chain's equations written densely from its definition (docs/theory.md §10),
+    independently of tubefold.deploy.mechanics: A[a, b] = sum_k m_k c_ka c_kb + m_tip
+    L_a L_b (c_ka = L_a for a < k, L_k/2 for a = k), M = A cos(theta_a - theta_b) + J,
+    B = A sin(theta_a - theta_b); returns (M, B)."""
+    L, m, J = chain.lengths, chain.masses, chain.inertias
+    n = L.size
+    c = np.zeros((n, n))
+    for k in range(n):
+        c[k, :k] = L[:k]
+        c[k, k] = 0.5 * L[k]
+    c = c[:, 1:]
+    A = (c.T * m) @ c + chain.tip_mass * np.outer(L[1:], L[1:])
+    th = np.cumsum(psi)
+    d = th[:, None] - th[None, :]
+    return A * np.cos(d) + np.diag(J[1:]), A * np.sin(d)
+
+
+def dense_accelerations(chain, psi, dpsi, tau, gravity=(0.0, 0.0)):
+    """ddpsi from the dense equations (moments tau on the pairs, Q_a = tau_a - tau_{a+1},
+    gravity's generalized force from the segments' centres written out)."""
+    M, B = dense_terms(chain, psi)
+    q = np.array(tau, dtype=float)
+    q[:-1] -= tau[1:]
+    w = np.cumsum(dpsi)
+    alpha = np.linalg.solve(M, q + gravity_force(chain, psi, gravity) - B @ (w * w))
+    return np.diff(np.concatenate([[0.0], alpha]))
+
+
+def gravity_force(chain, psi, gravity):
+    """d/dtheta_a of g . sum m x, the centres and the tip written out (finite sums)."""
+    L, m = chain.lengths, chain.masses
+    th = np.concatenate([[0.0], np.cumsum(psi)])
+    g = np.asarray(gravity, dtype=float)
+    Q = np.zeros(chain.dof)
+    for a in range(1, L.size):
+        de = L[a] * np.array([-np.sin(th[a]), np.cos(th[a])])
+        mass = 0.5 * m[a] + np.sum(m[a + 1:]) + chain.tip_mass
+        Q[a - 1] = mass * (de @ g)
+    return Q
+
+
+@pytest.mark.parametrize("segments, tip, zeta, g", [(3, 0.0, 0.0, (0, 0)), (6, 0.0, 0.0, (0, -9.81)),
+                                                    (6, 0.2, 0.5, (3.0, -9.81)), (20, 0.0, 0.5, (0, 0))])
+def test_kernel_against_dense_solves(segments, tip, zeta, g):
+    """The master's O(n) kernel (quasiseparable LDL^T, B omega^2 by running sums, gravity
+    from the generators) against the dense equations written in this test and solved
+    with numpy, at a random configuration: the velocity fixed point, the accelerations,
+    the kinetic energy, an impact."""
     z = zf.ZFold(segments=segments, tip_mass=tip, damping=zeta)
-    chain = z.chain()
+    chain = zf.Chain.of(z)
     n, c, hh = chain.dof, z.damping_coefficient, 1e-4
-    l, k = chain.coupling_generators()
-    iu = np.triu_indices(n, 1)
-    np.testing.assert_allclose(np.outer(l, k)[iu], chain.coupling[iu], rtol=1e-14)
     rng = np.random.default_rng(segments)
     psi, v, a = rng.uniform(-3, 3, n), 10 * rng.normal(size=n), 100 * rng.normal(size=n)
     moments, w, alpha = rng.normal(size=n), np.cumsum(v), np.cumsum(a)
-    Q = chain.generalized(-moments)
-    kernel = zf.ChainKernel(chain, c)
+    Q = -moments.copy()
+    Q[:-1] += moments[1:]
+    Q += gravity_force(chain, psi, g)
+    kernel = zf.ChainKernel(chain, c, g)
     kernel.start(v.tolist(), a.tolist())
     kernel.configure(psi.tolist())
-    M, Minv, B = chain.terms(psi)
+    M, B = dense_terms(chain, psi)
     Si = np.linalg.inv(np.tril(np.ones((n, n))))
     K = np.linalg.inv(M + 0.5 * hh * c * Si.T @ Si)
     c0 = K @ (M @ (w + 0.5 * hh * alpha) + 0.5 * hh * Q)
@@ -136,10 +180,19 @@ def test_kernel_against_dense_solves(segments, tip, zeta):
     v1 = rng.normal(size=n)  # as after an impact
     kernel.set_rates(v1.tolist())
     kernel.accelerations(moments.tolist(), v1.tolist(), a1)
+    np.testing.assert_allclose(a1, dense_accelerations(chain, psi, v1, -(moments + c * v1), g), rtol=0,
+                               atol=1e-12 * np.max(np.abs(a1)))
     w1 = np.cumsum(v1)
-    alpha1 = Minv @ (chain.generalized(-moments - c * v1) - B @ (w1 * w1))
-    np.testing.assert_allclose(np.cumsum(a1), alpha1, rtol=0, atol=1e-12 * np.max(np.abs(alpha1)))
     assert kernel.kinetic_energy() == pytest.approx(0.5 * w1 @ M @ w1, rel=1e-13)
+    assert chain.kinetic_energy(psi, v1) == pytest.approx(0.5 * w1 @ M @ w1, rel=1e-13)
+    # an impact of fold j: the impulse reverses its rate, M_psi^-1 e_j from the dense M
+    j = n // 2
+    S = np.tril(np.ones((n, n)))
+    col = np.linalg.solve(S.T @ M @ S, np.eye(n)[j])
+    want = v1 - (1.0 + 0.7) * v1[j] / col[j] * col
+    got = v1.tolist()
+    kernel.impact(j, 0.7, got)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.max(np.abs(want)))
 
 
 def test_bad_iterations():
@@ -151,7 +204,7 @@ def test_bad_iterations():
 def test_chain_kinetic_energy_from_positions():
     """T = 1/2 dpsi' M(psi) dpsi against the segments' velocities by finite differences."""
     z = ZF.replace(tip_mass=0.05)
-    chain = z.chain()
+    chain = zf.Chain.of(z)
     rng = np.random.default_rng(1)
     psi, dpsi = rng.uniform(-3, 3, z.folds), rng.uniform(-50, 50, z.folds)
     eps = 1e-7
@@ -165,19 +218,19 @@ def test_chain_kinetic_energy_from_positions():
     T = 0.5 * z.segment_mass * np.sum(v ** 2) + 0.5 * z.segment_inertia * np.sum(w ** 2) \
         + 0.5 * z.tip_mass * np.sum(vtip ** 2)
     assert chain.kinetic_energy(psi, dpsi) == pytest.approx(T, rel=1e-8)
-    assert np.allclose(chain.mass_matrix(psi), chain.mass_matrix(psi).T)
 
 
 def test_free_chain_conserves_energy():
-    """No joint moments: the centripetal terms must keep T constant (RK4, small steps)."""
-    chain = ZF.chain()
+    """No joint moments: the centripetal terms must keep T constant (RK4, small steps;
+    the dense equations of this test)."""
+    chain = zf.Chain.of(ZF)
     rng = np.random.default_rng(2)
     y = np.concatenate([rng.uniform(-2, 2, ZF.folds), rng.uniform(-20, 20, ZF.folds)])
     tau = np.zeros(ZF.folds)
     n = ZF.folds
 
     def f(y):
-        return np.concatenate([y[n:], chain.accelerations(y[:n], y[n:], tau)])
+        return np.concatenate([y[n:], dense_accelerations(chain, y[:n], y[n:], tau)])
 
     T0 = chain.kinetic_energy(y[:n], y[n:])
     h = 2e-5
@@ -207,7 +260,10 @@ def test_reference_deployments(reference_runs, name):
     else:
         assert d.settle_time == pytest.approx(ref["settle_time"], rel=1e-12)
     assert d.steps == ref["steps"]
-    assert d.energy()["rel_error"] == pytest.approx(ref["energy_rel_error"], rel=1e-6)
+    # the file's energy error: T + D + L against p dV, the ramp's share not booked
+    e = d.energy()
+    old = abs(e["kinetic_J"] + e["damping_J"] + e["dissipated_J"] - e["pressure_work_J"]) / e["pressure_work_J"]
+    assert old == pytest.approx(ref["energy_rel_error"], rel=1e-6)
 
 
 def test_deployed(main_run):
@@ -223,10 +279,10 @@ def test_deployed(main_run):
 
 
 def test_energy(main_run):
+    """The book closes: T = p dV (both halves of every fold) + the ramp's work."""
     e = main_run.energy()
-    assert e["rel_error"] < 1e-3  # against p dV (both halves of every fold)
-    assert e["rel_error_law"] < 1e-3  # against the regularized law's own work
-    assert e["max_rel_error_law"] < 2e-3
+    assert e["rel_error"] < 1e-3 and e["max_rel_error"] < 1e-3
+    assert 0 < -e["ramp_work_J"] < 2 * ZF.folds * ZF.wrinkling_moment * ZF.phi_reg  # at most 2 M_w phi_reg a fold
 
 
 def test_convergence(fmu, main_run):
@@ -290,14 +346,17 @@ def test_damping_coefficient():
 
 def test_fold_potential_is_the_laws():
     """dV/dphi = 2 M (both halves; M is conjugate to psi = 2 phi), V(0) = 0."""
-    law = KinkLaw(ZF.fold_tube, ZF.partition, method="table")
     phis = np.array([2e-4, 0.3, 0.8, 1.1, 1.4])
     d = 1e-7
-    dV = (zf.fold_potential(ZF, law, phis + d) - zf.fold_potential(ZF, law, phis - d)) / (2 * d)
+    dV = (zf.fold_potential(ZF, phis + d) - zf.fold_potential(ZF, phis - d)) / (2 * d)
     with zf.LibraryJoints(ZF.replace(segments=6)) as ll:
-        np.testing.assert_allclose(dV, 2 * np.asarray(ll.start(phis)), rtol=1e-6)
-    assert zf.fold_potential(ZF, law, 0.0) == 0.0
-    np.testing.assert_array_equal(zf.fold_potential(ZF, law, -phis), zf.fold_potential(ZF, law, phis))
+        np.testing.assert_allclose(dV, 2 * np.asarray(ll.start(phis, [ZF.pressure] * 5)), rtol=1e-6)
+    assert zf.fold_potential(ZF, 0.0) == 0.0
+    np.testing.assert_array_equal(zf.fold_potential(ZF, -phis), zf.fold_potential(ZF, phis))
+    # linear in p > 0, none at p <= 0
+    np.testing.assert_allclose(zf.fold_potential(ZF, phis, 2 * ZF.pressure), 2 * zf.fold_potential(ZF, phis),
+                               rtol=1e-15)
+    assert not np.any(zf.fold_potential(ZF, phis, -1.0))
 
 
 def test_damped_settles_straight(damped_run):
@@ -318,9 +377,7 @@ def test_damped_energy_balance(damped_run):
     """Kinetic energy + the dampers' work = p dV, at the end and all along."""
     d = damped_run
     e = d.energy()
-    assert e["rel_error"] < 1e-3
-    assert e["rel_error_law"] < 1e-5  # the ramp aside, the balance is the integrator's
-    assert e["max_rel_error_law"] < 1e-5
+    assert e["rel_error"] < 1e-5 and e["max_rel_error"] < 1e-5  # the ramp booked: the integrator's error
     assert e["damping_J"] > 0.99 * e["pressure_work_J"]  # nearly all dissipated
     assert np.all(np.diff(d.damping_work) >= 0.0)
     W = d.pressure_work()
@@ -336,7 +393,7 @@ def test_zero_damping_is_undamped(reference_runs):
     np.testing.assert_allclose(d0.zero_times, REFERENCE["default"]["zero_times"], rtol=1e-12, atol=0)
     assert d0.until == "deployed" and d0.steps == REFERENCE["default"]["steps"]
     assert not np.any(d0.damping_work) and math.isnan(d0.settle_time)
-    assert d0.summary()["settle_time_s"] is None
+    assert d0.summary()["settle_time"] is None
     # the damped code path tends to the undamped run as zeta -> 0
     tiny = zf.run(ZF.replace(damping=1e-12), "library", STEP, until="deployed")
     assert tiny.steps == und.steps
@@ -364,7 +421,7 @@ def test_settling_needs_damping_and_is_capped():
             zf.deploy(ZF, law, STEP, until="straight")
     # deployed (at 0.74 s) but not settled by t_max: reported, not raised
     d = zf.run(ZF.replace(damping=ZETA), "library", 2e-4, t_max=0.8)
-    assert not d.settled and math.isnan(d.settle_time) and d.summary()["settle_time_s"] is None
+    assert not d.settled and math.isnan(d.settle_time) and d.summary()["settle_time"] is None
     assert np.all(np.isfinite(d.zero_times)) and 0.8 < d.t[-1] < 0.8 + 2e-4 + 1e-12
     with pytest.raises(RuntimeError, match="not deployed"):
         zf.run(ZF.replace(damping=ZETA), "library", 2e-4, t_max=0.5)
@@ -374,7 +431,7 @@ def test_fmu_refuses_beyond_flat(fmu):
     """The FMU rejects |phi| > pi/2; the master says which fold and when."""
     with zf.FMUJoints(ZF, fmu) as law:
         with pytest.raises(RuntimeError, match="fold 1"):
-            law.advance(0.0, 1e-4, np.full(ZF.folds, 1.6))
+            law.advance(0.0, 1e-4, np.full(ZF.folds, 1.6), [ZF.pressure] * ZF.folds)
 
 
 # ------------------------------------------------------- TubeKinkNative.fmu, model exchange

@@ -154,7 +154,7 @@ def test_failing_cases_are_rows_with_their_error(tmp_path):
     assert by[(2000.0, 0.23)]["status"] == "failed" and "not deployed by t = 0.1" in by[(2000.0, 0.23)]["error"]
     for p in (6900.0, 2000.0):
         r = by[(p, 0.1)]
-        assert r["status"] == "failed" and r["error"].startswith("ValueError") and "too short for the kink" in r["error"]
+        assert r["status"] == "failed" and r["error"].startswith("SceneError") and "too short for the kink" in r["error"]
         assert r["deploy_time"] is None and r["wall_s"] is not None
 
 

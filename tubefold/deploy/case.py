@@ -3,10 +3,15 @@ reduced to one row of numbers.  The only module of the sweep that touches the
 deployment API (the model, the master, the FMU loader); :mod:`tubefold.deploy.spec`,
 :mod:`tubefold.deploy.sweep` and :mod:`tubefold.deploy.store` know cases and rows only.
 
-Parameters of a case (:data:`PARAMETERS`): the fields of :class:`ZFold` (SI units,
-angles in rad), ``perturbation`` among them, the per-fold offsets d_j [rad] of the start
-angle: fold j starts at ``+-(phi0 + d_j)`` with the z-fold's alternating signs (a
-shorter list perturbs the first folds; an empty one none).
+Parameters of a case (:data:`PARAMETERS`): the fields of the scene
+(:data:`tubefold.deploy.scene.FIELDS`, SI units, angles in rad), flat, ``perturbation``
+among them, the per-fold offsets d_j [rad] of the start angle: fold j starts at
+``+-(phi0 + d_j)`` with the z-fold's alternating signs (a shorter list perturbs the
+first folds; an empty one none).  :func:`check_parameter` checks one value as the
+scene does; :func:`identity` is what a case id hashes
+(:func:`tubefold.deploy.scene.case_identity`: the first schema's twelve fields always,
+a later field only where it differs from its default, so that the stored studies keep
+their ids).
 
 A row (:data:`COLUMNS`): the case id and index, every parameter, the run settings,
 ``status`` ("ok" or "failed") and ``error``, and the measured quantities:
@@ -19,14 +24,22 @@ A row (:data:`COLUMNS`): the case id and index, every parameter, the run setting
 * ``peak_root_moment`` [N m]: the largest moment the root fold (fold 1, between the
   clamped segment and the next) carries, ``max_t |M(phi_1) + c dpsi_1/dt|``, law plus
   damper, over the communication points;
+* ``peak_base_force`` [N], ``peak_base_moment`` [N m]: the largest |F| and |M| of the
+  clamp's reaction (:meth:`Deployment.base`);
+* ``collapse_time`` [s], ``collapse_ratio``: the first instant the base moment exceeds
+  Comer-Levy's 2 M_w(p(t)) (null: never) and the largest ratio |M_base| / 2 M_w;
+* ``crossing_time`` [s], ``crossing_segments``: the first crossing of two segments that
+  are not neighbours (capsules of radius R0) and the pair (null: none);
+* ``gas_mass_start``, ``gas_mass_supplied``, ``gas_mass_end`` [kg], ``pressure_peak``
+  [Pa, gauge] (null without a gas model);
 * ``tip_speed`` [m/s]: the speed of the free end at the deployment time;
 * ``max_fold_rate`` [rad/s]: ``max_t,j |dpsi_j/dt|``, psi_j = 2 phi_j the relative
   rotation of fold j's two segments;
 * ``stop_impacts``: impacts on the stops |phi| = pi/2; ``fold_stop_impacts``: of each
   fold (the communication points where |psi_j| = pi: the master ends a step at each
   impact; null if these do not add up to ``stop_impacts``);
-* ``energy_error``: ``|T + D - W_p| / W_p`` at the end (kinetic energy plus the work
-  dissipated against the pressure's work), :meth:`Deployment.energy`;
+* ``energy_error``: the energy book's balance at the end, ``|T + D + L + dU_g - W_p -
+  W_ramp| / W_p`` (:meth:`Deployment.energy`);
 * ``steps`` (communication steps), ``wall_s`` (wall time of the case, law set-up
   included), ``worker`` ("host:pid" of the process that ran it).
 
@@ -37,7 +50,7 @@ FMU laws: the FMU is opened (read and extracted) once per process and kept
 from __future__ import annotations
 
 import atexit
-import dataclasses
+import json
 import math
 import os
 import socket
@@ -49,9 +62,9 @@ from typing import Any, Optional, Sequence
 import numpy as np
 
 from ..kink.law import PARTITIONS
+from .engines.planar import run
 from .fmu import FMU
-from .master import run
-from .model import ZFold
+from .scene import FIELDS, SceneError, ZFold, case_identity
 
 __all__ = [
     "PARAMETERS",
@@ -66,14 +79,38 @@ __all__ = [
     "failed_row",
     "opened_fmus",
     "open_fmu",
+    "check_parameter",
+    "identity",
 ]
 
 #: The varied and fixed parameters of a case: name -> (kind, default); kind "int",
-#: "float", "str" (one of :data:`PARTITIONS`) or "floats" (the perturbation list).
-PARAMETERS: dict[str, tuple[str, Any]] = {
-    f.name: ("int" if f.name == "segments" else "str" if f.name == "partition"
-             else "floats" if f.name == "perturbation" else "float", f.default)
-    for f in dataclasses.fields(ZFold)}
+#: "float", "str", "floats" (a list of numbers), "pairs" (a list of [t, value]) or
+#: "optional-float" (a number or null); the scene's fields (tubefold.deploy.scene.FIELDS).
+PARAMETERS: dict[str, tuple[str, Any]] = {f.name: (f.kind, f.default) for f in FIELDS}
+#: The choices of each "str" parameter.
+CHOICES: dict[str, tuple] = {"partition": tuple(PARTITIONS), "gas_model": ("constant", "single", "segments"),
+                             "species": ("nitrogen", "air"), "thermal": ("isothermal", "adiabatic"),
+                             "supply": ("mass-flow", "orifice")}
+_COLUMN_KIND = {"int": "int", "float": "float", "str": "str", "floats": "floats", "pairs": "str",
+                "optional-float": "float"}
+
+
+def check_parameter(name: str, value: Any) -> Any:
+    """``value`` of the parameter ``name`` in its canonical type, checked as the scene
+    checks it alone (ValueError naming it otherwise; the checks that join fields, such
+    as a segment too short for the kink, are the case's own)."""
+    f = next((f for f in FIELDS if f.name == name), None)
+    if f is None:
+        raise SceneError(f"{name}: unknown parameter (known: {', '.join(PARAMETERS)})")
+    v = f.check(name, value)
+    return [list(x) for x in v] if f.kind == "pairs" else list(v) if f.kind == "floats" else v
+
+
+def identity(params: dict) -> dict:
+    """What a case id hashes of ``params`` (:func:`tubefold.deploy.scene.case_identity`)."""
+    return case_identity(params)
+
+
 #: Partitions a case may name.
 PARTITION_NAMES = tuple(PARTITIONS)
 #: Joint laws: the library's table, or one of the two FMUs (one instance per fold).
@@ -84,11 +121,14 @@ LAWS = ("library", "TubeKink.fmu", "TubeKinkNative.fmu")
 #: stopped at the deployment, until and t_max left to the master) or was not measured.
 COLUMNS: list[tuple[str, str]] = [
     ("case_id", "str"), ("index", "int"),
-    *[(name, kind) for name, (kind, _) in PARAMETERS.items()],
+    *[(name, _COLUMN_KIND[kind]) for name, (kind, _) in PARAMETERS.items()],
     ("law", "str"), ("step", "float"), ("until", "str"), ("t_max", "float"),
     ("status", "str"), ("error", "str"),
     ("deploy_time", "float"), ("settle_time", "float"), ("fold_deploy_times", "floats"),
-    ("peak_root_moment", "float"), ("tip_speed", "float"), ("max_fold_rate", "float"),
+    ("peak_root_moment", "float"), ("peak_base_force", "float"), ("peak_base_moment", "float"),
+    ("collapse_time", "float"), ("collapse_ratio", "float"), ("crossing_time", "float"),
+    ("crossing_segments", "ints"), ("gas_mass_start", "float"), ("gas_mass_supplied", "float"),
+    ("gas_mass_end", "float"), ("pressure_peak", "float"), ("tip_speed", "float"), ("max_fold_rate", "float"),
     ("stop_impacts", "int"), ("fold_stop_impacts", "ints"), ("energy_error", "float"), ("steps", "int"),
     ("wall_s", "float"), ("worker", "str"),
 ]
@@ -153,7 +193,7 @@ def _close_fmus() -> None:
 
 
 def _law(settings: RunSettings):
-    """The law choice of :func:`tubefold.deploy.master.run` for the settings."""
+    """The law choice of :func:`tubefold.deploy.engines.planar.run` for the settings."""
     if settings.law == "library":
         return "library"
     if settings.fmu is None or settings.fmu_digest is None:
@@ -162,26 +202,28 @@ def _law(settings: RunSettings):
 
 
 # --------------------------------------------------------------------------- the case
-def _tip_speed(zfold: ZFold, psi: np.ndarray, dpsi: np.ndarray) -> float:
-    """|d/dt of the free end| [m/s]: the end is sum_k L_seg (cos theta_k, sin theta_k)
-    over the segments (theta_0 = 0: the clamped one, theta_k = psi_1 + ... + psi_k), so
-    its velocity is L_seg sum_k dtheta_k/dt (-sin theta_k, cos theta_k)."""
-    theta = np.cumsum(psi)
-    w = np.cumsum(dpsi)
-    return zfold.segment_length * float(abs(np.sum(w * np.exp(1j * theta))))
-
-
 def _measure(zfold: ZFold, dep) -> dict:
     """The row's measured quantities from a finished deployment."""
-    k = min(int(np.searchsorted(dep.t, dep.deploy_time)), dep.t.size - 1)
     root = np.abs(dep.moments[:, 0] + zfold.damping_coefficient * dep.dpsi[:, 0])
     at_stop = np.sum(np.abs(dep.psi) >= math.pi * (1.0 - 1e-12), axis=0)  # psi = 2 phi = +-pi
+    peaks, collapse, crossing = dep.base_peaks(), dep.collapse(), dep.crossing()
+    gas = dep.summary()["gas"] if dep.gas is not None else {}
     return {
         "deploy_time": float(dep.deploy_time),
         "settle_time": float(dep.settle_time) if dep.settled else None,
         "fold_deploy_times": [float(x) for x in dep.zero_times],
         "peak_root_moment": float(np.max(root)),
-        "tip_speed": _tip_speed(zfold, dep.psi[k], dep.dpsi[k]),
+        "peak_base_force": peaks["force"],
+        "peak_base_moment": peaks["moment"],
+        "collapse_time": collapse["first_time"],
+        "collapse_ratio": collapse["max_ratio"],
+        "crossing_time": None if crossing is None else crossing["time"],
+        "crossing_segments": None if crossing is None else crossing["segments"],
+        "gas_mass_start": gas.get("mass_start"),
+        "gas_mass_supplied": gas.get("mass_supplied"),
+        "gas_mass_end": gas.get("mass_end"),
+        "pressure_peak": gas.get("pressure_peak"),
+        "tip_speed": dep.tip_speed(),
         "max_fold_rate": float(np.max(np.abs(dep.dpsi))),
         "stop_impacts": int(dep.impacts),
         "fold_stop_impacts": [int(k) for k in at_stop] if int(np.sum(at_stop)) == dep.impacts else None,
@@ -199,7 +241,11 @@ def _row(case: Case, settings: RunSettings) -> dict:
     row: dict = {"case_id": case.case_id, "index": case.index, **case.params,
                  **settings.identity(), "status": "ok", "error": None, **dict.fromkeys(MEASURED),
                  "wall_s": None, "worker": None}
-    row["perturbation"] = [float(x) for x in case.params["perturbation"]]
+    for f in FIELDS:
+        if f.name in row and f.kind == "floats":
+            row[f.name] = [float(x) for x in row[f.name]]
+        elif f.name in row and f.kind == "pairs":
+            row[f.name] = json.dumps([[float(a), float(b)] for a, b in row[f.name]])
     return row
 
 
@@ -216,9 +262,7 @@ def run_case(case: Case, settings: RunSettings) -> dict:
     row = _row(case, settings)
     t0 = time.perf_counter()
     try:
-        params = dict(case.params)
-        params["perturbation"] = tuple(params["perturbation"])
-        zfold = ZFold(**params)
+        zfold = ZFold(**case.params)
         kw = {"until": settings.until}
         if settings.t_max is not None:
             kw["t_max"] = settings.t_max

@@ -56,7 +56,7 @@ from typing import Optional
 
 import numpy as np
 
-from .case import LAWS, PARAMETERS, PARTITION_NAMES, Case, RunSettings
+from .case import LAWS, PARAMETERS, Case, RunSettings, check_parameter, identity
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -108,9 +108,12 @@ class Study:
 
 
 def case_id(params: dict, settings: RunSettings) -> str:
-    """16 hex digits of SHA-256 of the parameters and the run settings (canonical JSON:
-    sorted keys, floats as their shortest round-tripping repr)."""
-    text = json.dumps({"params": params, "run": settings.identity()}, sort_keys=True, separators=(",", ":"))
+    """16 hex digits of SHA-256 of the parameters (:func:`tubefold.deploy.case.identity`:
+    the first schema's fields, and a later one only where it differs from its default)
+    and the run settings (canonical JSON: sorted keys, floats as their shortest
+    round-tripping repr)."""
+    text = json.dumps({"params": identity(params), "run": settings.identity()}, sort_keys=True,
+                      separators=(",", ":"))
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
@@ -136,13 +139,10 @@ def _value(where: str, name: str, x: object):
         return _integer(where, x)
     if kind == "float":
         return _number(where, x)
-    if kind == "str":
-        if x not in PARTITION_NAMES:
-            raise SpecError(f"{where}: must be one of {', '.join(PARTITION_NAMES)}; got {x!r}")
-        return x
-    if not isinstance(x, list):
-        raise SpecError(f"{where}: must be a list of per-fold offsets [rad], got {x!r}")
-    return [_number(f"{where}[{k}]", v) for k, v in enumerate(x)]
+    try:
+        return check_parameter(name, x)
+    except ValueError as exc:
+        raise SpecError(f"{where}: {exc}") from None
 
 
 def _table(where: str, x: object) -> dict:

@@ -4,21 +4,20 @@ compared, and the whole set of checks of one tube (:func:`check_deployment`, und
 :func:`check_damped_deployment`) as ``examples/zfold_deployment.py`` prints them.
 
 Every study takes a law choice (``"library"``, an open :class:`~tubefold.deploy.fmu.FMU`,
-an .fmu path or a factory; see :func:`tubefold.deploy.master.run`) and a communication
+an .fmu path or a factory; see :func:`tubefold.deploy.engines.planar.run`) and a communication
 step [s]; ``base``: the run at that step, if made already.  ``progress_for(label)``: a
 progress callback ``(fraction, t)`` for the run named ``label``, or None.
 """
 from __future__ import annotations
 
-import dataclasses
 import math
 from typing import Callable, Optional
 
 import numpy as np
 
-from .master import LawChoice, run
-from .model import ZFold
-from .results import Deployment
+from .engines.planar import LawChoice, run
+from .recorder import Deployment
+from .scene import ZFold
 
 __all__ = ["convergence_study", "regularization_study", "pressure_scaling", "compare_laws",
            "check_deployment", "check_damped_deployment", "ENERGY_TOL", "CONVERGENCE_TOL", "LIBRARY_TOL",
@@ -99,11 +98,6 @@ def compare_laws(a: Deployment, b: Deployment) -> dict:
     return out
 
 
-def _head(d: Deployment, n: int) -> Deployment:
-    """The first n points of a run (to compare a longer run with one that stopped earlier)."""
-    return dataclasses.replace(d, t=d.t[:n], psi=d.psi[:n], dpsi=d.dpsi[:n], moments=d.moments[:n])
-
-
 def check_deployment(z: ZFold, law: LawChoice, step: float, progress_for: ProgressFor = None) -> dict:
     """The undamped deployment with ``law`` and its checks: energy, convergence (h, h/2,
     h/4), the library law instead (when ``law`` is not it), the p^(-1/2) scaling, phi_reg
@@ -161,7 +155,7 @@ def check_damped_deployment(z: ZFold, law: LawChoice, step: float, progress_for:
         conv["settle_rel_change"] = abs(main.settle_time - runs[1].settle_time) / runs[1].settle_time
     out["convergence"] = conv
     lib = run(z, "library", step, **_bar(progress_for, "library law"), **side)
-    out["library"] = compare_laws(_head(main, lib.t.size) if quick else main, lib)
+    out["library"] = compare_laws(main.head(lib.t.size) if quick else main, lib)
     out["library"]["settle_time_rel_diff"] = (float("nan") if quick else
                                               abs(lib.settle_time - main.settle_time) / main.settle_time)
     out["library_run"] = lib

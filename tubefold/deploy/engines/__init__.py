@@ -1,0 +1,1 @@
+"""The engines that deploy a scene: :mod:`.planar` (the planar chain master)."""
