@@ -129,10 +129,9 @@ class Settled:
 
     def _equilibrium(self, p: Optional[list]) -> None:
         """phi_eq, E_eq and the band's energy at the pressures p (cached)."""
-        key = None if p is None else tuple(p)
-        if key == self._eq_key and self._eq_key is not None:
+        key = ("scene",) if p is None else tuple(p)
+        if key == self._eq_key:
             return
-        self._eq_key = key
         z, tol = self.zfold, self.tol
         self.phi_eq = static_equilibrium(z, self.chain, p)
         self.e_eq = self._potential(self.phi_eq, p)
@@ -143,6 +142,7 @@ class Settled:
                 phi[j] += s * tol
                 rises.append(self._potential(phi, p) - self.e_eq)
         self.e_band = min(rises)
+        self._eq_key = key
 
     def _potential(self, phi: np.ndarray, p: Optional[list]) -> float:
         """sum_j V(phi_j) + U_g [J]."""
