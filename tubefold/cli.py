@@ -5,6 +5,7 @@ and the FMU build.
     tubefold pinch --delta 0.003 0.01 --end-stiffness 1
     tubefold figures DIR
     tubefold build-fmu [--out DIR]
+    tubefold deploy SCENE.toml [--out DIR] [--json] [--step H] [--law library|PATH.fmu]
     tubefold sweep SPEC.toml --out RESULTS [--scheduler ADDRESS] [--workers N] [--csv]
     tubefold sweep-plot RESULTS [--out DIR]
 
@@ -86,6 +87,23 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--native", action="store_true", help="build TubeKinkNative.fmu (C) instead")
     b.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
                    help="FMI version of TubeKinkNative.fmu (default %(default)s; 3 needs --native)")
+
+    d = sub.add_parser("deploy", help="deploy one z-fold scene (histories, pictures, summary)",
+                       description="Deploy the z-fold of SCENE.toml (its tables [geometry], [wall], [gas], "
+                                   "[law], [loads], [start]: the fields a sweep spec's [fixed] takes; and [run]: "
+                                   "law, interface, step, until, t_max), write its histories (Parquet, or CSV) "
+                                   "and pictures into --out, and print a summary.")
+    d.add_argument("scene", help="the scene (TOML)")
+    d.add_argument("--out", help="output directory (default dist/SCENE-NAME)")
+    d.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    d.add_argument("--step", type=float, help="communication step [s] (default: [run] step, else 1e-4)")
+    d.add_argument("--law", help="'library' or the path of TubeKink.fmu / TubeKinkNative.fmu (FMI 2.0 or 3.0)")
+    d.add_argument("--interface", choices=("co-simulation", "model-exchange"), help="how an FMU law is driven")
+    d.add_argument("--until", choices=("deployed", "settled"), help="default: settled when damped")
+    d.add_argument("--t-max", type=float, help="[s] (default: 20 time scales to deploy, 60 to settle)")
+    d.add_argument("--csv", action="store_true", help="write the histories as CSV instead of Parquet")
+    d.add_argument("--no-plots", action="store_true", help="write no picture")
+    d.add_argument("--gif", action="store_true", help="also write an animated GIF")
 
     w = sub.add_parser("sweep", help="run a design study of z-fold deployments (Dask)",
                        description="Run every case of the study SPEC.toml (tubefold/deploy/spec.py) on a "
@@ -185,6 +203,87 @@ def _build_fmu(args, out) -> None:
         out.write(f"{build(args.out or 'dist')}\n")
 
 
+_RUN_KEYS = ("law", "interface", "step", "until", "t_max")
+
+
+def _deploy(args, out) -> None:
+    import math
+    from pathlib import Path
+
+    from .deploy.engines.planar import run
+    from .deploy.scene import read_scene
+
+    scene, settings = read_scene(args.scene)
+    for key in settings:
+        if key not in _RUN_KEYS:
+            raise CLIError(f"run.{key}: unknown (known: {', '.join(_RUN_KEYS)})")
+    given = {"law": args.law, "interface": args.interface, "step": args.step, "until": args.until,
+             "t_max": args.t_max}
+    settings.update({k: v for k, v in given.items() if v is not None})
+    law = settings.get("law", "library")
+    if not isinstance(law, str) or not (law == "library" or law.endswith(".fmu")):
+        raise CLIError(f"run.law: must be 'library' or the path of an .fmu, got {law!r}")
+    if law != "library":
+        base = Path(args.scene).parent if args.law is None else Path(".")
+        law = str(base / law)
+        if not Path(law).is_file():
+            raise CLIError(f"run.law: {law!r} is not a file")
+    step = settings.get("step", 1e-4)
+    if isinstance(step, bool) or not isinstance(step, (int, float)) or not (math.isfinite(step) and step > 0):
+        raise CLIError(f"run.step: must be a number > 0 [s], got {step!r}")
+    t_max = settings.get("t_max")
+    if t_max is not None and (isinstance(t_max, bool) or not isinstance(t_max, (int, float))
+                              or not (math.isfinite(t_max) and t_max > 0)):
+        raise CLIError(f"run.t_max: must be a number > 0 [s], got {t_max!r}")
+    kw = {"t_max": float(t_max)} if t_max is not None else {}
+    d = run(scene, law, float(step), until=settings.get("until"),
+            interface=settings.get("interface", "co-simulation"), **kw)
+    directory = Path(args.out or Path("dist") / Path(args.scene).stem)
+    directory.mkdir(parents=True, exist_ok=True)
+    written = [d.write_histories(directory / "histories", "csv" if args.csv else "parquet")]
+    if not args.no_plots:
+        from .deploy import plots
+
+        label = "the library law" if law == "library" else Path(law).name
+        written += [plots.plot_shapes(d, directory / "zfold_shapes.png", label),
+                    plots.plot_histories(d, directory / "zfold_histories.png")]
+        if args.gif:
+            written.append(plots.write_gif(d, directory / "zfold_deployment.gif", label))
+    summary = d.summary()
+    summary["written"] = [str(p) for p in written]
+    if args.json:
+        out.write(json.dumps(summary) + "\n")
+        return
+    out.write(_deploy_text(summary))
+
+
+def _deploy_text(s: dict) -> str:
+    """The summary of `tubefold deploy` as lines of text."""
+    def num(x, fmt=".6g"):
+        return "none" if x is None else format(x, fmt)
+
+    lines = [f"deployed at {num(s['deploy_time'])} s (folds: " + ", ".join(num(x, ".5g") for x in s["fold_times"])
+             + " s)" + (f", settled at {num(s['settle_time'])} s" if s["until"] == "settled" else ""),
+             f"  {s['steps']} steps ({s['event_steps']} at events, {s['impacts']} stop impacts), {s['law']}, "
+             f"h = {s['step']:g} s, {s['wall_s']:.2f} s wall",
+             f"energy book: balance {s['energy_error']:.2e} of the pressure's work at the end, "
+             f"{s['max_energy_error']:.2e} the largest over the run"]
+    b, c, x = s["base_peaks"], s["collapse"], s["first_crossing"]
+    lines.append(f"base reaction peaks: |F| {b['force']:.4g} N, |M| {b['moment']:.4g} N m; "
+                 + (f"beyond 2 M_w(p) (collapse at the clamp) from t = {c['first_time']:.4g} s, "
+                    f"largest ratio {num(c['max_ratio'], '.3g')}" if c["first_time"] is not None
+                    else f"within 2 M_w(p) (largest ratio {num(c['max_ratio'], '.3g')})"))
+    lines.append("first crossing: none" if x is None else
+                 f"first crossing: segments {x['segments'][0]} and {x['segments'][1]} at t = {x['time']:.4g} s")
+    if "gas" in s:
+        g = s["gas"]
+        lines.append(f"gas: mass {g['mass_start']:.4g} kg + supplied {g['mass_supplied']:.4g} kg = "
+                     f"{g['mass_end']:.4g} kg; gauge pressure {g['pressure_start']:.4g} Pa at the start, peak "
+                     f"{g['pressure_peak']:.4g} Pa, {g['pressure_end']:.4g} Pa at the end")
+    lines += [f"wrote {p}" for p in s["written"]]
+    return "\n".join(lines) + "\n"
+
+
 def _sweep(args, out) -> None:
     try:
         from .deploy.sweep import run_sweep
@@ -211,7 +310,7 @@ def _sweep_plot(args, out) -> None:
 
 
 _COMMANDS = {"kink": _kink, "pinch": _pinch, "figures": _figures, "build-fmu": _build_fmu,
-             "sweep": _sweep, "sweep-plot": _sweep_plot}
+             "deploy": _deploy, "sweep": _sweep, "sweep-plot": _sweep_plot}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

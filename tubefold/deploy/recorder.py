@@ -24,7 +24,9 @@ c_p T_s dt`` against the change of the gas's internal energy ``c_v (m T - m0 T0)
 """
 from __future__ import annotations
 
+import json
 import math
+from pathlib import Path
 from typing import Optional, Sequence
 
 import numpy as np
@@ -373,6 +375,49 @@ class Deployment:
                           "pressure_peak": float(np.max(p)), "pressure_end": float(p[-1]),
                           "volume_start": float(g["volume"][0]), "volume_end": float(g["volume"][-1]),
                           "straight_volume": straight_volume(self.zfold), **self.gas_energy()}
+        return out
+
+    def histories(self) -> list[tuple[str, str, np.ndarray]]:
+        """Every history as (name, unit, values per record): t, each fold's phi, dphi/dt,
+        M and p, the base reaction, the energy book's pieces, the gas's state."""
+        cols = [("t", "s", self.t)]
+        for j in range(self.zfold.folds):
+            cols += [(f"phi_{j + 1}", "rad", self.phi[:, j]), (f"dphi_{j + 1}", "rad/s", 0.5 * self.dpsi[:, j]),
+                     (f"M_{j + 1}", "N m", self.moments[:, j]), (f"p_{j + 1}", "Pa", self.pressure[:, j])]
+        b = self.base
+        cols += [("base_Fx", "N", b[:, 0]), ("base_Fy", "N", b[:, 1]), ("base_M", "N m", b[:, 2]),
+                 ("kinetic", "J", self.kinetic), ("damping_work", "J", self.damping_work),
+                 ("impact_loss", "J", self.dissipated), ("gravity_energy", "J", self.gravity_energy()),
+                 ("pressure_work", "J", self.pressure_work()), ("ramp_work", "J", self.ramp_work()),
+                 ("balance", "J", self.balance())]
+        if self.gas is not None:
+            cols += [(f"gas_{k}", GAS_COLUMNS[k], v) for k, v in self.gas.items()]
+        return cols
+
+    def write_histories(self, path: str | Path, fmt: str = "parquet") -> Path:
+        """Write :meth:`histories` to ``path`` (its suffix set to ``.parquet`` or ``.csv``
+        by ``fmt``); Parquet with the units in the schema's metadata (needs pyarrow),
+        CSV with the units in the header (``name [unit]``)."""
+        cols = self.histories()
+        if fmt == "parquet":
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+
+            out = Path(path).with_suffix(".parquet")
+            fields = [pa.field(n, pa.float64(), metadata={"unit": u}) for n, u, _ in cols]
+            table = pa.Table.from_arrays([pa.array(np.asarray(v, dtype=float)) for _, _, v in cols],
+                                         schema=pa.schema(fields, metadata={"units": json.dumps(
+                                             {n: u for n, u, _ in cols})}))
+            pq.write_table(table, out)
+            return out
+        if fmt != "csv":
+            raise ValueError(f"format must be parquet or csv, got {fmt!r}")
+        out = Path(path).with_suffix(".csv")
+        data = np.column_stack([np.asarray(v, dtype=float) for _, _, v in cols])
+        with open(out, "w", encoding="utf-8") as f:
+            f.write(",".join(f"{n} [{u}]" for n, u, _ in cols) + "\n")
+            for row in data:
+                f.write(",".join(repr(float(x)) for x in row) + "\n")
         return out
 
     def at(self, times: Sequence[float]) -> np.ndarray:

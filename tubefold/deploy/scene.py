@@ -56,7 +56,7 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 __all__ = ["ZFold", "SceneError", "Field", "FIELDS", "GROUPS", "FIRST_FIELDS", "GAS_MODELS", "SUPPLIES",
-           "THERMAL_MODELS", "SPECIES", "DEFAULT_AREAL_DENSITY", "HALF_PI", "load_scene", "scene_from_dict",
+           "THERMAL_MODELS", "SPECIES", "DEFAULT_AREAL_DENSITY", "HALF_PI", "load_scene", "read_scene", "scene_from_dict",
            "case_identity", "check_damping_ratio"]
 
 HALF_PI = 0.5 * math.pi
@@ -469,6 +469,15 @@ def scene_from_dict(table: Mapping[str, Any]) -> ZFold:
 def load_scene(path: str | Path) -> ZFold:
     """The scene of the TOML file ``path`` (tables ``[geometry]``, ``[wall]``, ``[gas]``,
     ``[law]``, ``[loads]``, ``[start]``, or flat fields; every field optional)."""
+    scene, run = read_scene(path)
+    if run:
+        raise SceneError(f"scene {str(path)!r}: a [run] table is for `tubefold deploy` (read_scene)")
+    return scene
+
+
+def read_scene(path: str | Path) -> tuple[ZFold, dict]:
+    """The scene of the TOML file ``path`` and its ``[run]`` table (how to run it: for
+    `tubefold deploy`, which checks it; empty if none)."""
     p = Path(path)
     try:
         text = p.read_text(encoding="utf-8")
@@ -478,4 +487,7 @@ def load_scene(path: str | Path) -> ZFold:
         table = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise SceneError(f"scene {str(p)!r}: not valid TOML: {exc}") from None
-    return scene_from_dict(table)
+    run = table.pop("run", {})
+    if not isinstance(run, dict):
+        raise SceneError(f"run: must be a table, got {run!r}")
+    return scene_from_dict(table), run
