@@ -491,58 +491,104 @@ def test_me_needs_event_indicators(fmu):
 
 
 # ------------------------------------------------------------------------ the examples
-SUMMARY_KEYS = {"deploy_time_s", "energy_rel_error", "final_phi", "steps", "fmu_calls", "wall_s", "settle_time_s"}
+SUMMARY_KEYS = {"deploy_time", "settle_time", "fold_times", "energy_error", "max_energy_error", "energy",
+                "base_peaks", "collapse", "first_crossing", "tip_speed", "final_phi", "until", "steps",
+                "event_steps", "impacts", "fmu_calls", "wall_s", "law", "step", "written"}
 
 
 def test_zfold_example_quick(tubekink_fmu, tmp_path):
+    """The example through TubeKink.fmu with its checks: the library's deploy time, the
+    histories and pictures written, the summary of `tubefold deploy --json`."""
     js = tmp_path / "summary.json"
-    r = _example("zfold_deployment", "--quick", "--fmu", str(tubekink_fmu), "--out", str(tmp_path),
-                 "--json", str(js), "--no-progress", cwd=tmp_path)
+    r = _example("zfold_deployment", "--quick", "--checks", "--fmu", str(tubekink_fmu), "--out", str(tmp_path),
+                 "--json", str(js), cwd=tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "checks: all passed" in r.stdout
     summary = json.loads(js.read_text())
     assert set(summary) == SUMMARY_KEYS
-    assert summary["settle_time_s"] is None  # undamped
+    assert summary["settle_time"] is None  # undamped
     assert len(summary["final_phi"]) == ZF.folds
-    assert summary["energy_rel_error"] < 1e-3
-    assert summary["deploy_time_s"] == pytest.approx(REFERENCE["default"]["deploy_time"], rel=1e-6)  # FMU vs library
-    for name in ("zfold_shapes.png", "zfold_histories.png"):
+    assert summary["energy_error"] < 1e-3
+    assert summary["deploy_time"] == pytest.approx(REFERENCE["default"]["deploy_time"], rel=1e-6)  # FMU vs library
+    for name in ("zfold_shapes.png", "zfold_histories.png", "histories.parquet"):
         assert (tmp_path / name).stat().st_size > 10_000
 
 
 def test_zfold_example_quick_damped(tubekink_fmu, tmp_path):
-    """--damping through the FMU: runs until settled, the tube ends straight."""
+    """The damped scene through the FMU: runs until settled, the tube ends straight."""
     js = tmp_path / "summary.json"
-    r = _example("zfold_deployment", "--quick", "--fmu", str(tubekink_fmu), "--out", str(tmp_path),
-                 "--json", str(js), "--no-progress", "--damping", str(ZETA), cwd=tmp_path)
+    r = _example("zfold_deployment", str(ROOT / "examples" / "zfold_damped.toml"), "--quick", "--fmu",
+                 str(tubekink_fmu), "--out", str(tmp_path), "--json", str(js), "--no-plots", cwd=tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
     summary = json.loads(js.read_text())
-    assert set(summary) == SUMMARY_KEYS
-    assert summary["deploy_time_s"] < summary["settle_time_s"] < zf.SETTLE_T_MAX * ZF.time_scale()
-    assert summary["settle_time_s"] == pytest.approx(REFERENCE["damped"]["settle_time"], rel=1e-6)
+    assert summary["deploy_time"] < summary["settle_time"] < zf.SETTLE_T_MAX * ZF.time_scale()
+    assert summary["settle_time"] == pytest.approx(REFERENCE["damped"]["settle_time"], rel=1e-6)
     assert max(abs(x) for x in summary["final_phi"]) <= zf.SETTLE_TOL
-    assert summary["energy_rel_error"] < 1e-3
-    for name in ("zfold_shapes.png", "zfold_histories.png"):
-        assert (tmp_path / name).stat().st_size > 10_000
+    assert summary["energy_error"] < 1e-3
 
 
 def test_zfold_example_model_exchange(native_fmu, tmp_path):
     """--interface model-exchange through TubeKinkNative.fmu: the checks pass and the
     deployment is the co-simulation's (the library's: the same tables)."""
     js = tmp_path / "summary.json"
-    r = _example("zfold_deployment", "--quick", "--interface", "model-exchange", "--fmu", str(native_fmu),
-                 "--out", str(tmp_path), "--json", str(js), "--no-progress", "--no-plots", cwd=tmp_path)
+    r = _example("zfold_deployment", "--quick", "--checks", "--interface", "model-exchange", "--fmu",
+                 str(native_fmu), "--out", str(tmp_path), "--json", str(js), "--no-plots", cwd=tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "TubeKinkNative.fmu by model-exchange" in r.stdout and "checks: all passed" in r.stdout
     summary = json.loads(js.read_text())
-    assert summary["deploy_time_s"] == pytest.approx(REFERENCE["default"]["deploy_time"], rel=1e-9)
+    assert summary["deploy_time"] == pytest.approx(REFERENCE["default"]["deploy_time"], rel=1e-9)
 
 
-@pytest.mark.parametrize("bad", ["-0.1", "nan", "inf", "abc"])
-def test_zfold_example_bad_damping(bad, tmp_path):
-    r = _example("zfold_deployment", "--damping", bad, "--out", str(tmp_path), cwd=tmp_path)
-    assert r.returncode == 2
-    assert "--damping" in r.stderr
+@pytest.mark.parametrize("args, words", [
+    (["--damping", "-0.1"], "--damping: damping"), (["--damping", "nan"], "--damping"),
+    (["--damping", "abc"], "--damping"), (["--step", "-1"], "--step: the communication step must be a number > 0"),
+    (["--segments", "2"], "--segments: segments must be an integer >= 3"),
+    (["--phi0", "2"], "phi0 = 2.0 rad: start below pi/2"),
+    (["--segment-length", "0.1"], "too short for the kink"),
+])
+def test_zfold_example_bad_arguments(args, words, tmp_path):
+    """Bad arguments: one clear line naming the argument and the value, exit 2, no traceback."""
+    r = _example("zfold_deployment", *args, "--out", str(tmp_path), cwd=tmp_path)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert words in r.stderr
+
+
+def test_zfold_example_help_is_whole(tmp_path):
+    r = _example("zfold_deployment", "--help", cwd=tmp_path)
+    assert r.returncode == 0
+    assert "the regularization width)." in r.stdout and "zfold_gas.toml" in r.stdout
+
+
+@pytest.mark.parametrize("name", ["default", "damped", "gravity", "gas"])
+def test_example_scenes_load(name):
+    """Every scene beside the example reads; the default one is ZFold()."""
+    scene, run = zf.scene.read_scene(ROOT / "examples" / f"zfold_{name}.toml")
+    assert run["step"] == 1e-4
+    if name == "default":
+        assert scene == zf.ZFold()
+
+
+def test_cli_deploy_json_and_errors(tmp_path, capsys):
+    """`tubefold deploy SCENE --json`: one JSON object; a bad field: one line, exit 2."""
+    from tubefold.cli import main
+
+    scene = tmp_path / "s.toml"
+    scene.write_text("[geometry]\nsegments = 3\n[run]\nstep = 2e-4\n")
+    assert main(["deploy", str(scene), "--out", str(tmp_path / "o"), "--json", "--no-plots", "--csv"]) == 0
+    out = capsys.readouterr().out
+    summary = json.loads(out)
+    assert set(summary) == SUMMARY_KEYS and summary["step"] == 2e-4 and len(summary["fold_times"]) == 2
+    head = (tmp_path / "o" / "histories.csv").read_text().splitlines()[0]
+    assert head.startswith("t [s],phi_1 [rad],dphi_1 [rad/s],M_1 [N m],p_1 [Pa]")
+    for text, words in [("[geometry]\nradius = 0\n", "radius must be > 0, got 0"),
+                        ("[loads]\ngravity = 1\n", "gravity must be a list of numbers, got 1"),
+                        ("[run]\nstep = -1\n", "run.step: must be a number > 0"),
+                        ("[run]\nlaw = 'x.fmu'\n", "is not a file"),
+                        ("[wrong]\na = 1\n", "wrong: unknown field")]:
+        scene.write_text(text)
+        assert main(["deploy", str(scene), "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and words in err, err
 
 
 def test_bending_example_quick(tubekink_fmu, tmp_path):
@@ -550,3 +596,25 @@ def test_bending_example_quick(tubekink_fmu, tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert "ok" in r.stdout.splitlines()[-1]
     assert (tmp_path / "bending_experiment.png").stat().st_size > 10_000
+
+
+# --------------------------------------------------------------- every fold-law path, FMI 3.0
+@pytest.fixture(scope="module")
+def native3(tmp_path_factory):
+    """TubeKinkNative.fmu for FMI 3.0, as `tubefold build-fmu --native --fmi-version 3` builds it."""
+    from fmu_src.build_native import build_native_fmu
+
+    with zf.FMU(build_native_fmu(tmp_path_factory.mktemp("fmi3") / "fmi3", fmi_version=3)) as f:
+        yield f
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("interface", zf.INTERFACES)
+def test_every_law_path_deploys_as_the_library(native, native3, version, interface, reference_runs):
+    """TubeKinkNative.fmu, FMI 2.0 and 3.0, co-simulation and model exchange, drives the
+    master with the library law's deploy times (the same tables), at constant p."""
+    fmu = native if version == 2 else native3
+    assert fmu.fmi_version == version
+    d = zf.run(ZF, fmu, STEP, interface=interface)
+    np.testing.assert_allclose(d.zero_times, REFERENCE["default"]["zero_times"], rtol=1e-12, atol=0)
+    assert d.steps == REFERENCE["default"]["steps"] and d.fmu_calls > 0

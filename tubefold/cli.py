@@ -203,85 +203,13 @@ def _build_fmu(args, out) -> None:
         out.write(f"{build(args.out or 'dist')}\n")
 
 
-_RUN_KEYS = ("law", "interface", "step", "until", "t_max")
-
-
 def _deploy(args, out) -> None:
-    import math
-    from pathlib import Path
+    from .deploy.command import deploy_scene, summary_text
 
-    from .deploy.engines.planar import run
-    from .deploy.scene import read_scene
-
-    scene, settings = read_scene(args.scene)
-    for key in settings:
-        if key not in _RUN_KEYS:
-            raise CLIError(f"run.{key}: unknown (known: {', '.join(_RUN_KEYS)})")
-    given = {"law": args.law, "interface": args.interface, "step": args.step, "until": args.until,
-             "t_max": args.t_max}
-    settings.update({k: v for k, v in given.items() if v is not None})
-    law = settings.get("law", "library")
-    if not isinstance(law, str) or not (law == "library" or law.endswith(".fmu")):
-        raise CLIError(f"run.law: must be 'library' or the path of an .fmu, got {law!r}")
-    if law != "library":
-        base = Path(args.scene).parent if args.law is None else Path(".")
-        law = str(base / law)
-        if not Path(law).is_file():
-            raise CLIError(f"run.law: {law!r} is not a file")
-    step = settings.get("step", 1e-4)
-    if isinstance(step, bool) or not isinstance(step, (int, float)) or not (math.isfinite(step) and step > 0):
-        raise CLIError(f"run.step: must be a number > 0 [s], got {step!r}")
-    t_max = settings.get("t_max")
-    if t_max is not None and (isinstance(t_max, bool) or not isinstance(t_max, (int, float))
-                              or not (math.isfinite(t_max) and t_max > 0)):
-        raise CLIError(f"run.t_max: must be a number > 0 [s], got {t_max!r}")
-    kw = {"t_max": float(t_max)} if t_max is not None else {}
-    d = run(scene, law, float(step), until=settings.get("until"),
-            interface=settings.get("interface", "co-simulation"), **kw)
-    directory = Path(args.out or Path("dist") / Path(args.scene).stem)
-    directory.mkdir(parents=True, exist_ok=True)
-    written = [d.write_histories(directory / "histories", "csv" if args.csv else "parquet")]
-    if not args.no_plots:
-        from .deploy import plots
-
-        label = "the library law" if law == "library" else Path(law).name
-        written += [plots.plot_shapes(d, directory / "zfold_shapes.png", label),
-                    plots.plot_histories(d, directory / "zfold_histories.png")]
-        if args.gif:
-            written.append(plots.write_gif(d, directory / "zfold_deployment.gif", label))
-    summary = d.summary()
-    summary["written"] = [str(p) for p in written]
-    if args.json:
-        out.write(json.dumps(summary) + "\n")
-        return
-    out.write(_deploy_text(summary))
-
-
-def _deploy_text(s: dict) -> str:
-    """The summary of `tubefold deploy` as lines of text."""
-    def num(x, fmt=".6g"):
-        return "none" if x is None else format(x, fmt)
-
-    lines = [f"deployed at {num(s['deploy_time'])} s (folds: " + ", ".join(num(x, ".5g") for x in s["fold_times"])
-             + " s)" + (f", settled at {num(s['settle_time'])} s" if s["until"] == "settled" else ""),
-             f"  {s['steps']} steps ({s['event_steps']} at events, {s['impacts']} stop impacts), {s['law']}, "
-             f"h = {s['step']:g} s, {s['wall_s']:.2f} s wall",
-             f"energy book: balance {s['energy_error']:.2e} of the pressure's work at the end, "
-             f"{s['max_energy_error']:.2e} the largest over the run"]
-    b, c, x = s["base_peaks"], s["collapse"], s["first_crossing"]
-    lines.append(f"base reaction peaks: |F| {b['force']:.4g} N, |M| {b['moment']:.4g} N m; "
-                 + (f"beyond 2 M_w(p) (collapse at the clamp) from t = {c['first_time']:.4g} s, "
-                    f"largest ratio {num(c['max_ratio'], '.3g')}" if c["first_time"] is not None
-                    else f"within 2 M_w(p) (largest ratio {num(c['max_ratio'], '.3g')})"))
-    lines.append("first crossing: none" if x is None else
-                 f"first crossing: segments {x['segments'][0]} and {x['segments'][1]} at t = {x['time']:.4g} s")
-    if "gas" in s:
-        g = s["gas"]
-        lines.append(f"gas: mass {g['mass_start']:.4g} kg + supplied {g['mass_supplied']:.4g} kg = "
-                     f"{g['mass_end']:.4g} kg; gauge pressure {g['pressure_start']:.4g} Pa at the start, peak "
-                     f"{g['pressure_peak']:.4g} Pa, {g['pressure_end']:.4g} Pa at the end")
-    lines += [f"wrote {p}" for p in s["written"]]
-    return "\n".join(lines) + "\n"
+    _, summary = deploy_scene(args.scene, args.out, step=args.step, law=args.law, interface=args.interface,
+                              until=args.until, t_max=args.t_max, table_format="csv" if args.csv else "parquet",
+                              plots=not args.no_plots, gif=args.gif)
+    out.write(json.dumps(summary) + "\n" if args.json else summary_text(summary))
 
 
 def _sweep(args, out) -> None:

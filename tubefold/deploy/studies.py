@@ -20,7 +20,7 @@ from .recorder import Deployment
 from .scene import ZFold
 
 __all__ = ["convergence_study", "regularization_study", "pressure_scaling", "compare_laws",
-           "check_deployment", "check_damped_deployment", "ENERGY_TOL", "CONVERGENCE_TOL", "LIBRARY_TOL",
+           "check_deployment", "check_damped_deployment", "check_lines", "ENERGY_TOL", "CONVERGENCE_TOL", "LIBRARY_TOL",
            "PRESSURE_TOL", "REGULARIZATION_TOL"]
 
 #: check thresholds (relative)
@@ -201,3 +201,40 @@ def check_damped_deployment(z: ZFold, law: LawChoice, step: float, progress_for:
             and all(out["regularization"]["settled"])
     out["checks"] = checks
     return out
+
+
+def check_lines(res: dict) -> list[str]:
+    """The checks of :func:`check_deployment` or :func:`check_damped_deployment` as lines
+    of text: each check's numbers, its tolerance and "ok" or "FAILED"."""
+    ok = {True: "ok", False: "FAILED"}
+    ch, e, c = res["checks"], res["energy"], res["convergence"]
+    lines = []
+    if "settled" in ch:
+        d = res["main"]
+        lines.append(f"settled: {'at %.6f s' % d.settle_time if d.settled else 'NOT by t = %.4f s' % d.t[-1]}  "
+                     f"[{ok[ch['settled']]}]")
+    lines.append(f"energy book: T + D + L = W_p + W_ramp to {e['rel_error']:.2e} at the end, {e['max_rel_error']:.2e} "
+                 f"the largest (tolerance {ENERGY_TOL:g})  [{ok[ch['energy']]}]")
+    lines.append("convergence: deploy time " + ", ".join(f"{T:.8f} s" for T in c["deploy_times"])
+                 + " at h = " + ", ".join(f"{h:.4g}" for h in c["steps"]) + " s; change on halving "
+                 + ", ".join(f"{x:.2e}" for x in c["rel_changes"])
+                 + (f", observed order {c['orders'][0]:.2f}" if c["orders"] else "")
+                 + (f"; settle time {c['settle_rel_change']:.2e}" if "settle_rel_change" in c else "")
+                 + f" (tolerance {CONVERGENCE_TOL:g})  [{ok[ch['convergence']]}]")
+    lib = res["library"]
+    lines.append(f"library law instead: deploy time differs by {lib['deploy_time_rel_diff']:.1e}, phi by at most "
+                 f"{lib['max_phi_diff_rad']:.1e} rad (tolerance {LIBRARY_TOL:g})  [{ok[ch['library']]}]")
+    p = res["pressure"]
+    lines.append(f"pressure: T(2p)/T(p) = {p['ratio']:.6f} against p^(-1/2) = {p['expected']:.6f}, deviation "
+                 f"{p['rel_deviation']:.1e} (tolerance {PRESSURE_TOL:g})  [{ok[ch['pressure']]}]")
+    if "regularization" in res:
+        r = res["regularization"]
+        lines.append("regularization width: " + ", ".join(f"phi_reg = {a:g}: {T:.7f} s" for a, T in
+                                                            zip(r["phi_reg"], r["deploy_times"]))
+                     + f"; largest change {r['max_rel_change']:.1e} (tolerance {REGULARIZATION_TOL:g})  "
+                       f"[{ok[ch['regularization']]}]")
+    if "no_events" in res:
+        ne = res["no_events"]
+        lines.append(f"  (without events at the law's jumps and kinks: {ne['deploy_times'][0]:.6f} s, "
+                     f"{ne['deploy_times'][1]:.6f} s at h/2, change {ne['rel_change']:.2e})")
+    return lines

@@ -1,0 +1,108 @@
+"""One scene deployed as ``tubefold deploy SCENE.toml`` does it (:func:`deploy_scene`):
+the scene and its ``[run]`` table read (:func:`tubefold.deploy.scene.read_scene`), the
+case run (:func:`tubefold.deploy.engines.planar.run`), its histories and pictures
+written, its summary made (:meth:`tubefold.deploy.recorder.Deployment.summary`); and the
+summary as text (:func:`summary_text`).  ``examples/zfold_deployment.py`` calls it too.
+
+``[run]``: ``law`` ("library", or the path of TubeKink.fmu or TubeKinkNative.fmu, FMI 2.0
+or 3.0, relative to the scene file), ``interface`` ("co-simulation" or
+"model-exchange"), ``step`` [s] (default 1e-4), ``until`` ("deployed" or "settled"),
+``t_max`` [s].
+"""
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from typing import Optional, Union
+
+from .engines.planar import INTERFACES, run
+from .recorder import Deployment
+from .scene import SceneError, ZFold, read_scene
+
+__all__ = ["deploy_scene", "summary_text", "RUN_KEYS"]
+
+#: The keys of a scene file's [run] table.
+RUN_KEYS = ("law", "interface", "step", "until", "t_max")
+
+
+def _positive(name: str, x) -> float:
+    if isinstance(x, bool) or not isinstance(x, (int, float)) or not (math.isfinite(x) and x > 0):
+        raise SceneError(f"{name}: must be a number > 0 [s], got {x!r}")
+    return float(x)
+
+
+def deploy_scene(scene: Union[str, Path, ZFold], out: Optional[Union[str, Path]] = None, *,
+                 step: Optional[float] = None, law: Optional[str] = None, interface: Optional[str] = None,
+                 until: Optional[str] = None, t_max: Optional[float] = None, table_format: str = "parquet",
+                 plots: bool = True, gif: bool = False, label: Optional[str] = None) -> tuple[Deployment, dict]:
+    """Deploy ``scene`` (a TOML file, or a :class:`ZFold` with the run given here), write
+    ``histories.parquet`` (or ``.csv``), ``zfold_shapes.png`` and ``zfold_histories.png``
+    (and ``zfold_deployment.gif``) into ``out`` (default ``dist/SCENE-NAME``); the
+    arguments given override the [run] table.  Returns the deployment and its summary
+    (with ``written``: the files).  SceneError naming the field for a bad scene or run."""
+    if isinstance(scene, ZFold):
+        zfold, settings, base, name = scene, {}, Path("."), "scene"
+    else:
+        zfold, settings = read_scene(scene)
+        base, name = Path(scene).parent, Path(scene).stem
+    for key in settings:
+        if key not in RUN_KEYS:
+            raise SceneError(f"run.{key}: unknown (known: {', '.join(RUN_KEYS)})")
+    if law is not None:
+        base = Path(".")
+    given = {"law": law, "interface": interface, "step": step, "until": until, "t_max": t_max}
+    settings.update({k: v for k, v in given.items() if v is not None})
+    choice = settings.get("law", "library")
+    if not isinstance(choice, str) or not (choice == "library" or choice.endswith(".fmu")):
+        raise SceneError(f"run.law: must be 'library' or the path of an .fmu, got {choice!r}")
+    if choice != "library":
+        choice = str(base / choice)
+        if not Path(choice).is_file():
+            raise SceneError(f"run.law: {choice!r} is not a file")
+    way = settings.get("interface", "co-simulation")
+    if way not in INTERFACES:
+        raise SceneError(f"run.interface: must be one of {', '.join(INTERFACES)}; got {way!r}")
+    h = _positive("run.step", settings.get("step", 1e-4))
+    kw = {"t_max": _positive("run.t_max", settings["t_max"])} if settings.get("t_max") is not None else {}
+    d = run(zfold, choice, h, until=settings.get("until"), interface=way, **kw)
+    directory = Path(out) if out is not None else Path("dist") / name
+    directory.mkdir(parents=True, exist_ok=True)
+    written = [d.write_histories(directory / "histories", table_format)]
+    if plots:
+        from . import plots as pictures
+
+        label = label or ("the library law" if choice == "library" else f"{Path(choice).name} by {way}")
+        written += [pictures.plot_shapes(d, directory / "zfold_shapes.png", label),
+                    pictures.plot_histories(d, directory / "zfold_histories.png")]
+        if gif:
+            written.append(pictures.write_gif(d, directory / "zfold_deployment.gif", label))
+    summary = d.summary()
+    summary["written"] = [str(p) for p in written]
+    return d, summary
+
+
+def summary_text(s: dict) -> str:
+    """A deployment's summary (:meth:`Deployment.summary`) as lines of text."""
+    def num(x, fmt=".6g"):
+        return "none" if x is None else format(x, fmt)
+
+    lines = [f"deployed at {num(s['deploy_time'])} s (folds: " + ", ".join(num(x, ".5g") for x in s["fold_times"])
+             + " s)" + (f", settled at {num(s['settle_time'])} s" if s["until"] == "settled" else ""),
+             f"  {s['steps']} steps ({s['event_steps']} at events, {s['impacts']} stop impacts), {s['law']}, "
+             f"h = {s['step']:g} s, {s['wall_s']:.2f} s wall",
+             f"energy book: balance {s['energy_error']:.2e} of the pressure's work at the end, "
+             f"{s['max_energy_error']:.2e} the largest over the run"]
+    b, c, x = s["base_peaks"], s["collapse"], s["first_crossing"]
+    lines.append(f"base reaction peaks: |F| {b['force']:.4g} N, |M| {b['moment']:.4g} N m; "
+                 + (f"beyond 2 M_w(p) (collapse at the clamp) from t = {c['first_time']:.4g} s, "
+                    f"largest ratio {num(c['max_ratio'], '.3g')}" if c["first_time"] is not None
+                    else f"within 2 M_w(p) (largest ratio {num(c['max_ratio'], '.3g')})"))
+    lines.append("first crossing: none" if x is None else
+                 f"first crossing: segments {x['segments'][0]} and {x['segments'][1]} at t = {x['time']:.4g} s")
+    if "gas" in s:
+        g = s["gas"]
+        lines.append(f"gas: mass {g['mass_start']:.4g} kg + supplied {g['mass_supplied']:.4g} kg = "
+                     f"{g['mass_end']:.4g} kg; gauge pressure {g['pressure_start']:.4g} Pa at the start, peak "
+                     f"{g['pressure_peak']:.4g} Pa, {g['pressure_end']:.4g} Pa at the end")
+    lines += [f"wrote {p}" for p in s.get("written", [])]
+    return "\n".join(lines) + "\n"
