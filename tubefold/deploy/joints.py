@@ -120,9 +120,21 @@ class LibraryJoints(FoldJoints):
         self._mv = self.law.moment_volume
         self._seen = None  # the angles of the last volumes() call
         self._unit: list = []
+        self._default = None  # a pressure list found to hold the law's own pressure everywhere
+
+    def _is_default(self, p) -> bool:
+        """Whether every p is the law's own pressure (the fast call without it)."""
+        if p is self._default:
+            return True
+        if all(q == self.law.pressure for q in p):
+            self._default = p
+            return True
+        return False
 
     def start(self, phi, p) -> Floats:
         m = self._moment
+        if self._is_default(p):
+            return [m(x) for x in _floats(phi)]
         return [m(x, q) for x, q in zip(_floats(phi), p)]
 
     def volumes(self, phi) -> tuple[list, list]:
@@ -142,6 +154,8 @@ class LibraryJoints(FoldJoints):
             self._seen = None
             return [q * m if q > 0.0 else 0.0 for q, m in zip(p, self._unit)]
         m = self._moment
+        if p is self._default or self._is_default(p):
+            return [m(x) for x in phi] if type(phi) is list else [m(x) for x in _floats(phi)]
         return [m(x, q) for x, q in zip(_floats(phi), p)]
 
     reread = start

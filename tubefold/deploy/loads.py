@@ -63,6 +63,10 @@ def fold_potential(zfold: ZFold, phi, pressure=None) -> np.ndarray:
     return v * (np.maximum(np.asarray(pressure, dtype=float), 0.0) / zfold.pressure)
 
 
+#: The residual gas's default pressure in space [Pa abs]: a tube pumped down to near vacuum.
+VACUUM = 1.0
+
+
 def straight_volume(zfold: ZFold) -> float:
     """The straight tube's gas volume, pi R0^2 n L_seg [m^3]."""
     return math.pi * zfold.radius ** 2 * zfold.segments * zfold.segment_length
@@ -158,19 +162,25 @@ def supply_of(zfold: ZFold):
         return gas.MassFlowSupply(rate, temperature=temperature)
     p_s = zfold.supply_pressure if zfold.supply_pressure is not None else zfold.ambient_pressure + zfold.pressure
     return gas.OrificeSupply(pressure=p_s, temperature=temperature, area=zfold.orifice_area,
-                             discharge=zfold.discharge_coefficient)
+                             discharge=zfold.discharge_coefficient, gas=species_of(zfold))
+
+
+def species_of(zfold: ZFold):
+    """The scene's gas (:data:`tubefold.gas.NITROGEN` or ``AIR``)."""
+    from .. import gas
+
+    return {"nitrogen": gas.NITROGEN, "air": gas.AIR}[zfold.species]
 
 
 def control_volume(zfold: ZFold):
     """The scene's control volume (:class:`tubefold.gas.ControlVolume`)."""
     from .. import gas
 
-    species = {"nitrogen": gas.NITROGEN, "air": gas.AIR}[zfold.species]
     start = ({"start_mass": zfold.start_mass} if zfold.start_mass is not None else
              {"start_pressure": zfold.start_pressure if zfold.start_pressure is not None
-              else zfold.ambient_pressure})
-    return gas.ControlVolume(species, zfold.thermal, supply_of(zfold), ambient_pressure=zfold.ambient_pressure,
-                             temperature=zfold.gas_temperature, **start)
+              else (zfold.ambient_pressure or VACUUM)})
+    return gas.ControlVolume(species_of(zfold), zfold.thermal, supply_of(zfold),
+                             ambient_pressure=zfold.ambient_pressure, temperature=zfold.gas_temperature, **start)
 
 
 def pressure_source(zfold: ZFold, volumes: FoldVolumes):

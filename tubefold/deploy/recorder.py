@@ -50,6 +50,8 @@ class Recorder:
     impact, moments of the depart side)."""
 
     def __init__(self, stepper, gas: bool) -> None:
+        self._constant = not stepper.pressure.needs_volumes and not gas
+        self._p0 = list(stepper.p)
         self.t: list = []
         self.psi: list = []
         self.v: list = []
@@ -68,7 +70,8 @@ class Recorder:
         self.v.extend(s.v)
         self.a.extend(s.a)
         self.M.extend(s.M)
-        self.p.extend(s.p)
+        if not self._constant:
+            self.p.extend(s.p)
         if s.hits:
             self.events[k] = (list(s.approach), list(s.depart), s.v_before, list(s.M_next))
         if self.gas is not None:
@@ -78,14 +81,17 @@ class Recorder:
             g["temperature"].append(st.T)
             g["volume"].append(st.V)
             g["mdot"].append(st.mdot)
-            g["supplied_mass"].append(st.supplied_mass)
-            g["supplied_enthalpy"].append(st.supplied_enthalpy)
+            g["supplied_mass"].append(st.mass_supplied)
+            g["supplied_enthalpy"].append(st.enthalpy_supplied)
             g["work"].append(st.work)
 
     def arrays(self) -> dict:
         k = len(self.t)
         out = {"t": np.array(self.t)}
         for name in ("psi", "v", "a", "M", "p"):
+            if name == "p" and self._constant:
+                out[name] = np.tile(np.array(self._p0, dtype=float), (k, 1))
+                continue
             out[name] = np.array(getattr(self, name), dtype=float).reshape(k, -1)
         out["gas"] = None if self.gas is None else {n: np.array(v, dtype=float) for n, v in self.gas.items()}
         return out

@@ -13,7 +13,8 @@ by a step to 6900 Pa at t = 0, in space:
   supply; "segments": one control volume per segment, joined through the folds),
   ``species`` ("nitrogen" or "air"), ``thermal`` ("isothermal" or "adiabatic"),
   ``ambient_pressure`` [Pa] (0: space), ``gas_temperature`` T0 [K], the residual gas
-  ``start_pressure`` [Pa abs] (default: the ambient) or ``start_mass`` [kg], the
+  ``start_pressure`` [Pa abs] (default: the ambient, 1 Pa in space) or ``start_mass``
+  [kg], the
   ``supply`` ("mass-flow": ``supply_rate`` [kg/s], or ``supply_table`` [(t [s], mdot
   [kg/s]), ...] linear between points; "orifice": ``supply_pressure`` [Pa abs]
   (default: ambient + ``pressure``), ``orifice_area`` [m^2], ``discharge_coefficient``),
@@ -193,9 +194,9 @@ FIELDS: tuple[Field, ...] = (
        _nonnegative),
     _f("gas_temperature", "gas", "float", 293.15, "K", "the gas's start temperature T0", _positive),
     _f("start_pressure", "gas", "optional-float", None, "Pa", "the residual gas's absolute pressure at the "
-       "start volume (default: the ambient)", _optional(_nonnegative)),
+       "start volume (default: the ambient, 1 Pa in space)", _optional(_positive)),
     _f("start_mass", "gas", "optional-float", None, "kg", "the residual gas's mass (instead of "
-       "start_pressure)", _optional(_nonnegative)),
+       "start_pressure)", _optional(_positive)),
     _f("supply", "gas", "str", "mass-flow", "", "mass-flow or orifice", _choice(SUPPLIES)),
     _f("supply_rate", "gas", "float", 2e-3, "kg/s", "the constant mass flow of a mass-flow supply "
        "(unless supply_table is given)", _nonnegative),

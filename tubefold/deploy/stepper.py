@@ -42,6 +42,7 @@ __all__ = ["Stepper", "Events", "Bracket", "first_crossing", "EVENT_NUDGE"]
 
 #: One-sided evaluation of the law at an event: phi = breakpoint +- this [rad].
 EVENT_NUDGE = 1e-12
+_NONE: tuple = ()
 
 
 def first_crossing(c0: float, c1: float, c2: float, side: float, s_min: float = 1e-12):
@@ -247,15 +248,16 @@ class Stepper:
             self.volumes = self.fold_volumes.of(approach)
             p1 = self.pressure.advance(t, hh, self.volumes[0])
         else:
-            p1 = self.pressure.advance(t, hh, None)
+            p1 = self.p  # constant
         M1 = self.joints.advance(t, hh, approach, p1)
         kernel.configure(psi1)
         kernel.velocities(M1, hh, self.iterations, v1)
         t += hh
         M_dep = M1
         self.v_before = None
-        zero_hits = []
+        zero_hits = _NONE
         if hits:
+            zero_hits = []
             self.event_steps += 1
             for r, j in hits:
                 if ev.is_stop[r]:
