@@ -26,6 +26,7 @@ from typing import Callable, Optional, Sequence
 
 import numpy as np
 
+from ..classic import COLLAPSE_MOMENT_FACTOR
 from .joints import fold_laws
 from .loads import fold_potential
 from .mechanics import Chain
@@ -251,11 +252,11 @@ def crossings(chain: Chain, t: np.ndarray, psi: np.ndarray, radius: float) -> Op
 
 def collapse(t: np.ndarray, base_moment: np.ndarray, wrinkling: np.ndarray) -> dict:
     """The base moment against Comer-Levy's bound 2 M_w(p(t)) for the straight tube at
-    the clamp (docs/theory.md §13), at every record: ``first_time`` [s] the first
-    instant |M_base| > 2 M_w (None if never; where p <= 0, M_w = 0 and any moment
-    exceeds it), ``max_ratio`` the largest |M_base| / (2 M_w) where p > 0 (None if p is
-    never > 0)."""
-    bound = 2.0 * wrinkling
+    the clamp (``classic.COLLAPSE_MOMENT_FACTOR`` M_w; docs/theory.md §13, §11), at every
+    record: ``first_time`` [s] the first instant |M_base| > 2 M_w (None if never; where
+    p <= 0, M_w = 0 and any moment exceeds it), ``max_ratio`` the largest |M_base| /
+    (2 M_w) where p > 0 (None if p is never > 0)."""
+    bound = COLLAPSE_MOMENT_FACTOR * wrinkling
     M = np.abs(base_moment)
     over = np.flatnonzero(M > bound)
     pos = bound > 0.0
