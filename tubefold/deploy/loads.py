@@ -116,40 +116,107 @@ class ConstantPressure:
         self.p = [zfold.pressure] * zfold.folds
         self.state = None
 
-    def start(self, volumes: Optional[list]) -> list:
+    def start(self, volumes: Optional[list], phi: Optional[list] = None) -> list:
         return self.p
 
-    def advance(self, t: float, h: float, volumes: Optional[list]) -> list:
+    def advance(self, t: float, h: float, volumes: Optional[list], phi: Optional[list] = None) -> list:
         return self.p
+
+    def next_time(self, t: float) -> float:
+        return math.inf
 
 
 class GasPressure:
-    """The gas of :mod:`tubefold.gas` in one control volume (``gas_model = "single"``):
-    ``start(V_j)`` and ``advance(t, h, V_j)`` (the folds' volumes at the step's end) give
-    the folds' gauge pressures [Pa]; the tube's volume is taken linear in time over the
-    step (the gas's second-order step).  ``state``: the gas's last state
-    (:class:`tubefold.gas.GasState`)."""
+    """The gas of :mod:`tubefold.gas` (docs/theory.md §12, §13): ``start(V_j, phi)`` and
+    ``advance(t, h, V_j, phi)`` (the folds' volumes and angles at the step's end) give
+    the folds' gauge pressures [Pa]; the volumes (and the folds' flow areas) are taken
+    linear in time over the step (the gas's second-order step).  One control volume
+    (``gas_model = "single"``) or one per segment (``"segments"``, joined through the
+    folds, each fold's flow area from the kink's section: ``kink.geometry.fold_flow_area``).
+    ``state``: the gas's last state; :meth:`row` its recorded quantities;
+    :meth:`next_time` the supply table's next time (an event); :meth:`indicator` the
+    choke indicator of an orifice supply (its sign change is an event), None otherwise."""
 
     needs_volumes = True
-    model = "single"
 
     def __init__(self, zfold: ZFold, volumes: FoldVolumes) -> None:
+        from .. import gas
+
+        self.model = zfold.gas_model
         self.volume = control_volume(zfold)
+        self.supply = self.volume.supply
         self._total = volumes.total
         self._n = zfold.folds
+        self._ambient = zfold.ambient_pressure
+        self._times = tuple(self.supply.breakpoints)
+        self._orifice = isinstance(self.supply, gas.OrificeSupply)
+        if self.model == "segments":
+            self.chain = gas.ControlVolumeChain(self.volume, zfold.segments, zfold.fold_discharge_coefficient)
+            self._end = 0.5 * math.pi * zfold.radius ** 2 * zfold.segment_length
+            self._radius, self._leak = zfold.radius, zfold.fold_leak_fraction
         self.state = None
-        self._v = 0.0
+        self._v = None
+        self._cv = self.volume.gas.cv
 
-    def start(self, volumes: list) -> list:
+    def _segments(self, volumes: list, phi: list):
+        from ..gas import chain_volumes
+        from ..kink.geometry import fold_flow_area
+
+        areas = [fold_flow_area(x, self._radius, self._leak) for x in phi]
+        return chain_volumes(volumes, self._end), areas
+
+    def start(self, volumes: list, phi: list) -> list:
+        if self.model == "segments":
+            self._v, areas = self._segments(volumes, phi)
+            self.state = self.chain.start(self._v, areas)
+            return list(self.state.fold_pressures)
         self._v = self._total(volumes)
         self.state = self.volume.start(self._v)
         return [self.state.p] * self._n
 
-    def advance(self, t: float, h: float, volumes: list) -> list:
+    def advance(self, t: float, h: float, volumes: list, phi: list) -> list:
+        if self.model == "segments":
+            v1, areas = self._segments(volumes, phi)
+            self.state = self.chain.advance(self.state, t, h, self._v, v1, areas)
+            self._v = v1
+            return list(self.state.fold_pressures)
         v1 = self._total(volumes)
         self.state = self.volume.advance(self.state, t, h, self._v, v1)
         self._v = v1
         return [self.state.p] * self._n
+
+    def trial(self, t: float, h: float, volumes: list, phi: list):
+        """The state :meth:`advance` would reach, without taking it."""
+        if self.model == "segments":
+            v1, areas = self._segments(volumes, phi)
+            return self.chain.advance(self.state, t, h, self._v, v1, areas)
+        return self.volume.advance(self.state, t, h, self._v, self._total(volumes))
+
+    def _supply_side(self, state) -> float:
+        """The absolute pressure the supply feeds [Pa] (the first segment's)."""
+        return state.p_abs[0] if self.model == "segments" else state.p_abs
+
+    def indicator(self, state) -> Optional[float]:
+        """p_abs - p_c where the supply is an orifice (< 0 choked), else None."""
+        return self.supply.choke_indicator(self._supply_side(state)) if self._orifice else None
+
+    def next_time(self, t: float) -> float:
+        """The supply table's first time after t [s] (inf if none)."""
+        for x in self._times:
+            if x > t * (1.0 + 1e-12) + 1e-15:
+                return x
+        return math.inf
+
+    def row(self) -> dict:
+        """The gas's recorded quantities (:data:`tubefold.deploy.recorder.GAS_COLUMNS`)."""
+        st = self.state
+        if self.model == "segments":
+            m, U, V = st.mass, st.internal_energy, math.fsum(st.V)
+        else:
+            m, U, V = st.m, st.U, st.V
+        return {"p_abs": self._supply_side(st), "mass": m, "temperature": U / (self._cv * m), "volume": V,
+                "internal_energy": U, "mdot": st.mdot, "supplied_mass": st.mass_supplied,
+                "supplied_enthalpy": st.enthalpy_supplied, "work": st.work}
 
 
 def supply_of(zfold: ZFold):
@@ -187,6 +254,4 @@ def pressure_source(zfold: ZFold, volumes: FoldVolumes):
     """The pressure of the scene's ``gas_model``."""
     if zfold.gas_model == "constant":
         return ConstantPressure(zfold)
-    if zfold.gas_model == "single":
-        return GasPressure(zfold, volumes)
-    raise NotImplementedError("gas_model 'segments' needs the per-segment gas (tubefold.gas)")
+    return GasPressure(zfold, volumes)

@@ -39,8 +39,8 @@ from .scene import ZFold
 __all__ = ["Recorder", "Deployment", "GAS_COLUMNS"]
 
 #: The gas's recorded quantities: name -> unit.
-GAS_COLUMNS = {"p_abs": "Pa", "mass": "kg", "temperature": "K", "volume": "m^3", "mdot": "kg/s",
-               "supplied_mass": "kg", "supplied_enthalpy": "J", "work": "J"}
+GAS_COLUMNS = {"p_abs": "Pa", "mass": "kg", "temperature": "K", "volume": "m^3", "internal_energy": "J",
+               "mdot": "kg/s", "supplied_mass": "kg", "supplied_enthalpy": "J", "work": "J"}
 
 
 class Recorder:
@@ -75,15 +75,9 @@ class Recorder:
         if s.hits:
             self.events[k] = (list(s.approach), list(s.depart), s.v_before, list(s.M_next))
         if self.gas is not None:
-            g, st = self.gas, s.pressure.state
-            g["p_abs"].append(st.p_abs)
-            g["mass"].append(st.m)
-            g["temperature"].append(st.T)
-            g["volume"].append(st.V)
-            g["mdot"].append(st.mdot)
-            g["supplied_mass"].append(st.mass_supplied)
-            g["supplied_enthalpy"].append(st.enthalpy_supplied)
-            g["work"].append(st.work)
+            g = self.gas
+            for name, value in s.pressure.row().items():
+                g[name].append(value)
 
     def arrays(self) -> dict:
         k = len(self.t)
@@ -328,21 +322,22 @@ class Deployment:
     def gas_energy(self) -> dict:
         """The gas's book [J]: the supplied enthalpy (by the trapezoidal rule of the
         recorded mdot c_p T_s, and the gas model's own), the change of its internal
-        energy c_v (m T - m0 T0), int p_abs dV (trapezoidal, and the gas model's own),
+        energy U - U0, int p_abs dV (trapezoidal over the folds' volumes at their pressures,
+        and the gas model's own),
         and the heat ``Q = dU + W - H`` the isothermal model exchanges (0 adiabatic)."""
         from .loads import control_volume
 
         z, g = self.zfold, self.gas
         cv = control_volume(z)
-        R, gamma = cv.gas.R, cv.gas.gamma
-        c_v, c_p = R / (gamma - 1.0), gamma * R / (gamma - 1.0)
+        c_p = cv.gas.cp
         T_s = z.supply_temperature if z.supply_temperature is not None else z.gas_temperature
         H = _trapezoid(self.t, c_p * T_s * g["mdot"], c_p * T_s * g["mdot"])
         fv, s = FoldVolumes(z, None), self._sides()
-        vdot_l = np.sum(fv.arrays(s["phi_l"])[1] * 0.5 * s["v_l"], axis=1)
-        vdot_r = np.sum(fv.arrays(s["phi_r"])[1] * 0.5 * s["v_r"], axis=1)
-        W = _trapezoid(self.t, g["p_abs"] * vdot_l, g["p_abs"] * vdot_r)
-        dU = c_v * (g["mass"] * g["temperature"] - g["mass"][0] * g["temperature"][0])
+        p_abs = self.pressure + z.ambient_pressure  # each fold's halves at their segments' mean
+        w_l = np.sum(p_abs * fv.arrays(s["phi_l"])[1] * 0.5 * s["v_l"], axis=1)
+        w_r = np.sum(p_abs * fv.arrays(s["phi_r"])[1] * 0.5 * s["v_r"], axis=1)
+        W = _trapezoid(self.t, w_l, w_r)
+        dU = g["internal_energy"] - g["internal_energy"][0]
         return {"supplied_enthalpy_J": float(H[-1]), "supplied_enthalpy_model_J": float(g["supplied_enthalpy"][-1]),
                 "internal_energy_change_J": float(dU[-1]), "work_J": float(W[-1]),
                 "work_model_J": float(g["work"][-1]), "heat_J": float(dU[-1] + W[-1] - H[-1])}

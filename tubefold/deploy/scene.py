@@ -19,7 +19,8 @@ by a step to 6900 Pa at t = 0, in space:
   [kg/s]), ...] linear between points; "orifice": ``supply_pressure`` [Pa abs]
   (default: ambient + ``pressure``), ``orifice_area`` [m^2], ``discharge_coefficient``),
   ``supply_temperature`` [K] (default: T0), and for the per-segment model the folds'
-  ``fold_discharge_coefficient``;
+  ``fold_discharge_coefficient`` and ``fold_leak_fraction`` (the area a closed fold
+  leaks, a fraction of pi R0^2);
 * ``law``: ``partition`` of the kink law, ``phi_reg`` [rad] its ramp at phi = 0;
 * ``loads``: ``damping`` zeta (the folds' viscous dampers), ``stop_restitution`` of the
   stops at |phi| = pi/2, ``gravity`` (g_x, g_y) [m/s^2] in the chain's plane (x along
@@ -211,6 +212,9 @@ FIELDS: tuple[Field, ...] = (
        "in (0, 1]", _unit_interval),
     _f("fold_discharge_coefficient", "gas", "float", 0.8, "", "per-segment model: the discharge "
        "coefficient of the flow through a fold's kinked section, in (0, 1]", _unit_interval),
+    _f("fold_leak_fraction", "gas", "float", 0.01, "", "per-segment model: the flow area a fold keeps where "
+       "the paper's section closes (|phi| >= 1), as a fraction of pi R0^2, in [0, 1] (an assumption)",
+       _unit_interval),
     _f("partition", "law", "str", "minimum-energy", "", "partition of the kink law", _choice(tuple(PARTITIONS))),
     _f("phi_reg", "law", "float", 1e-3, "rad", "half width of the law's ramp at phi = 0", _positive),
     _f("damping", "loads", "float", 0.0, "", "damping ratio zeta of the folds' viscous dampers", _nonnegative),

@@ -206,8 +206,12 @@ class Stepper:
         self.bracket = Bracket(self.ev)
         self.kernel = ChainKernel(chain, c_damp, gravity)
         psi0 = (2.0 * np.asarray(phi0, dtype=float)).tolist()
-        self.volumes = volumes.of([0.5 * x for x in psi0]) if pressure.needs_volumes else None
-        self.p = pressure.start(self.volumes[0] if self.volumes else None)
+        start_phi = [0.5 * x for x in psi0]
+        self.volumes = volumes.of(start_phi) if pressure.needs_volumes else None
+        self.p = pressure.start(self.volumes[0] if self.volumes else None, start_phi)
+        self._next_time = pressure.next_time(0.0)
+        self._indicator = pressure.indicator(pressure.state) if pressure.needs_volumes else None
+        self.gas_events = 0
         self.M = self.M_next = joints.start([0.5 * x for x in psi0], self.p)
         self.kernel.configure(psi0)
         a0 = [0.0] * nf
@@ -222,12 +226,54 @@ class Stepper:
         self.zero_hits: list = []
         self.steps = self.event_steps = self.impacts = 0
 
+    def _choke(self, t: float, hh: float, hits: list, approach: list, depart: list):
+        """Shorten the step to end where the orifice supply's choke indicator changes sign
+        (an event: the flow's regime changes there), if it does within the step; the
+        root by the Illinois method on the step's fraction, the step ending just past
+        it.  Returns the step, its hits, its approach and depart angles."""
+        pr, fv = self.pressure, self.fold_volumes
+        z0 = self._indicator
+        psi, v, a = self.psi, self.v, self.a
+        psi1, phi1 = self._psi1, self._phi1
+
+        def at(s: float) -> float:
+            _positions(psi, v, a, s * hh, psi1, phi1)
+            return pr.indicator(pr.trial(t, s * hh, fv.of(phi1)[0], phi1))
+
+        z1 = pr.indicator(pr.trial(t, hh, fv.of(approach)[0], approach))
+        if z0 == 0.0 or (z0 < 0.0) == (z1 < 0.0):
+            return hh, hits, approach, depart
+        lo, hi, f_lo, f_hi, side = 0.0, 1.0, z0, z1, 0
+        for _ in range(100):
+            if hi - lo <= 1e-12:
+                break
+            s = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+            if not lo < s < hi:
+                s = 0.5 * (lo + hi)
+            f = at(s)
+            if (f < 0.0) == (f_lo < 0.0):
+                lo, f_lo = s, f
+                if side == -1:
+                    f_hi *= 0.5
+                side = -1
+            else:
+                hi, f_hi = s, f
+                if side == 1:
+                    f_lo *= 0.5
+                side = 1
+        self.gas_events += 1
+        hh *= hi
+        _positions(psi, v, a, hh, psi1, phi1)
+        return hh, [], phi1, phi1
+
     def step(self) -> None:
         """One step from the current point (module docstring)."""
         h, ev, kernel = self.h, self.ev, self.kernel
         psi, v, a, phi = self.psi, self.v, self.a, self.phi
         psi1, phi1, v1, a1 = self._psi1, self._phi1, self._v1, self._a1
         t = self.t
+        if self._next_time - t < h:  # a time event of the supply
+            h = self._next_time - t
         hh = h
         _positions(psi, v, a, hh, psi1, phi1)  # the end of a full step
         hits = []
@@ -245,8 +291,16 @@ class Stepper:
         else:
             approach = depart = phi1
         if self.volumes is not None:
+            if self._indicator is not None:
+                hh, hits, approach, depart = self._choke(t, hh, hits, approach, depart)
+                if approach is self._phi1:
+                    phi1 = approach  # (shortened: the end of the shorter step)
             self.volumes = self.fold_volumes.of(approach)
-            p1 = self.pressure.advance(t, hh, self.volumes[0])
+            p1 = self.pressure.advance(t, hh, self.volumes[0], approach)
+            if self._indicator is not None:
+                self._indicator = self.pressure.indicator(self.pressure.state)
+            if t + hh >= self._next_time * (1.0 - 1e-12):
+                self._next_time = self.pressure.next_time(t + hh)
         else:
             p1 = self.p  # constant
         M1 = self.joints.advance(t, hh, approach, p1)
