@@ -2,10 +2,15 @@
 evaluation of the joint law, measured side by side in this process.
 
     python benchmarks/master_cost.py [--segments 3 6 10 20] [--repeat 5] [--damped]
+                                     [--loads constant gravity gas gas+gravity]
                                      [--baseline DIR [DIR ...]]
 
-For each segment count: one deployment of the default tube (library law, h = 1e-4 s,
-undamped until deployed; ``--damped``: zeta = 0.5 until settled as well): the wall time
+For each segment count and each of ``--loads`` (``constant``: the step to 6900 Pa at
+t = 0, the first schema's scene; ``gravity``: 9.81 m/s^2 down; ``gas``: one control
+volume of nitrogen fed by an orifice regulated at 6900 Pa, adiabatic, the folds' volumes
+and the gas stepped every step; ``gas+gravity``: both): one deployment of the default
+tube (library law, h = 1e-4 s, undamped until deployed; ``--damped``: zeta = 0.5 until
+settled as well, or deployed with gravity or a gas): the wall time
 of its step loop (``Deployment.wall_s``: from the first step to the last, without
 building the law) / (steps x folds) is the cost per fold-step, which includes the law's
 own evaluations (one per fold and step, two more per fold at an event).  The reference
@@ -90,22 +95,41 @@ def main(argv=None) -> int:
     ap.add_argument("--segments", type=int, nargs="+", default=[3, 6, 10, 20])
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--damped", action="store_true", help="zeta = 0.5, run until settled")
+    ap.add_argument("--loads", nargs="+", choices=LOADS, default=["constant"], help="the scenes (default constant)")
     ap.add_argument("--baseline", type=Path, nargs="+", default=[], metavar="DIR",
                     help="also time the master of an older tubefold/ in each DIR (its tubefold.deploy, "
                          "or tubefold.zfold for 0.1.0)")
     args = ap.parse_args(argv)
-    runners = {"tubefold.deploy": lambda z: deploy.run(z, "library", 1e-4)}
-    for i, directory in enumerate(args.baseline):  # named by the directory
-        runners[Path(directory).name[:16]] = baseline_runner(directory, f"tubefold_baseline{i + 1}")
     print(f"library law, h = 1e-4 s, {'damped zeta = 0.5, until settled' if args.damped else 'undamped'}; "
           f"law: JointLaw.moment")
-    print(f"{'master':>16s} {'segments':>8s} {'steps':>7s} {'us/fold-step':>13s} {'law us/call':>12s} {'ratio':>7s}")
+    print(f"{'master':>16s} {'loads':>12s} {'segments':>8s} {'steps':>7s} {'us/fold-step':>13s} "
+          f"{'law us/call':>12s} {'ratio':>7s}")
     for n in args.segments:
-        z = deploy.ZFold(segments=n, damping=0.5 if args.damped else 0.0)
-        moment = JointLaw.from_tube(z.fold_tube, z.partition, z.phi_reg).moment
-        for name, (cost, law, steps) in measure(runners, moment, z, args.repeat).items():
-            print(f"{name:>16s} {n:8d} {steps:7d} {cost * 1e6:13.2f} {law * 1e6:12.3f} {cost / law:7.1f}")
+        for loads in args.loads:
+            z, until = scene(n, loads, args.damped)
+            runners = {"tubefold.deploy": lambda z, until=until: deploy.run(z, "library", 1e-4, until=until)}
+            if loads == "constant":
+                for i, directory in enumerate(args.baseline):  # named by the directory
+                    runners[Path(directory).name[:16]] = baseline_runner(directory, f"tubefold_baseline{i + 1}")
+            moment = JointLaw.from_tube(z.fold_tube, z.partition, z.phi_reg).moment
+            for name, (cost, law, steps) in measure(runners, moment, z, args.repeat).items():
+                print(f"{name:>16s} {loads:>12s} {n:8d} {steps:7d} {cost * 1e6:13.2f} {law * 1e6:12.3f} "
+                      f"{cost / law:7.1f}")
     return 0
+
+
+LOADS = ("constant", "gravity", "gas", "gas+gravity")
+
+
+def scene(segments: int, loads: str, damped: bool):
+    """The benchmark's scene for ``loads`` (module docstring) and the run's ``until``."""
+    gas = loads.startswith("gas")
+    kw = {"gravity": (0.0, -9.81)} if loads.endswith("gravity") else {}
+    if gas:
+        kw.update(gas_model="single", supply="orifice", thermal="adiabatic", start_pressure=10.0)
+    damping = 0.5 if damped else 0.0
+    until = "deployed" if (gas or "gravity" in loads) else None
+    return deploy.ZFold(segments=segments, damping=damping, **kw), until
 
 
 if __name__ == "__main__":

@@ -40,6 +40,7 @@ CASES = {
 
 def record(changes: dict) -> dict:
     d = deploy.run(deploy.ZFold(**changes), "library", STEP)
+    e = d.energy()
     return {
         "zfold": changes,
         "law": "library",
@@ -49,7 +50,9 @@ def record(changes: dict) -> dict:
         "deploy_time": float(d.deploy_time),
         "settle_time": float(d.settle_time) if d.settled else None,
         "steps": int(d.steps),
-        "energy_rel_error": float(d.energy()["rel_error"]),
+        # T + D + L against p dV, the ramp's share not booked (the file's definition)
+        "energy_rel_error": abs(e["kinetic_J"] + e["damping_J"] + e["dissipated_J"] - e["pressure_work_J"])
+        / e["pressure_work_J"],
     }
 
 

@@ -106,10 +106,11 @@ class LibraryJoints(FoldJoints):
     """The library's joint law (:class:`tubefold.joint.JointLaw`, its table and the ramp
     below phi_reg) called directly; the breakpoints are the law's.
 
-    :meth:`volumes` gives the folds' gas volumes and their rates with their unit-pressure
-    moments in one interval search each (``JointLaw.moment_volume`` at p = 1 Pa; M is
-    linear in p > 0); an :meth:`advance` at the same angles that follows it takes M from
-    those, so a gas-coupled step costs one table search per fold."""
+    :meth:`volumes` gives the folds' gas volumes and their rates with their moments at the
+    law's own pressure p_0 in one interval search each (``JointLaw.moment_volume``); an
+    :meth:`advance` at the same angles that follows it takes M = (p / p_0) M(p_0) from
+    those (M is linear in p > 0, none at p <= 0), so a gas-coupled step costs one table
+    search per fold."""
 
     name = "library"
 
@@ -121,6 +122,7 @@ class LibraryJoints(FoldJoints):
         self._seen = None  # the angles of the last volumes() call
         self._unit: list = []
         self._default = None  # a pressure list found to hold the law's own pressure everywhere
+        self._per_pa = 1.0 / self.law.pressure
 
     def _is_default(self, p) -> bool:
         """Whether every p is the law's own pressure (the fast call without it)."""
@@ -137,22 +139,18 @@ class LibraryJoints(FoldJoints):
             return [m(x) for x in _floats(phi)]
         return [m(x, q) for x, q in zip(_floats(phi), p)]
 
-    def volumes(self, phi) -> tuple[list, list]:
+    def volumes(self, phi) -> tuple[tuple, tuple]:
         """(V [m^3], dV/dphi [m^3/rad]) of each fold at ``phi`` (both halves)."""
         mv = self._mv
-        unit, vol, rate = [], [], []
-        for x in _floats(phi):
-            m, v, dv = mv(x, 1.0)
-            unit.append(m)
-            vol.append(v)
-            rate.append(dv)
+        unit, vol, rate = zip(*[mv(x) for x in (phi if type(phi) is list else _floats(phi))])
         self._seen, self._unit = phi, unit
         return vol, rate
 
     def advance(self, t, h, phi, p) -> Floats:
         if phi is self._seen:
             self._seen = None
-            return [q * m if q > 0.0 else 0.0 for q, m in zip(p, self._unit)]
+            r = self._per_pa
+            return [q * r * m if q > 0.0 else 0.0 for q, m in zip(p, self._unit)]
         m = self._moment
         if p is self._default or self._is_default(p):
             return [m(x) for x in phi] if type(phi) is list else [m(x) for x in _floats(phi)]

@@ -91,14 +91,17 @@ class FoldVolumes:
         mv = self._mv
         vol, rate = [], []
         for x in phi:
-            _, v, dv = mv(x, 1.0)
+            _, v, dv = mv(x)
             vol.append(v)
             rate.append(dv)
         return vol, rate
 
     def total(self, volumes: Sequence[float]) -> float:
         """V = the rest of the straight tube + sum_j V_j [m^3]."""
-        return self._rest + math.fsum(volumes)
+        total = self._rest
+        for v in volumes:
+            total += v
+        return total
 
     def arrays(self, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(V_j, dV_j/dphi) at every record (arrays of the shape of ``phi``)."""
@@ -150,6 +153,7 @@ class GasPressure:
         self._ambient = zfold.ambient_pressure
         self._times = tuple(self.supply.breakpoints)
         self._orifice = isinstance(self.supply, gas.OrificeSupply)
+        self._p_c = self.supply.critical_pressure if self._orifice else None
         if self.model == "segments":
             self.chain = gas.ControlVolumeChain(self.volume, zfold.segments, zfold.fold_discharge_coefficient)
             self._end = 0.5 * math.pi * zfold.radius ** 2 * zfold.segment_length
@@ -185,6 +189,14 @@ class GasPressure:
         self._v = v1
         return [self.state.p] * self._n
 
+    def mark(self) -> tuple:
+        """The gas's state and volume now (to :meth:`reset` to)."""
+        return self.state, self._v
+
+    def reset(self, mark: tuple) -> None:
+        """Back to a :meth:`mark` (a step taken again, shorter)."""
+        self.state, self._v = mark
+
     def trial(self, t: float, h: float, volumes: list, phi: list):
         """The state :meth:`advance` would reach, without taking it."""
         if self.model == "segments":
@@ -197,8 +209,11 @@ class GasPressure:
         return state.p_abs[0] if self.model == "segments" else state.p_abs
 
     def indicator(self, state) -> Optional[float]:
-        """p_abs - p_c where the supply is an orifice (< 0 choked), else None."""
-        return self.supply.choke_indicator(self._supply_side(state)) if self._orifice else None
+        """p_abs - p_c where the supply is an orifice (< 0 choked; the supply's
+        choke_indicator), else None."""
+        if self._p_c is None:
+            return None
+        return (state.p_abs[0] if self.model == "segments" else state.p_abs) - self._p_c
 
     def next_time(self, t: float) -> float:
         """The supply table's first time after t [s] (inf if none)."""
@@ -207,9 +222,9 @@ class GasPressure:
                 return x
         return math.inf
 
-    def row(self) -> dict:
-        """The gas's recorded quantities (:data:`tubefold.deploy.recorder.GAS_COLUMNS`)."""
-        st = self.state
+    def row(self, st) -> dict:
+        """The recorded quantities of the gas's state ``st``
+        (:data:`tubefold.deploy.recorder.GAS_COLUMNS`)."""
         if self.model == "segments":
             m, U, V = st.mass, st.internal_energy, math.fsum(st.V)
         else:

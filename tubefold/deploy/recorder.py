@@ -58,7 +58,8 @@ class Recorder:
         self.a: list = []
         self.M: list = []
         self.p: list = []
-        self.gas: Optional[dict] = {k: [] for k in GAS_COLUMNS} if gas else None
+        self.gas: Optional[list] = [] if gas else None  # the gas's states
+        self._source = stepper.pressure
         self.events: dict = {}
         self.add(stepper)
 
@@ -75,9 +76,7 @@ class Recorder:
         if s.hits:
             self.events[k] = (list(s.approach), list(s.depart), s.v_before, list(s.M_next))
         if self.gas is not None:
-            g = self.gas
-            for name, value in s.pressure.row().items():
-                g[name].append(value)
+            self.gas.append(s.pressure.state)
 
     def arrays(self) -> dict:
         k = len(self.t)
@@ -87,7 +86,11 @@ class Recorder:
                 out[name] = np.tile(np.array(self._p0, dtype=float), (k, 1))
                 continue
             out[name] = np.array(getattr(self, name), dtype=float).reshape(k, -1)
-        out["gas"] = None if self.gas is None else {n: np.array(v, dtype=float) for n, v in self.gas.items()}
+        if self.gas is None:
+            out["gas"] = None
+        else:
+            rows = [self._source.row(st) for st in self.gas]
+            out["gas"] = {n: np.array([r[n] for r in rows], dtype=float) for n in GAS_COLUMNS}
         return out
 
 

@@ -226,13 +226,13 @@ class Stepper:
         self.zero_hits: list = []
         self.steps = self.event_steps = self.impacts = 0
 
-    def _choke(self, t: float, hh: float, hits: list, approach: list, depart: list):
-        """Shorten the step to end where the orifice supply's choke indicator changes sign
-        (an event: the flow's regime changes there), if it does within the step; the
-        root by the Illinois method on the step's fraction, the step ending just past
-        it.  Returns the step, its hits, its approach and depart angles."""
+    def _choke(self, t: float, hh: float):
+        """The step shortened to end where the orifice supply's choke indicator changes
+        sign within it (an event: the flow's regime changes there): the root by the
+        Illinois method on the step's fraction, the step ending just past it.  Returns
+        the step, its hits (none: the root comes before them), its approach and depart
+        angles (the shorter step's end)."""
         pr, fv = self.pressure, self.fold_volumes
-        z0 = self._indicator
         psi, v, a = self.psi, self.v, self.a
         psi1, phi1 = self._psi1, self._phi1
 
@@ -240,10 +240,7 @@ class Stepper:
             _positions(psi, v, a, s * hh, psi1, phi1)
             return pr.indicator(pr.trial(t, s * hh, fv.of(phi1)[0], phi1))
 
-        z1 = pr.indicator(pr.trial(t, hh, fv.of(approach)[0], approach))
-        if z0 == 0.0 or (z0 < 0.0) == (z1 < 0.0):
-            return hh, hits, approach, depart
-        lo, hi, f_lo, f_hi, side = 0.0, 1.0, z0, z1, 0
+        lo, hi, f_lo, f_hi, side = 0.0, 1.0, self._indicator, at(1.0), 0
         for _ in range(100):
             if hi - lo <= 1e-12:
                 break
@@ -291,16 +288,23 @@ class Stepper:
         else:
             approach = depart = phi1
         if self.volumes is not None:
-            if self._indicator is not None:
-                hh, hits, approach, depart = self._choke(t, hh, hits, approach, depart)
-                if approach is self._phi1:
-                    phi1 = approach  # (shortened: the end of the shorter step)
+            pr = self.pressure
+            mark = pr.mark() if self._indicator is not None else None
             self.volumes = self.fold_volumes.of(approach)
-            p1 = self.pressure.advance(t, hh, self.volumes[0], approach)
+            p1 = pr.advance(t, hh, self.volumes[0], approach)
             if self._indicator is not None:
-                self._indicator = self.pressure.indicator(self.pressure.state)
+                z1 = pr.indicator(pr.state)
+                z0 = self._indicator
+                if z0 != 0.0 and (z0 < 0.0) != (z1 < 0.0):  # the supply's regime changes in the step
+                    pr.reset(mark)
+                    hh, hits, approach, depart = self._choke(t, hh)
+                    phi1 = approach  # the end of the shorter step
+                    self.volumes = self.fold_volumes.of(approach)
+                    p1 = pr.advance(t, hh, self.volumes[0], approach)
+                    z1 = pr.indicator(pr.state)
+                self._indicator = z1
             if t + hh >= self._next_time * (1.0 - 1e-12):
-                self._next_time = self.pressure.next_time(t + hh)
+                self._next_time = pr.next_time(t + hh)
         else:
             p1 = self.p  # constant
         M1 = self.joints.advance(t, hh, approach, p1)
