@@ -74,13 +74,14 @@ def law_cost(moment, rounds: int = 5) -> float:
     return min(timeit.repeat(calls, number=n, repeat=rounds)) / (n * len(phis))
 
 
-def measure(runners: dict, moment, z, repeat: int) -> dict:
-    """For each runner: (seconds per fold-step, law seconds per call, steps) of its round
-    with the smallest ratio; a round times the law, one deployment of each runner and
-    the law again, so that they all see about the same load."""
+def measure(runners: dict, moment, repeat: int) -> dict:
+    """For each runner (name -> (run_one, scene)): (seconds per fold-step, law seconds per
+    call, steps) of its round with the smallest ratio; a round times, for every runner in
+    turn, the law, one deployment and the law again, so that they all see about the same
+    load."""
     best: dict = {}
     for _ in range(repeat):
-        for name, run_one in runners.items():
+        for name, (run_one, z) in runners.items():
             law_before = law_cost(moment)
             d = run_one(z)
             law = 0.5 * (law_before + law_cost(moment))
@@ -105,16 +106,20 @@ def main(argv=None) -> int:
     print(f"{'master':>16s} {'loads':>12s} {'segments':>8s} {'steps':>7s} {'us/fold-step':>13s} "
           f"{'law us/call':>12s} {'ratio':>7s}")
     for n in args.segments:
+        runners = {}
         for loads in args.loads:
             z, until = scene(n, loads, args.damped)
-            runners = {"tubefold.deploy": lambda z, until=until: deploy.run(z, "library", 1e-4, until=until)}
+            runners[("tubefold.deploy", loads)] = (lambda z, until=until: deploy.run(z, "library", 1e-4, until=until),
+                                                   z)
             if loads == "constant":
                 for i, directory in enumerate(args.baseline):  # named by the directory
-                    runners[Path(directory).name[:16]] = baseline_runner(directory, f"tubefold_baseline{i + 1}")
-            moment = JointLaw.from_tube(z.fold_tube, z.partition, z.phi_reg).moment
-            for name, (cost, law, steps) in measure(runners, moment, z, args.repeat).items():
-                print(f"{name:>16s} {loads:>12s} {n:8d} {steps:7d} {cost * 1e6:13.2f} {law * 1e6:12.3f} "
-                      f"{cost / law:7.1f}")
+                    runners[(Path(directory).name[:16], loads)] = (
+                        baseline_runner(directory, f"tubefold_baseline{i + 1}"), z)
+        z0 = scene(n, "constant", args.damped)[0]
+        moment = JointLaw.from_tube(z0.fold_tube, z0.partition, z0.phi_reg).moment
+        for (name, loads), (cost, law, steps) in measure(runners, moment, args.repeat).items():
+            print(f"{name:>16s} {loads:>12s} {n:8d} {steps:7d} {cost * 1e6:13.2f} {law * 1e6:12.3f} "
+                  f"{cost / law:7.1f}")
     return 0
 
 

@@ -14,7 +14,7 @@ run (checked in both), so the stops' impacts play no part.
   co-simulation master with events at the law's breakpoints (second order).
 * MuJoCo: a chain of 5 bodies with hinge joints about z, each with the segment's mass at
   mid-length and its inertia about the centre ``m (L^2/12 + R0^2/2)`` (the model's thin
-  shell, ``tubefold/deploy/model.py``), the first segment the world (clamped), no
+  shell, ``tubefold/deploy/scene.py``), the first segment the world (clamped), no
   gravity, no geoms (no contacts); RK4 with a fixed timestep.  The joint law enters as a
   Python passive-force callback (``mujoco.set_mjcb_passive``): ``qfrc_passive_j =
   -M(q_j / 2) - c dq_j/dt`` with M the same library law and regularization

@@ -134,3 +134,19 @@ def test_fmu_with_p_as_a_parameter_refuses_a_changing_pressure(tubekink_fmu):
                          "test_fmu_with_p_as_a_parameter_refuses_a_changing_pressure checks the refusal")
 def test_gas_driven_deploy_time_is_the_same_through_every_law_path():
     """Library, co-simulation, model exchange, FMI 3.0: the gas-driven deploy time."""
+
+
+def test_cli_deploy_json_with_gas(tmp_path, capsys):
+    """`tubefold deploy examples/zfold_gas.toml --json`: the gas's masses and pressures."""
+    import json
+    from pathlib import Path
+
+    from tubefold.cli import main
+
+    scene = Path(__file__).resolve().parents[1] / "examples" / "zfold_gas.toml"
+    assert main(["deploy", str(scene), "--out", str(tmp_path), "--json", "--no-plots", "--step", "2e-4"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    g = s["gas"]
+    assert g["mass_end"] == pytest.approx(g["mass_start"] + g["mass_supplied"], rel=1e-15)
+    assert g["pressure_start"] == 10.0 and g["pressure_start"] < g["pressure_end"] <= g["pressure_peak"] < 6900.0
+    assert s["deploy_time"] == max(s["fold_times"]) and s["energy_error"] < 1e-3

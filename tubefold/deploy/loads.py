@@ -82,8 +82,8 @@ class FoldVolumes:
         self.law = fold_laws(zfold)
         self._joints = joints if isinstance(joints, LibraryJoints) else None
         self._mv = self.law.moment_volume
-        # the tube outside the folds' tubes: half of segment 1 and half of segment n
-        self._rest = straight_volume(zfold) - zfold.folds * math.pi * zfold.radius ** 2 * zfold.segment_length
+        #: the tube outside the folds' tubes: half of segment 1 and half of segment n [m^3]
+        self.rest = straight_volume(zfold) - zfold.folds * math.pi * zfold.radius ** 2 * zfold.segment_length
 
     def of(self, phi: list) -> tuple[list, list]:
         if self._joints is not None:
@@ -98,10 +98,7 @@ class FoldVolumes:
 
     def total(self, volumes: Sequence[float]) -> float:
         """V = the rest of the straight tube + sum_j V_j [m^3]."""
-        total = self._rest
-        for v in volumes:
-            total += v
-        return total
+        return self.rest + sum(volumes)
 
     def arrays(self, phi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(V_j, dV_j/dphi) at every record (arrays of the shape of ``phi``)."""
@@ -149,6 +146,7 @@ class GasPressure:
         self.volume = control_volume(zfold)
         self.supply = self.volume.supply
         self._total = volumes.total
+        self._rest = volumes.rest
         self._n = zfold.folds
         self._ambient = zfold.ambient_pressure
         self._times = tuple(self.supply.breakpoints)
@@ -184,10 +182,10 @@ class GasPressure:
             self.state = self.chain.advance(self.state, t, h, self._v, v1, areas)
             self._v = v1
             return list(self.state.fold_pressures)
-        v1 = self._total(volumes)
-        self.state = self.volume.advance(self.state, t, h, self._v, v1)
+        v1 = self._rest + sum(volumes)
+        self.state = st = self.volume.advance(self.state, t, h, self._v, v1)
         self._v = v1
-        return [self.state.p] * self._n
+        return [st.p] * self._n
 
     def mark(self) -> tuple:
         """The gas's state and volume now (to :meth:`reset` to)."""
