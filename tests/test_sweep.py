@@ -100,8 +100,12 @@ def test_spec_latin_hypercube_is_stratified_and_seeded():
     first = study.cases[:20]
     strata = sorted(int((c.params["pressure"] - 4000.0) / 4000.0 * 20) for c in first)
     assert strata == list(range(20))  # one sample in each twentieth of [4000, 8000)
-    assert all(len(c.params["perturbation"]) == 4 for c in study.cases)  # the most folds: 5 segments
-    assert [c.params for c in study.cases[20:]] == [{**c.params, "segments": 5} for c in first]
+    # a sample has an offset for each fold of the case with the most (5 segments, 4 folds);
+    # the 3-segment case of the same sample takes the first 2 (the model refuses more)
+    assert all(len(c.params["perturbation"]) == 2 for c in first)
+    assert all(len(c.params["perturbation"]) == 4 for c in study.cases[20:])
+    assert [c.params for c in first] == [{**c.params, "segments": 3, "perturbation": c.params["perturbation"][:2]}
+                                         for c in study.cases[20:]]
     again = parse_spec(textwrap.dedent(text))
     assert [c.case_id for c in again.cases] == [c.case_id for c in study.cases]
     reseeded = parse_spec(textwrap.dedent(text).replace("seed = 7", "seed = 8"))
@@ -140,22 +144,24 @@ def test_bad_spec_is_rejected_naming_the_field(text, field):
 
 # ------------------------------------------------------------------------------- rows
 def test_failing_cases_are_rows_with_their_error(tmp_path):
-    # p = 2000 Pa deploys after 0.1 s; L_seg = 0.1 m is too short for the kink (L/R0 < 2 pi)
+    # p = 2000 Pa deploys after 0.1 s: a case that runs and fails (the model cannot tell
+    # before it runs), a row with its error; the others are measured
     path = write_spec(tmp_path, "[run]\nstep = 5e-4\nt_max = 0.1\n[fixed]\nsegments = 3\n"
-                                "[grid]\npressure = [6900.0, 2000.0]\nsegment_length = [0.23, 0.1]\n")
+                                "[grid]\npressure = [6900.0, 2000.0]\nsegment_length = [0.23, 0.26]\n")
     result = run_sweep(path, str(tmp_path / "out"), workers=0, progress=False)
     rows = ResultStore(str(tmp_path / "out")).load().to_pylist()
-    assert (result.ran, result.failed, len(rows)) == (4, 3, 4)
+    assert (result.ran, result.failed, len(rows), result.failed_total) == (4, 2, 4, 2)
+    assert not result.all_failed
     by = {(r["pressure"], r["segment_length"]): r for r in rows}
-    ok = by[(6900.0, 0.23)]
-    assert ok["status"] == "ok" and ok["error"] is None
-    assert ok["deploy_time"] == max(ok["fold_deploy_times"]) and ok["steps"] > 0
-    assert ok["energy_error"] < 1e-3 and ok["tip_speed"] > 0.0 and ok["settle_time"] is None
-    assert by[(2000.0, 0.23)]["status"] == "failed" and "not deployed by t = 0.1" in by[(2000.0, 0.23)]["error"]
-    for p in (6900.0, 2000.0):
-        r = by[(p, 0.1)]
-        assert r["status"] == "failed" and r["error"].startswith("ValueError") and "too short for the kink" in r["error"]
-        assert r["deploy_time"] is None and r["wall_s"] is not None
+    for length in (0.23, 0.26):
+        ok = by[(6900.0, length)]
+        assert ok["status"] == "ok" and ok["error"] is None
+        assert ok["deploy_time"] == max(ok["fold_deploy_times"]) and ok["steps"] > 0
+        assert ok["energy_error"] < 1e-3 and ok["tip_speed"] > 0.0 and ok["settle_time"] is None
+        bad = by[(2000.0, length)]
+        assert bad["status"] == "failed" and "not deployed by t = 0.1" in bad["error"]
+        assert bad["deploy_time"] is None and bad["wall_s"] is not None
+    assert "not deployed by t = 0.1" in result.first_error
 
 
 def test_stop_impacts_are_counted_for_each_fold(tmp_path):
@@ -322,7 +328,7 @@ def test_cli_sweep_and_plot(tmp_path, capsys):
     assert main(["sweep-plot", str(out), "--out", str(tmp_path / "plots")]) == 0
     written = capsys.readouterr().out.split()
     names = sorted(os.path.basename(p) for p in written)
-    assert names == ["histogram.png", "overview.png", "time_vs_perturbation.png", "time_vs_pressure.png"]
+    assert names == ["histogram.png", "overview.png", "vs_perturbation.png", "vs_pressure.png"]
     for p in written:
         with open(p, "rb") as f:
             assert f.read(8) == b"\x89PNG\r\n\x1a\n"

@@ -5,10 +5,11 @@ and the FMU build.
     tubefold pinch --delta 0.003 0.01 --end-stiffness 1
     tubefold figures DIR
     tubefold build-fmu [--out DIR]
-    tubefold sweep SPEC.toml --out RESULTS [--scheduler ADDRESS] [--workers N] [--csv]
+    tubefold sweep SPEC.toml --out RESULTS [--scheduler ADDRESS] [--workers N] [--csv [--convert]]
     tubefold sweep-plot RESULTS [--out DIR]
 
-Errors are reported as one line on stderr with exit status 2 (no traceback).
+Errors are reported as one line on stderr with exit status 2 (no traceback).  A sweep
+whose every case failed prints its summary and exits with status 1.
 """
 from __future__ import annotations
 
@@ -32,6 +33,11 @@ DEFAULT_PRESSURE = 6900.0
 
 class CLIError(Exception):
     """An error to report on one line with exit status 2."""
+
+
+class CommandFailed(CLIError):
+    """A command that ran and failed: what it wrote is printed, then the error on one
+    line, exit status 1."""
 
 
 def _tube_arguments(p: argparse.ArgumentParser) -> None:
@@ -90,13 +96,15 @@ def _parser() -> argparse.ArgumentParser:
     w = sub.add_parser("sweep", help="run a design study of z-fold deployments (Dask)",
                        description="Run every case of the study SPEC.toml (tubefold/deploy/spec.py) on a "
                                    "Dask cluster, streaming one row per case into RESULTS; rerunning "
-                                   "resumes.  Needs the 'sweep' extra.")
+                                   "resumes.  Exits 1 if every case failed.  Needs the 'sweep' extra.")
     w.add_argument("spec", help="the study's spec (TOML)")
     w.add_argument("--out", required=True, help="results directory, or a URL fsspec understands")
     w.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler (tcp://HOST:PORT)")
     w.add_argument("--workers", type=int, metavar="N",
                    help="LocalCluster worker processes (default: one per core; 0: run in this process)")
     w.add_argument("--csv", action="store_true", help="write the table as CSV instead of Parquet")
+    w.add_argument("--convert", action="store_true",
+                   help="for a study whose table is in the other format: write this format too, keeping it")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
 
     sp = sub.add_parser("sweep-plot", help="draw a design study's results (PNG)",
@@ -194,11 +202,15 @@ def _sweep(args, out) -> None:
         raise CLIError("give --scheduler or --workers, not both")
     try:
         result = run_sweep(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
-                           table_format="csv" if args.csv else "parquet", progress=not args.quiet)
+                           table_format="csv" if args.csv else "parquet", progress=not args.quiet,
+                           convert=args.convert)
     except KeyboardInterrupt:
         raise CLIError(f"interrupted; every finished case is in {args.out}: rerun the same command to resume") \
             from None
     out.write(result.summary() + "\n")
+    if result.all_failed:
+        raise CommandFailed(f"every case failed ({result.failed_total} of {result.cases}); the first: "
+                            f"{result.first_error}; each row has its error: {result.table}")
 
 
 def _sweep_plot(args, out) -> None:
@@ -215,12 +227,17 @@ _COMMANDS = {"kink": _kink, "pinch": _pinch, "figures": _figures, "build-fmu": _
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit status (0, or 2 on any error)."""
+    """Run the command line; returns the exit status (0; 2 on any error; 1 for a
+    sweep whose every case failed)."""
     parser = _parser()
     args = parser.parse_args(argv)  # exits with status 2 on bad usage
     out = io.StringIO()
     try:
         _COMMANDS[args.command](args, out)
+    except CommandFailed as exc:
+        sys.stdout.write(out.getvalue())
+        print(f"tubefold {args.command}: error: {exc}", file=sys.stderr)
+        return 1
     except (CLIError, ValueError, TypeError, OSError, RuntimeError) as exc:
         # nothing of a failed command is printed but the error, on one line
         print(f"tubefold {args.command}: error: {exc}", file=sys.stderr)

@@ -61,6 +61,7 @@ __all__ = [
     "Case",
     "MEASURED",
     "PARTITION_NAMES",
+    "build_model",
     "run_case",
     "run_cases",
     "failed_row",
@@ -190,6 +191,16 @@ def _measure(zfold: ZFold, dep) -> dict:
     }
 
 
+def build_model(params: dict) -> ZFold:
+    """The model of a case's parameters (every name of :data:`PARAMETERS`, or some of
+    them: the others take their defaults); ValueError, naming the parameter, for values
+    the model refuses.  The spec checks every case with it before anything runs."""
+    kw = dict(params)
+    if "perturbation" in kw:
+        kw["perturbation"] = tuple(kw["perturbation"])
+    return ZFold(**kw)
+
+
 def _worker_name() -> str:
     return f"{socket.gethostname()}:{os.getpid()}"
 
@@ -216,9 +227,7 @@ def run_case(case: Case, settings: RunSettings) -> dict:
     row = _row(case, settings)
     t0 = time.perf_counter()
     try:
-        params = dict(case.params)
-        params["perturbation"] = tuple(params["perturbation"])
-        zfold = ZFold(**params)
+        zfold = build_model(case.params)
         kw = {"until": settings.until}
         if settings.t_max is not None:
             kw["t_max"] = settings.t_max

@@ -31,12 +31,29 @@
     perturbation = { normal = [0.0, 0.002] }       # each fold's start-angle offset [rad]
 
 The parameters are the fields of :class:`ZFold`, ``perturbation`` (the folds'
-start-angle offsets) among them (see :mod:`tubefold.deploy.case`); each is in at most one of [fixed], [grid], [random].
-Anything wrong in a spec (an unknown section or field, a value of the wrong type, a
-repeated grid value, a bad distribution, a run setting out of its domain) raises
-:class:`SpecError` naming the field, when the spec is read, before any case runs.  A
-case whose parameters the model rejects (a segment too short for the kink, a start
-angle past the law's domain) is not a spec error: it runs, and fails as a row.
+start-angle offsets) among them (see :mod:`tubefold.deploy.case`); each is in at most one
+of [fixed], [grid], [random].  A sampled perturbation has an offset for each fold of the
+case with the most folds; a case with fewer folds takes the first ones.
+
+Anything wrong in a spec raises :class:`SpecError` naming the field, when the spec is
+read, before any case runs (and before anything is written):
+
+* an unknown section or field, a value of the wrong type, a repeated grid value, a bad
+  distribution, a run setting out of its domain;
+* more than :data:`MAX_CASES` cases (counted before any case is made);
+* a case the model refuses (a negative pressure or damping ratio, a radius of 0, fewer
+  than 3 segments, a start angle at or past the stop pi/2, a segment too short for the
+  kink): every case's model is built (:func:`tubefold.deploy.case.build_model`), and the
+  message names the field whose value alone makes a case refused (``grid.pressure[0] =
+  -100.0``), or the whole case when only the combination is refused;
+* a sampled range the model refuses at one of its ends (``uniform``), a normal
+  distribution whose mean it refuses, a choice it refuses, at any grid point.  A normal
+  distribution reaches every value, so no spec keeps it inside a domain: its draws
+  (fixed by the seed) are checked as every case is, and one outside the domain refuses
+  the spec, naming the sample; narrow the standard deviation, or sample a uniform range.
+
+What the model cannot tell before it runs (a case that does not deploy by t_max, or
+does not settle) is a row with status "failed" and its error, not a spec error.
 
 A case's id is the first 16 hex digits of the SHA-256 of its parameters and run
 settings as canonical JSON (:func:`case_id`): the same case has the same id in every
@@ -56,17 +73,22 @@ from typing import Optional
 
 import numpy as np
 
-from .case import LAWS, PARAMETERS, PARTITION_NAMES, Case, RunSettings
+from .case import LAWS, PARAMETERS, PARTITION_NAMES, Case, RunSettings, build_model
 
 if sys.version_info >= (3, 11):
     import tomllib
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-__all__ = ["SpecError", "Study", "load_spec", "parse_spec", "study_from_dict", "case_id", "METHODS"]
+__all__ = ["SpecError", "Study", "load_spec", "parse_spec", "study_from_dict", "case_id", "METHODS",
+           "MAX_CASES"]
 
 #: Sampling methods of [random].
 METHODS = ("monte-carlo", "latin-hypercube")
+#: The most cases a study may have.  Each costs about 1 kB and 0.1 ms (its id, its
+#: model's check) on the client before the first one runs; a larger design is several
+#: studies, or a sample of the space ([random]).
+MAX_CASES = 1_000_000
 _SECTIONS = ("study", "run", "fixed", "grid", "random")
 _STUDY_KEYS = ("name", "description")
 _RUN_KEYS = ("law", "fmu", "step", "until", "t_max", "batch")
@@ -157,6 +179,13 @@ def _keys(where: str, table: dict, allowed) -> None:
             raise SpecError(f"{where}.{key}: unknown (known: {', '.join(allowed)})")
 
 
+def _check_count(where: str, n: int, what: str, factors: str = "") -> None:
+    """SpecError if ``n`` (a count of values or cases) exceeds MAX_CASES."""
+    if n > MAX_CASES:
+        raise SpecError(f"{where}: {n} {what}{factors}, more than the {MAX_CASES} cases a study may have: "
+                        "split it into several studies, or sample the space ([random])")
+
+
 def _grid_values(where: str, name: str, x: object) -> list:
     """The values of one grid parameter: a list, or {from, to, num[, log]} (an integer
     field: {from, to}, every integer)."""
@@ -176,6 +205,7 @@ def _grid_values(where: str, name: str, x: object) -> list:
             lo, hi = (_integer(f"{where}.{k}", x.get(k)) for k in ("from", "to"))
             if hi < lo:
                 raise SpecError(f"{where}: to = {hi!r} is below from = {lo!r}")
+            _check_count(where, hi - lo + 1, "values")
             values = list(range(lo, hi + 1))
         else:
             _keys(where, x, ("from", "to", "num", "log"))
@@ -188,6 +218,7 @@ def _grid_values(where: str, name: str, x: object) -> list:
                 raise SpecError(f"{where}: needs num >= 2 and from < to, got {x!r}")
             if log and lo <= 0.0:
                 raise SpecError(f"{where}: log spacing needs from > 0, got {lo!r}")
+            _check_count(f"{where}.num", num, "values")
             values = [float(v) for v in (np.geomspace(lo, hi, num) if log else np.linspace(lo, hi, num))]
     else:
         raise SpecError(f"{where}: must be a list of values or a table {{from, to, num}}, got {x!r}")
@@ -245,12 +276,46 @@ def _distribution(where: str, name: str, x: object) -> _Dist:
     return _Dist(name, kind, (a, b))
 
 
-def _samples(random: dict, folds: int) -> list[dict]:
-    """The random samples: one dict of parameter values per sample."""
+@dataclass(frozen=True)
+class _Random:
+    """The [random] section read: ``samples`` draws of ``dists`` by ``method``, seeded."""
+
+    samples: int
+    seed: int
+    method: str
+    dists: tuple
+
+    def draw(self, folds: int) -> list[dict]:
+        """The samples: one dict of parameter values per sample (``folds`` offsets for
+        the perturbation)."""
+        # one column of quantiles per scalar parameter, `folds` columns for the perturbation
+        columns = [(d, j) for d in self.dists for j in (range(folds) if d.name == "perturbation" else [None])]
+        n = self.samples
+        rng = np.random.default_rng(self.seed)
+        u = rng.random((n, len(columns)))
+        if self.method == "latin-hypercube":  # one sample in each of n equal strata of every column
+            for c in range(len(columns)):
+                u[:, c] = (rng.permutation(n) + u[:, c]) / n
+        out = []
+        for i in range(n):
+            s: dict = {}
+            for c, (d, j) in enumerate(columns):
+                x = d.draw(float(u[i, c]))
+                if j is None:
+                    s[d.name] = x
+                else:
+                    s.setdefault(d.name, []).append(x)
+            out.append(s)
+        return out
+
+
+def _random(random: dict) -> _Random:
+    """The [random] section, checked."""
     _keys("random", random, _RANDOM_KEYS + tuple(PARAMETERS))
     n = _integer("random.samples", random.get("samples"))
     if n < 1:
         raise SpecError(f"random.samples: must be >= 1, got {n!r}")
+    _check_count("random.samples", n, "samples")
     if "seed" not in random:
         raise SpecError("random.seed: required (an integer: the samples must be reproducible)")
     seed = _integer("random.seed", random["seed"])
@@ -259,27 +324,89 @@ def _samples(random: dict, folds: int) -> list[dict]:
     method = random.get("method", "monte-carlo")
     if method not in METHODS:
         raise SpecError(f"random.method: must be one of {', '.join(METHODS)}; got {method!r}")
-    dists = [_distribution(f"random.{k}", k, v) for k, v in random.items() if k not in _RANDOM_KEYS]
+    dists = tuple(_distribution(f"random.{k}", k, v) for k, v in random.items() if k not in _RANDOM_KEYS)
     if not dists:
         raise SpecError("random: names no parameter to sample")
-    # one column of quantiles per scalar parameter, `folds` columns for the perturbation
-    columns = [(d, j) for d in dists for j in (range(folds) if d.name == "perturbation" else [None])]
-    rng = np.random.default_rng(seed)
-    u = rng.random((n, len(columns)))
-    if method == "latin-hypercube":  # one sample in each of n equal strata of every column
-        for c in range(len(columns)):
-            u[:, c] = (rng.permutation(n) + u[:, c]) / n
-    out = []
-    for i in range(n):
-        s: dict = {}
-        for c, (d, j) in enumerate(columns):
-            x = d.draw(float(u[i, c]))
-            if j is None:
-                s[d.name] = x
-            else:
-                s.setdefault(d.name, []).append(x)
-        out.append(s)
-    return out
+    return _Random(n, seed, method, dists)
+
+
+# ------------------------------------------------------------------ the model's domain
+def _refusal(params: dict) -> Optional[str]:
+    """The model's reason to refuse the parameters (None: it takes them)."""
+    try:
+        build_model(params)
+    except ValueError as exc:
+        return str(exc)
+    return None
+
+
+def _show(x) -> str:
+    return repr(x) if not isinstance(x, list) else "[" + ", ".join(f"{v:.6g}" for v in x) + "]"
+
+
+def _probe(value, dist: _Dist, folds: int):
+    """A distribution's probe value as the parameter takes it (the same offset at each
+    of ``folds`` folds for the perturbation)."""
+    return [value] * folds if dist.name == "perturbation" else value
+
+
+def _check_ranges(rnd: _Random, grid_cases: list[dict]) -> None:
+    """Every sampled range's ends, normal mean and choice, put into each grid point (the
+    other sampled fields at their defaults) that the model takes: SpecError naming the
+    distribution if the model refuses one."""
+    defaults = {d.name: PARAMETERS[d.name][1] for d in rnd.dists}
+    points = [p for p in ({**g, **defaults} for g in grid_cases) if _refusal(p) is None]
+    for d in rnd.dists:
+        where = f"random.{d.name}.{d.kind}"
+        if d.kind == "uniform":
+            probes = [(f"low = {d.args[0]!r}", d.args[0]), (f"high = {d.args[1]!r}", d.args[1])]
+            why = "the range must lie inside the domain"
+        elif d.kind == "normal":
+            probes = [(f"mean = {d.args[0]!r}", d.args[0])]
+            why = "the mean must lie inside the domain"
+        else:
+            probes = [(f"[{k}] = {v!r}", v) for k, v in enumerate(d.args)]
+            why = "every choice must lie inside the domain"
+        for text, value in probes:
+            for p in points:
+                msg = _refusal({**p, d.name: _probe(value, d, p["segments"] - 1)})
+                if msg is not None:
+                    raise SpecError(f"{where}: {text} is outside the model's domain: {msg} ({why}; "
+                                    "nothing was run)")
+
+
+def _check_cases(params: list[dict], sources, alternatives, hints: dict) -> None:
+    """Build every case's model; SpecError if the model refuses one.  ``sources(i)``:
+    the (parameter, spec label) pairs the spec sets in case i; ``alternatives(name,
+    value)``: other values of that parameter to try.  The message names the spec's
+    values of a refused case any one of which, changed alone, makes a case the model
+    takes (one value outside its domain, or the values of a refused combination), else
+    the whole case."""
+    refused = [(i, msg) for i, p in enumerate(params) if (msg := _refusal(p)) is not None]
+    if not refused:
+        return
+    found: dict = {}  # (the spec's values that make a case refused) -> (parameter, the model's message)
+    for i, msg in refused[:200]:  # enough to name what is wrong, bounded in cost
+        p = params[i]
+        fixes = tuple((label, _show(p[name])) for name, label in sources(i)
+                      if any(_refusal({**p, name: alt}) is None for alt in alternatives(name, p[name])))
+        if fixes:
+            found.setdefault(fixes, (next(n for n, lab in sources(i) if lab == fixes[0][0]), msg))
+    tail = f"{len(refused)} of {len(params)} cases refused; nothing was run"
+
+    def said(fixes) -> str:  # changing any one of these values alone makes the case one the model takes
+        return " with ".join(f"{label} = {value}" for label, value in fixes)
+
+    if found:
+        (fixes, (name, msg)), *rest = found.items()
+        also = ""
+        if rest:
+            also = "; also " + ", ".join(said(f) for f, _ in rest[:3])
+            also += f" and {len(rest) - 3} more" if len(rest) > 3 else ""
+        raise SpecError(f"{said(fixes)} is outside the model's domain: {msg}{hints.get(name, '')} ({tail}{also})")
+    i, msg = refused[0]
+    given = ", ".join(f"{label} = {_show(params[i][name])}" for name, label in sources(i))
+    raise SpecError(f"case {i} ({given}): the model refuses it: {msg} ({tail})")
 
 
 # ---------------------------------------------------------------------------- the spec
@@ -342,12 +469,44 @@ def study_from_dict(spec: dict, base_dir: str | Path = ".", source: str = "") ->
     base = {k: (list(d) if isinstance(d, tuple) else d) for k, (_, d) in PARAMETERS.items()}
     base.update({k: _value(f"fixed.{k}", k, v) for k, v in fixed.items()})
     axes = {k: _grid_values(f"grid.{k}", k, v) for k, v in grid.items()}
-    points = [dict(zip(axes, combo)) for combo in itertools.product(*axes.values())]
-    # the perturbation's length: the most folds any case can have
-    seg = axes.get("segments") or ([base["segments"]] if "segments" not in random else
-                                   list(_distribution("random.segments", "segments", random["segments"]).args))
-    samples = _samples(random, max(seg) - 1) if random else [{}]
-    params = [{**base, **p, **s} for p in points for s in samples]
+    rnd = _random(random) if random else None
+    n_samples = rnd.samples if rnd else 1
+    sizes = [len(v) for v in axes.values()]
+    factors = [f"{k} {len(v)}" for k, v in axes.items()] + ([f"{n_samples} samples"] if rnd else [])
+    _check_count("grid x random" if axes and rnd else "grid" if axes else "random", math.prod(sizes) * n_samples,
+                 "cases", f" ({' x '.join(factors)})")
+    combos = list(itertools.product(*(range(n) for n in sizes)))
+    grid_cases = [{**base, **{k: axes[k][j] for k, j in zip(axes, combo)}} for combo in combos]
+    # the perturbation's length: the most folds any case can have (a case takes its own folds' offsets)
+    dists = {d.name: d for d in rnd.dists} if rnd else {}
+    seg = axes.get("segments") or (list(dists["segments"].args) if "segments" in dists else [base["segments"]])
+    folds = max(seg) - 1
+    if rnd:
+        _check_ranges(rnd, grid_cases)
+    samples = rnd.draw(folds) if rnd else [{}]
+    params = []
+    for g in grid_cases:
+        for smp in samples:
+            p = {**g, **smp}
+            if "perturbation" in smp:
+                p["perturbation"] = smp["perturbation"][:max(p["segments"] - 1, 0)]
+            params.append(p)
+    ranged = {k for k, v in grid.items() if isinstance(v, dict)}
+
+    def sources(i: int) -> list:
+        combo, j = combos[i // n_samples], i % n_samples
+        return ([(k, f"fixed.{k}") for k in fixed]
+                + [(k, f"grid.{k}" if k in ranged else f"grid.{k}[{c}]") for k, c in zip(axes, combo)]
+                + [(k, f"random.{k} (sample {j})") for k in dists])
+
+    def alternatives(name: str, value) -> list:
+        default = PARAMETERS[name][1]
+        others = [v for v in axes.get(name, ())[:8] if v != value]
+        return others + ([list(default) if isinstance(default, tuple) else default] if default != value else [])
+
+    hints = {k: ("; a normal distribution reaches every value: narrow its standard deviation, or sample a "
+                 "uniform range inside the domain") for k, d in dists.items() if d.kind == "normal"}
+    _check_cases(params, sources, alternatives, hints)
     if settings.until == "settled":
         for p in params:
             if p["damping"] == 0.0:

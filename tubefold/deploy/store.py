@@ -3,15 +3,24 @@ understand: ``s3://bucket/study``, ``gs://...``, a path on a shared file system)
 
 Layout of ``RESULTS/``:
 
-* ``study.json``: the study's name, number of cases and digest (the ids of its cases);
-  a store holds one study, and refuses rows of another;
+* ``study.json``: the study's name, number of cases and digest (the ids of its cases),
+  and the unit of every column (:data:`UNITS`); a store holds one study, and refuses
+  rows of another;
 * ``spec.toml``: the spec's text, as run;
 * ``parts/part-*.parquet``: the rows of each finished batch, one file per batch,
   written whole (to a temporary name, then moved) as the batch finishes, so a crash or
   Ctrl-C loses nothing that finished and leaves no half-written part;
 * ``cases.parquet`` (or ``cases.csv``): the table of all rows, one per case id, in the
   study's order, written when the sweep ends (:meth:`ResultStore.compact`), after
-  which the parts are removed.
+  which the parts are removed.  A store keeps the format its table was first written
+  in: :meth:`ResultStore.compact` refuses the other one, unless asked to convert, which
+  writes the table in both (nothing of a user's results is ever deleted but the parts,
+  once the table holds their rows).
+
+Units: every column's field in the Parquet schema has its unit in the field's metadata
+(``b"unit"``: ``"s"``, ``"N m"``, ``"1"`` for a dimensionless number or a count, ``""``
+for a name), and the schema's metadata holds them all as JSON (``b"units"``); CSV has no
+metadata, so ``study.json`` holds them too.
 
 Reading (:meth:`ResultStore.load`) takes the table and any parts, and keeps the first
 row of each case id, so a crash between writing the table and removing the parts
@@ -33,14 +42,31 @@ import pyarrow.parquet as pq
 
 from .case import COLUMNS
 
-__all__ = ["ResultStore", "StoreError", "SCHEMA", "FORMATS", "rows_to_table"]
+__all__ = ["ResultStore", "StoreError", "SCHEMA", "FORMATS", "UNITS", "rows_to_table"]
 
 #: The table formats of the compacted table.
 FORMATS = ("parquet", "csv")
 _TYPES = {"str": pa.string(), "int": pa.int64(), "float": pa.float64(), "floats": pa.list_(pa.float64()),
           "ints": pa.list_(pa.int64())}
-#: The Arrow schema of a row (:data:`tubefold.deploy.case.COLUMNS`).
-SCHEMA = pa.schema([pa.field(name, _TYPES[kind]) for name, kind in COLUMNS])
+#: The unit of each column (:data:`tubefold.deploy.case.COLUMNS`) as the schema and
+#: study.json give it: SI, "1" for a dimensionless number or a count, "" for a name.
+UNITS: dict[str, str] = {
+    "case_id": "", "index": "1",
+    # the model's parameters (tubefold.deploy.model.ZFold)
+    "segments": "1", "radius": "m", "segment_length": "m", "pressure": "Pa", "areal_density": "kg/m^2",
+    "tip_mass": "kg", "partition": "", "phi_reg": "rad", "phi0": "rad", "stop_restitution": "1",
+    "damping": "1", "perturbation": "rad",
+    # the run settings
+    "law": "", "step": "s", "until": "", "t_max": "s", "status": "", "error": "",
+    # what a case measured (tubefold.deploy.case)
+    "deploy_time": "s", "settle_time": "s", "fold_deploy_times": "s", "peak_root_moment": "N m",
+    "tip_speed": "m/s", "max_fold_rate": "rad/s", "stop_impacts": "1", "fold_stop_impacts": "1",
+    "energy_error": "1", "steps": "1", "wall_s": "s", "worker": "",
+}
+#: The Arrow schema of a row (:data:`tubefold.deploy.case.COLUMNS`), each field's unit
+#: in its metadata, all of them in the schema's.
+SCHEMA = pa.schema([pa.field(name, _TYPES[kind], metadata={"unit": UNITS[name]}) for name, kind in COLUMNS],
+                   metadata={"units": json.dumps({name: UNITS[name] for name, _ in COLUMNS})})
 _KINDS = dict(COLUMNS)
 
 
@@ -94,21 +120,47 @@ class ResultStore:
             f.write(data)
         self.fs.mv(tmp, path)
 
-    def open(self, name: str, digest: str, cases: int, source: str, **about) -> None:
-        """Make the directory for the study (``digest``: :attr:`Study.digest`), or check
-        that it holds that study; StoreError if it holds another.  ``about``: more
-        entries for study.json (JSON values)."""
-        meta_path = self._path("study.json")
-        meta = {"name": name, "cases": cases, "digest": digest, **about}
-        if self.fs.exists(meta_path):
+    def check(self, digest: str) -> None:
+        """StoreError if the directory holds a study other than the one of ``digest``
+        (:attr:`Study.digest`); reads only."""
+        if self.fs.exists(self._path("study.json")):
             old = self.meta()
             if old.get("digest") != digest:
                 raise StoreError(f"{self.url} holds another study ({old.get('name')!r}, {old.get('cases')} cases); "
                                  "give another --out, or remove it to start again")
+
+    def open(self, name: str, digest: str, cases: int, source: str, **about) -> None:
+        """Make the directory for the study (``digest``: :attr:`Study.digest`), or check
+        that it holds that study; StoreError if it holds another.  ``about``: more
+        entries for study.json (JSON values)."""
+        self.check(digest)
+        meta_path = self._path("study.json")
+        if self.fs.exists(meta_path):
             return
+        meta = {"name": name, "cases": cases, "digest": digest, **about,
+                "units": {n: UNITS[n] for n, _ in COLUMNS}}
         self.fs.makedirs(self._path("parts"), exist_ok=True)
         self._write(self._path("spec.toml"), source.encode())
         self._write(meta_path, json.dumps(meta, indent=1).encode())
+
+    def table_format(self) -> Optional[str]:
+        """The format of the table written ("parquet" or "csv"; the first of FORMATS when
+        there are both), None before there is one."""
+        return next((fmt for fmt in FORMATS if self.fs.exists(self._path(f"cases.{fmt}"))), None)
+
+    def check_format(self, fmt: str, convert: bool = False) -> None:
+        """StoreError if the table is stored in the other format and ``convert`` is false
+        (:meth:`compact` would have to replace it); reads only."""
+        if fmt not in FORMATS:
+            raise ValueError(f"format must be one of {', '.join(FORMATS)}; got {fmt!r}")
+        have = self.table_format()
+        if have is None or convert or self.fs.exists(self._path(f"cases.{fmt}")):
+            return
+        flag = "--csv" if fmt == "csv" else "no --csv"
+        keep = "without --csv" if have == "parquet" else "with --csv"
+        raise StoreError(f"{self.url} holds the study's table as cases.{have}; {flag} asks for cases.{fmt}: "
+                         f"rerun {keep} to keep cases.{have}, or add --convert to write cases.{fmt} beside it "
+                         f"(cases.{have} is kept)")
 
     def meta(self) -> dict:
         """The contents of study.json; StoreError if there is none."""
@@ -166,12 +218,12 @@ class ResultStore:
         """The case ids that have a row."""
         return set(self.load().column("case_id").to_pylist())
 
-    def compact(self, fmt: str = "parquet") -> str:
-        """Write every row into ``cases.parquet`` or ``cases.csv`` (``fmt``), then remove the
-        parts (and a table of the other format); returns the table's path (a URL for a
-        store that is not local)."""
-        if fmt not in FORMATS:
-            raise ValueError(f"format must be one of {', '.join(FORMATS)}; got {fmt!r}")
+    def compact(self, fmt: str = "parquet", convert: bool = False) -> str:
+        """Write every row into ``cases.parquet`` or ``cases.csv`` (``fmt``), then remove
+        the parts; returns the table's path (a URL for a store that is not local).  A
+        table of the other format is never removed: StoreError if there is one, unless
+        ``convert`` (then both are kept, with the same rows)."""
+        self.check_format(fmt, convert)
         table = self.load()
         path = self._path(f"cases.{fmt}")
         buf = io.BytesIO()
@@ -187,7 +239,4 @@ class ResultStore:
         self._write(path, buf.getvalue())
         for p in self._parts():
             self.fs.rm(p)
-        other = self._path(f"cases.{'csv' if fmt == 'parquet' else 'parquet'}")
-        if self.fs.exists(other):
-            self.fs.rm(other)
         return path if self.is_local else f"{self.url.rstrip('/')}/cases.{fmt}"

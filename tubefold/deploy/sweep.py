@@ -32,18 +32,25 @@ row streamed into a results store as its batch finishes.
 """
 from __future__ import annotations
 
+import asyncio
 import dataclasses
 import hashlib
+import logging
 import math
 import os
+import signal
+import socket
 import sys
 import tempfile
+import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Callable, Optional, Sequence, TextIO, Union
 
 from distributed import Client, LocalCluster, as_completed
+from distributed.comm import connect
+from distributed.comm.addressing import parse_address, parse_host_port
 from distributed.diagnostics.plugin import WorkerPlugin
 from distributed.scheduler import KilledWorker
 
@@ -52,7 +59,7 @@ from .spec import Study, load_spec
 from .store import FORMATS, ResultStore
 
 __all__ = ["run_sweep", "SweepResult", "FMUPlugin", "ProgressBar", "batches", "batch_size",
-           "TASKS_PER_WORKER", "MAX_BATCH", "RETRIES"]
+           "TASKS_PER_WORKER", "MAX_BATCH", "RETRIES", "CONNECT_TIMEOUT", "dask_setup"]
 
 #: Tasks per worker aimed at when the spec gives no batch size.
 TASKS_PER_WORKER = 8
@@ -60,6 +67,10 @@ TASKS_PER_WORKER = 8
 MAX_BATCH = 16
 #: Retries of a task that raises (a case's own errors are rows, not exceptions).
 RETRIES = 2
+#: How long the sweep waits for a scheduler given by address [s].
+CONNECT_TIMEOUT = 5.0
+#: How long the workers of the sweep's own cluster get to stop after a Ctrl-C [s].
+INTERRUPT_GRACE = 2.0
 
 #: progress(done, failed, total): called after each finished batch.
 ProgressCallback = Callable[[int, int, int], None]
@@ -69,7 +80,9 @@ ProgressCallback = Callable[[int, int, int], None]
 class SweepResult:
     """What a sweep did: the ``table`` written, ``cases`` in the study, ``skipped`` (had a
     row already), ``ran`` (this call), of those ``failed``, ``wall_s`` (from the first
-    task to the last row), ``workers`` (0: in this process)."""
+    task to the last row), ``workers`` (0: in this process), ``failed_total`` (the
+    study's failed rows, this call's and earlier ones) and ``first_error`` (the error
+    of the first failed row, None if none failed)."""
 
     table: str
     cases: int
@@ -78,32 +91,50 @@ class SweepResult:
     failed: int
     wall_s: float
     workers: int
+    failed_total: int = 0
+    first_error: Optional[str] = None
 
     @property
     def rate(self) -> float:
         """Cases per second of this call (nan if it ran none)."""
         return self.ran / self.wall_s if self.ran and self.wall_s > 0 else math.nan
 
+    @property
+    def all_failed(self) -> bool:
+        """Whether every case of the study failed."""
+        return self.cases > 0 and self.failed_total == self.cases
+
     def summary(self) -> str:
         """One line: done, failed, skipped, cases per second, where the table is."""
-        where = f"{self.workers} workers" if self.workers else "this process"
+        if not self.ran:
+            return (f"nothing to run: all {self.cases} cases have a row already ({self.failed_total} failed) "
+                    f"-> {self.table}")
+        where = _count(self.workers, "worker") if self.workers else "this process"
         return (f"{self.ran - self.failed} done, {self.failed} failed, {self.skipped} already done; "
-                f"{self.ran} cases in {self.wall_s:.1f} s, {self.rate:.3g} cases/s on {where} -> {self.table}")
+                f"{_count(self.ran, 'case')} in {self.wall_s:.1f} s, {self.rate:.3g} cases/s on {where} "
+                f"-> {self.table}")
+
+
+def _count(n: int, noun: str) -> str:
+    return f"{n} {noun}" + ("" if n == 1 else "s")
 
 
 class ProgressBar:
-    """A progress bar on ``stream``: redrawn in place on a terminal, otherwise a line at
-    every tenth of the cases."""
+    """A progress bar on ``stream`` (default: stderr): redrawn in place on a terminal,
+    otherwise a line at every tenth of the cases.  ``start``: the cases done before this run (a resumed
+    study), counted in the bar but not in the rate; ``clock``: seconds."""
 
-    def __init__(self, stream: TextIO = sys.stderr, width: int = 30) -> None:
-        self.stream, self.width = stream, width
-        self.t0 = time.perf_counter()
+    def __init__(self, stream: Optional[TextIO] = None, width: int = 30, start: int = 0,
+                 clock: Callable[[], float] = time.perf_counter) -> None:
+        stream = sys.stderr if stream is None else stream
+        self.stream, self.width, self.start, self.clock = stream, width, start, clock
+        self.t0 = clock()
         self.tty = hasattr(stream, "isatty") and stream.isatty()
         self.shown = -1
 
     def __call__(self, done: int, failed: int, total: int) -> None:
-        elapsed = time.perf_counter() - self.t0
-        rate = done / elapsed if elapsed > 0 else 0.0
+        elapsed = self.clock() - self.t0
+        rate = (done - self.start) / elapsed if elapsed > 0 else 0.0
         eta = f"{(total - done) / rate:.0f} s" if rate > 0 else "?"
         n = int(self.width * done / total) if total else self.width
         line = (f"[{'#' * n}{'.' * (self.width - n)}] {done}/{total}  {failed} failed  "
@@ -115,6 +146,51 @@ class ProgressBar:
             self.stream.write(line + "\n")
         self.shown = tenth
         self.stream.flush()
+
+
+def dask_setup(worker) -> None:
+    """The preload of the workers of the sweep's own LocalCluster (started with
+    ``preload=["tubefold.deploy.sweep"]``).  A Ctrl-C reaches every process of the
+    terminal's group, and the sweep stops its workers itself: so a worker ignores
+    SIGINT, and does not warn about the running tasks that its closing cancels."""
+    if threading.current_thread() is threading.main_thread():
+        signal.signal(signal.SIGINT, signal.SIG_IGN)
+    logging.getLogger("distributed.worker.state_machine").setLevel(logging.ERROR)
+
+
+def _connect(address: str) -> Client:
+    """A Client of the scheduler at ``address``, or RuntimeError within about
+    CONNECT_TIMEOUT seconds (at once when nothing listens there)."""
+    advice = ("nothing was written; start one (`dask scheduler`), or leave out the scheduler to run on a "
+              "LocalCluster")
+    try:
+        scheme, loc = parse_address(address)
+        host, port = parse_host_port(loc, 8786) if scheme in ("tcp", "tls") else (None, None)
+    except ValueError as exc:
+        raise ValueError(f"scheduler address {address!r}: {exc}") from None
+    if host is not None:  # a plain TCP connection first: distributed would retry until its timeout
+        try:
+            socket.create_connection((host, port), timeout=CONNECT_TIMEOUT).close()
+        except OSError as exc:
+            raise RuntimeError(f"cannot reach the Dask scheduler at {address}: "
+                               f"{exc.strerror or exc}; {advice}") from None
+    not_dask = (f"{address} does not answer as a Dask scheduler ({{}}): is it the scheduler's port (8786 by "
+                f"default, not the dashboard's)? {advice}")
+    try:  # distributed waits for the other side's handshake without a timeout
+        asyncio.run(asyncio.wait_for(_handshake(address), CONNECT_TIMEOUT))
+    except (asyncio.TimeoutError, TimeoutError):
+        raise RuntimeError(not_dask.format(f"no handshake within {CONNECT_TIMEOUT:g} s")) from None
+    except OSError as exc:
+        raise RuntimeError(f"cannot connect to the Dask scheduler at {address}: {exc}; {advice}") from None
+    except Exception as exc:  # something listens there, but does not speak Dask's protocol
+        raise RuntimeError(not_dask.format(type(exc).__name__)) from None
+    return Client(address, timeout=CONNECT_TIMEOUT)
+
+
+async def _handshake(address: str) -> None:
+    """Open a comm to ``address`` (the Dask handshake both ways) and close it."""
+    comm = await connect(address, timeout=CONNECT_TIMEOUT)
+    await comm.close()
 
 
 class FMUPlugin(WorkerPlugin):
@@ -229,9 +305,34 @@ def _run_dask(client: Client, groups, settings: RunSettings, tally: _Tally) -> N
             fut.cancel()
 
 
+def _close(client: Optional[Client], cluster: Optional[LocalCluster], interrupted: bool) -> None:
+    """Close the sweep's own client and cluster.  After a Ctrl-C the workers are still
+    running cases (a thread cannot be stopped): they are given INTERRUPT_GRACE seconds,
+    then killed, and the nanny's warnings about it are not shown (the user asked for
+    the stop)."""
+    log = logging.getLogger("distributed")
+    level = log.level
+    if interrupted:
+        log.setLevel(logging.ERROR)
+    try:
+        if client is not None:
+            client.close()
+        if cluster is not None:
+            if interrupted:  # each worker's nanny: stop it, SIGKILL after 0.8 x the grace
+                cluster.sync(_close_nannies, list(cluster.workers.values()))
+            cluster.close()
+    finally:
+        log.setLevel(level)
+
+
+async def _close_nannies(nannies) -> None:
+    await asyncio.gather(*(n.close(timeout=INTERRUPT_GRACE) for n in nannies))
+
+
 def run_sweep(spec: Union[Study, str, Path], out: str, *, workers: Optional[int] = None,
               scheduler: Optional[str] = None, client: Optional[Client] = None, table_format: str = "parquet",
-              batch: Optional[int] = None, progress: Union[bool, ProgressCallback] = True) -> SweepResult:
+              batch: Optional[int] = None, progress: Union[bool, ProgressCallback] = True,
+              convert: bool = False) -> SweepResult:
     """Run every case of ``spec`` (a :class:`Study` or a spec file) that ``out`` (the
     results directory or URL) has no row of yet; write the table (``table_format``
     "parquet" or "csv") when all have one.  ``workers``: 0 runs the cases in this
@@ -239,8 +340,13 @@ def run_sweep(spec: Union[Study, str, Path], out: str, *, workers: Optional[int]
     ``scheduler``: the address of an existing Dask scheduler; ``client``: an existing
     Client (neither is closed).  ``batch``: cases per task (default: the spec's, else
     :func:`batch_size`).  ``progress``: True for a :class:`ProgressBar` on stderr, or a
-    callback ``(done, failed, total)``.  A KeyboardInterrupt stops the sweep with every
-    finished batch stored (the same call resumes)."""
+    callback ``(done, failed, total)``.  ``convert``: a study whose table is in the
+    other format gets it in this one too (else StoreError: a table is never replaced).
+
+    Nothing is written before the spec, the store and the cluster are known good (a
+    scheduler that does not answer is a RuntimeError within :data:`CONNECT_TIMEOUT`).
+    A KeyboardInterrupt stops the sweep with every finished batch stored (the same call
+    resumes)."""
     study = spec if isinstance(spec, Study) else load_spec(spec)
     if workers is not None and (isinstance(workers, bool) or not isinstance(workers, int) or workers < 0):
         raise ValueError(f"workers must be an integer >= 0, got {workers!r}")
@@ -251,23 +357,30 @@ def run_sweep(spec: Union[Study, str, Path], out: str, *, workers: Optional[int]
     if workers is not None and (scheduler or client):
         raise ValueError("workers sizes a LocalCluster (0: this process): give it without a scheduler or client")
     store = ResultStore(out)
-    store.open(study.name, study.digest, len(study.cases), study.source, varied=list(study.varied),
-               monte_carlo=study.monte_carlo)
+    store.check(study.digest)  # reads only: nothing is written before the cluster is up
+    store.check_format(table_format, convert)
     done = store.done_ids()
     todo = [c for c in study.cases if c.case_id not in done]
-    settings = _fmu_settings(study, store) if todo else study.settings
     own_cluster = own_client = None
     n_workers = 0
+    interrupted = False
     try:
         if todo and workers != 0:
             if client is None:
                 if scheduler is None:
                     own_cluster = LocalCluster(n_workers=workers or os.cpu_count() or 1, threads_per_worker=1,
-                                               processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0")
-                own_client = client = Client(own_cluster if own_cluster is not None else scheduler)
+                                               processes=True, host="127.0.0.1", dashboard_address="127.0.0.1:0",
+                                               preload=[__name__])
+                    own_client = client = Client(own_cluster)
+                else:
+                    own_client = client = _connect(scheduler)
             n_workers = len(client.nthreads())
-        callback = ProgressBar() if progress is True else (progress or None)
-        tally = _Tally(store, len(study.cases), len(study.cases) - len(todo), callback)
+        store.open(study.name, study.digest, len(study.cases), study.source, varied=list(study.varied),
+                   monte_carlo=study.monte_carlo)
+        settings = _fmu_settings(study, store) if todo else study.settings
+        skipped = len(study.cases) - len(todo)
+        callback = ProgressBar(start=skipped) if progress is True else (progress or None)
+        tally = _Tally(store, len(study.cases), skipped, callback)
         size = batch or study.batch or batch_size(len(todo), n_workers)
         groups = batches(todo, size)
         t0 = time.perf_counter()
@@ -277,11 +390,14 @@ def run_sweep(spec: Union[Study, str, Path], out: str, *, workers: Optional[int]
             else:
                 _run_dask(client, groups, settings, tally)
         wall = time.perf_counter() - t0
+    except KeyboardInterrupt:
+        interrupted = True
+        raise
     finally:
-        if own_client is not None:
-            own_client.close()
-        if own_cluster is not None:
-            own_cluster.close()
-    table = store.compact(table_format)
-    return SweepResult(table=table, cases=len(study.cases), skipped=len(study.cases) - len(todo),
-                       ran=len(tally.written), failed=tally.failed, wall_s=wall, workers=n_workers)
+        _close(own_client, own_cluster, interrupted)
+    path = store.compact(table_format, convert)
+    status = store.load().select(["status", "error"]).to_pylist()
+    failed = [r["error"] for r in status if r["status"] != "ok"]
+    return SweepResult(table=path, cases=len(study.cases), skipped=skipped, ran=len(tally.written),
+                       failed=tally.failed, wall_s=wall, workers=n_workers, failed_total=len(failed),
+                       first_error=failed[0] if failed else None)

@@ -1,12 +1,22 @@
-"""Pictures of a design study's results (PNG; needs matplotlib, the 'plots' extra).
+"""Pictures of a design study's results (PNG at 150 dpi; needs matplotlib, the 'plots'
+extra).
 
-For each varied parameter, ``time_vs_<name>.png``: the deployment time and (when the
-study has any) the settling time of every case against that parameter, a curve through
-the cases that differ in that parameter only, coloured by another varied parameter
-(the one with the fewest values); the per-fold perturbation is drawn against its RMS over the
-folds.  ``overview.png``: all of these side by side.  A study with random samples
-(Monte Carlo) also gets ``histogram.png``: the distributions of the two times.  Failed
-cases have no time and are left out (their number is in the titles).
+The quantities (:data:`QUANTITIES`, those the table has): the deployment time, the
+settling time (studies run until settled), the peak root moment and the tip speed at the
+deployment, each in its unit (:data:`tubefold.deploy.store.UNITS`).
+
+* ``vs_<name>.png`` for each varied parameter: every quantity of every case against
+  that parameter, a curve through the cases that differ in that parameter only,
+  coloured by another varied parameter (the one with the fewest values; the legend
+  gives its values with their unit).  The per-fold perturbation is drawn against its
+  RMS over the folds.  Against a parameter whose effect is a power law
+  (:data:`POWER_LAW`: the times scale as p^(-1/2), the moments as p, the speeds as
+  p^(1/2)), both axes are logarithmic, so the law is a straight line.
+* ``overview.png``: all of these panels, a row per quantity.
+* ``histogram.png`` for a study with random samples (Monte Carlo): the distribution of
+  each quantity over the cases, counted in whole cases.
+
+Failed cases have no measured values and are left out (their number is in the titles).
 """
 from __future__ import annotations
 
@@ -16,14 +26,18 @@ from typing import Optional
 
 import numpy as np
 
-from .store import ResultStore
+from .store import UNITS, ResultStore
 
-__all__ = ["plot_study"]
+__all__ = ["plot_study", "study_figures", "QUANTITIES", "POWER_LAW", "DPI"]
 
-_TIMES = (("deploy_time", "deployment time [s]"), ("settle_time", "settling time [s]"))
-_UNITS = {"segments": "", "radius": " [m]", "segment_length": " [m]", "pressure": " [Pa]",
-          "areal_density": " [kg/m^2]", "tip_mass": " [kg]", "damping": " (zeta)", "phi0": " [rad]",
-          "partition": "", "phi_reg": " [rad]", "stop_restitution": "", "perturbation": " RMS [rad]"}
+#: The measured columns drawn, with their names: (column, name).
+QUANTITIES = (("deploy_time", "deployment time"), ("settle_time", "settling time"),
+              ("peak_root_moment", "peak root moment"), ("tip_speed", "tip speed at deployment"))
+#: Parameters against which the quantities follow power laws: log-log axes.
+POWER_LAW = frozenset({"pressure", "radius", "segment_length", "areal_density"})
+#: Resolution of every picture [dots per inch].
+DPI = 150
+_NAMES = {"damping": "damping ratio zeta", "perturbation": "perturbation RMS", "segments": "segments"}
 
 
 def _pyplot():
@@ -35,6 +49,18 @@ def _pyplot():
     except ImportError:
         raise RuntimeError("sweep-plot needs matplotlib: pip install 'tubefold[plots]'") from None
     return plt
+
+
+def _unit(name: str) -> str:
+    """The unit of a column as written after a value ('' for none)."""
+    unit = UNITS.get(name, "")
+    return "" if unit in ("", "1") else unit
+
+
+def _label(name: str, text: Optional[str] = None) -> str:
+    """An axis label: the name and [unit]."""
+    unit = _unit(name)
+    return (text or _NAMES.get(name, name)) + (f" [{unit}]" if unit else "")
 
 
 def _axis(rows: list[dict], name: str):
@@ -52,6 +78,23 @@ def _colour_by(rows: list[dict], varied: list[str], name: str) -> Optional[str]:
     """The other varied scalar parameter with the fewest distinct values."""
     others = [v for v in varied if v != name and v != "perturbation"]
     return min(others, key=lambda v: len({r[v] for r in rows}), default=None)
+
+
+def _level_text(by: str, level) -> str:
+    unit = _unit(by)
+    value = level if isinstance(level, str) else f"{level:g}"
+    return f"{by} = {value}" + (f" {unit}" if unit else "")
+
+
+def _plain_log_formatter(**kw):
+    """A log axis' formatter that writes the ticks it labels as plain numbers (%g)."""
+    from matplotlib.ticker import LogFormatter
+
+    class Plain(LogFormatter):
+        def __call__(self, x, pos=None):
+            return f"{x:g}" if super().__call__(x, pos) else ""
+
+    return Plain(labelOnlyBase=False, **kw)
 
 
 def _panel(ax, rows: list[dict], varied: list[str], name: str, key: str, label: str) -> None:
@@ -78,69 +121,96 @@ def _panel(ax, rows: list[dict], varied: list[str], name: str, key: str, label: 
         text = None
         if by is not None and level not in labelled and len(levels) <= 8:
             labelled.add(level)
-            text = f"{by} = {level}" if isinstance(level, str) else f"{by} = {level:g}"
+            text = _level_text(by, level)
         ax.plot(x[order], y[order], "o-" if line else "o", ms=3.5, lw=0.8, alpha=0.85, color=colour, label=text)
     if labelled:
         ax.legend(fontsize=7)
     if ticks is not None:
         ax.set_xticks(range(len(ticks)), ticks)
-    ax.set_xlabel(name + _UNITS.get(name, ""))
+    if name in POWER_LAW and x.size and np.all(x > 0) and np.all(y > 0):
+        ax.set_xscale("log")
+        ax.set_yscale("log")
+        for axis in (ax.xaxis, ax.yaxis):  # plain numbers, also at the minor ticks of a short range
+            axis.set_major_formatter(_plain_log_formatter())
+            axis.set_minor_formatter(_plain_log_formatter(minor_thresholds=(1, 0.4)))
+    ax.set_xlabel(_label(name))
     ax.set_ylabel(label)
-    ax.grid(alpha=0.3)
+    ax.grid(alpha=0.3, which="both")
 
 
-def plot_study(results: str, out_dir: Optional[str] = None) -> list[Path]:
-    """Write the study's PNGs (module docstring) into ``out_dir`` (default:
-    ``RESULTS/plots`` for a local store); returns their paths."""
+def _histogram(ax, rows: list[dict], key: str, label: str) -> None:
+    """The distribution of one quantity over the cases; the counts are whole cases."""
+    from matplotlib.ticker import MaxNLocator
+
+    y = np.array([r[key] for r in rows if r[key] is not None], dtype=float)
+    ax.hist(y, bins=max(5, min(40, int(math.sqrt(y.size)) + 1)), color="tab:blue", alpha=0.8)
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.set_xlabel(label)
+    ax.set_ylabel("cases")
+    unit = _unit(key)
+    sd = np.std(y, ddof=1) if y.size > 1 else 0.0
+    ax.set_title(f"{y.size} cases: mean {np.mean(y):.6g} {unit}, sd {sd:.3g} {unit}", fontsize=9)
+
+
+def study_figures(results: str) -> dict:
+    """The study's figures (module docstring), not yet written: file name -> matplotlib
+    Figure (the caller closes them)."""
     plt = _pyplot()
     store = ResultStore(results)
     meta = store.meta()
     rows = store.load().to_pylist()
     if not rows:
         raise ValueError(f"{results} has no rows to plot")
-    if out_dir is None:
-        if not store.is_local:
-            raise ValueError(f"{results} is not a local directory: give the plots' --out")
-        out_dir = str(Path(store.root, "plots"))
-    out = Path(out_dir)
-    out.mkdir(parents=True, exist_ok=True)
     varied = list(meta.get("varied", []))
     failed = sum(r["status"] != "ok" for r in rows)
-    times = [(k, lab) for k, lab in _TIMES if any(r[k] is not None for r in rows)]
+    shown = [(k, _label(k, name)) for k, name in QUANTITIES if k in rows[0] and any(r[k] is not None for r in rows)]
     title = f"{meta['name']}: {len(rows)} cases" + (f", {failed} failed (not shown)" if failed else "")
-    paths = []
-    for name in varied:
-        fig, axes = plt.subplots(1, len(times), figsize=(5.0 * len(times), 3.8), squeeze=False)
-        for ax, (key, label) in zip(axes[0], times):
-            _panel(ax, rows, varied, name, key, label)
+    figures: dict = {}
+    cols = min(len(shown), 2)
+    nrows = math.ceil(len(shown) / cols)
+
+    def grid(height: float):
+        fig, axes = plt.subplots(nrows, cols, figsize=(5.0 * cols, height * nrows), squeeze=False)
+        for ax in list(axes.flat)[len(shown):]:
+            ax.set_visible(False)
         fig.suptitle(title, fontsize=10)
-        fig.tight_layout()
-        paths.append(out / f"time_vs_{name}.png")
-        fig.savefig(paths[-1], dpi=90)
-        plt.close(fig)
+        return fig, axes.flat
+
+    for name in varied:
+        fig, axes = grid(3.6)
+        for ax, (key, label) in zip(axes, shown):
+            _panel(ax, rows, varied, name, key, label)
+        figures[f"vs_{name}.png"] = fig
     if varied:
-        fig, axes = plt.subplots(len(times), len(varied), figsize=(3.6 * len(varied), 2.9 * len(times)),
+        fig, axes = plt.subplots(len(shown), len(varied), figsize=(3.6 * len(varied), 2.8 * len(shown)),
                                  squeeze=False)
-        for i, (key, label) in enumerate(times):
+        for i, (key, label) in enumerate(shown):
             for j, name in enumerate(varied):
                 _panel(axes[i][j], rows, varied, name, key, label)
         fig.suptitle(title, fontsize=10)
-        fig.tight_layout()
-        paths.append(out / "overview.png")
-        fig.savefig(paths[-1], dpi=80)
-        plt.close(fig)
+        figures["overview.png"] = fig
     if meta.get("monte_carlo"):
-        fig, axes = plt.subplots(1, len(times), figsize=(5.0 * len(times), 3.5), squeeze=False)
-        for ax, (key, label) in zip(axes[0], times):
-            y = np.array([r[key] for r in rows if r[key] is not None], dtype=float)
-            ax.hist(y, bins=max(5, min(40, int(math.sqrt(y.size)) + 1)), color="tab:blue", alpha=0.8)
-            ax.set_xlabel(label)
-            ax.set_ylabel("cases")
-            ax.set_title(f"mean {np.mean(y):.6g} s, sd {np.std(y, ddof=1) if y.size > 1 else 0.0:.3g} s",
-                         fontsize=9)
-        fig.suptitle(title, fontsize=10)
+        fig, axes = grid(3.4)
+        for ax, (key, label) in zip(axes, shown):
+            _histogram(ax, rows, key, label)
+        figures["histogram.png"] = fig
+    return figures
+
+
+def plot_study(results: str, out_dir: Optional[str] = None) -> list[Path]:
+    """Write the study's PNGs (module docstring) into ``out_dir`` (default:
+    ``RESULTS/plots`` for a local store); returns their paths."""
+    store = ResultStore(results)
+    if out_dir is None and not store.is_local:
+        raise ValueError(f"{results} is not a local directory: give the plots' --out")
+    figures = study_figures(results)
+    out = Path(out_dir if out_dir is not None else Path(store.root, "plots"))
+    out.mkdir(parents=True, exist_ok=True)
+    plt = _pyplot()
+    paths = []
+    for name, fig in figures.items():
         fig.tight_layout()
-        paths.append(out / "histogram.png")
-        fig.savefig(paths[-1], dpi=90)
+        fig.savefig(out / name, dpi=DPI)
         plt.close(fig)
+        paths.append(out / name)
     return paths
