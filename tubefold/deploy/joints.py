@@ -149,7 +149,10 @@ class LibraryJoints(FoldJoints):
     def advance(self, t, h, phi, p) -> Floats:
         if phi is self._seen:
             self._seen = None
-            r = self._per_pa
+            r, q = self._per_pa, p[0]
+            if p.count(q) == len(p):  # one pressure for every fold (one control volume)
+                f = q * r if q > 0.0 else 0.0
+                return [f * m for m in self._unit]
             return [q * r * m if q > 0.0 else 0.0 for q, m in zip(p, self._unit)]
         m = self._moment
         if p is self._default or self._is_default(p):

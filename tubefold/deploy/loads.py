@@ -27,7 +27,7 @@ from ..kink.law import KinkLaw
 from .joints import FoldJoints, LibraryJoints, fold_laws
 from .scene import ZFold
 
-__all__ = ["FoldVolumes", "ConstantPressure", "GasPressure", "pressure_source", "straight_volume", "fold_potential",
+__all__ = ["FoldVolumes", "ConstantPressure", "GasPressure", "SegmentGasPressure", "pressure_source", "straight_volume", "fold_potential",
            "kink_law"]
 
 
@@ -78,16 +78,15 @@ class FoldVolumes:
     through the joints' own search when they are the library's), and the tube's
     ``total(V_j)`` [m^3]."""
 
-    def __init__(self, zfold: ZFold, joints: FoldJoints) -> None:
+    def __init__(self, zfold: ZFold, joints: Optional[FoldJoints]) -> None:
         self.law = fold_laws(zfold)
-        self._joints = joints if isinstance(joints, LibraryJoints) else None
         self._mv = self.law.moment_volume
+        if isinstance(joints, LibraryJoints):
+            self.of = joints.volumes  # the joints' own interval search
         #: the tube outside the folds' tubes: half of segment 1 and half of segment n [m^3]
         self.rest = straight_volume(zfold) - zfold.folds * math.pi * zfold.radius ** 2 * zfold.segment_length
 
     def of(self, phi: list) -> tuple[list, list]:
-        if self._joints is not None:
-            return self._joints.volumes(phi)
         mv = self._mv
         vol, rate = [], []
         for x in phi:
@@ -127,91 +126,62 @@ class ConstantPressure:
 
 
 class GasPressure:
-    """The gas of :mod:`tubefold.gas` (docs/theory.md §12, §13): ``start(V_j, phi)`` and
-    ``advance(t, h, V_j, phi)`` (the folds' volumes and angles at the step's end) give
-    the folds' gauge pressures [Pa]; the volumes (and the folds' flow areas) are taken
-    linear in time over the step (the gas's second-order step).  One control volume
-    (``gas_model = "single"``) or one per segment (``"segments"``, joined through the
-    folds, each fold's flow area from the kink's section: ``kink.geometry.fold_flow_area``).
-    ``state``: the gas's last state; :meth:`row` its recorded quantities;
+    """The gas of :mod:`tubefold.gas` in one control volume (``gas_model = "single"``;
+    docs/theory.md §12, §13): ``start(V_j, phi)`` and ``advance(t, h, V_j, phi)`` (the
+    folds' volumes and angles at the step's end) give the folds' gauge pressures [Pa];
+    the volume is taken linear in time over the step (the gas's second-order step).
+    ``state``: the gas's last state; :meth:`row` the recorded quantities of a state;
     :meth:`next_time` the supply table's next time (an event); :meth:`indicator` the
-    choke indicator of an orifice supply (its sign change is an event), None otherwise."""
+    choke indicator of an orifice supply (its sign change is an event), None otherwise;
+    :meth:`mark`, :meth:`reset`, :meth:`trial` to take a step again, shorter."""
 
     needs_volumes = True
+    model = "single"
 
     def __init__(self, zfold: ZFold, volumes: FoldVolumes) -> None:
         from .. import gas
 
-        self.model = zfold.gas_model
         self.volume = control_volume(zfold)
         self.supply = self.volume.supply
-        self._total = volumes.total
         self._rest = volumes.rest
         self._n = zfold.folds
-        self._ambient = zfold.ambient_pressure
         self._times = tuple(self.supply.breakpoints)
-        self._orifice = isinstance(self.supply, gas.OrificeSupply)
-        self._p_c = self.supply.critical_pressure if self._orifice else None
-        if self.model == "segments":
-            self.chain = gas.ControlVolumeChain(self.volume, zfold.segments, zfold.fold_discharge_coefficient)
-            self._end = 0.5 * math.pi * zfold.radius ** 2 * zfold.segment_length
-            self._radius, self._leak = zfold.radius, zfold.fold_leak_fraction
+        self._p_c = self.supply.critical_pressure if isinstance(self.supply, gas.OrificeSupply) else None
+        self._cv = self.volume.gas.cv
         self.state = None
         self._v = None
-        self._cv = self.volume.gas.cv
 
-    def _segments(self, volumes: list, phi: list):
-        from ..gas import chain_volumes
-        from ..kink.geometry import fold_flow_area
-
-        areas = [fold_flow_area(x, self._radius, self._leak) for x in phi]
-        return chain_volumes(volumes, self._end), areas
-
-    def start(self, volumes: list, phi: list) -> list:
-        if self.model == "segments":
-            self._v, areas = self._segments(volumes, phi)
-            self.state = self.chain.start(self._v, areas)
-            return list(self.state.fold_pressures)
-        self._v = self._total(volumes)
+    def start(self, volumes: Sequence[float], phi: list) -> list:
+        self._v = self._rest + sum(volumes)
         self.state = self.volume.start(self._v)
         return [self.state.p] * self._n
 
-    def advance(self, t: float, h: float, volumes: list, phi: list) -> list:
-        if self.model == "segments":
-            v1, areas = self._segments(volumes, phi)
-            self.state = self.chain.advance(self.state, t, h, self._v, v1, areas)
-            self._v = v1
-            return list(self.state.fold_pressures)
+    def advance(self, t: float, h: float, volumes: Sequence[float], phi: list) -> list:
         v1 = self._rest + sum(volumes)
         self.state = st = self.volume.advance(self.state, t, h, self._v, v1)
         self._v = v1
         return [st.p] * self._n
+
+    def trial(self, t: float, h: float, volumes: Sequence[float], phi: list):
+        """The state :meth:`advance` would reach, without taking it."""
+        return self.volume.advance(self.state, t, h, self._v, self._rest + sum(volumes))
 
     def mark(self) -> tuple:
         """The gas's state and volume now (to :meth:`reset` to)."""
         return self.state, self._v
 
     def reset(self, mark: tuple) -> None:
-        """Back to a :meth:`mark` (a step taken again, shorter)."""
+        """Back to a :meth:`mark`."""
         self.state, self._v = mark
 
-    def trial(self, t: float, h: float, volumes: list, phi: list):
-        """The state :meth:`advance` would reach, without taking it."""
-        if self.model == "segments":
-            v1, areas = self._segments(volumes, phi)
-            return self.chain.advance(self.state, t, h, self._v, v1, areas)
-        return self.volume.advance(self.state, t, h, self._v, self._total(volumes))
-
-    def _supply_side(self, state) -> float:
-        """The absolute pressure the supply feeds [Pa] (the first segment's)."""
-        return state.p_abs[0] if self.model == "segments" else state.p_abs
+    def supply_pressure(self, state) -> float:
+        """The absolute pressure the supply feeds [Pa]."""
+        return state.p_abs
 
     def indicator(self, state) -> Optional[float]:
-        """p_abs - p_c where the supply is an orifice (< 0 choked; the supply's
+        """p_abs - p_c where the supply is an orifice (< 0 choked: the supply's
         choke_indicator), else None."""
-        if self._p_c is None:
-            return None
-        return (state.p_abs[0] if self.model == "segments" else state.p_abs) - self._p_c
+        return None if self._p_c is None else self.supply_pressure(state) - self._p_c
 
     def next_time(self, t: float) -> float:
         """The supply table's first time after t [s] (inf if none)."""
@@ -223,11 +193,56 @@ class GasPressure:
     def row(self, st) -> dict:
         """The recorded quantities of the gas's state ``st``
         (:data:`tubefold.deploy.recorder.GAS_COLUMNS`)."""
-        if self.model == "segments":
-            m, U, V = st.mass, st.internal_energy, math.fsum(st.V)
-        else:
-            m, U, V = st.m, st.U, st.V
-        return {"p_abs": self._supply_side(st), "mass": m, "temperature": U / (self._cv * m), "volume": V,
+        return {"p_abs": st.p_abs, "mass": st.m, "temperature": st.T, "volume": st.V, "internal_energy": st.U,
+                "mdot": st.mdot, "supplied_mass": st.mass_supplied, "supplied_enthalpy": st.enthalpy_supplied,
+                "work": st.work}
+
+
+class SegmentGasPressure(GasPressure):
+    """The gas with one control volume per segment (``gas_model = "segments"``), joined
+    through the folds by orifices whose flow area is the kink's section
+    (``kink.geometry.fold_flow_area``, at least ``fold_leak_fraction`` pi R0^2): each
+    segment's volume is half of each fold's tube beside it (and the straight half
+    segment at either end), and each fold takes the mean of its two segments' gauge
+    pressures (docs/theory.md §13)."""
+
+    model = "segments"
+
+    def __init__(self, zfold: ZFold, volumes: FoldVolumes) -> None:
+        from .. import gas
+
+        super().__init__(zfold, volumes)
+        self.chain = gas.ControlVolumeChain(self.volume, zfold.segments, zfold.fold_discharge_coefficient)
+        self._end = 0.5 * math.pi * zfold.radius ** 2 * zfold.segment_length
+        self._radius, self._leak = zfold.radius, zfold.fold_leak_fraction
+
+    def _segments(self, volumes: Sequence[float], phi: list):
+        from ..gas import chain_volumes
+        from ..kink.geometry import fold_flow_area
+
+        return chain_volumes(volumes, self._end), [fold_flow_area(x, self._radius, self._leak) for x in phi]
+
+    def start(self, volumes: Sequence[float], phi: list) -> list:
+        self._v, areas = self._segments(volumes, phi)
+        self.state = self.chain.start(self._v, areas)
+        return list(self.state.fold_pressures)
+
+    def advance(self, t: float, h: float, volumes: Sequence[float], phi: list) -> list:
+        v1, areas = self._segments(volumes, phi)
+        self.state = self.chain.advance(self.state, t, h, self._v, v1, areas)
+        self._v = v1
+        return list(self.state.fold_pressures)
+
+    def trial(self, t: float, h: float, volumes: Sequence[float], phi: list):
+        v1, areas = self._segments(volumes, phi)
+        return self.chain.advance(self.state, t, h, self._v, v1, areas)
+
+    def supply_pressure(self, state) -> float:
+        return state.p_abs[0]
+
+    def row(self, st) -> dict:
+        m, U = st.mass, st.internal_energy
+        return {"p_abs": st.p_abs[0], "mass": m, "temperature": U / (self._cv * m), "volume": math.fsum(st.V),
                 "internal_energy": U, "mdot": st.mdot, "supplied_mass": st.mass_supplied,
                 "supplied_enthalpy": st.enthalpy_supplied, "work": st.work}
 
@@ -267,4 +282,4 @@ def pressure_source(zfold: ZFold, volumes: FoldVolumes):
     """The pressure of the scene's ``gas_model``."""
     if zfold.gas_model == "constant":
         return ConstantPressure(zfold)
-    return GasPressure(zfold, volumes)
+    return (SegmentGasPressure if zfold.gas_model == "segments" else GasPressure)(zfold, volumes)
