@@ -64,7 +64,12 @@ def test_energy_books_close_and_converge_at_order_two():
         d = zf.run(z, "library", h, until="deployed")
         e = d.energy()
         errs.append(e["max_rel_error"])
-        heat.append(abs(e["gas"]["heat_J"]) / e["gas"]["supplied_enthalpy_J"])
+        g = e["gas"]
+        heat.append(abs(g["heat_J"]) / g["supplied_enthalpy_J"])
+        # each piece against the gas model's own book (its update, not the records' quadrature)
+        assert g["supplied_enthalpy_J"] == pytest.approx(g["supplied_enthalpy_model_J"], rel=1e-4)
+        assert g["work_J"] == pytest.approx(g["work_model_J"], rel=1e-3)
+        assert e["pressure_work_J"] == pytest.approx(g["work_J"], rel=1e-12)  # in space p_abs = p_gauge
     assert errs[1] < 1e-3 and heat[1] < 1e-3
     for series in (errs, heat):
         orders = [math.log2(series[i] / series[i + 1]) for i in range(2)]

@@ -339,10 +339,6 @@ class ZFold:
             raise SceneError(f"group must be one of {', '.join(GROUPS)}; got {name!r}")
         return {f.name: self._values[f.name] for f in FIELDS if f.group == name}
 
-    def row(self) -> dict:
-        """Every field as a sweep row holds it (lists for tuples)."""
-        return {f.name: _json_value(f, self._values[f.name]) for f in FIELDS}
-
     def replace(self, **changes: Any) -> "ZFold":
         """A copy with ``changes`` (flat fields), checked as the constructor does."""
         for key in changes:
