@@ -129,9 +129,14 @@ class Settled:
         self.e_eq = 0.0
 
     def _equilibrium(self, p: Optional[list]) -> None:
-        """phi_eq, E_eq and the band's energy at the pressures p (cached)."""
+        """phi_eq, E_eq and the band's energy at the pressures p (kept while every p stays
+        within 1e-3 of the one they were found at: phi_eq, of order phi_reg M_g / M_w,
+        moves by 1e-3 of itself, far below the band, and the band's energy by 1e-3 of
+        itself)."""
         key = ("scene",) if p is None else tuple(p)
-        if key == self._eq_key:
+        old = self._eq_key
+        if key == old or (p is not None and old is not None and old != ("scene",) and len(old) == len(key)
+                          and all(abs(a - b) <= 1e-3 * abs(b) for a, b in zip(key, old))):
             return
         z, tol = self.zfold, self.tol
         self.phi_eq = static_equilibrium(z, self.chain, p)
@@ -164,6 +169,10 @@ class Settled:
         the scene's): every |phi - phi_eq| <= tol and the energy left <= the band's."""
         tol = self.tol
         if self.gravity:
+            reach = tol + self.zfold.phi_reg  # |phi_eq| < phi_reg: a band edge no equilibrium passes
+            for x in psi:
+                if abs(0.5 * x) > reach:
+                    return False
             try:
                 self._equilibrium(p)
             except NoEquilibrium:
