@@ -601,10 +601,10 @@ def test_bending_example_quick(tubekink_fmu, tmp_path):
 # --------------------------------------------------------------- every fold-law path, FMI 3.0
 @pytest.fixture(scope="module")
 def native3(tmp_path_factory):
-    """TubeKinkNative.fmu for FMI 3.0, as `tubefold build-fmu --native --fmi-version 3` builds it."""
-    from fmu_src.build_native import build_native_fmu
+    """TubeKinkNative.fmu for FMI 3.0, as `tubefold build-fmu --kind native --fmi-version 3` builds it."""
+    from tubefold.fmu_src.build import build_fmu
 
-    with zf.FMU(build_native_fmu(tmp_path_factory.mktemp("fmi3") / "fmi3", fmi_version=3)) as f:
+    with zf.FMU(build_fmu(tmp_path_factory.mktemp("fmi3") / "fmi3", "TubeKink", kind="native", fmi_version=3)) as f:
         yield f
 
 
