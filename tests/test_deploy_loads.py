@@ -259,3 +259,28 @@ def test_case_identity_keeps_the_first_schema_and_new_defaults():
     import hashlib
 
     assert case_id(every, RunSettings()) == hashlib.sha256(stored.encode()).hexdigest()[:16]
+
+
+def test_a_study_stored_before_the_new_fields_resumes(tmp_path):
+    """A study whose table holds only the first schema's columns (as tubefold 0.1.0
+    wrote it) resumes with nothing to run: its case ids are unchanged by the fields added
+    since, at their defaults."""
+    pytest.importorskip("pyarrow")
+    import pyarrow.parquet as pq
+
+    from tubefold.deploy.case import COLUMNS
+    from tubefold.deploy.sweep import run_sweep
+
+    spec = tmp_path / "s.toml"
+    spec.write_text('[study]\nname = "old"\n[run]\nstep = 5e-4\n[fixed]\nsegments = 3\n'
+                    "[grid]\npressure = [5000.0, 6900.0]\n")
+    out = tmp_path / "out"
+    run_sweep(spec, str(out), workers=0, progress=False)
+    table = pq.read_table(out / "cases.parquet")
+    first = ["case_id", "index", *FIRST_FIELDS, "law", "step", "until", "t_max", "status", "error", "deploy_time",
+             "settle_time", "fold_deploy_times", "peak_root_moment", "tip_speed", "max_fold_rate", "stop_impacts",
+             "fold_stop_impacts", "energy_error", "steps", "wall_s", "worker"]
+    assert set(first) < {name for name, _ in COLUMNS}
+    pq.write_table(table.select(first), out / "cases.parquet")  # the first schema's table
+    again = run_sweep(spec, str(out), workers=0, progress=False)
+    assert again.ran == 0 and again.skipped == 2
