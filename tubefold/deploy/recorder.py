@@ -65,7 +65,8 @@ class Recorder:
 
     def add(self, s) -> None:
         """The stepper's current point (after a step, or the start)."""
-        k = len(self.t)
+        if s.hits:
+            self.events[len(self.t)] = (list(s.approach), list(s.depart), s.v_before, list(s.M_next))
         self.t.append(s.t)
         self.psi.extend(s.psi)
         self.v.extend(s.v)
@@ -73,8 +74,6 @@ class Recorder:
         self.M.extend(s.M)
         if not self._constant:
             self.p.extend(s.p)
-        if s.hits:
-            self.events[k] = (list(s.approach), list(s.depart), s.v_before, list(s.M_next))
         if self.gas is not None:
             self.gas.append(s.pressure.state)
 

@@ -91,18 +91,19 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
     kinetic = stepper.kernel.kinetic_energy
     settle_time = math.nan
     wall0 = time.perf_counter()
-    while not deployed.done or (settling and math.isnan(settle_time)):
+    step, add = stepper.step, rec.add
+    while deployed.undeployed or (settling and math.isnan(settle_time)):
         if stepper.t > t_max:
             if deployed.done:
                 break  # deployed, not settled by t_max: settle_time stays nan
             late = [j + 1 for j, x in enumerate(deployed.zero_times) if math.isnan(x)]
             raise RuntimeError(f"not deployed by t = {t_max!r} s: folds {late} have not reached phi = 0 "
                                f"(phi = {np.multiply(stepper.psi, 0.5)})")
-        stepper.step()
+        step()
         if stepper.zero_hits:
             deployed.update(stepper.t, stepper.zero_hits)
-        rec.add(stepper)
-        if settling and deployed.done and math.isnan(settle_time):
+        add(stepper)
+        if settling and not deployed.undeployed and math.isnan(settle_time):
             if settling.settled(stepper.psi, kinetic, stepper.p if gas else None):
                 settle_time = stepper.t
         if progress is not None and stepper.steps % progress_every == 0:
