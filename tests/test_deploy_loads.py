@@ -284,3 +284,20 @@ def test_a_study_stored_before_the_new_fields_resumes(tmp_path):
     pq.write_table(table.select(first), out / "cases.parquet")  # the first schema's table
     again = run_sweep(spec, str(out), workers=0, progress=False)
     assert again.ran == 0 and again.skipped == 2
+
+
+def test_the_new_fields_are_sweepable():
+    """The gas and gravity fields go in a spec's [fixed] and [grid] as the scene takes
+    them (lists for gravity and a supply table); a value out of its domain is refused
+    naming it; a repeated list value too."""
+    pytest.importorskip("pyarrow")
+    from tubefold.deploy.spec import SpecError, parse_spec
+
+    s = parse_spec("[run]\nstep = 1e-3\n[fixed]\nsegments = 3\ngas_model = 'single'\nsupply = 'orifice'\n"
+                   "[grid]\ngravity = [[0.0, -9.81], [0.0, -3.71]]\norifice_area = [1e-5, 2e-5]\n")
+    assert len(s.cases) == 4 and s.cases[1].params["orifice_area"] == 2e-5
+    assert s.cases[2].params["gravity"] == [0.0, -3.71]
+    with pytest.raises(SpecError, match="supply_rate must be >= 0, got -1.0"):
+        parse_spec("[run]\nstep = 1e-3\n[grid]\nsupply_rate = [-1.0, 1e-3]\n")
+    with pytest.raises(SpecError, match="repeated"):
+        parse_spec("[run]\nstep = 1e-3\n[grid]\ngravity = [[0.0, -9.81], [0.0, -9.81]]\n")

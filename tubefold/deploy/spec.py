@@ -224,9 +224,10 @@ def _grid_values(where: str, name: str, x: object) -> list:
         raise SpecError(f"{where}: must be a list of values or a table {{from, to, num}}, got {x!r}")
     seen = set()
     for v in values:
-        if v in seen:
+        key = json.dumps(v)  # lists (gravity, a supply table) as well as numbers and names
+        if key in seen:
             raise SpecError(f"{where}: the value {v!r} is repeated")
-        seen.add(v)
+        seen.add(key)
     return values
 
 
