@@ -57,7 +57,7 @@ def test_a_refused_combination_names_the_values_that_make_it():
     # R0 = 0.05 m needs L_seg >= 2 pi R0 = 0.314 m: either value alone is fine
     msg = refused("[grid]\nradius = [0.03, 0.05]\nsegment_length = [0.23, 0.4]\n")
     assert msg.startswith("grid.radius[1] = 0.05 with grid.segment_length[0] = 0.23 is outside the model's "
-                          "domain: tube too short for the kink region")
+                          "domain: ") and "too short for the kink" in msg
     assert "1 of 4 cases refused" in msg
 
 

@@ -17,7 +17,8 @@ Layout of ``RESULTS/``:
   writes the table in both (nothing of a user's results is ever deleted but the parts,
   once the table holds their rows).
 
-Units: every column's field in the Parquet schema has its unit in the field's metadata
+Units (:data:`tubefold.deploy.case.UNITS`): every column's field in the Parquet schema
+has its unit in the field's metadata
 (``b"unit"``: ``"s"``, ``"N m"``, ``"1"`` for a dimensionless number or a count, ``""``
 for a name), and the schema's metadata holds them all as JSON (``b"units"``); CSV has no
 metadata, so ``study.json`` holds them too.
@@ -40,7 +41,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from .case import COLUMNS
+from .case import COLUMNS, UNITS
 
 __all__ = ["ResultStore", "StoreError", "SCHEMA", "FORMATS", "UNITS", "rows_to_table"]
 
@@ -48,21 +49,6 @@ __all__ = ["ResultStore", "StoreError", "SCHEMA", "FORMATS", "UNITS", "rows_to_t
 FORMATS = ("parquet", "csv")
 _TYPES = {"str": pa.string(), "int": pa.int64(), "float": pa.float64(), "floats": pa.list_(pa.float64()),
           "ints": pa.list_(pa.int64())}
-#: The unit of each column (:data:`tubefold.deploy.case.COLUMNS`) as the schema and
-#: study.json give it: SI, "1" for a dimensionless number or a count, "" for a name.
-UNITS: dict[str, str] = {
-    "case_id": "", "index": "1",
-    # the model's parameters (tubefold.deploy.model.ZFold)
-    "segments": "1", "radius": "m", "segment_length": "m", "pressure": "Pa", "areal_density": "kg/m^2",
-    "tip_mass": "kg", "partition": "", "phi_reg": "rad", "phi0": "rad", "stop_restitution": "1",
-    "damping": "1", "perturbation": "rad",
-    # the run settings
-    "law": "", "step": "s", "until": "", "t_max": "s", "status": "", "error": "",
-    # what a case measured (tubefold.deploy.case)
-    "deploy_time": "s", "settle_time": "s", "fold_deploy_times": "s", "peak_root_moment": "N m",
-    "tip_speed": "m/s", "max_fold_rate": "rad/s", "stop_impacts": "1", "fold_stop_impacts": "1",
-    "energy_error": "1", "steps": "1", "wall_s": "s", "worker": "",
-}
 #: The Arrow schema of a row (:data:`tubefold.deploy.case.COLUMNS`), each field's unit
 #: in its metadata, all of them in the schema's.
 SCHEMA = pa.schema([pa.field(name, _TYPES[kind], metadata={"unit": UNITS[name]}) for name, kind in COLUMNS],
