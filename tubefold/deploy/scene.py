@@ -363,8 +363,8 @@ class ZFold:
         try:
             law = KinkLaw(self.fold_tube, self.partition, method="exact")  # checks the domain and the fit
         except ValueError as exc:
-            raise SceneError(f"segment_length = {self.segment_length!r} m, radius = {self.radius!r} m, "
-                             f"partition = {self.partition!r}: {exc}") from None
+            raise SceneError(f"{exc} (segment_length = {self.segment_length!r} m, radius = {self.radius!r} m, "
+                             f"partition = {self.partition!r})") from None
         if not self.phi_reg < law.phi_max:
             raise SceneError(f"phi_reg = {self.phi_reg!r} rad must be below the law's domain end "
                              f"{law.phi_max!r} rad")

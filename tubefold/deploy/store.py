@@ -17,8 +17,7 @@ Layout of ``RESULTS/``:
   writes the table in both (nothing of a user's results is ever deleted but the parts,
   once the table holds their rows).
 
-Units (:data:`tubefold.deploy.case.UNITS`): every column's field in the Parquet schema
-has its unit in the field's metadata
+Units: every column's field in the Parquet schema has its unit in the field's metadata
 (``b"unit"``: ``"s"``, ``"N m"``, ``"1"`` for a dimensionless number or a count, ``""``
 for a name), and the schema's metadata holds them all as JSON (``b"units"``); CSV has no
 metadata, so ``study.json`` holds them too.
@@ -41,7 +40,7 @@ import pyarrow as pa
 import pyarrow.compute as pc
 import pyarrow.parquet as pq
 
-from .case import COLUMNS, UNITS
+from .case import COLUMNS, UNITS as CASE_UNITS
 
 __all__ = ["ResultStore", "StoreError", "SCHEMA", "FORMATS", "UNITS", "rows_to_table"]
 
@@ -49,6 +48,16 @@ __all__ = ["ResultStore", "StoreError", "SCHEMA", "FORMATS", "UNITS", "rows_to_t
 FORMATS = ("parquet", "csv")
 _TYPES = {"str": pa.string(), "int": pa.int64(), "float": pa.float64(), "floats": pa.list_(pa.float64()),
           "ints": pa.list_(pa.int64())}
+#: The unit of each column (:data:`tubefold.deploy.case.COLUMNS`) as the schema and
+#: study.json give it: SI, "1" for a dimensionless number or a count, "" for a name.
+UNITS: dict[str, str] = {
+    "case_id": "", "index": "1",
+    # the run settings
+    "law": "", "step": "s", "until": "", "t_max": "s", "status": "", "error": "",
+    # the scene's parameters and what a case measured (tubefold.deploy.case.UNITS)
+    **CASE_UNITS,
+    "wall_s": "s", "worker": "",
+}
 #: The Arrow schema of a row (:data:`tubefold.deploy.case.COLUMNS`), each field's unit
 #: in its metadata, all of them in the schema's.
 SCHEMA = pa.schema([pa.field(name, _TYPES[kind], metadata={"unit": UNITS[name]}) for name, kind in COLUMNS],
