@@ -244,3 +244,40 @@ def test_ctrl_c_prints_one_line_and_keeps_every_finished_case(tmp_path):
     stored = ResultStore(str(out)).load().num_rows
     assert 1 <= stored < 8
     assert len(list((out / "parts").glob("part-*.parquet"))) == stored
+
+
+# ------------------------------------------------------------------- gas and gravity
+GAS_STUDY = """[study]
+name = "inflation"
+[run]
+step = 1e-3
+until = "deployed"
+[fixed]
+segments = 3
+gas_model = "single"
+supply = "mass-flow"
+[grid]
+supply_rate = {from = 2e-4, to = 2e-3, num = 3, log = true}
+gravity = [[0.0, 0.0], [0.0, -9.81]]
+"""
+
+
+def test_a_gas_and_gravity_study_has_its_rows_with_units(tmp_path):
+    path = tmp_path / "gas.toml"
+    path.write_text(GAS_STUDY)
+    out = tmp_path / "out"
+    result = run_sweep(path, str(out), workers=0, progress=False)
+    assert (result.ran, result.failed) == (6, 0)
+    rows = ResultStore(str(out)).load().to_pylist()
+    for r in rows:
+        # a constant mass flow from t = 0 until the run stops at the deployment
+        assert r["gas_mass_supplied"] == pytest.approx(r["supply_rate"] * r["deploy_time"], rel=1e-12)
+        assert r["gas_mass_end"] == pytest.approx(r["gas_mass_start"] + r["gas_mass_supplied"], rel=1e-12)
+        assert r["peak_base_moment"] > 0.0 and r["pressure_peak"] > 0.0
+    for g in ([0.0, 0.0], [0.0, -9.81]):  # a faster inflation deploys sooner
+        times = [r["deploy_time"] for r in rows if r["gravity"] == g]
+        assert times == sorted(times, reverse=True)
+    units = {f.name: f.metadata[b"unit"].decode() for f in pq.read_schema(out / "cases.parquet")}
+    assert (units["supply_rate"], units["gravity"], units["start_pressure"], units["orifice_area"],
+            units["gas_mass_supplied"], units["pressure_peak"], units["peak_base_moment"], units["gas_model"]) == \
+        ("kg/s", "m/s^2", "Pa", "m^2", "kg", "Pa", "N m", "")

@@ -1,5 +1,5 @@
 """`tubefold sweep-plot`: what its pictures show (units in the labels and legends, log
-axes against the pressure, the peak root moment and the tip speed beside the times,
+axes against the pressure, the peak base moment and the tip speed beside the times,
 whole cases in the histogram) and how they are written (150 dpi PNG)."""
 from __future__ import annotations
 
@@ -61,7 +61,7 @@ def test_every_quantity_is_drawn_with_its_unit(figures):
     assert sorted(figures) == ["histogram.png", "overview.png", "vs_damping.png", "vs_perturbation.png",
                                "vs_pressure.png"]
     labels = [ax.get_ylabel() for ax in visible(figures["vs_pressure.png"])]
-    assert labels == ["deployment time [s]", "settling time [s]", "peak root moment [N m]",
+    assert labels == ["deployment time [s]", "settling time [s]", "peak base moment [N m]",
                       "tip speed at deployment [m/s]"]
     assert {ax.get_xlabel() for ax in visible(figures["vs_pressure.png"])} == {"pressure [Pa]"}
     assert {ax.get_xlabel() for ax in visible(figures["vs_perturbation.png"])} == {"perturbation RMS [rad]"}
@@ -88,7 +88,7 @@ def test_log_axes_against_the_pressure_only(figures):
 def test_the_histogram_counts_whole_cases(figures):
     axes = visible(figures["histogram.png"])
     assert [ax.get_xlabel() for ax in axes] == ["deployment time [s]", "settling time [s]",
-                                                "peak root moment [N m]", "tip speed at deployment [m/s]"]
+                                                "peak base moment [N m]", "tip speed at deployment [m/s]"]
     for ax in axes:
         assert ax.get_ylabel() == "cases"
         counts = [p.get_height() for p in ax.patches]
@@ -115,3 +115,27 @@ def test_cli_writes_each_picture_at_150_dpi(results, tmp_path, capsys):
         path = tmp_path / p.rsplit("/", 1)[-1]
         assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
         assert png_dpi(path) == pytest.approx(DPI, abs=0.05) and DPI == 150
+
+
+def test_gas_and_gravity_studies_are_drawn_against_their_fields(tmp_path):
+    from test_sweep_cli import GAS_STUDY
+
+    spec = tmp_path / "gas.toml"
+    spec.write_text(GAS_STUDY)
+    run_sweep(spec, str(tmp_path / "out"), workers=0, progress=False)
+    figs = study_figures(str(tmp_path / "out"))
+    try:
+        assert sorted(figs) == ["overview.png", "vs_gravity.png", "vs_supply_rate.png"]
+        rate = visible(figs["vs_supply_rate.png"])
+        assert [ax.get_ylabel() for ax in rate] == ["deployment time [s]", "peak base moment [N m]",
+                                                    "tip speed at deployment [m/s]", "gas supplied [kg]"]
+        assert {ax.get_xlabel() for ax in rate} == {"inflation rate (supply_rate) [kg/s]"}
+        assert all((ax.get_xscale(), ax.get_yscale()) == ("log", "log") for ax in rate)
+        assert [t.get_text() for t in rate[0].get_legend().get_texts()] == ["gravity = [0, 0] m/s^2",
+                                                                            "gravity = [0, -9.81] m/s^2"]
+        gravity = visible(figs["vs_gravity.png"])
+        assert {ax.get_xlabel() for ax in gravity} == {"|gravity| [m/s^2]"}
+        assert sorted(gravity[0].lines[0].get_xdata()) == pytest.approx([0.0, 9.81])
+    finally:
+        for fig in figs.values():
+            plt.close(fig)

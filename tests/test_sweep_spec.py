@@ -25,32 +25,40 @@ def refused(text: str) -> str:
     return str(info.value)
 
 
-# Each spec has a value the model (ZFold) refuses: the spec names the field and the
-# value, and quotes the model's reason.  Before the spec checked the model's domain,
-# each of these read as a study whose cases then ran and failed as rows.
-@pytest.mark.parametrize("text, named, reason", [
-    ("[grid]\npressure = [-100.0, 6900.0]\n", "grid.pressure[0] = -100.0", "pressure must be"),
-    ("[fixed]\ndamping = -0.5\n", "fixed.damping = -0.5", "damping"),
-    ("[grid]\ndamping = {from = -1.0, to = 1.0, num = 3}\n", "grid.damping = -1.0", "damping"),
-    ("[fixed]\nradius = 0.0\n", "fixed.radius = 0.0", "radius must be"),
-    ("[grid]\nsegments = [2, 3]\n", "grid.segments[0] = 2", "segments must be an integer >= 3"),
-    ("[fixed]\nphi0 = 2.0\n", "fixed.phi0 = 2.0", "pi/2 is the stop"),
-    ("[grid]\nphi0 = [1.2, 2.0]\n", "grid.phi0[1] = 2.0", "pi/2 is the stop"),
-    ("[grid]\nsegment_length = [0.23, 0.1]\n", "grid.segment_length[1] = 0.1", "too short for the kink"),
+# Each spec has a value the model (the scene) refuses: the spec names the field and the
+# value, and gives the model's reason.  Before the spec checked the model's domain, each
+# of these read as a study whose cases then ran and failed as rows.  A value refused
+# alone is named where it is read; one the model refuses with the other fields (a start
+# angle past the stop, a segment too short for the kink) when every case's model is
+# built.
+@pytest.mark.parametrize("text, message", [
+    ("[grid]\npressure = [-100.0, 6900.0]\n", "grid.pressure[0]: pressure must be > 0, got -100.0"),
+    ("[fixed]\ndamping = -0.5\n", "fixed.damping: damping must be >= 0, got -0.5"),
+    ("[grid]\ndamping = {from = -1.0, to = 1.0, num = 3}\n", "grid.damping: damping must be >= 0, got -1.0"),
+    ("[fixed]\nradius = 0.0\n", "fixed.radius: radius must be > 0, got 0.0"),
+    ("[grid]\nsegments = [2, 3]\n", "grid.segments[0]: segments must be an integer >= 3"),
+    ("[grid]\nsegments = {from = 1, to = 4}\n", "grid.segments: segments must be an integer >= 3"),
+    ("[random]\nsamples = 3\nseed = 1\npressure = {choice = [6900.0, 0.0]}\n",
+     "random.pressure.choice[1]: pressure must be > 0, got 0.0"),
+    ("[fixed]\nphi0 = 2.0\n", "fixed.phi0 = 2.0 is outside the model's domain: phi0 = 2.0 rad"),
+    ("[grid]\nphi0 = [1.2, 2.0]\n", "grid.phi0[1] = 2.0 is outside the model's domain: phi0 = 2.0 rad"),
+    ("[grid]\nsegment_length = [0.23, 0.1]\n", "grid.segment_length[1] = 0.1 is outside the model's domain: "),
     ("[fixed]\nsegments = 3\nperturbation = [0.0, 0.0, 0.01]\n",
-     "fixed.segments = 3 with fixed.perturbation = [0, 0, 0.01]", "3 offsets for 2 folds"),
+     "fixed.segments = 3 with fixed.perturbation = [0.0, 0.0, 0.01] is outside the model's domain: "),
 ])
-def test_a_value_outside_the_models_domain_is_refused_naming_its_field(text, named, reason):
+def test_a_value_outside_the_models_domain_is_refused_naming_its_field(text, message):
     msg = refused(text)
-    assert msg.startswith(named + " is outside the model's domain: ") and reason in msg
-    assert "nothing was run" in msg
+    assert msg.startswith(message)
+    if "outside the model's domain" in message:
+        assert "nothing was run" in msg
 
 
-def test_every_bad_value_is_counted_and_the_others_named():
-    msg = refused("[grid]\npressure = [-100.0, 6900.0]\ndamping = [-1.0, 0.5]\n")
-    # 3 of the 4 cases have a bad value; the damping is named as well as the pressure
-    assert msg.startswith("grid.pressure[0] = -100.0 is outside")
-    assert "(3 of 4 cases refused; nothing was run; also grid.damping[0] = -1.0)" in msg
+def test_every_refused_case_is_counted_and_the_other_values_named():
+    msg = refused("[grid]\nphi0 = [1.2, 2.0]\nsegment_length = [0.23, 0.1]\n")
+    # 3 of the 4 cases are refused: L_seg = 0.1 m (too short for the kink), phi0 = 2 (past the stop)
+    assert msg.startswith("grid.segment_length[1] = 0.1 is outside the model's domain: ")
+    assert "too short for the kink" in msg
+    assert msg.endswith("(3 of 4 cases refused; nothing was run; also grid.phi0[1] = 2.0)")
 
 
 def test_a_refused_combination_names_the_values_that_make_it():
@@ -62,8 +70,8 @@ def test_a_refused_combination_names_the_values_that_make_it():
 
 
 def test_a_case_whose_values_are_all_refused_is_named_whole():
-    msg = refused("[grid]\npressure = [-1.0]\ndamping = [-1.0]\n")
-    assert msg.startswith("case 0 (grid.pressure[0] = -1.0, grid.damping[0] = -1.0): the model refuses it: ")
+    msg = refused("[grid]\nphi0 = [2.0]\nsegment_length = [0.1]\n")
+    assert msg.startswith("case 0 (grid.phi0[0] = 2.0, grid.segment_length[0] = 0.1): the model refuses it: ")
 
 
 @pytest.mark.parametrize("dist, named", [
@@ -71,7 +79,6 @@ def test_a_case_whose_values_are_all_refused_is_named_whole():
                                       "pressure must be"),
     ("{uniform = [-2000.0, -1000.0]}", "random.pressure.uniform: low = -2000.0"),
     ("{normal = [-5.0, 100.0]}", "random.pressure.normal: mean = -5.0 is outside"),
-    ("{choice = [6900.0, 0.0]}", "random.pressure.choice: [1] = 0.0 is outside"),
 ])
 def test_a_sampled_range_that_leaves_the_domain_is_refused(dist, named):
     # decided from the range itself, whatever the draws: 3 samples of a uniform range
@@ -135,6 +142,55 @@ def test_the_cli_refuses_a_spec_outside_the_domain_and_writes_nothing(tmp_path, 
     path.write_text(RUN + "[fixed]\nsegments = 3\n[grid]\npressure = [-100.0, 6900.0]\n")
     assert main(["sweep", str(path), "--out", str(tmp_path / "out"), "--workers", "0"]) == 2
     err = capsys.readouterr().err
-    assert err.startswith("tubefold sweep: error: grid.pressure[0] = -100.0 is outside the model's domain")
+    assert err.startswith("tubefold sweep: error: grid.pressure[0]: pressure must be > 0, got -100.0")
     assert err.count("\n") == 1
     assert not (tmp_path / "out").exists()
+
+
+# ------------------------------------------------------------------- gas and gravity
+GAS = '[fixed]\nsegments = 3\ngas_model = "single"\nsupply = "orifice"\n'
+
+
+def test_the_gas_and_gravity_fields_are_sweepable():
+    study = parse_spec(RUN + GAS + textwrap.dedent("""
+        [grid]
+        supply_pressure = [5000.0, 8000.0]                      # the regulator [Pa abs]
+        orifice_area = {from = 1e-5, to = 4e-5, num = 3, log = true}
+        start_pressure = [1.0, 100.0]                           # the residual gas [Pa abs]
+        gravity = [[0.0, 0.0], [0.0, -9.81]]                    # [m/s^2]
+        [random]
+        samples = 2
+        seed = 3
+        discharge_coefficient = {uniform = [0.6, 0.9]}
+        """))
+    assert len(study.cases) == 2 * 3 * 2 * 2 * 2
+    assert study.varied == ("supply_pressure", "orifice_area", "start_pressure", "gravity", "discharge_coefficient")
+    assert {tuple(c.params["gravity"]) for c in study.cases} == {(0.0, 0.0), (0.0, -9.81)}
+    assert sorted({c.params["orifice_area"] for c in study.cases}) == pytest.approx([1e-5, 2e-5, 4e-5], rel=1e-12)
+    assert len({c.case_id for c in study.cases}) == len(study.cases)
+    rate = parse_spec(RUN + '[fixed]\nsegments = 3\ngas_model = "single"\n[grid]\n'
+                            'supply_rate = [1e-4, 1e-3]\nstart_mass = [1e-7, 1e-6]\n')
+    assert [(c.params["supply_rate"], c.params["start_mass"]) for c in rate.cases] == \
+        [(1e-4, 1e-7), (1e-4, 1e-6), (1e-3, 1e-7), (1e-3, 1e-6)]
+    table = parse_spec(RUN + '[fixed]\nsegments = 3\ngas_model = "single"\n[grid]\n'
+                             'supply_table = [[[0.0, 1e-3], [0.1, 2e-3]], [[0.0, 2e-3]]]\n')
+    assert [c.params["supply_table"] for c in table.cases] == [[[0.0, 1e-3], [0.1, 2e-3]], [[0.0, 2e-3]]]
+
+
+@pytest.mark.parametrize("text, message", [
+    ("[grid]\ngravity = [[0.0, 0.0], [0.0, 0.0]]\n", "grid.gravity: the value [0.0, 0.0] is repeated"),
+    ("[grid]\ngravity = {from = 0.0, to = 9.81, num = 3}\n",
+     "grid.gravity: a range {from, to, num} is for a number; give the values of gravity as a list"),
+    ("[random]\nsamples = 2\nseed = 1\ngravity = {uniform = [0.0, 9.81]}\n",
+     "random.gravity.uniform: gravity takes {choice = [values]}"),
+    ("[grid]\ngravity = [[0.0, -9.81, 0.0]]\n", "grid.gravity[0]: gravity must be two numbers"),
+    ("[grid]\nsupply_pressure = [-5.0]\n", "grid.supply_pressure[0]: supply_pressure must be > 0, got -5.0"),
+    ("[grid]\nsupply_rate = [-1e-3, 1e-3]\n", "grid.supply_rate[0]: supply_rate must be >= 0, got -0.001"),
+    ("[random]\nsamples = 2\nseed = 1\norifice_area = {uniform = [-1e-5, 1e-5]}\n",
+     "random.orifice_area.uniform: low = -1e-05 is outside the model's domain: orifice_area must be > 0"),
+    ("start_mass = 1e-6\n[grid]\nstart_pressure = [1.0, 10.0]\n",
+     "fixed.start_mass = 1e-06 with grid.start_pressure[0] = 1.0 is outside the model's domain: start_pressure "
+     "and start_mass: give one of them"),
+])
+def test_bad_gas_and_gravity_values_are_refused_naming_the_field(text, message):
+    assert refused(GAS + text).startswith(message)

@@ -13,13 +13,17 @@
     t_max = 30.0                  # [s] (default: the master's, 20 or 60 time scales)
     batch = 4                     # cases per Dask task (default: chosen by the sweep)
 
-    [fixed]                       # ZFold fields held at a value (default: the paper's tube)
+    [fixed]                       # scene fields held at a value (default: the paper's tube)
     radius = 0.03
+    gas_model = "single"          # one control volume fed by a supply (default "constant": a step)
+    supply = "mass-flow"
 
     [grid]                        # every combination of these
     pressure = [4000.0, 6900.0, 10000.0]           # a list of values
     damping = { from = 0.25, to = 1.0, num = 4 }   # num values evenly spaced (log = true: geometric)
     segments = { from = 3, to = 6 }                # an integer field: every integer
+    supply_rate = { from = 1e-4, to = 1e-3, num = 3, log = true }   # the inflation rate [kg/s]
+    gravity = [[0.0, 0.0], [0.0, -9.81]]           # a vector field: a list of vectors [m/s^2]
 
     [random]                      # seeded samples, each crossed with every grid point
     samples = 50
@@ -30,10 +34,19 @@
     partition = { choice = ["wrinkled", "minimum-energy"] }
     perturbation = { normal = [0.0, 0.002] }       # each fold's start-angle offset [rad]
 
-The parameters are the fields of :class:`ZFold`, ``perturbation`` (the folds'
-start-angle offsets) among them (see :mod:`tubefold.deploy.case`); each is in at most one
-of [fixed], [grid], [random].  A sampled perturbation has an offset for each fold of the
-case with the most folds; a case with fewer folds takes the first ones.
+The parameters are the scene's fields (:data:`tubefold.deploy.scene.FIELDS`, flat, with
+their units: the geometry, the wall, the gas and its supply, the law, the loads and the
+start), ``perturbation`` (the folds' start-angle offsets) among them (see
+:mod:`tubefold.deploy.case`); each is in at most one of [fixed], [grid], [random].  The
+gas's and gravity's: ``supply_rate`` [kg/s] (the inflation rate of a mass-flow supply)
+or ``supply_table``, ``supply_pressure`` [Pa abs], ``orifice_area`` [m^2] and
+``discharge_coefficient`` of an orifice supply, the residual gas ``start_pressure`` [Pa
+abs] or ``start_mass`` [kg], ``ambient_pressure`` [Pa], the temperatures [K], and
+``gravity`` (g_x, g_y) [m/s^2].  A scalar field takes every form; a list-valued one
+(``gravity``, ``supply_table``) a list of its values in [grid], or a ``choice`` in
+[random]; the perturbation a distribution in [random], each fold's offset drawn from
+it.  A sampled perturbation has an offset for each fold of the case with the most folds;
+a case with fewer folds takes the first ones.
 
 Anything wrong in a spec raises :class:`SpecError` naming the field, when the spec is
 read, before any case runs (and before anything is written):
@@ -155,12 +168,14 @@ def _integer(where: str, x: object) -> int:
 
 
 def _value(where: str, name: str, x: object):
-    """A parameter's value in its canonical type (int, float, str or list of floats)."""
+    """A parameter's value in its canonical type (int, float, str, a list), checked as
+    the scene checks the field alone (:func:`tubefold.deploy.case.check_parameter`; what
+    joins fields is checked when every case's model is built)."""
     kind = PARAMETERS[name][0]
     if kind == "int":
-        return _integer(where, x)
-    if kind == "float":
-        return _number(where, x)
+        _integer(where, x)
+    elif kind == "float":
+        x = _number(where, x)
     try:
         return check_parameter(name, x)
     except ValueError as exc:
@@ -198,15 +213,16 @@ def _grid_values(where: str, name: str, x: object) -> list:
         values = [_value(f"{where}[{k}]", name, v) for k, v in enumerate(x)]
     elif isinstance(x, dict):
         kind = PARAMETERS[name][0]
-        if kind == "str":
-            raise SpecError(f"{where}: give the partitions as a list")
+        if kind not in ("int", "float", "optional-float"):
+            raise SpecError(f"{where}: a range {{from, to, num}} is for a number; give the values of {name} "
+                            "as a list")
         if kind == "int":
             _keys(where, x, ("from", "to"))
             lo, hi = (_integer(f"{where}.{k}", x.get(k)) for k in ("from", "to"))
             if hi < lo:
                 raise SpecError(f"{where}: to = {hi!r} is below from = {lo!r}")
             _check_count(where, hi - lo + 1, "values")
-            values = list(range(lo, hi + 1))
+            values = [_value(where, name, v) for v in range(lo, hi + 1)]
         else:
             _keys(where, x, ("from", "to", "num", "log"))
             lo, hi = (_number(f"{where}.{k}", x.get(k)) for k in ("from", "to"))
@@ -219,14 +235,16 @@ def _grid_values(where: str, name: str, x: object) -> list:
             if log and lo <= 0.0:
                 raise SpecError(f"{where}: log spacing needs from > 0, got {lo!r}")
             _check_count(f"{where}.num", num, "values")
-            values = [float(v) for v in (np.geomspace(lo, hi, num) if log else np.linspace(lo, hi, num))]
+            values = [_value(where, name, float(v))
+                      for v in (np.geomspace(lo, hi, num) if log else np.linspace(lo, hi, num))]
     else:
         raise SpecError(f"{where}: must be a list of values or a table {{from, to, num}}, got {x!r}")
     seen = set()
     for v in values:
-        if v in seen:
+        key = json.dumps(v)  # lists (a vector, a table) too
+        if key in seen:
             raise SpecError(f"{where}: the value {v!r} is repeated")
-        seen.add(v)
+        seen.add(key)
     return values
 
 
@@ -264,7 +282,7 @@ def _distribution(where: str, name: str, x: object) -> _Dist:
         if not args:
             raise SpecError(f"{where}: the list of choices is empty")
         return _Dist(name, kind, tuple(_value(f"{where}[{k}]", name, v) for k, v in enumerate(args)))
-    if pkind in ("int", "str"):
+    if pkind not in ("float", "optional-float") and name != "perturbation":
         raise SpecError(f"{where}: {name} takes {{choice = [values]}}")
     if len(args) != 2:
         raise SpecError(f"{where}: needs two numbers, got {args!r}")
@@ -341,7 +359,10 @@ def _refusal(params: dict) -> Optional[str]:
 
 
 def _show(x) -> str:
-    return repr(x) if not isinstance(x, list) else "[" + ", ".join(f"{v:.6g}" for v in x) + "]"
+    """A value as a message shows it (lists of numbers to 6 digits)."""
+    if isinstance(x, list):
+        return "[" + ", ".join(_show(v) for v in x) + "]"
+    return f"{x:.6g}" if isinstance(x, float) and len(repr(x)) > 8 else repr(x)
 
 
 def _probe(value, dist: _Dist, folds: int):

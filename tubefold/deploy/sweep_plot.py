@@ -1,17 +1,21 @@
 """Pictures of a design study's results (PNG at 150 dpi; needs matplotlib, the 'plots'
 extra).
 
-The quantities (:data:`QUANTITIES`, those the table has): the deployment time, the
-settling time (studies run until settled), the peak root moment and the tip speed at the
-deployment, each in its unit (:data:`tubefold.deploy.store.UNITS`).
+The quantities (:data:`QUANTITIES`, those the table has values of): the deployment
+time, the settling time (studies run until settled), the peak moment of the clamp's
+reaction (the base moment), the tip speed at the deployment and, with a gas model, the
+gas supplied, each in its unit (:data:`tubefold.deploy.store.UNITS`).
 
 * ``vs_<name>.png`` for each varied parameter: every quantity of every case against
   that parameter, a curve through the cases that differ in that parameter only,
   coloured by another varied parameter (the one with the fewest values; the legend
   gives its values with their unit).  The per-fold perturbation is drawn against its
-  RMS over the folds.  Against a parameter whose effect is a power law
-  (:data:`POWER_LAW`: the times scale as p^(-1/2), the moments as p, the speeds as
-  p^(1/2)), both axes are logarithmic, so the law is a straight line.
+  RMS over the folds, gravity against |g|, a name (the partition, the supply) or a
+  supply table as categories.  Against a parameter whose effect is a power law
+  (:data:`POWER_LAW`: with a constant pressure the times scale as p^(-1/2), the moments
+  as p, the speeds as p^(1/2); the supply's rate, pressure and orifice set the
+  inflation's rate), both axes are logarithmic, so a power law is a straight line;
+  against the residual gas (:data:`LOG_X`, given over decades) the x axis is.
 * ``overview.png``: all of these panels, a row per quantity.
 * ``histogram.png`` for a study with random samples (Monte Carlo): the distribution of
   each quantity over the cases, counted in whole cases.
@@ -28,16 +32,22 @@ import numpy as np
 
 from .store import UNITS, ResultStore
 
-__all__ = ["plot_study", "study_figures", "QUANTITIES", "POWER_LAW", "DPI"]
+__all__ = ["plot_study", "study_figures", "QUANTITIES", "POWER_LAW", "LOG_X", "DPI"]
 
 #: The measured columns drawn, with their names: (column, name).
 QUANTITIES = (("deploy_time", "deployment time"), ("settle_time", "settling time"),
-              ("peak_root_moment", "peak root moment"), ("tip_speed", "tip speed at deployment"))
+              ("peak_base_moment", "peak base moment"), ("tip_speed", "tip speed at deployment"),
+              ("gas_mass_supplied", "gas supplied"))
 #: Parameters against which the quantities follow power laws: log-log axes.
-POWER_LAW = frozenset({"pressure", "radius", "segment_length", "areal_density"})
+POWER_LAW = frozenset({"pressure", "radius", "segment_length", "areal_density", "supply_rate", "supply_pressure",
+                       "orifice_area"})
+#: Parameters given over decades: a log x axis.
+LOG_X = frozenset({"start_pressure", "start_mass"})
 #: Resolution of every picture [dots per inch].
 DPI = 150
-_NAMES = {"damping": "damping ratio zeta", "perturbation": "perturbation RMS", "segments": "segments"}
+_NAMES = {"damping": "damping ratio zeta", "perturbation": "perturbation RMS", "gravity": "|gravity|",
+          "start_pressure": "residual gas pressure", "start_mass": "residual gas mass",
+          "supply_rate": "inflation rate (supply_rate)"}
 
 
 def _pyplot():
@@ -63,38 +73,58 @@ def _label(name: str, text: Optional[str] = None) -> str:
     return (text or _NAMES.get(name, name)) + (f" [{unit}]" if unit else "")
 
 
+def _key(v):
+    """A value as a dict key or a set member (lists as tuples)."""
+    return tuple(_key(x) for x in v) if isinstance(v, list) else v
+
+
 def _axis(rows: list[dict], name: str):
-    """x values of a parameter (RMS for the perturbation, positions for the partition)
-    and the tick labels of a categorical one (else None)."""
+    """x values of a parameter (RMS for the perturbation, the norm of another vector,
+    positions for a name or a table) and the tick labels of a categorical one (else
+    None)."""
+    values = [r[name] for r in rows]
     if name == "perturbation":
-        return np.array([math.sqrt(np.mean(np.square(r[name]))) if r[name] else 0.0 for r in rows]), None
-    if name == "partition":
-        labels = sorted({r[name] for r in rows})
-        return np.array([labels.index(r[name]) for r in rows], dtype=float), labels
-    return np.array([r[name] for r in rows], dtype=float), None
+        return np.array([math.sqrt(np.mean(np.square(v))) if v else 0.0 for v in values]), None
+    if any(isinstance(v, list) for v in values):
+        return np.array([math.hypot(*v) if v else 0.0 for v in values]), None
+    if any(isinstance(v, str) for v in values):
+        labels = sorted({v for v in values})
+        return np.array([labels.index(v) for v in values], dtype=float), labels
+    return np.array(values, dtype=float), None
 
 
 def _colour_by(rows: list[dict], varied: list[str], name: str) -> Optional[str]:
     """The other varied scalar parameter with the fewest distinct values."""
     others = [v for v in varied if v != name and v != "perturbation"]
-    return min(others, key=lambda v: len({r[v] for r in rows}), default=None)
+    return min(others, key=lambda v: len({_key(r[v]) for r in rows}), default=None)
 
 
 def _level_text(by: str, level) -> str:
     unit = _unit(by)
-    value = level if isinstance(level, str) else f"{level:g}"
+    if isinstance(level, tuple):
+        value = "[" + ", ".join(f"{x:g}" for x in level) + "]"
+    else:
+        value = level if isinstance(level, str) else f"{level:g}"
     return f"{by} = {value}" + (f" {unit}" if unit else "")
 
 
-def _plain_log_formatter(**kw):
-    """A log axis' formatter that writes the ticks it labels as plain numbers (%g)."""
-    from matplotlib.ticker import LogFormatter
+def _log_ticks(minor: bool):
+    """A log axis' tick formatter: plain numbers (%g); at the minor ticks, every one on an
+    axis shorter than half a decade, 2 and 5 on one up to two decades, none beyond."""
+    from matplotlib.ticker import Formatter
 
-    class Plain(LogFormatter):
+    class LogTicks(Formatter):
         def __call__(self, x, pos=None):
-            return f"{x:g}" if super().__call__(x, pos) else ""
+            if not minor:
+                return f"{x:g}"
+            lo, hi = sorted(self.axis.get_view_interval())
+            decades = math.log10(hi / lo) if lo > 0 else math.inf
+            mantissa = round(x / 10.0 ** math.floor(math.log10(x) + 1e-9), 6)
+            if decades > 2.0 or (decades > 0.5 and mantissa not in (2.0, 5.0)):
+                return ""
+            return f"{x:g}"
 
-    return Plain(labelOnlyBase=False, **kw)
+    return LogTicks()
 
 
 def _panel(ax, rows: list[dict], varied: list[str], name: str, key: str, label: str) -> None:
@@ -105,11 +135,11 @@ def _panel(ax, rows: list[dict], varied: list[str], name: str, key: str, label: 
     y = np.array([r[key] for r in ok], dtype=float)
     by = _colour_by(ok, varied, name)
     rest = [v for v in varied if v not in (name, "perturbation")]
-    levels = sorted({r[by] for r in ok}) if by is not None else [None]
+    levels = sorted({_key(r[by]) for r in ok}) if by is not None else [None]
     cmap = _pyplot().get_cmap("viridis")
     groups: dict = {}
     for i, r in enumerate(ok):
-        groups.setdefault(tuple(r[v] for v in rest), []).append(i)
+        groups.setdefault(tuple(_key(r[v]) for v in rest), []).append(i)
     labelled = set()
     for key_values, idx in groups.items():
         idx = np.array(idx)
@@ -127,12 +157,15 @@ def _panel(ax, rows: list[dict], varied: list[str], name: str, key: str, label: 
         ax.legend(fontsize=7)
     if ticks is not None:
         ax.set_xticks(range(len(ticks)), ticks)
-    if name in POWER_LAW and x.size and np.all(x > 0) and np.all(y > 0):
-        ax.set_xscale("log")
-        ax.set_yscale("log")
-        for axis in (ax.xaxis, ax.yaxis):  # plain numbers, also at the minor ticks of a short range
-            axis.set_major_formatter(_plain_log_formatter())
-            axis.set_minor_formatter(_plain_log_formatter(minor_thresholds=(1, 0.4)))
+    logs = []
+    if (name in POWER_LAW or name in LOG_X) and x.size and np.all(x > 0):
+        logs.append(ax.xaxis)
+        if name in POWER_LAW and np.all(y > 0):
+            logs.append(ax.yaxis)
+    for axis in logs:  # plain numbers, also at the minor ticks of a short range
+        (ax.set_xscale if axis is ax.xaxis else ax.set_yscale)("log")
+        axis.set_major_formatter(_log_ticks(minor=False))
+        axis.set_minor_formatter(_log_ticks(minor=True))
     ax.set_xlabel(_label(name))
     ax.set_ylabel(label)
     ax.grid(alpha=0.3, which="both")
