@@ -1,5 +1,5 @@
-"""Pictures of a design study's results (PNG at 150 dpi; needs matplotlib, the 'plots'
-extra).
+"""Pictures of a design study's results (PNG at 150 dpi in 256 colours; needs
+matplotlib, the 'plots' extra).
 
 The quantities (:data:`QUANTITIES`, those the table has values of): the deployment
 time, the settling time (studies run until settled), the peak moment of the clamp's
@@ -24,6 +24,7 @@ Failed cases have no measured values and are left out (their number is in the ti
 """
 from __future__ import annotations
 
+import io
 import math
 from pathlib import Path
 from typing import Optional
@@ -32,7 +33,7 @@ import numpy as np
 
 from .store import UNITS, ResultStore
 
-__all__ = ["plot_study", "study_figures", "QUANTITIES", "POWER_LAW", "LOG_X", "DPI"]
+__all__ = ["plot_study", "study_figures", "log_axes", "save_png", "QUANTITIES", "POWER_LAW", "LOG_X", "DPI"]
 
 #: The measured columns drawn, with their names: (column, name).
 QUANTITIES = (("deploy_time", "deployment time"), ("settle_time", "settling time"),
@@ -110,7 +111,8 @@ def _level_text(by: str, level) -> str:
 
 def _log_ticks(minor: bool):
     """A log axis' tick formatter: plain numbers (%g); at the minor ticks, every one on an
-    axis shorter than half a decade, 2 and 5 on one up to two decades, none beyond."""
+    axis shorter than half a decade, 2, 3 and 5 up to 1.2 decades, 2 and 5 up to two
+    decades, none beyond."""
     from matplotlib.ticker import Formatter
 
     class LogTicks(Formatter):
@@ -120,11 +122,22 @@ def _log_ticks(minor: bool):
             lo, hi = sorted(self.axis.get_view_interval())
             decades = math.log10(hi / lo) if lo > 0 else math.inf
             mantissa = round(x / 10.0 ** math.floor(math.log10(x) + 1e-9), 6)
-            if decades > 2.0 or (decades > 0.5 and mantissa not in (2.0, 5.0)):
+            shown = (2.0, 3.0, 5.0) if decades <= 1.2 else (2.0, 5.0)
+            if decades > 2.0 or (decades > 0.5 and mantissa not in shown):
                 return ""
             return f"{x:g}"
 
     return LogTicks()
+
+
+def log_axes(ax, x: bool = True, y: bool = True) -> None:
+    """Make the x and/or y axis of ``ax`` logarithmic, its ticks labelled as plain
+    numbers (%g), also at the minor ticks of a short axis."""
+    for axis, on, scale in ((ax.xaxis, x, ax.set_xscale), (ax.yaxis, y, ax.set_yscale)):
+        if on:
+            scale("log")
+            axis.set_major_formatter(_log_ticks(minor=False))
+            axis.set_minor_formatter(_log_ticks(minor=True))
 
 
 def _panel(ax, rows: list[dict], varied: list[str], name: str, key: str, label: str) -> None:
@@ -157,15 +170,8 @@ def _panel(ax, rows: list[dict], varied: list[str], name: str, key: str, label: 
         ax.legend(fontsize=7)
     if ticks is not None:
         ax.set_xticks(range(len(ticks)), ticks)
-    logs = []
     if (name in POWER_LAW or name in LOG_X) and x.size and np.all(x > 0):
-        logs.append(ax.xaxis)
-        if name in POWER_LAW and np.all(y > 0):
-            logs.append(ax.yaxis)
-    for axis in logs:  # plain numbers, also at the minor ticks of a short range
-        (ax.set_xscale if axis is ax.xaxis else ax.set_yscale)("log")
-        axis.set_major_formatter(_log_ticks(minor=False))
-        axis.set_minor_formatter(_log_ticks(minor=True))
+        log_axes(ax, x=True, y=name in POWER_LAW and bool(np.all(y > 0)))
     ax.set_xlabel(_label(name))
     ax.set_ylabel(label)
     ax.grid(alpha=0.3, which="both")
@@ -243,7 +249,19 @@ def plot_study(results: str, out_dir: Optional[str] = None) -> list[Path]:
     paths = []
     for name, fig in figures.items():
         fig.tight_layout()
-        fig.savefig(out / name, dpi=DPI)
+        save_png(fig, out / name)
         plt.close(fig)
         paths.append(out / name)
     return paths
+
+
+def save_png(fig, path: Path) -> None:
+    """Write ``fig`` as a PNG at :data:`DPI`, in 256 colours (a quarter of the bytes of
+    the full-colour image, no visible change in line plots; Pillow comes with
+    matplotlib)."""
+    from PIL import Image
+
+    buf = io.BytesIO()
+    fig.savefig(buf, format="png", dpi=DPI)
+    image = Image.open(buf).convert("RGB").quantize(colors=256, method=Image.Quantize.MEDIANCUT)
+    image.save(path, format="png", optimize=True, dpi=(DPI, DPI))
