@@ -126,8 +126,11 @@ def _parser() -> argparse.ArgumentParser:
     w.add_argument("--quiet", action="store_true", help="no progress bar")
 
     sp = sub.add_parser("sweep-plot", help="draw a design study's results (PNG)",
-                        description="Deployment and settling time against each varied parameter, and a "
-                                    "histogram for Monte Carlo studies.")
+                        description="The deployment and settling time, the peak base moment, the tip speed "
+                                    "and the gas supplied against each varied field (vs_FIELD.png, with units; "
+                                    "log-log where a power law is expected), all of them (overview.png), and "
+                                    "for Monte Carlo studies their histograms in whole cases (histogram.png); "
+                                    "150 dpi.  Needs the 'sweep' and 'plots' extras.")
     sp.add_argument("results", help="the results directory of `tubefold sweep`")
     sp.add_argument("--out", help="output directory (default RESULTS/plots)")
     return parser
