@@ -100,7 +100,7 @@ def test_supply_events_are_step_ends():
     from tubefold.deploy.loads import supply_of
 
     p_c = supply_of(z).critical_pressure
-    k = np.argmax(d.gas["p_abs"] > p_c)
+    k = np.argmax(d.gas["p_abs"] >= p_c)
     assert 0 < k and abs(d.gas["p_abs"][k] - p_c) <= 1e-6 * p_c  # the step ended where choking ends
 
 
