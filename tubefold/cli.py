@@ -5,10 +5,12 @@ and the FMU build.
     tubefold pinch --delta 0.003 0.01 --end-stiffness 1
     tubefold figures DIR
     tubefold build-fmu [MODEL ...] [--kind native|python] [--fmi-version 2|3] [--out DIR]
-    tubefold sweep SPEC.toml --out RESULTS [--scheduler ADDRESS] [--workers N] [--csv]
+    tubefold deploy SCENE.toml [--out DIR] [--json] [--step H] [--law library|PATH.fmu]
+    tubefold sweep SPEC.toml --out RESULTS [--scheduler ADDRESS] [--workers N] [--csv [--convert]]
     tubefold sweep-plot RESULTS [--out DIR]
 
-Errors are reported as one line on stderr with exit status 2 (no traceback).
+Errors are reported as one line on stderr with exit status 2 (no traceback).  A sweep
+whose every case failed prints its summary and exits with status 1.
 """
 from __future__ import annotations
 
@@ -32,6 +34,11 @@ DEFAULT_PRESSURE = 6900.0
 
 class CLIError(Exception):
     """An error to report on one line with exit status 2."""
+
+
+class CommandFailed(CLIError):
+    """A command that ran and failed: what it wrote is printed, then the error on one
+    line, exit status 1."""
 
 
 def _tube_arguments(p: argparse.ArgumentParser) -> None:
@@ -94,21 +101,43 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--out", help="output directory (default dist; dist/fmi3 for --fmi-version 3)")
     b.add_argument("--native", action="store_true", help="the older spelling of --kind native")
 
+    d = sub.add_parser("deploy", help="deploy one z-fold scene (histories, pictures, summary)",
+                       description="Deploy the z-fold of SCENE.toml (its tables [geometry], [wall], [gas], "
+                                   "[law], [loads], [start]: the fields a sweep spec's [fixed] takes; and [run]: "
+                                   "law, interface, step, until, t_max), write its histories (Parquet, or CSV) "
+                                   "and pictures into --out, and print a summary.")
+    d.add_argument("scene", help="the scene (TOML)")
+    d.add_argument("--out", help="output directory (default dist/SCENE-NAME)")
+    d.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    d.add_argument("--step", type=float, help="communication step [s] (default: [run] step, else 1e-4)")
+    d.add_argument("--law", help="'library' or the path of TubeKink.fmu / TubeKinkNative.fmu (FMI 2.0 or 3.0)")
+    d.add_argument("--interface", choices=("co-simulation", "model-exchange"), help="how an FMU law is driven")
+    d.add_argument("--until", choices=("deployed", "settled"), help="default: settled when damped")
+    d.add_argument("--t-max", type=float, help="[s] (default: 20 time scales to deploy, 60 to settle)")
+    d.add_argument("--csv", action="store_true", help="write the histories as CSV instead of Parquet")
+    d.add_argument("--no-plots", action="store_true", help="write no picture")
+    d.add_argument("--gif", action="store_true", help="also write an animated GIF")
+
     w = sub.add_parser("sweep", help="run a design study of z-fold deployments (Dask)",
                        description="Run every case of the study SPEC.toml (tubefold/deploy/spec.py) on a "
                                    "Dask cluster, streaming one row per case into RESULTS; rerunning "
-                                   "resumes.  Needs the 'sweep' extra.")
+                                   "resumes.  Exits 1 if every case failed.  Needs the 'sweep' extra.")
     w.add_argument("spec", help="the study's spec (TOML)")
     w.add_argument("--out", required=True, help="results directory, or a URL fsspec understands")
     w.add_argument("--scheduler", metavar="ADDRESS", help="an existing Dask scheduler (tcp://HOST:PORT)")
     w.add_argument("--workers", type=int, metavar="N",
                    help="LocalCluster worker processes (default: one per core; 0: run in this process)")
     w.add_argument("--csv", action="store_true", help="write the table as CSV instead of Parquet")
+    w.add_argument("--convert", action="store_true",
+                   help="for a study whose table is in the other format: write this format too, keeping it")
     w.add_argument("--quiet", action="store_true", help="no progress bar")
 
     sp = sub.add_parser("sweep-plot", help="draw a design study's results (PNG)",
-                        description="Deployment and settling time against each varied parameter, and a "
-                                    "histogram for Monte Carlo studies.")
+                        description="The deployment and settling time, the peak base moment, the tip speed "
+                                    "and the gas supplied against each varied field (vs_FIELD.png, with units; "
+                                    "log-log where a power law is expected), all of them (overview.png), and "
+                                    "for Monte Carlo studies their histograms in whole cases (histogram.png); "
+                                    "150 dpi.  Needs the 'sweep' and 'plots' extras.")
     sp.add_argument("results", help="the results directory of `tubefold sweep`")
     sp.add_argument("--out", help="output directory (default RESULTS/plots)")
     return parser
@@ -196,6 +225,15 @@ def _build_fmu(args, out) -> None:
         out.write(f"{path}\n")
 
 
+def _deploy(args, out) -> None:
+    from .deploy.command import deploy_scene, summary_text
+
+    _, summary = deploy_scene(args.scene, args.out, step=args.step, law=args.law, interface=args.interface,
+                              until=args.until, t_max=args.t_max, table_format="csv" if args.csv else "parquet",
+                              plots=not args.no_plots, gif=args.gif)
+    out.write(json.dumps(summary) + "\n" if args.json else summary_text(summary))
+
+
 def _sweep(args, out) -> None:
     try:
         from .deploy.sweep import run_sweep
@@ -205,11 +243,15 @@ def _sweep(args, out) -> None:
         raise CLIError("give --scheduler or --workers, not both")
     try:
         result = run_sweep(args.spec, args.out, workers=args.workers, scheduler=args.scheduler,
-                           table_format="csv" if args.csv else "parquet", progress=not args.quiet)
+                           table_format="csv" if args.csv else "parquet", progress=not args.quiet,
+                           convert=args.convert)
     except KeyboardInterrupt:
         raise CLIError(f"interrupted; every finished case is in {args.out}: rerun the same command to resume") \
             from None
     out.write(result.summary() + "\n")
+    if result.all_failed:
+        raise CommandFailed(f"every case failed ({result.failed_total} of {result.cases}); the first: "
+                            f"{result.first_error}; each row has its error: {result.table}")
 
 
 def _sweep_plot(args, out) -> None:
@@ -222,16 +264,21 @@ def _sweep_plot(args, out) -> None:
 
 
 _COMMANDS = {"kink": _kink, "pinch": _pinch, "figures": _figures, "build-fmu": _build_fmu,
-             "sweep": _sweep, "sweep-plot": _sweep_plot}
+             "deploy": _deploy, "sweep": _sweep, "sweep-plot": _sweep_plot}
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Run the command line; returns the exit status (0, or 2 on any error)."""
+    """Run the command line; returns the exit status (0; 2 on any error; 1 for a
+    sweep whose every case failed)."""
     parser = _parser()
     args = parser.parse_args(argv)  # exits with status 2 on bad usage
     out = io.StringIO()
     try:
         _COMMANDS[args.command](args, out)
+    except CommandFailed as exc:
+        sys.stdout.write(out.getvalue())
+        print(f"tubefold {args.command}: error: {exc}", file=sys.stderr)
+        return 1
     except (CLIError, ValueError, TypeError, OSError, RuntimeError) as exc:
         # nothing of a failed command is printed but the error, on one line
         print(f"tubefold {args.command}: error: {exc}", file=sys.stderr)
