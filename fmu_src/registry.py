@@ -8,12 +8,13 @@ test and benchmark models are registered but not products).
 """
 from __future__ import annotations
 
-from .models import SpringDamper, TubeKink, TubeKinkTrivial
+from .models import SpringDamper, TubeGas, TubeGasTrivial, TubeKink, TubeKinkTrivial
 from .spec import ModelSpec
 
 __all__ = ["MODELS", "model", "products", "kind_of"]
 
-MODELS: dict[str, ModelSpec] = {spec.name: spec for spec in (TubeKink.SPEC, SpringDamper.SPEC, TubeKinkTrivial.SPEC)}
+MODELS: dict[str, ModelSpec] = {spec.name: spec for spec in (TubeKink.SPEC, TubeGas.SPEC, SpringDamper.SPEC,
+                                                       TubeKinkTrivial.SPEC, TubeGasTrivial.SPEC)}
 
 
 def model(name: str) -> ModelSpec:

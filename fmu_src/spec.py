@@ -18,7 +18,8 @@ registry (:mod:`.registry`) collects them, and the builders (:mod:`.native.build
 
 Continuous states are variables that another variable is the derivative of
 (``Variable.derivative_of``); their number, like that of the event indicators, goes
-into the generated ``config.h``.
+into the generated ``config.h`` (and ``MODEL_COSIM_STEP`` for a model with its own
+co-simulation step, ``cosim_step``).
 """
 from __future__ import annotations
 
@@ -84,6 +85,9 @@ class ModelSpec:
     directional_derivatives: bool = True
     #: model exchange: fmi2CompletedIntegratorStep may ask for an event
     completed_integrator_step: bool = False
+    #: co-simulation: the model integrates its continuous states over a communication step
+    #: itself (model_cosim_step, fmu_src/native/model.h) instead of the layers' solver
+    cosim_step: bool = False
     default_experiment: Mapping[str, str] = field(default_factory=lambda: dict(DEFAULT_EXPERIMENT))
     #: symbols of numbers in the README's variable table (pi/2, ...)
     readme_symbols: Mapping[float, str] = field(default_factory=dict)

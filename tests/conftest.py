@@ -42,3 +42,13 @@ def native_dir(native_fmu, tmp_path_factory) -> Path:
     with zipfile.ZipFile(native_fmu) as z:
         z.extractall(d)
     return d
+
+
+@pytest.fixture(scope="session")
+def tubegas_fmus(tmp_path_factory) -> dict:
+    """{2: TubeGas.fmu FMI 2.0, 3: FMI 3.0}, built once per session (as `tubefold build-fmu
+    TubeGas [--fmi-version 3]`); with the win64 DLL where mingw-w64 is installed."""
+    from tubefold.fmu_src.build import build_fmu
+
+    d = tmp_path_factory.mktemp("tubegas")
+    return {v: build_fmu(d / f"fmi{v}", "TubeGas", kind="native", fmi_version=v) for v in (2, 3)}

@@ -9,7 +9,10 @@
 * TubeKinkNative.fmu: `NATIVE_VR` (value references), `native_joint_law` (the library's
   law for the FMU's parameters), `compile_native_host` / `run_native_host` (the C
   master tests/native_host/host.c, natively or with mingw-w64 for Wine),
-  `native_guid`.
+  `native_guid`;
+* TubeGas.fmu: `GAS_CASES` (the tests' parameter sets), `gas_parameters` (the FMU's
+  defaults and changes), `gas_volume` (the library's ControlVolume of them),
+  `gas_start_values`.
 """
 from __future__ import annotations
 
@@ -27,7 +30,8 @@ DATA = Path(__file__).resolve().parent / "data"
 __all__ = ["DATA", "read_reference", "rel_error", "FMU", "open_fmu", "FMU_OUTPUTS", "FMU_DEFAULTS", "FMU_RTOL",
            "FMI2_DISCARD", "FMI2_ERROR", "fmu_value_references", "kink_law", "fmu_reference", "assert_close",
            "unzip_fmu", "FMUInstance", "NATIVE_VR", "NATIVE_OUTPUTS", "native_joint_law", "compile_native_host",
-           "run_native_host", "native_guid", "HOST_C"]
+           "run_native_host", "native_guid", "HOST_C", "GAS_CASES", "gas_parameters", "gas_volume",
+           "gas_start_values"]
 
 #: Digits of the mpmath arithmetic that compares a result with a reference string.
 _COMPARE_DPS = 40
@@ -285,3 +289,54 @@ def run_native_host(cmd: list, *args, env: dict | None = None, timeout: float = 
                          timeout=timeout)
     assert res.returncode == 0, f"{res.returncode}: {res.stdout[-3000:]}{res.stderr[-3000:]}"
     return res.stdout.splitlines()
+
+
+# ----------------------------------------------------------------------------- TubeGas.fmu
+#: the cases of the TubeGas.fmu tests: parameters beyond the FMU's defaults (an orifice
+#: supply in space, isothermal, from 1 Pa)
+GAS_CASES = {
+    "isothermal-orifice": {},
+    "adiabatic-orifice": dict(thermal=1, T0=250.0, T_s=300.0, p_ambient=101325.0, p_start=101325.0, p_s=250000.0,
+                              A=1.2e-5, Cd=0.9),
+    "isothermal-table": {"supply": 0, "n_table": 4, "t_table[1]": 0.0, "t_table[2]": 0.01, "t_table[3]": 0.02,
+                         "t_table[4]": 0.05, "mdot_table[1]": 1e-3, "mdot_table[2]": 3e-3, "mdot_table[3]": 3e-3,
+                         "mdot_table[4]": 0.0},
+    "adiabatic-table-air": {"thermal": 1, "supply": 0, "R": 287.05, "n_table": 3, "t_table[1]": -0.01,
+                            "t_table[2]": 0.004, "t_table[3]": 0.03, "mdot_table[1]": 2e-3, "mdot_table[2]": 5e-4,
+                            "mdot_table[3]": 4e-3, "m_start": 2e-6, "T_s": 320.0},
+    "adiabatic-constant-monatomic": dict(thermal=1, supply=0, gamma=5.0 / 3.0, R=2077.1, T0=300.0, p_start=50.0),
+}
+
+
+def gas_parameters(**over) -> dict:
+    """The parameters (and the input V) of TubeGas.fmu: its defaults, then ``over``."""
+    from tubefold.fmu_src.models.TubeGas.variables import VARIABLES
+
+    out = {v.name: v.start for v in VARIABLES if v.causality == "parameter" or v.name == "V"}
+    unknown = set(over) - set(out)
+    assert not unknown, unknown
+    out.update(over)
+    return out
+
+
+def gas_volume(params: dict):
+    """tubefold.gas.ControlVolume of TubeGas.fmu's parameters (``gas_parameters``): the
+    library model the FMU must equal."""
+    from tubefold import gas
+    from tubefold.fmu_src.models.TubeGas.variables import THERMAL_MODELS
+
+    g = gas.GasProperties("fmu-gas", params["R"], params["gamma"])
+    if params["supply"] == 0:
+        pts = [(params[f"t_table[{i}]"], params[f"mdot_table[{i}]"]) for i in range(1, params["n_table"] + 1)]
+        supply = gas.MassFlowSupply(pts, temperature=params["T_s"])
+    else:
+        supply = gas.OrificeSupply(params["p_s"], params["T_s"], params["A"], params["Cd"], gas=g)
+    start = {"start_mass": params["m_start"]} if params["m_start"] > 0 else {"start_pressure": params["p_start"]}
+    return gas.ControlVolume(g, THERMAL_MODELS[params["thermal"]], supply, ambient_pressure=params["p_ambient"],
+                             temperature=params["T0"], **start)
+
+
+def gas_start_values(params: dict) -> tuple[dict, dict]:
+    """(reals, integers) of ``params`` for FMU.initialize."""
+    integers = {k: v for k, v in params.items() if k in ("thermal", "supply", "n_table")}
+    return {k: v for k, v in params.items() if k not in integers}, integers

@@ -74,7 +74,7 @@ def test_every_registered_model_has_a_consistent_table():
     from tubefold.fmu_src.registry import MODELS, model, products
     from tubefold.fmu_src.variables import check_table
 
-    assert [s.name for s in products()] == ["TubeKink"]
+    assert [s.name for s in products()] == ["TubeKink", "TubeGas"]
     for spec in MODELS.values():
         check_table(spec.variables, spec.units)  # value references = indices, units declared, names unique
         for ident in spec.identifiers.values():

@@ -57,16 +57,40 @@ Status cosim_start(CoSim *s, Model *m, double t, const ModelLog *log)
     int changed;
     Status st;
     model_set_time(m, t);
+#ifdef MODEL_COSIM_STEP
+    model_cosim_start(m);
+#endif
     st = event_iteration(s, m, t, &changed, log);
     if (st < STATUS_DISCARD)
         s->started = 1;
     return st;
 }
 
-#if N_CONTINUOUS_STATES == 0
+#if defined(MODEL_COSIM_STEP)
 
-Status cosim_step(CoSim *s, Model *m, double t0, double t1, double *reached, const ModelLog *log)
+Status cosim_step(CoSim *s, Model *m, double t0, double h, double *reached, const ModelLog *log)
 {
+    double t1 = t0 + h;
+    Status st = model_check_domain(m, log);
+    *reached = t0;
+    if (st != STATUS_OK)
+        return st;
+    if (!s->started && (st = cosim_start(s, m, t0, log)) >= STATUS_DISCARD)
+        return st;
+    if (s->terminate)
+        return STATUS_OK;
+    if ((st = model_cosim_step(m, t0, h, log)) != STATUS_OK)
+        return st; /* STATUS_DISCARD: the model is where it was at t0 */
+    model_set_time(m, t1);
+    *reached = t1;
+    return STATUS_OK;
+}
+
+#elif N_CONTINUOUS_STATES == 0
+
+Status cosim_step(CoSim *s, Model *m, double t0, double h, double *reached, const ModelLog *log)
+{
+    double t1 = t0 + h;
     Status st = model_check_domain(m, log);
     int changed;
     *reached = t0;
@@ -217,8 +241,9 @@ static Status give_up(Model *m, const unsigned char *saved, double t0, double t,
     return STATUS_DISCARD;
 }
 
-Status cosim_step(CoSim *s, Model *m, double t0, double t1, double *reached, const ModelLog *log)
+Status cosim_step(CoSim *s, Model *m, double t0, double h, double *reached, const ModelLog *log)
 {
+    double t1 = t0 + h;
     double x[NX], k1[NX], x5[NX], err[NX], k7[NX], nominal[NX];
     double t = t0, h_prop, tol_t;
     long steps = 0;

@@ -19,7 +19,12 @@
  * A step whose derivatives the model refuses (STATUS_DISCARD, the states outside its
  * domain) is retried with a quarter of the internal step, down to a few ulps of time;
  * then the whole communication step is discarded and the model restored to where the
- * step began.  Plain C99.
+ * step began.
+ *
+ * A model with its own step (config.h: MODEL_COSIM_STEP; model.h) is not integrated
+ * here: a communication step checks the inputs (model_check_domain), settles the
+ * discrete states at the first step, and is the model's model_cosim_step from t0
+ * over h.  Plain C99.
  */
 #ifndef COSIM_H
 #define COSIM_H
@@ -46,11 +51,12 @@ MODEL_INTERNAL void cosim_init(CoSim *s, double rtol);
  * initialization), once per run; then time events are known. */
 MODEL_INTERNAL Status cosim_start(CoSim *s, Model *m, double t, const ModelLog *log);
 
-/* Advance the model from t0 to t1 > t0 with the inputs held.  STATUS_OK: the model is at
+/* Advance the model from t0 over h > 0 to t1 = t0 + h with the inputs held (h: the
+ * master's step size, as it gave it).  STATUS_OK: the model is at
  * t1 (or where it asked to terminate: *reached, and s->terminate set); STATUS_DISCARD:
  * the step cannot be taken, the model is as it was at t0; STATUS_ERROR: the model
  * failed.  Messages say why. */
-MODEL_INTERNAL Status cosim_step(CoSim *s, Model *m, double t0, double t1, double *reached, const ModelLog *log);
+MODEL_INTERNAL Status cosim_step(CoSim *s, Model *m, double t0, double h, double *reached, const ModelLog *log);
 
 /* Plain-value checks of a CoSim read back from bytes. */
 MODEL_INTERNAL int cosim_valid(const CoSim *s);

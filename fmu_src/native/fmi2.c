@@ -669,7 +669,7 @@ fmi2Status fmi2DoStep(fmi2Component comp, fmi2Real currentCommunicationPoint, fm
                     model_repr(currentCommunicationPoint, b));
         return failed(c);
     }
-    s = cosim_step(&c->cs, c->model, currentCommunicationPoint, next, &reached, &c->log);
+    s = cosim_step(&c->cs, c->model, currentCommunicationPoint, communicationStepSize, &reached, &c->log);
     if (s >= STATUS_ERROR)
         return settled(c, s);
     if (s == STATUS_DISCARD || c->cs.terminate) { /* the slave stops at fmi2LastSuccessfulTime */

@@ -1082,7 +1082,7 @@ FMI3_Export fmi3Status fmi3DoStep(fmi3Instance instance, fmi3Float64 currentComm
     *eventHandlingNeeded = fmi3False;
     *terminateSimulation = fmi3False;
     *earlyReturn = fmi3False;
-    st = settle(c, cosim_step(&c->cs, c->model, currentCommunicationPoint, next, &reached, &c->log));
+    st = settle(c, cosim_step(&c->cs, c->model, currentCommunicationPoint, communicationStepSize, &reached, &c->log));
     if (st == fmi3Discard) { /* the FMU stays where it was (FMI 3.0, section 2.2.3) */
         *lastSuccessfulTime = currentCommunicationPoint;
         return fmi3Discard;

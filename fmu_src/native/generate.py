@@ -4,7 +4,8 @@ From a model's :class:`~tubefold.fmu_src.spec.ModelSpec` (committed in the model
 folder, checked by the build and by a test against this generator):
 
 - :func:`config_header`: ``config.h``, the native modelIdentifier, the counts of
-  variables, continuous states and event indicators, and the value references
+  variables, continuous states and event indicators, ``MODEL_COSIM_STEP`` where the
+  model integrates its states in co-simulation itself, and the value references
   ``VR_<NAME>``;
 - :func:`variables_source`: ``model_variables.c``, the C variable table (name, unit,
   type, causality, variability, inclusive min/max, start) the FMI layers check against.
@@ -64,7 +65,9 @@ def config_header(spec: ModelSpec) -> str:
             f'#define MODEL_NAME "{ident}"\n'
             f"#define N_VARIABLES {len(spec.variables)}\n"
             f"#define N_CONTINUOUS_STATES {len(spec.states)}\n"
-            f"#define N_EVENT_INDICATORS {len(spec.event_indicators)}\n\n"
+            f"#define N_EVENT_INDICATORS {len(spec.event_indicators)}\n"
+            + ("#define MODEL_COSIM_STEP 1 /* co-simulation: the model's own step (model.h) */\n"
+               if spec.cosim_step else "") + "\n"
             "/* value references (index of model_variables[]) */\n"
             f"enum {{\n{vrs}\n}};\n\n#endif\n")
 

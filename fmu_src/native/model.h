@@ -19,7 +19,9 @@
  * config.h of each model (generated): MODEL_IDENTIFIER, MODEL_NAME, N_VARIABLES,
  * N_CONTINUOUS_STATES, N_EVENT_INDICATORS and the value references VR_<NAME>.  A model
  * with continuous states implements the state functions below, one with event
- * indicators model_event_indicators; the layers call them only then.
+ * indicators model_event_indicators; the layers call them only then.  A model whose
+ * config.h defines MODEL_COSIM_STEP integrates its states in co-simulation itself
+ * (model_cosim_start, model_cosim_step) instead of the layers' solver (cosim.h).
  *
  * Value references are the indices of model_variables[].  Plain C99.
  */
@@ -150,6 +152,18 @@ MODEL_INTERNAL Status model_update_discrete_states(Model *m, ModelEvent *ev, con
 /* The current values are an accepted point (the solver completed a step there, or
  * continuous-time mode starts there).  Returns 1 if an event must be handled now. */
 MODEL_INTERNAL int model_step_completed(Model *m);
+
+#ifdef MODEL_COSIM_STEP
+/* Co-simulation with the model's own step.  model_cosim_start: the instance is a
+ * co-simulation one, configured, at the start of its run (the end of initialization).
+ * model_cosim_step: advance from t0 over h > 0 (the master's step size as given; the
+ * step ends at t0 + h) with the current inputs (the layer has checked them with
+ * model_check_domain and settled the discrete states at the start); the model's
+ * discrete states follow its values at the step's end.  STATUS_DISCARD: the step cannot
+ * be taken (the message says why) and the model is as it was at t0. */
+MODEL_INTERNAL void model_cosim_start(Model *m);
+MODEL_INTERNAL Status model_cosim_step(Model *m, double t0, double h, const ModelLog *log);
+#endif
 
 /* d unknown / d known at the current values; STATUS_ERROR with a message for a pair
  * that is not one. */
