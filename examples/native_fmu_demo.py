@@ -3,9 +3,11 @@
 An input phi(t) sweeps the minimum-energy law across its break points (phi = 1 and the
 crossover angle) and back; fmpy's CVode integrates the FMU (no continuous states, six
 event indicators), locates each branch change and records it.  Printed: where each
-event fell, against the law's break point (tubefold.joint.JointLaw.breakpoints), and
-the largest deviation of M from the library law over every output point; plotted: M*
-against phi with the events marked.
+branch change fell, against the law's break point (tubefold.joint.JointLaw.breakpoints):
+on it, or, where the root finder lands on the break point exactly (z = 0, FMI's z <= 0
+side, still the branch below), at the next output point; and the largest deviation of
+M from the library law over the output points but the rows before an event (where the
+branch that was active is continued); plotted: M* against phi with the events marked.
 
     python examples/native_fmu_demo.py --fmu dist/TubeKinkNative.fmu [--fmu dist/fmi3/TubeKinkNative.fmu]
 """
@@ -22,9 +24,11 @@ P, R0, L = 6900.0, 0.03, 1.38  # the FMU's defaults: the paper's experiment
 
 
 def sweep_input(stop: float = 4.0) -> np.ndarray:
-    """phi(t): 0 -> 1.45 rad -> 0.2 rad, piecewise linear, as fmpy's input signal."""
+    """phi(t): 0 -> 1.45 rad -> 0.2 rad, piecewise linear, as fmpy's input signal (p held
+    at the FMU's start value)."""
     t = np.array([0.0, stop / 2, stop])
-    return np.array(list(zip(t, [0.0, 1.45, 0.2])), dtype=[("time", float), ("phi", float)])
+    return np.array([(a, b, P) for a, b in zip(t, [0.0, 1.45, 0.2])],
+                    dtype=[("time", float), ("phi", float), ("p", float)])
 
 
 def run(fmu: str, law: JointLaw) -> dict:
@@ -43,13 +47,12 @@ def run(fmu: str, law: JointLaw) -> dict:
     res = simulate_fmu(fmu, fmi_type="ModelExchange", solver="CVode", input=signal, output=["phi", "M", "M_star"],
                        stop_time=float(signal["time"][-1]), output_interval=1e-3, record_events=True,
                        debug_logging=True, logger=logger)
-    # at an event fmpy records two rows at one phi, the branch before and the branch
-    # after (the row before may lie an ulp past the break point: the active branch is
-    # continued there): compare each row with the nearer one-sided value of the law,
-    # taken 1e-12 rad to either side
-    phi = res["phi"]
-    sides = [law.moment(np.clip(phi + d, 0.0, law.phi_max)) for d in (0.0, -1e-12, 1e-12)]
-    err = np.min([np.abs(res["M"] - m) for m in sides], axis=0) / np.max(np.abs(sides[0]))
+    # at an event fmpy records two rows at one time, the branch before (continued past
+    # the break point) and the branch after: compare every row but those before an event
+    t, phi = res["time"], res["phi"]
+    before = np.zeros(len(t), dtype=bool)
+    before[:-1] = t[1:] == t[:-1]
+    err = np.abs(res["M"] - law.moment(phi))[~before] / np.max(np.abs(res["M"]))
     return {"version": version, "events": events, "max_rel_dev_M": float(err.max()), "res": res}
 
 
@@ -66,12 +69,12 @@ def main() -> None:
     for fmu in args.fmu:
         r = run(fmu, law)
         runs.append(r)
-        print(f"FMI {r['version']} {fmu}: {len(r['events'])} events")
+        print(f"FMI {r['version']} {fmu}: {len(r['events'])} branch changes")
         for at in r["events"]:
             b = min(breaks, key=lambda x: abs(x - at))
             print(f"   at phi = {at:.13f} rad, break point {b:.13f}, |diff| = {abs(at - b):.1e}")
-        print(f"   largest |M - JointLaw.moment| / max |M| over {len(r['res'])} output rows: "
-              f"{r['max_rel_dev_M']:.1e}")
+        print(f"   largest |M - JointLaw.moment| / max |M| over {len(r['res'])} output rows (but those "
+              f"before an event): {r['max_rel_dev_M']:.1e}")
     if not args.no_plots:
         import matplotlib
 

@@ -26,7 +26,8 @@ DATA = Path(__file__).resolve().parent / "data"
 
 __all__ = ["DATA", "read_reference", "rel_error", "FMU", "open_fmu", "FMU_OUTPUTS", "FMU_DEFAULTS", "FMU_RTOL",
            "FMI2_DISCARD", "FMI2_ERROR", "fmu_value_references", "kink_law", "fmu_reference", "assert_close",
-           "unzip_fmu", "FMUInstance", "NATIVE_VR", "NATIVE_OUTPUTS", "native_joint_law", "compile_native_host",
+           "unzip_fmu", "FMUInstance", "NATIVE_VR", "NATIVE_OUTPUTS", "native_joint_law", "native_outputs",
+           "compile_native_host",
            "run_native_host", "native_guid", "HOST_C"]
 
 #: Digits of the mpmath arithmetic that compares a result with a reference string.
@@ -101,11 +102,12 @@ FMU_RTOL = 1e-9
 FMI2_DISCARD, FMI2_ERROR = 2, 3
 
 
-def fmu_value_references() -> dict[str, int]:
-    """{name: value reference} of TubeKink's variable table (fmu_src/models/TubeKink/variables.py)."""
-    from tubefold.fmu_src.models.TubeKink.variables import VARIABLES
+def fmu_value_references(native: bool = False) -> dict[str, int]:
+    """{name: value reference} of TubeKink.fmu's variables (TubeKinkNative.fmu's with
+    ``native``: the whole table of fmu_src/models/TubeKink/variables.py)."""
+    from tubefold.fmu_src.models.TubeKink.variables import PYTHONFMU_VARIABLES, VARIABLES
 
-    return {v.name: v.value_reference for v in VARIABLES}
+    return {v.name: v.value_reference for v in (VARIABLES if native else PYTHONFMU_VARIABLES)}
 
 
 @lru_cache(maxsize=None)
@@ -128,7 +130,7 @@ def fmu_reference(phi, p=6900.0, R0=0.03, L=1.38, partition=0, phi_reg=1e-3, met
     mw = p * math.pi * R0 ** 3 / 2.0
     m_law = law.moment_factor(x)
     m_reg = law.moment_factor(phi_reg)
-    ramp = x < phi_reg
+    ramp = x <= phi_reg
     ms = np.where(ramp, m_reg * x / phi_reg, m_law)
     dms = np.where(ramp, m_reg / phi_reg, law.stiffness(x) / mw)
     scale = ms / m_law  # 1 off the ramp
@@ -226,30 +228,28 @@ class FMUInstance:
 # ---------------------------------------------------------------------------- TubeKinkNative.fmu
 ROOT = Path(__file__).resolve().parents[1]
 HOST_C = ROOT / "tests" / "native_host" / "host.c"
-NATIVE_VR = fmu_value_references()  # both FMUs are made from the model's one table
-NATIVE_OUTPUTS = FMU_OUTPUTS
+NATIVE_VR = fmu_value_references(native=True)  # both FMUs are made from the model's one table
+#: TubeKinkNative.fmu's outputs, in value-reference order (V and dV_dphi after the parameters)
+NATIVE_OUTPUTS = FMU_OUTPUTS + ("V", "dV_dphi")
 
 
 @lru_cache(maxsize=None)
-def _native_tables():
-    from tubefold.fmu_src.models.TubeKink.tables import build_tables
-
-    return build_tables()
-
-
 def native_joint_law(partition: int, p: float = 6900.0, R0: float = 0.03, L: float = 1.38,
                      phi_reg: float = 1e-3):
-    """tubefold.joint.JointLaw of the FMU's parameters on the FMU's tables (those of
-    fmu_src/models/TubeKink/tables.py, build_tables): the reference of its outputs."""
+    """tubefold.joint.JointLaw.from_tube of the FMU's parameters (default pressure p): the
+    reference of its outputs, bit for bit."""
     from tubefold.joint import JointLaw
-    from tubefold.kink.geometry import straight_domain_end
+    from tubefold.tube import Tube
 
     from tubefold.fmu_src.models.TubeKink.variables import partition_name
 
-    table = _native_tables()[partition_name(partition)]
-    phi_max = straight_domain_end(L / R0) if partition == 1 else None
-    return JointLaw(table.moment, table.ratio, table.meta, pressure=p, radius=R0, length=L, phi_reg=phi_reg,
-                    phi_max=phi_max)
+    return JointLaw.from_tube(Tube(radius=R0, length=L, pressure=p), partition_name(partition), phi_reg)
+
+
+def native_outputs(law, phi: float, p: float | None = None) -> list[float]:
+    """The FMU's outputs in NATIVE_OUTPUTS order from the library's JointLaw at (phi, p)."""
+    v = law.evaluate(float(phi), p)
+    return [v.moment, v.end_force, v.delta, v.moment_factor, v.force_factor, v.stiffness, v.volume, v.volume_rate]
 
 
 def native_guid(unzipped: Path) -> str:

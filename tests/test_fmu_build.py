@@ -166,11 +166,13 @@ def test_causality_variability_start_min_max(variables):
         assert float(sv[0].get("start")) == start, name
     part = variables["partition"][0]
     assert (part.get("min"), part.get("max")) == ("0", "2")
-    from tubefold.fmu_src.models.TubeKink.variables import by_name  # the declared bounds are the table's
+    # the declared bounds are the slave's table's (p a fixed parameter there, for now)
+    from tubefold.fmu_src.models.TubeKink.variables import PYTHONFMU_VARIABLES
 
+    table = {v.name: v for v in PYTHONFMU_VARIABLES}
     for name in ("p", "R0", "L", "phi_reg"):
         assert (float(variables[name][0].get("min")), float(variables[name][0].get("max"))) == (
-            by_name(name).min, by_name(name).max), name
+            table[name].min, table[name].max), name
 
 
 def test_model_structure(md_xml, variables):

@@ -24,14 +24,14 @@ import numpy as np
 import pytest
 
 from support import (FMU, NATIVE_OUTPUTS, NATIVE_VR, compile_native_host, native_guid, native_joint_law,
-                     run_native_host)
+                     native_outputs, run_native_host)
 
 ROOT = Path(__file__).resolve().parents[1]
 
 VR = NATIVE_VR
 VR_OUT = [VR[n] for n in NATIVE_OUTPUTS]
-#: FMU against JointLaw: the same tables, evaluated in C and in numpy (measured: ~1e-15)
-TOL = 1e-12
+#: gauge pressures [Pa]: the default, others, a slack tube (0, negative), the largest
+PRESSURES = (6900.0, 2.5e4, 1.0, 0.0, -300.0, 1.0e12)
 TUBES = {
     "paper": {},
     "other": dict(p=2.5e4, R0=0.05, L=0.8, phi_reg=5e-3),
@@ -81,9 +81,7 @@ class Slave:
         self.s.freeInstance()
 
 
-def law_outputs(law, phi) -> list[float]:
-    v = law.evaluate(float(phi))
-    return [v.moment, v.end_force, v.delta, v.moment_factor, v.force_factor, v.stiffness]
+law_outputs = native_outputs
 
 
 def sweep(law, n=1201):
@@ -205,15 +203,19 @@ def test_sources_compile_warning_free_and_pedantic(native_dir, tmp_path):
 @pytest.mark.parametrize("tube", sorted(TUBES))
 @pytest.mark.parametrize("partition", [0, 1, 2])
 def test_cs_outputs_equal_the_joint_law(native_dir, partition, tube):
+    """Every output, at every angle of a sweep (the break points and their neighbours
+    included) and every gauge pressure, is JointLaw.from_tube's bit for bit."""
     params = {**TUBES[tube], "partition": partition}
-    law = native_joint_law(partition, **TUBES[tube])
+    law = native_joint_law(partition, **{k: v for k, v in TUBES[tube].items() if k != "p"})
     f = Slave(native_dir).start(params)
-    phis = sweep(law)
-    got = np.array([f.outputs_at(float(x)) for x in phis])
-    ref = np.array([law_outputs(law, x) for x in phis])
-    assert np.all(np.isfinite(got))
-    diff = np.abs(got - ref)
-    assert np.all(diff <= TOL * np.maximum(1.0, np.abs(ref))), (partition, tube, float(diff.max()))
+    t = 0.0
+    for p in (TUBES[tube].get("p", 6900.0),) + PRESSURES:
+        f.s.setReal([VR["p"]], [p])
+        for x in sweep(law, n=301):
+            f.s.setReal([VR["phi"]], [float(x)])
+            f.s.doStep(t, 1e-3)
+            t += 1e-3
+            assert f.s.getReal(VR_OUT) == law_outputs(law, x, p), (partition, tube, p, x)
     assert f.messages == []
     f.close()
 
@@ -228,10 +230,14 @@ def test_c_host_sweep_no_python_in_the_process(native_dir, tmp_path, partition):
                             *map(repr, phis.tolist()), env={"PATH": "/usr/bin:/bin"})
     assert lines[-1] == "libpython: absent"
     rows = np.array([[float(v) for v in ln.split()[1:]] for ln in lines if ln.startswith("out ")])
-    assert rows.shape == (phis.size, 14) and np.all(rows[:, 0] == 0) and np.array_equal(rows[:, 1], phis)
+    n = len(NATIVE_OUTPUTS)
+    assert rows.shape == (phis.size, 2 + 2 * n) and np.all(rows[:, 0] == 0) and np.array_equal(rows[:, 1], phis)
     expected = np.array([law_outputs(law, x) for x in phis])
-    assert np.all(np.abs(rows[:, 2:8] - expected) <= TOL * np.maximum(1.0, np.abs(expected)))
-    np.testing.assert_array_equal(rows[:, 8], rows[:, 7])  # dM/dphi = the dM_dphi output
+    np.testing.assert_array_equal(rows[:, 2:2 + n], expected)  # %.17g reads back exactly
+    np.testing.assert_array_equal(rows[:, 2 + n], rows[:, 7])  # dM/dphi = the dM_dphi output
+    off = phis != 0.0  # at 0 the derivatives of the even outputs (delta, Q, Q*, V) are 0 (README)
+    np.testing.assert_array_equal(rows[off, 2 + n + 6], rows[off, 9])  # dV/dphi = the dV_dphi output
+    assert np.all(rows[~off, 2 + n + 6] == 0.0)
 
 
 def test_simulate_fmu_cs_follows_the_law(native_fmu):
@@ -244,13 +250,13 @@ def test_simulate_fmu_cs_follows_the_law(native_fmu):
     law = native_joint_law(2, p=1.0e4)
     ref = np.array([law_outputs(law, x) for x in res["phi"]])
     for k, name in enumerate(NATIVE_OUTPUTS):
-        np.testing.assert_allclose(res[name], ref[:, k], rtol=TOL, atol=TOL, err_msg=name)
+        np.testing.assert_array_equal(res[name], ref[:, k], err_msg=name)
 
 
 @pytest.mark.parametrize("fmi_type", ["CoSimulation", "ModelExchange"])
 @pytest.mark.parametrize("bad, reason", [
     ({"L": 0.1}, "L = 0.1 m rejected: the tube is too short for the kink of the minimum-energy partition"),
-    ({"p": -1.0}, "p = -1.0 Pa rejected: outside its range [1e-06, 1000000000000.0] Pa"),
+    ({"R0": 0.0}, "R0 = 0.0 m rejected: outside its range [1e-09, 1000.0] m"),
     ({"partition": 7}, "partition = 7 rejected: outside its range [0, 2]"),
     ({"phi_reg": 0.0}, "phi_reg = 0.0 rad rejected: outside its range"),
     ({"partition": 1, "phi_reg": 1.55}, "phi_reg = 1.55 rad rejected: it must be below the end of the domain"),
@@ -286,11 +292,11 @@ def test_messages_reach_the_logger_without_logging_and_obey_categories(native_di
     f = Slave(native_dir, logging=False)
     f.s.setupExperiment(startTime=0.0)
     f.s.enterInitializationMode()
-    status, _, msgs = f.call(f.s.setReal, [VR["p"]], [-2.5])
-    assert status == 3 and msgs == [(3, "logStatusError", "fmi2SetReal: p = -2.5 Pa rejected: outside its range "
-                                     "[1e-06, 1000000000000.0] Pa (p unchanged)")]
+    status, _, msgs = f.call(f.s.setReal, [VR["R0"]], [-2.5])
+    assert status == 3 and msgs == [(3, "logStatusError", "fmi2SetReal: R0 = -2.5 m rejected: outside its range "
+                                     "[1e-09, 1000.0] m (R0 unchanged)")]
     f.s.setDebugLogging(False, ["logStatusDiscard"])
-    status, _, msgs = f.call(f.s.setReal, [VR["p"]], [math.nan])
+    status, _, msgs = f.call(f.s.setReal, [VR["R0"]], [math.nan])
     assert status == 3 and msgs == []
     f.s.setDebugLogging(False, [])  # no filter: errors reach the logger again
     status, _, msgs = f.call(f.s.setDebugLogging, True, ["logNothing"])
@@ -380,7 +386,7 @@ def test_directional_derivative_misuse(native_dir):
     status, _, msgs = f.call(f.s.getDirectionalDerivative, [VR["p"]], [VR["phi"]], [1.0])
     assert status == 3 and "valueReference 7 is not an output" in msgs[0][2]
     status, _, msgs = f.call(f.s.getDirectionalDerivative, [VR["M"]], [VR["partition"]], [1.0])
-    assert status == 3 and "valueReference 10 is neither the input phi nor a Real parameter" in msgs[0][2]
+    assert status == 3 and "valueReference 10 is neither an input nor a Real parameter" in msgs[0][2]
     f.s.freeInstance()  # in FMI 2.0's error state: no fmi2Terminate
 
 
@@ -442,7 +448,7 @@ def test_error_state_after_fmi2_error(native_dir):
     f = Slave(native_dir).start()
     at = f.outputs_at(0.2)
     state = f.s.getFMUstate()
-    status, _, msgs = f.call(f.s.setReal, [VR["p"]], [7000.0])  # a fixed parameter after initialization
+    status, _, msgs = f.call(f.s.setReal, [VR["R0"]], [0.04])  # a fixed parameter after initialization
     assert status == 3 and "fixed parameter" in msgs[0][2]
     for call, args in ((f.s.doStep, (1e-3, 1e-3)), (f.s.setReal, ([VR["phi"]], [0.3])), (f.s.terminate, ()),
                        (f.s.getRealStatus, (2,))):
@@ -483,5 +489,131 @@ def test_libcosim_runs_the_native_fmu(native_fmu, native_dir):
     for phi in np.linspace(-1.5, 1.5, 61):
         man.slave_real_values(i, [vr["phi"]], [float(phi)])
         assert ex.step(1)
-        got, want = np.array(obs.last_real_values(i, VR_OUT)), np.array(law_outputs(law, phi))
-        assert np.all(np.abs(got - want) <= TOL * np.maximum(1.0, np.abs(want))), phi
+        assert obs.last_real_values(i, VR_OUT) == law_outputs(law, phi), phi
+
+
+# ---------------------------------------------------------------------------- the pressure input, the volume
+def test_pressure_is_a_continuous_input_that_scales_the_loads(native_dir):
+    """p (start 6900 Pa) is a continuous input: M, Q and dM_dphi scale with it exactly
+    (JointLaw's M_w = p pi/2 R0^3), p <= 0 gives no moment, stiffness or end force, the
+    factors, delta, the volume and the event indicators do not depend on it."""
+    import ctypes
+
+    from fmpy import read_model_description
+
+    md = read_model_description(str(native_dir))
+    p_var = next(v for v in md.modelVariables if v.name == "p")
+    assert (p_var.causality, p_var.variability, p_var.start) == ("input", "continuous", "6900.0")
+    law = native_joint_law(0)
+    f = Slave(native_dir).start()
+    base = f.outputs_at(0.7)
+    assert base == law_outputs(law, 0.7, 6900.0)
+    for p in (13800.0, 1e-3, 0.0, -0.0, -1e5):
+        f.s.setReal([VR["p"]], [p])
+        f.s.doStep(f.t, 1e-3)
+        out = dict(zip(NATIVE_OUTPUTS, f.s.getReal(VR_OUT)))
+        for name in ("M_star", "Q_star", "delta", "V", "dV_dphi"):
+            assert out[name] == dict(zip(NATIVE_OUTPUTS, base))[name], (p, name)
+        if p > 0:
+            assert out["M"] == p * (math.pi / 2 * (0.03 * 0.03 * 0.03)) * out["M_star"]
+        else:
+            assert out["M"] == out["Q"] == out["dM_dphi"] == 0.0, p
+    f.close()
+    m = FMU(native_dir).model("me")
+    FMU(native_dir).initialize(m)
+    m.newDiscreteStates()
+    m.enterContinuousTimeMode()
+    z = [(ctypes.c_double * 6)() for _ in range(2)]
+    m.setReal([VR["phi"]], [1.1])
+    m.getEventIndicators(z[0], 6)
+    m.setReal([VR["p"]], [-50.0])  # an input in continuous-time mode
+    m.getEventIndicators(z[1], 6)
+    assert list(z[0]) == list(z[1])
+    assert m.getReal([VR["M"], VR["dM_dphi"]]) == [0.0, 0.0]
+    m.terminate()
+    m.freeInstance()
+
+
+def test_pressure_not_finite_is_refused_and_above_its_max_discarded(native_dir):
+    f = Slave(native_dir).start()
+    f.outputs_at(0.3)
+    for bad in (math.nan, math.inf, -math.inf):
+        g = Slave(native_dir).start()
+        status, _, msgs = g.call(g.s.setReal, [VR["p"]], [bad])
+        assert status == 3 and f"p = {bad!r} Pa rejected: not a finite number (p unchanged)" in msgs[0][2], msgs
+        g.s.freeInstance()
+    f.s.setReal([VR["p"]], [2e12])
+    status, _, msgs = f.call(f.s.doStep, f.t, 1e-3)
+    assert status == 2 and "p = 2000000000000.0 Pa is above its range, p <= 1000000000000.0 Pa" in msgs[0][2]
+    f.s.freeInstance()
+
+
+def test_directional_derivatives_with_respect_to_p(native_dir):
+    """d outputs / d p (co-simulation and model exchange): M, Q, dM_dphi are linear in p,
+    so their derivatives are the outputs per pascal; the rest do not depend on p."""
+    law = native_joint_law(2)
+    for kind in ("cs", "me"):
+        f = FMU(native_dir)
+        inst = f.slave("d") if kind == "cs" else f.model("d")
+        f.initialize(inst, integers={"partition": 2})
+        if kind == "me":
+            inst.newDiscreteStates()
+            inst.enterContinuousTimeMode()
+        for phi, p in ((0.4, 6900.0), (-1.2, 3e4), (1.4, 0.0), (0.0005, 100.0)):
+            inst.setReal([VR["phi"], VR["p"]], [phi, p])
+            d = dict(zip(NATIVE_OUTPUTS, inst.getDirectionalDerivative(VR_OUT, [VR["p"]], [1.0])))
+            per_pa = dict(zip(NATIVE_OUTPUTS, law_outputs(law, phi, 1.0)))
+            for name in ("M", "Q", "dM_dphi"):
+                assert d[name] == pytest.approx(per_pa[name] if p > 0 else 0.0, rel=1e-15, abs=0.0), (kind, phi, name)
+            for name in ("delta", "M_star", "Q_star", "V", "dV_dphi"):
+                assert d[name] == 0.0, (kind, name)
+        FMU.release(inst)
+
+
+@pytest.mark.parametrize("partition", [0, 1, 2])
+def test_volume_and_its_rate(native_dir, partition):
+    """V (both halves of the tube of length L) and dV_dphi: the library's kink volume to
+    the table's tolerance, even and odd in phi, dV_dphi the derivative of V (central
+    differences), and M = -(p/2) dV_dphi above the ramp (to rounding)."""
+    from tubefold import KinkLaw, Tube
+
+    exact = KinkLaw(Tube(radius=0.03, length=1.38, pressure=6900.0), ("minimum-energy", "straight",
+                                                                      "wrinkled")[partition])
+    f = Slave(native_dir).start({"partition": partition})
+    for phi in (0.05, 0.4, 0.99, 1.05, 1.2, 1.45):
+        plus = dict(zip(NATIVE_OUTPUTS, f.outputs_at(phi)))
+        minus = dict(zip(NATIVE_OUTPUTS, f.outputs_at(-phi)))
+        assert plus["V"] == minus["V"] and plus["dV_dphi"] == -minus["dV_dphi"]
+        assert plus["V"] == pytest.approx(2.0 * exact.volume(phi), rel=1e-9)
+        assert plus["M"] == pytest.approx(-0.5 * 6900.0 * plus["dV_dphi"], rel=1e-14)
+        h = 1e-6
+        fd = (dict(zip(NATIVE_OUTPUTS, f.outputs_at(phi + h)))["V"]
+              - dict(zip(NATIVE_OUTPUTS, f.outputs_at(phi - h)))["V"]) / (2 * h)
+        assert plus["dV_dphi"] == pytest.approx(fd, rel=1e-7)
+    f.close()
+
+
+@pytest.mark.parametrize("lam", [4.5, 7.0, 46.0, 2000.0])
+def test_straight_partition_equals_the_library_for_every_tube(native_dir, lam):
+    """The straight partition's one table (every straight law up to L/R0 = 1e4 evaluates
+    it) gives the FMU JointLaw.from_tube's numbers for short tubes too, Q* just above
+    phi = 1 within 1e-10 of the exact law (the table is checked at twice the shortest
+    tube that reaches each angle), and delta at the end of the domain exactly L/2 (the
+    kink fills the half tube there), never more."""
+    from tubefold import KinkLaw, Tube
+
+    R0 = 0.03
+    law = native_joint_law(1, R0=R0, L=lam * R0)
+    exact = KinkLaw(Tube(radius=R0, length=lam * R0, pressure=6900.0), "straight")
+    one = KinkLaw(Tube(radius=R0, length=lam * R0, pressure=6900.0), "straight", method="table").table
+    assert one is KinkLaw(Tube(radius=0.05, length=2.5, pressure=1.0), "straight", method="table").table
+    f = Slave(native_dir).start({"partition": 1, "R0": R0, "L": lam * R0})
+    for phi in [1.0 + 10.0 ** -k for k in range(2, 12)] + [law.phi_max]:
+        if phi > law.phi_max:
+            continue
+        out = dict(zip(NATIVE_OUTPUTS, f.outputs_at(phi)))
+        assert list(out.values()) == law_outputs(law, phi)
+        assert out["Q_star"] == pytest.approx(exact.force_factor(phi), rel=1e-10), phi
+    end = dict(zip(NATIVE_OUTPUTS, f.outputs_at(law.phi_max)))
+    assert end["delta"] <= lam * R0 / 2.0 and end["delta"] == pytest.approx(lam * R0 / 2.0, rel=1e-12)
+    f.close()

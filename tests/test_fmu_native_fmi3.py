@@ -31,7 +31,7 @@ from tubefold.fmu_src.models.TubeKink.variables import EVENT_INDICATORS, PARTITI
 
 ROOT = Path(__file__).resolve().parents[1]
 
-OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
+OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi", "V", "dV_dphi")
 VR = {v.name: v.value_reference for v in VARIABLES}
 VR_OUT = [VR[n] for n in OUTPUTS]
 VR_TIME = len(VARIABLES)
@@ -191,7 +191,9 @@ def test_model_description(fmus):
     ms = root.find("ModelStructure")
     outs = [int(o.get("valueReference")) for o in ms.findall("Output")]
     assert outs == VR_OUT
-    assert all(o.get("dependencies") == str(VR["phi"]) for o in ms.findall("Output"))
+    deps = {int(o.get("valueReference")): o.get("dependencies") for o in ms.findall("Output")}
+    with_p = {VR[n] for n in ("M", "Q", "dM_dphi")}  # the loads depend on the input p too
+    assert deps == {vr: f"{VR['phi']} {VR['p']}" if vr in with_p else str(VR["phi"]) for vr in VR_OUT}
     inits = {int(u.get("valueReference")): {int(d) for d in u.get("dependencies").split()}
              for u in ms.findall("InitialUnknown")}
     for v in VARIABLES:
@@ -303,35 +305,46 @@ def test_simulate_fmu_equals_fmi2(fmus, kind, solver, partition):
 
 @pytest.mark.parametrize("partition", range(len(PARTITIONS)))
 def test_model_exchange_events_at_break_points(fmus, partition):
-    """CVode through fmpy: every event at a break point (1e-9 rad), one per crossing of
-    the input, the outputs jump there and equal the library law (1e-8) at the other
-    output points."""
+    """CVode through fmpy: one branch change per crossing of the input, at the break point
+    (1e-9 rad) or, where the root finder lands on z = 0 exactly (FMI's z <= 0 side: an
+    event that changes nothing), at the next output point; the outputs equal the
+    library law bit for bit at every output point but the instants before an event."""
     from fmpy import simulate_fmu
 
     fmu3, _ = fmus
     inp = _input()
+    changes: list = []
+
+    def logger(env, status, category, message):
+        if category == b"logEvents":
+            changes.append(float(message.decode().rsplit("phi = ", 1)[1].split()[0]))
+
     res = simulate_fmu(str(fmu3), fmi_type="ModelExchange", solver="CVode", input=inp, output=["phi", *OUTPUTS],
-                       output_interval=1e-2, stop_time=STOP, start_values={"partition": partition})
+                       output_interval=1e-2, stop_time=STOP, start_values={"partition": partition},
+                       debug_logging=True, logger=logger)
     law = native_joint_law(partition)
     breaks = np.array(law.breakpoints)
     t, phi = res["time"], res["phi"]
-    events = np.nonzero(np.diff(t) == 0.0)[0]
+    out = np.stack([res[n] for n in OUTPUTS], axis=1)
+    pairs = np.nonzero(np.diff(t) == 0.0)[0]
     # the crossings of the (linearly interpolated) input
     fine = np.interp(np.linspace(0.0, STOP, 400001), inp["time"], inp["phi"])
     want = sum(int(np.count_nonzero(np.diff(np.sign(fine - b)) != 0)) for b in breaks)
-    assert len(events) == want > 0
-    for i in events:
-        assert np.min(np.abs(breaks - phi[i])) < 1e-9, phi[i]
-    jumps = [abs(res["M"][i + 1] - res["M"][i]) for i in events]
-    assert max(jumps) > 0.0 or partition == 2
-    # away from the event instants (there, at phi = b within rounding, the FMU is on the
-    # branch before / after the event, the library on the branch of its side of b)
-    after = np.setdiff1d(np.arange(len(t)), np.concatenate([events, events + 1]))
-    vals = law.evaluate(phi[after])
-    for name, attr in (("M", "moment"), ("Q", "end_force"), ("delta", "delta"), ("M_star", "moment_factor"),
-                       ("Q_star", "force_factor"), ("dM_dphi", "stiffness")):
-        want_v = np.asarray(getattr(vals, attr))
-        assert np.max(np.abs(res[name][after] - want_v) / np.maximum(np.abs(want_v), 1e-3)) < 1e-8, name
+    assert len(changes) == want > 0
+    located = [at for at in changes if np.min(np.abs(breaks - at)) < 1e-9]
+    assert len(located) >= want // 2, changes  # most are located by the root finder
+    for i in pairs:
+        ref = np.array([getattr(law.evaluate(float(phi[i])), a) for a in ATTRS])
+        np.testing.assert_array_equal(out[i + 1], ref)  # after an event: the law at phi (also after one that
+        # changes nothing: where the root lands on z = 0, or fmpy sees again a change the FMU has handled)
+    rows = np.setdiff1d(np.arange(len(t)), pairs)
+    vals = law.evaluate(phi[rows])
+    for k, attr in enumerate(ATTRS):
+        np.testing.assert_array_equal(out[rows, k], np.asarray(getattr(vals, attr)), err_msg=OUTPUTS[k])
+
+
+#: JointValues' fields in the order of OUTPUTS
+ATTRS = ("moment", "end_force", "delta", "moment_factor", "force_factor", "stiffness", "volume", "volume_rate")
 
 
 # ---------------------------------------------------------------------------- state machine, bad input
@@ -355,8 +368,12 @@ CASES = [
     ("phi beyond its declared max: doStep", "cs", lambda f: f.setFloat64([VR["phi"]], [1.6]), _cs_step, DISCARD,
      "phi = 1.6 rad is outside the domain"),
     ("p inf", "cs0", None, lambda f: f.setFloat64([VR["p"]], [math.inf]), ERROR, "p = inf Pa rejected"),
-    ("p below min", "cs0", None, lambda f: f.setFloat64([VR["p"]], [0.0]), ERROR, "p = 0.0 Pa rejected: outside"),
-    ("p = min accepted", "cs0", None, lambda f: f.setFloat64([VR["p"]], [1e-6]), OK, None),
+    ("R0 below min", "cs0", None, lambda f: f.setFloat64([VR["R0"]], [0.0]), ERROR, "R0 = 0.0 m rejected: outside"),
+    ("R0 = min accepted", "cs0", None, lambda f: f.setFloat64([VR["R0"]], [1e-9]), OK, None),
+    ("p <= 0 accepted (slack)", "cs", None, lambda f: f.setFloat64([VR["p"]], [-40.0]), OK, None),
+    ("p, an input, in Continuous-Time Mode", "me", None, lambda f: f.setFloat64([VR["p"]], [7000.0]), OK, None),
+    ("p above max: the step discards", "cs", lambda f: f.setFloat64([VR["p"]], [2e12]), _cs_step, DISCARD,
+     "p = 2000000000000.0 Pa is above its range, p <= 1000000000000.0 Pa"),
     ("partition 7", "cs0", None, lambda f: f.setInt64([VR["partition"]], [7]), ERROR, "partition = 7 rejected"),
     ("partition as Float64", "cs0", None, lambda f: f.setFloat64([VR["partition"]], [1.0]), ERROR,
      "partition (valueReference 10) is not a Float64 variable"),
@@ -368,8 +385,8 @@ CASES = [
      lambda f: (f.enterInitializationMode(), f.setInt64([VR["partition"]], [1]),
                 f.setFloat64([VR["phi_reg"]], [1.55])),
      lambda f: f.exitInitializationMode(), ERROR, "phi_reg"),
-    ("fixed parameter in Step Mode", "cs", None, lambda f: f.setFloat64([VR["p"]], [7000.0]), ERROR,
-     "illegal call sequence: p is a fixed parameter; it cannot change after initialization (in Step Mode)"),
+    ("fixed parameter in Step Mode", "cs", None, lambda f: f.setFloat64([VR["R0"]], [0.04]), ERROR,
+     "illegal call sequence: R0 is a fixed parameter; it cannot change after initialization (in Step Mode)"),
     ("fixed parameter in Continuous-Time Mode", "me", None, lambda f: f.setFloat64([VR["L"]], [2.0]), ERROR,
      "it cannot change after initialization (in Continuous-Time Mode)"),
     ("set an output", "cs", None, lambda f: f.setFloat64([VR["M"]], [1.0]), ERROR, "M is an output"),
@@ -455,7 +472,7 @@ def test_state_machine_and_bad_input(fmi3, case):
         f.enterInitializationMode()
         f.exitInitializationMode()
     elif want == DISCARD and kind.startswith("cs"):  # the FMU is where it was: the step can be retried
-        f.setFloat64([VR["phi"]], [0.5])
+        f.setFloat64([VR["phi"], VR["p"]], [0.5, 6900.0])
         assert f.doStep(0.0, 1e-3)[3] == pytest.approx(1e-3)
     f.freeInstance()
 
@@ -633,7 +650,7 @@ def test_derivatives_against_finite_differences(fmi3, partition):
         jac = np.array([[s.getDirectionalDerivative([u], [k], [1.0])[0] for k in known] for u in VR_OUT])
         seed = np.arange(1.0, 6.0)
         assert s.getDirectionalDerivative(VR_OUT, known, list(seed)) == pytest.approx(jac @ seed, rel=1e-14)
-        wseed = np.linspace(1.0, 2.0, 6)
+        wseed = np.linspace(1.0, 2.0, len(VR_OUT))
         adj = s.getAdjointDerivative(VR_OUT, known, list(wseed), nSensitivity=len(known))
         assert adj == pytest.approx(wseed @ jac, rel=1e-14)
     s.freeInstance()
@@ -690,8 +707,9 @@ def test_c_host_linux(fmi3, fmi2, hosts, partition):
         assert int(w[1]) == st, ln
         if st == OK:
             t += 1e-3
-            assert [_bits(x) for x in w[3:9]] == s.getFloat64(VR_OUT)
-            assert [_bits(x) for x in w[9:15]] == s.getDirectionalDerivative(VR_OUT, [VR["phi"]], [1.0])
+            n = len(VR_OUT)
+            assert [_bits(x) for x in w[3:3 + n]] == s.getFloat64(VR_OUT)
+            assert [_bits(x) for x in w[3 + n:3 + 2 * n]] == s.getDirectionalDerivative(VR_OUT, [VR["phi"]], [1.0])
     s.freeInstance()
     me = _run_host([str(linux), str(lib), fmi3.md.guid, "me", *_host_args(partition)])
     assert all(ln.split()[1] in ("0", "2") for ln in _host_lines(me, "me"))
@@ -735,13 +753,15 @@ def test_windows_dll_under_wine(fmi3, hosts, wine_env, mode):
             x, y = np.array([_bits(v) for v in wa[n:]]), np.array([_bits(v) for v in wb[n:]])
             scale = np.maximum(np.abs(x), np.abs(y))
             if wa[0] == "cs":  # the adjoint 1 dM + 10 dQ + 100 d delta: ulps of its largest term
-                scale[-1] = max(abs(y[7]), 10 * abs(y[8]), 100 * abs(y[9]))
+                n = len(VR_OUT)
+                scale[-1] = max(abs(y[1 + n]), 10 * abs(y[2 + n]), 100 * abs(y[3 + n]))
             assert np.all(np.abs(x - y) <= 4 * np.spacing(scale)), (a, b)
         else:
             assert wa == wb
     if mode == "bad":
         statuses = {ln.split()[1]: int(ln.split()[2]) for ln in _host_lines(lin, "bad")}
         assert statuses.pop("step_phi_outside_domain") == DISCARD
+        assert statuses.pop("step_p_above_max") == DISCARD
         assert statuses.pop("me_get_phi_outside_domain") == DISCARD
         assert set(statuses.values()) == {ERROR}
 

@@ -30,16 +30,19 @@ OK, DISCARD, ERROR = 0, 2, 3
 STATUS = {
     # parameters: the setter refuses what is outside min/max; what fits alone but not
     # together, fmi2ExitInitializationMode refuses
-    "L_0.1_at_exit": ERROR, "p_negative": ERROR, "p_zero": ERROR, "p_nan": ERROR, "R0_inf": ERROR,
+    # (p is an input: any finite value is taken; p <= 0 is a slack tube, above 1e12 Pa the
+    # step is discarded)
+    "L_0.1_at_exit": ERROR, "p_negative": OK, "p_zero": OK, "p_nan": ERROR, "R0_inf": ERROR,
     "R0_zero": ERROR, "L_zero": ERROR, "phi_reg_zero": ERROR, "phi_reg_half_pi": ERROR,
-    "phi_reg_below_pi_2": OK, "p_at_min": OK, "p_at_max": OK, "p_above_max": ERROR,
+    "phi_reg_below_pi_2": OK, "p_at_min": OK, "p_at_max": OK, "p_above_max": OK,
     "phi_nan": ERROR, "phi_inf": ERROR, "partition_7": ERROR, "partition_-1": ERROR, "partition_1": OK,
     "straight_short_tube_exit": OK, "straight_phi_reg_beyond_domain_at_exit": ERROR,
     "error_state_refuses_a_setter": ERROR, "error_state_reset": OK, "straight_phi_reg_fixed_then_exit": OK,
     # wrong state, wrong variable, wrong interface (each on a fresh instance)
     "exit_without_enter": ERROR, "dostep_before_init": ERROR, "get_outputs_instantiated": ERROR,
     "status_in_instantiated": ERROR, "enter_init_twice": ERROR, "setup_after_init": ERROR,
-    "set_fixed_p_after_init": ERROR, "set_fixed_partition_after_init": ERROR, "set_output_M": ERROR,
+    "set_fixed_R0_after_init": ERROR, "set_input_p_after_init": OK, "dostep_p_negative": OK,
+    "dostep_p_above_max": DISCARD, "set_fixed_partition_after_init": ERROR, "set_output_M": ERROR,
     "set_unknown_vr_99": ERROR, "set_real_on_integer_vr": ERROR, "get_integer_on_real_vr": ERROR,
     "get_unknown_vr_99": ERROR, "set_boolean": ERROR, "dostep_zero": ERROR, "dostep_negative": ERROR,
     "dostep_nan": ERROR, "dostep_inf": ERROR, "me_function_in_cs": ERROR, "cs_get_event_indicators": ERROR,
@@ -56,7 +59,8 @@ STATUS = {
     "get_outputs_terminated": OK, "terminate_twice": ERROR, "dostep_after_terminate": ERROR, "reset": OK,
     "set_p_after_reset": OK, "enter_init_after_reset": OK, "exit_init_after_reset": OK,
     # model exchange
-    "me_set_fixed_p_in_event_mode": ERROR, "me_get_real_status": ERROR, "me_dostep": ERROR,
+    "me_set_fixed_R0_in_event_mode": ERROR, "me_set_p_in_continuous": OK, "me_get_real_status": ERROR,
+    "me_dostep": ERROR,
     "me_completed_step_in_event_mode": ERROR, "me_continuous_before_new_discrete_states": OK,
     "me_new_discrete_states": OK, "me_enter_continuous": OK, "me_new_discrete_states_in_continuous": ERROR,
     "me_set_integer_in_continuous": ERROR, "me_event_indicators_wrong_count": ERROR,
@@ -118,7 +122,7 @@ def test_state_machine_and_bad_inputs_table(linux_host):
         if status == OK:
             assert not [m for m in messages[name] if m.startswith(("2 ", "3 "))], (name, messages[name])
     wrong_state = ["exit_without_enter", "status_in_instantiated", "dostep_before_init", "enter_init_twice",
-                   "dostep_after_terminate", "set_fixed_p_after_init", "me_new_discrete_states_in_continuous",
+                   "dostep_after_terminate", "set_fixed_R0_after_init", "me_new_discrete_states_in_continuous",
                    "dostep_in_step_failed"]
     for name in wrong_state:
         assert "illegal call sequence" in messages[name][-1], (name, messages[name])
@@ -133,6 +137,7 @@ def test_state_machine_and_bad_inputs_table(linux_host):
         assert "a co-simulation function, and this instance is for model exchange" in messages[name][0], name
     assert "L = 0.1 m rejected: the tube is too short" in messages["L_0.1_at_exit"][0]
     assert "phi = 1.6 rad is outside the domain" in messages["dostep_phi_outside_domain"][0]
+    assert "p = 2000000000000.0 Pa is above its range, p <= 1000000000000.0 Pa" in messages["dostep_p_above_max"][0]
 
 
 def test_wine_win64_same_statuses_and_outputs(linux_host, wine_host):

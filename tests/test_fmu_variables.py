@@ -33,7 +33,11 @@ def test_value_references_are_the_order_and_names_unique():
     assert [v.value_reference for v in V.VARIABLES] == list(range(len(V.VARIABLES)))
     assert len({v.name for v in V.VARIABLES}) == len(V.VARIABLES)
     assert [v.name for v in V.VARIABLES] == ["phi", "M", "Q", "delta", "M_star", "Q_star", "dM_dphi",
-                                             "p", "R0", "L", "partition", "phi_reg"]
+                                             "p", "R0", "L", "partition", "phi_reg", "V", "dV_dphi"]
+    # TubeKink.fmu's for now: the first twelve, p a fixed parameter
+    assert [v.name for v in V.PYTHONFMU_VARIABLES] == [v.name for v in V.VARIABLES[:12]]
+    p = V.PYTHONFMU_VARIABLES[7]
+    assert (p.causality, p.variability, p.min, p.max) == ("parameter", "fixed", 1e-6, 1e12)
 
 
 def test_defaults_are_the_papers_experiment():
@@ -47,6 +51,8 @@ def test_bounds_hold_the_defaults_and_are_positive():
             assert v.min <= v.start <= v.max, v.name
         if v.causality == "parameter" and v.type == "Real":
             assert 0.0 < v.min < v.max < math.inf, v.name
+    p = V.by_name("p")  # the gauge pressure: an input, any finite value, at most P_MAX without discard
+    assert (p.causality, p.variability, p.min, p.max, p.start) == ("input", "continuous", None, V.P_MAX, 6900.0)
     assert math.nextafter(V.by_name("phi_reg").max, 2.0) == math.pi / 2  # the largest double below pi/2
 
 

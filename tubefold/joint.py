@@ -5,11 +5,11 @@ pythonfmu slave TubeKink.fmu, the benchmarks and the reference of the native FMU
 tests.  It evaluates a verified kink table (tubefold.kink.table) of one partition for
 one tube, with SI at the edges.  For x = |phi|, lam = L/R0, M_w = p pi R0^3 / 2:
 
-    M*      = table M*(x)                     (x >= phi_reg)
-            = M*(phi_reg) x / phi_reg         (x <  phi_reg: the regularization ramp)
+    M*      = table M*(x)                     (x >  phi_reg)
+            = M*(phi_reg) x / phi_reg         (x <= phi_reg: the regularization ramp)
     M       = sign(phi) M_w M*                                     Eq. (51)
     dM/dphi = M_w dM*/dx      (ramp: M_w M*(phi_reg) / phi_reg)
-    delta   = R0 (lam sin^2(x/2) + h(x))      h = x g(x)           Eq. (49)
+    delta   = R0 (lam sin^2(x/2) + h(x))      h = x g(x)           Eq. (49), at most L/2
     Q       = M_w M* / (R0 slope),  Q* = Q / (p pi R0^2) = M* / (2 slope)   Eq. (50), corrected
     slope   = (d delta/dphi) / R0 = (lam/2) sin x + h'(x)
     V       = 2 R0^3 (pi lam/2 + W(x)),  W = -(pi/2) int_0^x M*      Eq. (51) integrated
@@ -162,6 +162,7 @@ class JointLaw:
         self._v_straight = _HALF_PI * lam  # the straight half tube, pi lam / 2 (R0 = 1)
         self._Mw = self._mw_of(self.pressure)
         self._half_lam = 0.5 * lam
+        self._half_length = 0.5 * self.length  # delta <= L/2: the end cannot come nearer than the fold
         # beyond this angle (and up to phi = 1) the law is case (a) or (c), r_b = 2,
         # beta = phi: the slope has the cancellation-free closed form
         self._closed_above = {"straight": math.inf, "wrinkled": _CONTACT}.get(partition, float(meta["crossover"]))
@@ -231,7 +232,7 @@ class JointLaw:
         Mw = self._Mw if pressure is None else self._mw(pressure)
         if type(phi) is float and -self.phi_max <= phi <= self.phi_max:
             x = -phi if phi < 0.0 else phi
-            m = Mw * (self._reg_slope * x if x < self.phi_reg else self._m.scalar(x))
+            m = Mw * (self._reg_slope * x if x <= self.phi_reg else self._m.scalar(x))
             return -m if phi < 0.0 else m
         arr, scalar = self._angles(phi)
         return self.moment(float(arr), pressure) if scalar else Mw * self._signed_moment_factor(arr)
@@ -244,7 +245,7 @@ class JointLaw:
             x = -phi if phi < 0.0 else phi
             ms, w = self._mv.scalar(x)
             dv = -_HALF_PI * self._v_unit * ms  # Eq. (51): dV/dphi = -(2/p) M above the ramp
-            m = Mw * (self._reg_slope * x if x < self.phi_reg else ms)
+            m = Mw * (self._reg_slope * x if x <= self.phi_reg else ms)
             v = self._v_unit * (self._v_straight + w)
             return (-m, v, -dv) if phi < 0.0 else (m, v, dv)
         arr, scalar = self._angles(phi)
@@ -266,7 +267,7 @@ class JointLaw:
         """M* = M / M_w, odd in phi."""
         if type(phi) is float and -self.phi_max <= phi <= self.phi_max:
             x = -phi if phi < 0.0 else phi
-            ms = self._reg_slope * x if x < self.phi_reg else self._m.scalar(x)
+            ms = self._reg_slope * x if x <= self.phi_reg else self._m.scalar(x)
             return -ms if phi < 0.0 else ms
         arr, scalar = self._angles(phi)
         return self.moment_factor(float(arr)) if scalar else self._signed_moment_factor(arr)
@@ -304,7 +305,7 @@ class JointLaw:
         ms, dms, g, dh, w = self._all.scalar(x)
         dv = -_HALF_PI * self._v_unit * ms  # Eq. (51), the table's M* (no ramp)
         v = self._v_unit * (self._v_straight + w)
-        if x < self.phi_reg:
+        if x <= self.phi_reg:
             ms = self._reg_slope * x
             dms = self._reg_slope
         half_lam, R0 = self._half_lam, self.radius
@@ -314,6 +315,8 @@ class JointLaw:
             slope = half_lam * math.sin(x) + dh
         s_half = math.sin(0.5 * x)  # (lam/2)(1 - cos x) = lam sin^2(x/2): exact at small x
         delta = R0 * (2.0 * half_lam * s_half * s_half + x * g)
+        if delta > self._half_length:  # the fit's rounding at the straight domain's end (exactly L/2 there)
+            delta = self._half_length
         if slope > 0.0:
             q, qs = ms * Mw / (R0 * slope), ms / (2.0 * slope)
         else:  # only where the kink region fills the tube exactly (shortest L, phi = pi/2)
@@ -328,7 +331,7 @@ class JointLaw:
 
     def _signed_moment_factor(self, arr: np.ndarray) -> np.ndarray:
         x = np.abs(arr).reshape(-1)
-        ms = np.where(x < self.phi_reg, self._reg_slope * x, self._m(x)).reshape(arr.shape)
+        ms = np.where(x <= self.phi_reg, self._reg_slope * x, self._m(x)).reshape(arr.shape)
         return np.where(arr < 0.0, -ms, ms)
 
     def _vector(self, arr: np.ndarray, Mw: float) -> JointValues:
@@ -336,7 +339,7 @@ class JointLaw:
         ms, dms, g, dh, w = (v.reshape(arr.shape) for v in self._all(x.reshape(-1)))
         dv = -_HALF_PI * self._v_unit * ms
         vol = self._v_unit * (self._v_straight + w)
-        ramp = x < self.phi_reg
+        ramp = x <= self.phi_reg
         ms = np.where(ramp, self._reg_slope * x, ms)
         dms = np.where(ramp, self._reg_slope, dms)
         half_lam, R0 = self._half_lam, self.radius
@@ -344,7 +347,7 @@ class JointLaw:
         closed = (x <= _CONTACT) | (x > self._closed_above)
         slope = np.where(closed, sx * (half_lam - 2.0 * x) + 2.0 * np.cos(x), half_lam * sx + dh)
         s_half = np.sin(0.5 * x)
-        delta = R0 * (2.0 * half_lam * s_half * s_half + x * g)
+        delta = np.minimum(R0 * (2.0 * half_lam * s_half * s_half + x * g), self._half_length)
         pos = slope > 0.0
         safe = np.where(pos, slope, 1.0)
         q = np.where(pos, ms * Mw / (R0 * safe), math.inf if Mw > 0.0 else 0.0)

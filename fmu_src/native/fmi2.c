@@ -26,8 +26,8 @@
  *
  * Model exchange: the model's N_CONTINUOUS_STATES continuous states and their
  * derivatives, N_EVENT_INDICATORS event indicators, time events from
- * fmi2NewDiscreteStates; in continuous-time mode the outputs are evaluated
- * EVALUATE_ACTIVE (the model's discrete state), elsewhere EVALUATE_FOLLOW;
+ * fmi2NewDiscreteStates; in event and continuous-time mode the outputs are evaluated
+ * EVALUATE_ACTIVE (the model's discrete state as it stands), elsewhere EVALUATE_FOLLOW;
  * fmi2CompletedIntegratorStep asks for an event when the model says one is due
  * (model_step_completed).  Co-simulation: fmi2DoStep is cosim_step (cosim.h), which
  * integrates the continuous states, if any, with the tolerance of fmi2SetupExperiment.
@@ -200,7 +200,9 @@ static int null_argument(Instance *c, const char *what, const void *p, size_t n)
 
 static Evaluation evaluation(const Instance *c)
 {
-    return c->state == S_CONTINUOUS ? EVALUATE_ACTIVE : EVALUATE_FOLLOW;
+    /* model exchange: the model's discrete state, in event mode too (after
+     * fmi2NewDiscreteStates the outputs are the new state's) */
+    return c->state & (S_EVENT | S_CONTINUOUS) ? EVALUATE_ACTIVE : EVALUATE_FOLLOW;
 }
 
 /* ------------------------------------------------------------------ life cycle */

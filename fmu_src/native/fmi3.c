@@ -219,7 +219,9 @@ static int configured(Instance *c)
 
 static Evaluation evaluation(const Instance *c)
 {
-    return c->state == CONTINUOUS_TIME_MODE ? EVALUATE_ACTIVE : EVALUATE_FOLLOW;
+    /* model exchange: the model's discrete state, in Event Mode too (after
+     * fmi3UpdateDiscreteStates the outputs are the new state's) */
+    return c->state & (EVENT_MODE | CONTINUOUS_TIME_MODE) ? EVALUATE_ACTIVE : EVALUATE_FOLLOW;
 }
 
 static Status get_real(Instance *c, fmi3ValueReference vr, double *value)

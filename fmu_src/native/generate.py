@@ -77,12 +77,13 @@ def variables_source(spec: ModelSpec) -> str:
     """``model_variables.c``: the variable table, index = value reference."""
     rows = []
     for v in spec.variables:
-        bounded = v.min is not None and v.max is not None
+        bounded = v.min is not None or v.max is not None  # an absent bound is infinite
+        low = "-HUGE_VAL" if v.min is None and bounded else _c_number(v.min)
+        high = "HUGE_VAL" if v.max is None and bounded else _c_number(v.max)
         rows.append(f'    {{"{v.name}", "{v.unit or ""}", TYPE_{v.type.upper()}, {_CAUSALITY[v.causality]}, '
-                    f"{_VARIABILITY[v.variability]}, {int(bounded)}, {_c_number(v.min if bounded else None)}, "
-                    f"{_c_number(v.max if bounded else None)}, {_c_number(v.start)}}}")
+                    f"{_VARIABILITY[v.variability]}, {int(bounded)}, {low}, {high}, {_c_number(v.start)}}}")
     return (f"/* The variables of {spec.identifier('native')}: {_notice(spec)} */\n"
-            '#include "model.h"\n\n'
+            '#include <math.h>\n\n#include "model.h"\n\n'
             "const VariableInfo model_variables[N_VARIABLES] = {\n"
             "    /* name, unit, type, causality, variability, bounded, min, max, start */\n"
             + ",\n".join(rows) + "\n};\n")

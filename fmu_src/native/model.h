@@ -53,8 +53,8 @@ typedef struct {
     VariableType type;
     Causality causality;
     Variability variability;
-    int bounded;             /* min and max are declared */
-    double min, max;         /* inclusive */
+    int bounded;             /* min or max is declared */
+    double min, max;         /* inclusive; an undeclared one is infinite */
     double start;            /* the default (calculated variables: 0, unused) */
 } VariableInfo;
 

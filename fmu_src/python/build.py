@@ -40,7 +40,7 @@ from .. import archive
 from ..model_description import model_description, rewrite_model_description
 from ..models.TubeKink import SPEC
 from ..models.TubeKink.tables import STRAIGHT_TABLE_SLENDERNESS, TOLERANCE, build_tables
-from ..models.TubeKink.variables import HALF_PI, PARTITIONS
+from ..models.TubeKink.variables import HALF_PI, PARTITIONS, PYTHONFMU_VARIABLES
 
 __all__ = ["build_fmu", "assemble_fmu", "runtime_modules", "runtime_variables", "slave_variables", "PARTITIONS",
            "FMU_NAME", "STRAIGHT_TABLE_SLENDERNESS"]
@@ -62,8 +62,9 @@ _SLAVE_FIELDS = ("name", "value_reference", "causality", "variability", "type", 
 
 
 def slave_variables() -> tuple:
-    """The variables the slave serves: the model's table."""
-    return SPEC.variables
+    """The variables the slave serves (``PYTHONFMU_VARIABLES`` of the model's table: p a
+    fixed parameter, no volume outputs, until the slave takes p as an input)."""
+    return PYTHONFMU_VARIABLES
 
 
 def build_fmu(out_dir: str | Path = "dist", *, tolerance: float = TOLERANCE) -> Path:

@@ -4,12 +4,12 @@
  *
  *   host LIB GUID sweep PARTITION P R0 L PHI_REG PHI...
  *       co-simulation: instantiate, setupExperiment, initialization (parameters set in
- *       initialization mode), then per PHI: setReal(phi), doStep, getReal(6 outputs),
- *       getDirectionalDerivative(6 outputs, d phi = 1); one line per PHI:
- *       "out STATUS PHI M Q delta M_star Q_star dM_dphi dM dQ ddelta dM_star dQ_star ddM_dphi";
+ *       initialization mode), then per PHI: setReal(phi), doStep, getReal(8 outputs),
+ *       getDirectionalDerivative(8 outputs, d phi = 1); one line per PHI:
+ *       "out STATUS PHI M Q delta M_star Q_star dM_dphi V dV_dphi" and the 8 derivatives;
  *   host LIB GUID me PARTITION PHI...
  *       model exchange: initialization, event iteration, continuous-time mode, then per
- *       PHI: setReal(phi), getReal(6 outputs), getEventIndicators, completedIntegratorStep
+ *       PHI: setReal(phi), getReal(8 outputs), getEventIndicators, completedIntegratorStep
  *       (and if it asks: enterEventMode, newDiscreteStates, enterContinuousTimeMode, the
  *       outputs again); "me STATUS PHI EVENT M ... dM_dphi z0 ... z5";
  *   host LIB GUID cases
@@ -91,7 +91,8 @@ FN(GetFMUstate); FN(SetFMUstate); FN(FreeFMUstate); FN(DeSerializeFMUstate); FN(
 FN(GetNominalsOfContinuousStates); FN(GetContinuousStates); FN(SetDebugLogging);
 #define LOAD(name) *(void **)(&name) = sym("fmi2" #name)
 
-static const fmi2ValueReference OUTS[6] = {1, 2, 3, 4, 5, 6};
+#define NOUT 8 /* M, Q, delta, M_star, Q_star, dM_dphi, V, dV_dphi */
+static const fmi2ValueReference OUTS[NOUT] = {1, 2, 3, 4, 5, 6, 12, 13};
 static const fmi2ValueReference VR_PHI = 0, VR_P = 7, VR_R0 = 8, VR_L = 9, VR_PARTITION = 10, VR_PHI_REG = 11;
 static fmi2CallbackFunctions cb;
 static const char *guid;
@@ -162,7 +163,7 @@ static void print_values(const double *v, int n)
 
 static int sweep(int argc, char **argv)
 {
-    double par[4], out[6], d[6], one = 1.0;
+    double par[4], out[NOUT], d[NOUT], one = 1.0;
     int k, partition = atoi(argv[4]);
     fmi2Component c;
     for (k = 0; k < 4; k++)
@@ -181,11 +182,11 @@ static int sweep(int argc, char **argv)
             c = start(fmi2CoSimulation, partition, par, 0.0);
             continue;
         }
-        GetReal(c, OUTS, 6, out);
-        GetDirectionalDerivative(c, OUTS, 6, &VR_PHI, 1, &one, d);
+        GetReal(c, OUTS, NOUT, out);
+        GetDirectionalDerivative(c, OUTS, NOUT, &VR_PHI, 1, &one, d);
         printf("out %d %.17g", s, phi);
-        print_values(out, 6);
-        print_values(d, 6);
+        print_values(out, NOUT);
+        print_values(d, NOUT);
         printf("\n");
     }
     Terminate(c);
@@ -196,7 +197,7 @@ static int sweep(int argc, char **argv)
 static int me(int argc, char **argv)
 {
     const double par[4] = {6900.0, 0.03, 1.38, 1e-3};
-    double out[6], z[6];
+    double out[NOUT], z[6];
     int k, partition = atoi(argv[4]);
     fmi2Component c = start(fmi2ModelExchange, partition, par, strtod(argv[5], NULL));
     event_iteration(c);
@@ -206,19 +207,19 @@ static int me(int argc, char **argv)
         int s;
         SetTime(c, 0.001 * k);
         SetReal(c, &VR_PHI, 1, &phi);
-        s = (int)GetReal(c, OUTS, 6, out);
+        s = (int)GetReal(c, OUTS, NOUT, out);
         GetEventIndicators(c, z, 6);
         CompletedIntegratorStep(c, fmi2True, &ev, &term);
         printf("me %d %.17g %d", s, phi, (int)ev);
-        print_values(out, 6);
+        print_values(out, NOUT);
         print_values(z, 6);
         printf("\n");
         if (ev) {
             EnterEventMode(c);
             event_iteration(c);
-            s = (int)GetReal(c, OUTS, 6, out);
+            s = (int)GetReal(c, OUTS, NOUT, out);
             printf("me %d %.17g 2", s, phi);
-            print_values(out, 6);
+            print_values(out, NOUT);
             print_values(z, 6);
             printf("\n");
         }
@@ -282,7 +283,7 @@ static int cases(void)
 {
     fmi2Component c;
     fmi2Status s;
-    double v, out[6], z[6], x[1];
+    double v, out[NOUT], z[6], x[1];
     fmi2Integer iv;
     fmi2Boolean b, ev, term;
     fmi2FMUstate st = NULL;
@@ -333,11 +334,14 @@ static int cases(void)
     /* wrong state, wrong variable, wrong interface: each on a fresh instance */
     ALONE("exit_without_enter", make(fmi2CoSimulation), ExitInitializationMode(c));
     ALONE("dostep_before_init", make(fmi2CoSimulation), DoStep(c, 0.0, 0.001, fmi2True));
-    ALONE("get_outputs_instantiated", make(fmi2CoSimulation), GetReal(c, OUTS, 6, out));
+    ALONE("get_outputs_instantiated", make(fmi2CoSimulation), GetReal(c, OUTS, NOUT, out));
     ALONE("status_in_instantiated", make(fmi2CoSimulation), GetRealStatus(c, fmi2LastSuccessfulTime, &v));
     ALONE("enter_init_twice", cs(), EnterInitializationMode(c));
     ALONE("setup_after_init", cs(), SetupExperiment(c, fmi2False, 0.0, 0.0, fmi2False, 0.0));
-    ALONE("set_fixed_p_after_init", cs(), set1(c, VR_P, 7000.0));
+    ALONE("set_fixed_R0_after_init", cs(), set1(c, VR_R0, 0.04));
+    ALONE("set_input_p_after_init", cs(), set1(c, VR_P, 7000.0));
+    ALONE("dostep_p_negative", cs(), set1(c, VR_P, -500.0) == fmi2OK ? DoStep(c, 0.0, 0.001, fmi2True) : fmi2Error);
+    ALONE("dostep_p_above_max", cs(), set1(c, VR_P, 2e12) == fmi2OK ? DoStep(c, 0.0, 0.001, fmi2True) : fmi2Error);
     iv = 1;
     ALONE("set_fixed_partition_after_init", cs(), SetInteger(c, &VR_PARTITION, 1, &iv));
     ALONE("set_output_M", cs(), set1(c, 1, 1.0));
@@ -362,12 +366,12 @@ static int cases(void)
     c = cs();
     GetFMUstate(c, &st); /* at the start: last successful time 0 */
     report("dostep_ok", DoStep(c, 0.0, 0.001, fmi2True));
-    report("error_then", set1(c, VR_P, 7000.0));
+    report("error_then", set1(c, VR_R0, 0.04));
     report("error_state_dostep", DoStep(c, 0.001, 0.001, fmi2True));
     report("error_state_set_phi", set1(c, VR_PHI, 0.4));
     report("error_state_terminate", Terminate(c));
     report("error_state_status", GetRealStatus(c, fmi2LastSuccessfulTime, &v));
-    report("error_state_get_outputs", GetReal(c, OUTS, 6, out));
+    report("error_state_get_outputs", GetReal(c, OUTS, NOUT, out));
     v = 1.0;
     report("error_state_derivative", GetDirectionalDerivative(c, OUTS, 1, &VR_PHI, 1, &v, out));
     report("error_state_logging", SetDebugLogging(c, fmi2True, 0, NULL));
@@ -380,7 +384,7 @@ static int cases(void)
     printf("value last_successful_time_after_discard %.17g\n", v);
     GetBooleanStatus(c, fmi2Terminated, &b);
     printf("value terminated_after_discard %d\n", (int)b);
-    report("get_outputs_step_failed", GetReal(c, OUTS, 6, out));
+    report("get_outputs_step_failed", GetReal(c, OUTS, NOUT, out));
     report("set_fmu_state", SetFMUstate(c, st));
     GetRealStatus(c, fmi2LastSuccessfulTime, &v);
     printf("value last_successful_time_after_set_fmu_state %.17g\n", v);
@@ -392,7 +396,7 @@ static int cases(void)
                                               == fmi2Discard ? set1(c, VR_PHI, 0.3) : fmi2OK);
     c = cs();
     report("terminate", Terminate(c));
-    report("get_outputs_terminated", GetReal(c, OUTS, 6, out));
+    report("get_outputs_terminated", GetReal(c, OUTS, NOUT, out));
     report("terminate_twice", Terminate(c));
     report("dostep_after_terminate", DoStep(c, 0.002, 0.001, fmi2True));
     report("reset", Reset(c));
@@ -403,7 +407,8 @@ static int cases(void)
     printf("value last_successful_time_after_reset %.17g\n", v);
     done(c);
     /* model exchange */
-    ALONE("me_set_fixed_p_in_event_mode", start(fmi2ModelExchange, 1, DEF, 0.3), set1(c, VR_P, 7000.0));
+    ALONE("me_set_fixed_R0_in_event_mode", start(fmi2ModelExchange, 1, DEF, 0.3), set1(c, VR_R0, 0.04));
+    ALONE("me_set_p_in_continuous", me_continuous(), set1(c, VR_P, 7000.0));
     ALONE("me_get_real_status", start(fmi2ModelExchange, 1, DEF, 0.3),
           GetRealStatus(c, fmi2LastSuccessfulTime, &v));
     ALONE("me_dostep", start(fmi2ModelExchange, 1, DEF, 0.3), DoStep(c, 0.0, 0.001, fmi2True));
@@ -425,11 +430,11 @@ static int cases(void)
     report("me_event_indicators", GetEventIndicators(c, z, 6));
     report("me_nominals", GetNominalsOfContinuousStates(c, x, 0));
     report("me_phi_outside_straight_domain_ok", set1(c, VR_PHI, 1.56));
-    report("me_get_outputs_outside_domain", GetReal(c, OUTS, 6, out));
+    report("me_get_outputs_outside_domain", GetReal(c, OUTS, NOUT, out));
     v = 1.0;
     report("me_derivative_outside_domain", GetDirectionalDerivative(c, OUTS, 1, &VR_PHI, 1, &v, out));
     set1(c, VR_PHI, 0.3);
-    report("me_get_outputs_back_in_domain", GetReal(c, OUTS, 6, out));
+    report("me_get_outputs_back_in_domain", GetReal(c, OUTS, NOUT, out));
     report("me_terminate", Terminate(c));
     report("me_reset", Reset(c));
     done(c);
@@ -446,9 +451,9 @@ static int bench(int argc, char **argv, int model_exchange)
 {
     long steps = atol(argv[4]), k;
     int rounds = atoi(argv[5]), nout = argc > 6 ? atoi(argv[6]) : 1, r;
-    double *ns = (double *)malloc(sizeof(double) * (size_t)rounds), out[6];
+    double *ns = (double *)malloc(sizeof(double) * (size_t)rounds), out[NOUT];
     fmi2Component c;
-    if (!ns || steps < 1 || rounds < 1 || nout < 1 || nout > 6)
+    if (!ns || steps < 1 || rounds < 1 || nout < 1 || nout > NOUT)
         return 2;
     quiet = 1;
     c = start(model_exchange ? fmi2ModelExchange : fmi2CoSimulation, 0, DEF, 0.0);

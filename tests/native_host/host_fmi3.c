@@ -21,7 +21,7 @@
  *       STEPS x (fmi3SetFloat64(phi) + fmi3DoStep + fmi3GetFloat64(NOUT outputs)), ROUNDS
  *       times: "ns_per_step MIN MEDIAN".
  *
- * Value references: phi 0, outputs 1..6, p 7, R0 8, L 9, partition 10, phi_reg 11
+ * Value references: phi 0, outputs 1..6, p 7, R0 8, L 9, partition 10, phi_reg 11, V 12, dV_dphi 13
  * (fmu_src/models/TubeKink/variables.py).  Log messages print as "log STATUS CATEGORY MESSAGE".
  * Exit status: 0 done, 1 usage, 2 load or instantiation failed.
  */
@@ -41,7 +41,8 @@
 #include "fmi3FunctionTypes.h" /* types only: the functions come from the library */
 
 enum { VR_PHI = 0, VR_P = 7, VR_R0 = 8, VR_L = 9, VR_PARTITION = 10, VR_PHIREG = 11 };
-static const fmi3ValueReference OUT_VR[6] = {1, 2, 3, 4, 5, 6};
+#define NOUT 8 /* M, Q, delta, M_star, Q_star, dM_dphi, V, dV_dphi */
+static const fmi3ValueReference OUT_VR[NOUT] = {1, 2, 3, 4, 5, 6, 12, 13};
 static const fmi3ValueReference PAR_VR[4] = {VR_P, VR_R0, VR_L, VR_PHIREG};
 
 static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category, fmi3String message)
@@ -154,22 +155,22 @@ static void run_cs(int argc, char **argv)
     int k, i, st = initialize(c, argv);
     printf("init %d\n", st);
     for (k = 5; k < argc; k++, t += 1e-3) {
-        fmi3Float64 phi = strtod(argv[k], NULL), out[6], dout[6], adj = 0.0, last = 0.0;
+        fmi3Float64 phi = strtod(argv[k], NULL), out[NOUT], dout[NOUT], adj = 0.0, last = 0.0;
         fmi3Boolean event = fmi3False, stop = fmi3False, early = fmi3False;
         memset(out, 0, sizeof out);
         memset(dout, 0, sizeof dout);
         st = SetFloat64(c, &phi_vr, 1, &phi, 1);
         st = worst(st, DoStep(c, t, 1e-3, fmi3True, &event, &stop, &early, &last));
         if (st == fmi3OK) {
-            st = worst(st, GetFloat64(c, OUT_VR, 6, out, 6));
-            st = worst(st, GetDirectionalDerivative(c, OUT_VR, 6, &phi_vr, 1, &one, 1, dout, 6));
+            st = worst(st, GetFloat64(c, OUT_VR, NOUT, out, NOUT));
+            st = worst(st, GetDirectionalDerivative(c, OUT_VR, NOUT, &phi_vr, 1, &one, 1, dout, NOUT));
             st = worst(st, GetAdjointDerivative(c, adj_vr, 3, &phi_vr, 1, adj_seed, 3, &adj, 1));
         }
         printf("cs %d", st);
         print_bits(phi);
-        for (i = 0; i < 6; i++)
+        for (i = 0; i < NOUT; i++)
             print_bits(out[i]);
-        for (i = 0; i < 6; i++)
+        for (i = 0; i < NOUT; i++)
             print_bits(dout[i]);
         print_bits(adj);
         printf("\n");
@@ -194,7 +195,7 @@ static void run_me(int argc, char **argv)
     st = worst(st, EnterContinuousTimeMode(c));
     printf("init %d nz %u\n", st, (unsigned)nz);
     for (k = 5; k < argc; k++, t += 1e-3) {
-        fmi3Float64 phi = strtod(argv[k], NULL), out[6];
+        fmi3Float64 phi = strtod(argv[k], NULL), out[NOUT];
         int event = 0;
         memset(out, 0, sizeof out);
         memset(z, 0, sizeof z);
@@ -211,12 +212,12 @@ static void run_me(int argc, char **argv)
             st = worst(st, GetEventIndicators(c, z, nz));
         }
         if (st <= fmi3Warning) {
-            st = worst(st, GetFloat64(c, OUT_VR, 6, out, 6));
+            st = worst(st, GetFloat64(c, OUT_VR, NOUT, out, NOUT));
             memcpy(z_prev, z, sizeof z);
         }
         printf("me %d %d", st, event);
         print_bits(phi);
-        for (i = 0; i < 6; i++)
+        for (i = 0; i < NOUT; i++)
             print_bits(out[i]);
         for (j = 0; j < nz; j++)
             print_bits(z[j]);
@@ -274,13 +275,13 @@ static void run_bad(void)
     c = cosimulation();
     report("set_p_inf", set1(c, VR_P, inf), c);
     c = cosimulation();
-    report("set_p_negative", set1(c, VR_P, -1.0), c);
+    report("set_R0_negative", set1(c, VR_R0, -1.0), c);
     c = cosimulation();
     report("set_partition_7", SetInt64(c, &part_vr, 1, &seven, 1), c);
     c = cosimulation();
     report("exit_L_short", init_with(c, VR_L, 0.1), c);
     c = stepping();
-    report("set_fixed_in_step", set1(c, VR_P, 7000.0), c);
+    report("set_fixed_in_step", set1(c, VR_R0, 0.04), c);
     c = stepping();
     report("set_output", set1(c, out_vr, 1.0), c);
     c = stepping();
@@ -308,6 +309,9 @@ static void run_bad(void)
         ExitInitializationMode(c);
         set1(c, VR_PHI, phi);
         report("step_phi_outside_domain", step(c, 0.0, 1e-3), c);
+        c = stepping();
+        set1(c, VR_P, 2e12);
+        report("step_p_above_max", step(c, 0.0, 1e-3), c);
         c = model_exchange();
         EnterInitializationMode(c, fmi3False, 0.0, 0.0, fmi3False, 0.0);
         SetInt64(c, &vr, 1, &straight, 1);
@@ -325,9 +329,9 @@ static void run_bench(char **argv)
     int rounds = atoi(argv[1]), nout = atoi(argv[2]), r;
     double *ns, sink = 0.0, *phis;
     fmi3ValueReference phi_vr = VR_PHI;
-    fmi3Float64 out[6];
+    fmi3Float64 out[NOUT];
     fmi3Instance c;
-    if (steps < 1 || rounds < 1 || nout < 1 || nout > 6)
+    if (steps < 1 || rounds < 1 || nout < 1 || nout > NOUT)
         exit(1);
     ns = (double *)calloc((size_t)rounds, sizeof(double));
     phis = (double *)malloc((size_t)steps * sizeof(double));

@@ -17,7 +17,11 @@ What the table holds (R0 = 1):
                             pressure's work p dV is exactly the joint's M dphi.
 None of it depends on p, R0 or L: one table serves every tube.  Q* depends on L
 through delta' = (L/2R0) sin(phi) + h'; its error is largest for the shortest tube
-the partition admits, and the verification uses twice that length.
+the partition admits, and the verification uses twice that length.  The straight
+partition's domain depends on L (it ends where the kink region fills the half tube), so
+its one table (every straight law's, the FMUs' too) reaches
+straight_domain_end(STRAIGHT_TABLE_SLENDERNESS), and h' and Q* are checked angle by
+angle for twice the shortest tube that reaches the angle.
 
 Verification: after the fit, the table is compared with the exact law on points the
 fit never saw (inside every interval, a uniform grid, and points approaching 0, 1
@@ -41,7 +45,7 @@ from ..piecewise import TABLE_FORMAT, PiecewisePolynomial, PiecewiseSet, load_po
 from . import geometry, volume
 from .exact import check_partition, crossover_angle, fitted_parts, regimes
 
-__all__ = ["KinkTable", "KIND", "MIN_TOLERANCE", "MIN_LAST_REGIME", "table_extent"]
+__all__ = ["KinkTable", "KIND", "MIN_TOLERANCE", "MIN_LAST_REGIME", "STRAIGHT_TABLE_SLENDERNESS", "table_extent"]
 
 #: The ``kind`` of a kink table file.
 KIND = "tubefold kink law (dimensionless, R0 = 1)"
@@ -50,6 +54,11 @@ KIND = "tubefold kink law (dimensionless, R0 = 1)"
 MIN_TOLERANCE = 1e-11
 #: Narrowest last regime of a table [rad]; see table_extent.
 MIN_LAST_REGIME = 0.1
+#: The straight partition's one table ends where the kink region fills the half tube of
+#: this L/R0 (its moment grows without bound as phi -> pi/2): every straight law of a tube
+#: up to that slenderness evaluates the same table (KinkLaw, JointLaw.from_tube and both
+#: FMUs alike); a more slender tube gets a table of its own domain.
+STRAIGHT_TABLE_SLENDERNESS = 1.0e4
 #: The parts a table evaluates: m = M*, dm = dM*/dphi, h and dh of Eq. (49), and
 #: v = V_half - pi L/2 (all R0 = 1); the keys of tubefold.kink.exact.dimensionless_law.
 PARTS = ("m", "dm", "h", "dh", "v")
@@ -65,6 +74,8 @@ def table_extent(partition: str, phi_max: float) -> float:
     of the fitted values by ~degree^2 / (interval width); on a narrow regime bisection
     only makes that worse (tests/test_stress.py has the cases that failed).
     """
+    if partition == "straight":
+        return max(phi_max, geometry.straight_domain_end(STRAIGHT_TABLE_SLENDERNESS))
     starts = [geometry.KINK_CONTACT_ANGLE]
     if partition == "minimum-energy":
         starts.append(crossover_angle())
@@ -219,18 +230,20 @@ def _fit_moment(regimes_, degree: int, target: float) -> tuple[PiecewisePolynomi
     return slope.antiderivative(1.0, restarts), regimes_of
 
 
-def _fit_ratio(intervals, degree: int, target: float, lam_v: float) -> PiecewisePolynomial:
+def _fit_ratio(intervals, degree: int, target: float, lam_v) -> PiecewisePolynomial:
     """g(phi) = h(phi)/phi, fitted by values; h = phi g is checked relative to delta
-    and h' = g + phi g' relative to delta' = (lam_v/2) sin(phi) + h' (it sets Q*)."""
+    and h' = g + phi g' relative to delta' = (lam_v/2) sin(phi) + h' (it sets Q*);
+    ``lam_v(phi)``: the slenderness of the check."""
     def accept(x, exact, coeffs, lo, hi, at_nodes):
         t, half = local_variable(x, lo, hi)
         c = coeffs["g"]
         g = rows_at(c, t)
         dg = rows_at(c[:, :-1] * np.arange(c.shape[1] - 1, 0, -1), t) / half
-        slope = 0.5 * lam_v * np.sin(x) + exact["dh"]
+        lam = lam_v(x)
+        slope = 0.5 * lam * np.sin(x) + exact["dh"]
         # h = phi g relative to delta/R0 = (lam_v/2)(1 - cos phi) + h (g itself
         # vanishes at pi/2 in case (c)); h' relative to delta'
-        delta = lam_v * np.sin(0.5 * x) ** 2 + x * exact["g"]
+        delta = lam * np.sin(0.5 * x) ** 2 + x * exact["g"]
         err = np.maximum(x * np.abs(g - exact["g"]) / np.where(x > 0.0, np.abs(delta), 1.0),
                          np.abs(g + x * dg - exact["dh"]) / np.abs(slope))
         return np.max(err, axis=1) <= target
@@ -248,13 +261,14 @@ def _build_cached(partition: str, tol: float, phi_max: float, degree: int) -> Ki
     # tube the kink fits in, delta' vanishes at phi_max (the kink region reaches the
     # tube end) and Q* is unbounded there, so the check uses twice that length.
     lam_v = 2.0 * lam_min
+    check = (lambda x: np.full(np.shape(x), lam_v)) if partition != "straight" else _straight_check
     target = SAFETY * tol
     regimes_ = regimes(partition, phi_max)
     moment, regimes_of = _fit_moment(regimes_, degree, target)
     # g is smooth in each regime: fitted on its own (wider) intervals, then re-expanded
     # exactly onto the union of both sets of break points, so that M* and h' share the
     # interval search and no derivative is taken of a fit on a needlessly narrow interval
-    ratio = _fit_ratio(regimes_, degree, target, lam_v)
+    ratio = _fit_ratio(regimes_, degree, target, check)
     union = np.union1d(moment.breaks, ratio.breaks)
     moment, ratio = moment.refined(union), ratio.refined(union)
     regimes_of = [next(c for lo, hi, c in regimes_ if lo <= 0.5 * (a + b) <= hi)
@@ -270,6 +284,7 @@ def _build_cached(partition: str, tol: float, phi_max: float, degree: int) -> Ki
         "intervals": {"moment": int(moment.breaks.size - 1), "ratio": int(ratio.breaks.size - 1)},
         "crossover": phi_x,
         "min_slenderness": lam_min,
+        # straight: twice the shortest tube reaching each angle (from 4 phi up to lam_v)
         "verified_at_slenderness": lam_v,
         "quadrature_nodes": volume.DEFAULT_NODES,
         "version": __version__,
@@ -277,7 +292,7 @@ def _build_cached(partition: str, tol: float, phi_max: float, degree: int) -> Ki
         "regimes": [list(r) for r in regimes_],
     }
     table = KinkTable(moment, ratio, meta)
-    errors = _verify(table, moment.breaks, regimes_of, phi_max, lam_v)
+    errors = _verify(table, moment.breaks, regimes_of, phi_max, check)
     meta["verification_points"] = errors.pop("points")
     meta["errors"] = errors
     meta["verified_error"] = max(errors["moment_factor"], errors["force_factor"])
@@ -309,11 +324,21 @@ def _verification_grid(breaks: np.ndarray, regimes_: list, phi_max: float) -> di
     return {c: np.unique(np.concatenate(v)) for c, v in grid.items()}
 
 
-def _verify(table: KinkTable, breaks, regimes_, phi_max: float, lam: float) -> dict[str, float]:
-    """Largest relative errors of the table against the exact law, on fresh angles."""
+def _straight_check(x) -> np.ndarray:
+    """The slenderness the straight partition's table is checked for at each angle:
+    twice the shortest tube whose domain reaches it (4 phi, or 2 r_b beta in case b)."""
+    x = np.asarray(x, dtype=float)
+    need = np.vectorize(lambda a: geometry.min_slenderness("straight", a) if a > 0.0 else 0.0, otypes=[float])
+    return 2.0 * need(x)
+
+
+def _verify(table: KinkTable, breaks, regimes_, phi_max: float, lam_v) -> dict[str, float]:
+    """Largest relative errors of the table against the exact law, on fresh angles
+    (``lam_v(phi)``: the slenderness of the Q* and delta checks)."""
     worst = dict.fromkeys(("moment_factor", "force_factor", "end_displacement", "stiffness"), 0.0)
     count = 0
     for case, x in _verification_grid(breaks, regimes_, phi_max).items():
+        lam = lam_v(x)
         ex = fitted_parts(x, case, stiffness=True)
         # The table's own lookup puts a break point into the lower regime, as the law
         # does; evaluating each regime's points on that regime's pieces:

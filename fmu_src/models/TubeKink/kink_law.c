@@ -1,14 +1,16 @@
 /* The kink joint law of TubeKinkNative.fmu (see kink_law.h).
  *
  * Mirrors tubefold/joint.py (JointLaw) operation for operation (same polynomials, same local
- * variable, same Horner order, same expressions), so that the outputs equal those of
- * TubeKink.fmu.  With x = |phi|, lam = L/R0, M_w = p pi R0^3 / 2:
+ * variable, same Horner order, same expressions), so that the outputs equal the library's
+ * bit for bit.  With x = |phi|, lam = L/R0, M_w = p (pi/2 R0^3) (0 where p <= 0):
  *
- *     M*      = table M*(x), or M*(phi_reg) x / phi_reg for x < phi_reg (the ramp)
+ *     M*      = table M*(x), or M*(phi_reg) x / phi_reg for x <= phi_reg (the ramp)
  *     M       = sign(phi) M_w M*                 dM_dphi = M_w (M*)'(x)
- *     delta   = R0 (lam sin^2(x/2) + h(x))       h = x g(x), Eq. (49)
+ *     delta   = R0 (lam sin^2(x/2) + h(x))       h = x g(x), Eq. (49); at most L/2
  *     Q       = M_w M* / (R0 slope)              Q* = M* / (2 slope)
  *     slope   = (lam/2) sin x + h'(x)            (d delta / d phi) / R0, Eq. (50)
+ *     V       = 2 R0^3 (pi lam/2 + W(x))         Eq. (51) integrated (docs/theory.md §9)
+ *     dV_dphi = -pi R0^3 sign(phi) M*(x)         the table's M*, no ramp, Eq. (51)
  *
  * In cases (a) and (c) (x <= 1, and beyond the table's closed_above) h' = 2 (cos x -
  * x sin x) and slope = sin x (lam/2 - 2x) + 2 cos x, free of cancellation.
@@ -58,6 +60,7 @@ static double poly_at(const TkPoly *p, int order, int j, double t)
 typedef struct {
     double ms, dms, d2ms; /* M* and its derivatives */
     double h, dh, d2h;    /* h = x g and its derivatives */
+    double w;             /* W, the volume's table */
 } Local;
 
 static int clamp(int j, int lo, int hi)
@@ -78,6 +81,7 @@ static void table_at(const TkTable *tb, double x, int second, const Pick *pk, Lo
     v->ms = poly_at(&tb->moment, 0, j, t);
     v->dms = poly_at(&tb->moment, 1, j, t);
     v->d2ms = second ? poly_at(&tb->moment, 2, j, t) : 0.0;
+    v->w = poly_at(&tb->volume, 0, j, t); /* on the moment's break points */
     if (tb->shift.breaks != tb->moment.breaks || pk->js_lo != pk->jm_lo || pk->js_hi != pk->jm_hi) {
         j = clamp(interval(&tb->shift, x), pk->js_lo, pk->js_hi); /* the generator shares equal break points */
         t = (x - tb->shift.mid[j]) * tb->shift.inv_half[j];
@@ -171,7 +175,7 @@ static void follow(const TkLaw *law, double x, Pick *pk)
     pk->jm_lo = pk->js_lo = 0;
     pk->jm_hi = law->table->moment.n - 1;
     pk->js_hi = law->table->shift.n - 1;
-    pk->ramp = x < law->phi_reg;
+    pk->ramp = x <= law->phi_reg; /* closed on the right, as every break point */
     pk->closed = closed_form(law->table, x);
 }
 
@@ -287,13 +291,18 @@ int tk_configure(TkLaw *law, const TkParams *par, char *problem, size_t size)
         return 0;
     }
     law->table = tb;
-    law->p = par->p;
     law->R0 = par->R0;
     law->L = par->L;
     law->phi_reg = par->phi_reg;
-    /* M_w = p (pi/2 R0^3), as tubefold/joint.py has it (R0^3 as two products: no pow, whose
-     * glibc 2.29 symbol version would raise the glibc the binary needs) */
-    law->Mw = par->p * (TK_HALF_PI * (par->R0 * par->R0 * par->R0));
+    {
+        /* R0^3 as two products, as tubefold/joint.py has it (no pow, whose glibc 2.29
+         * symbol version would raise the glibc the binary needs) */
+        double r3 = par->R0 * par->R0 * par->R0;
+        law->mw_unit = TK_HALF_PI * r3;
+        law->v_unit = 2.0 * r3;
+    }
+    law->v_straight = TK_HALF_PI * lam;
+    law->half_length = 0.5 * par->L;
     law->half_lam = 0.5 * lam;
     law->reg_slope = m_star(tb, par->phi_reg) / par->phi_reg;
     law->limit = limit;
@@ -308,33 +317,46 @@ int tk_configure(TkLaw *law, const TkParams *par, char *problem, size_t size)
     return 1;
 }
 
-void tk_outputs(const TkLaw *law, double phi, const TkBranch *br, double out[TK_NOUT])
+double tk_wrinkling_moment(const TkLaw *law, double p)
 {
-    double x = phi < 0.0 ? -phi : phi, ms, dms, slope, s_half;
+    return p > 0.0 ? p * law->mw_unit : 0.0;
+}
+
+void tk_outputs(const TkLaw *law, double phi, const TkBranch *br, double Mw, double out[TK_NOUT])
+{
+    double x = phi < 0.0 ? -phi : phi, ms, dms, slope, s_half, dv, vol, delta;
     Local v;
     Pick pk;
     pick(law, x, br, &pk);
     table_at(law->table, x, 0, &pk, &v);
     ms = v.ms;
     dms = v.dms;
+    dv = -TK_HALF_PI * law->v_unit * ms; /* Eq. (51), the table's M* (no ramp) */
+    vol = law->v_unit * (law->v_straight + v.w);
     if (pk.ramp) {
         ms = law->reg_slope * x;
         dms = law->reg_slope;
     }
     slope = pk.closed ? sin(x) * (law->half_lam - 2.0 * x) + 2.0 * cos(x) : law->half_lam * sin(x) + v.dh;
-    out[TK_DMDPHI] = law->Mw * dms;
+    out[TK_DMDPHI] = Mw * dms;
     s_half = sin(0.5 * x); /* (lam/2)(1 - cos x) = lam sin^2(x/2): exact at small x */
-    out[TK_DELTA] = law->R0 * (2.0 * law->half_lam * s_half * s_half + v.h);
+    delta = law->R0 * (2.0 * law->half_lam * s_half * s_half + v.h);
+    out[TK_DELTA] = delta > law->half_length ? law->half_length : delta; /* exactly L/2 at the straight end */
     if (slope > 0.0) {
-        out[TK_Q] = ms * law->Mw / (law->R0 * slope);
+        out[TK_Q] = ms * Mw / (law->R0 * slope);
         out[TK_QSTAR] = ms / (2.0 * slope);
     } else { /* only where the kink region fills the tube exactly (shortest L, phi = pi/2) */
-        out[TK_Q] = out[TK_QSTAR] = HUGE_VAL;
+        out[TK_QSTAR] = HUGE_VAL;
+        out[TK_Q] = Mw > 0.0 ? HUGE_VAL : 0.0;
     }
-    if (phi < 0.0)
+    if (phi < 0.0) {
         ms = -ms;
+        dv = -dv;
+    }
     out[TK_MSTAR] = ms;
-    out[TK_M] = law->Mw * ms;
+    out[TK_M] = Mw * ms;
+    out[TK_V] = vol;
+    out[TK_DV] = dv;
 }
 
 double tk_moment_factor(const TkLaw *law, double phi, const TkBranch *br)
@@ -352,12 +374,13 @@ double tk_moment_factor(const TkLaw *law, double phi, const TkBranch *br)
     return phi < 0.0 ? -ms : ms;
 }
 
-void tk_partials(const TkLaw *law, double phi, const TkBranch *br, double d[TK_NOUT][TK_NKNOWN])
+void tk_partials(const TkLaw *law, double phi, const TkBranch *br, double p, double d[TK_NOUT][TK_NKNOWN])
 {
     double x = phi < 0.0 ? -phi : phi;
     double s = phi > 0.0 ? 1.0 : (phi < 0.0 ? -1.0 : 0.0); /* d|phi|/dphi; 0 at the kink of |phi| */
-    double R0 = law->R0, Mw = law->Mw, hl = law->half_lam, a = law->reg_slope;
-    double ms, dms, d2ms, sx = sin(x), cx = cos(x), s_half = sin(0.5 * x), dh, slope, dslope;
+    double R0 = law->R0, Mw = tk_wrinkling_moment(law, p), hl = law->half_lam, a = law->reg_slope;
+    double unit = p > 0.0 ? law->mw_unit : 0.0; /* d M_w / d p */
+    double ms, dms, d2ms, sx = sin(x), cx = cos(x), s_half = sin(0.5 * x), dh, slope, dslope, dv;
     int ramp;
     Local v;
     Pick pk;
@@ -384,8 +407,8 @@ void tk_partials(const TkLaw *law, double phi, const TkBranch *br, double d[TK_N
     d[TK_MSTAR][TK_D_PHI] = dms;
     d[TK_DMDPHI][TK_D_PHI] = s * Mw * d2ms;
     d[TK_DELTA][TK_D_PHI] = s * R0 * slope;
-    d[TK_M][TK_D_P] = s * ms * (Mw / law->p);
-    d[TK_DMDPHI][TK_D_P] = dms * (Mw / law->p);
+    d[TK_M][TK_D_P] = s * ms * unit;
+    d[TK_DMDPHI][TK_D_P] = dms * unit;
     d[TK_M][TK_D_R0] = s * ms * (3.0 * Mw / R0);
     d[TK_DMDPHI][TK_D_R0] = dms * (3.0 * Mw / R0);
     d[TK_DELTA][TK_D_R0] = v.h;
@@ -396,13 +419,20 @@ void tk_partials(const TkLaw *law, double phi, const TkBranch *br, double d[TK_N
         d[TK_MSTAR][TK_D_PHIREG] = s * x * da;
         d[TK_DMDPHI][TK_D_PHIREG] = Mw * da;
     }
+    /* V = pi L R0^2 + 2 R0^3 W(x), dV_dphi = -pi R0^3 sign M*_table(x) (no ramp) */
+    dv = -TK_HALF_PI * law->v_unit * v.ms;
+    d[TK_V][TK_D_PHI] = s * dv;
+    d[TK_V][TK_D_R0] = 2.0 * TK_PI * law->L * R0 + 6.0 * R0 * R0 * v.w;
+    d[TK_V][TK_D_L] = TK_PI * R0 * R0;
+    d[TK_DV][TK_D_PHI] = s * s * (-TK_HALF_PI * law->v_unit * v.dms);
+    d[TK_DV][TK_D_R0] = s * dv * 3.0 / R0;
     /* Q = M_w M* / (R0 slope), Q* = M* / (2 slope) */
     if (slope > 0.0) {
         double Q = ms * Mw / (R0 * slope), Qs = ms / (2.0 * slope);
         double dq = (dms * slope - ms * dslope) / (slope * slope);
         d[TK_Q][TK_D_PHI] = s * (Mw / R0) * dq;
         d[TK_QSTAR][TK_D_PHI] = s * 0.5 * dq;
-        d[TK_Q][TK_D_P] = Q / law->p;
+        d[TK_Q][TK_D_P] = ms * unit / (R0 * slope);
         d[TK_Q][TK_D_R0] = Q * (3.0 * slope - dh) / (R0 * slope);
         d[TK_QSTAR][TK_D_R0] = Qs * hl * sx / (R0 * slope);
         d[TK_Q][TK_D_L] = -Q * sx / (2.0 * R0 * slope);

@@ -41,7 +41,8 @@ typedef struct {
     const double *c[3];      /* n * nc[k] coefficients, interval by interval */
 } TkPoly;
 
-/* One partition's table (R0 = 1): M*(x) and g(x) = h(x)/x, Eq. (49). */
+/* One partition's table (R0 = 1): M*(x), g(x) = h(x)/x (Eq. 49) and W(x), the
+ * antiderivative -(pi/2) int_0^x M* (Eq. 51 integrated: the half volume less pi lam/2). */
 typedef struct {
     const char *name;   /* "minimum-energy", "straight", "wrinkled" */
     int straight;       /* domain ends where the kink fills the half tube (depends on L/R0) */
@@ -51,6 +52,7 @@ typedef struct {
     double crossover;   /* minimum-energy: the crossover angle (M* jumps there); others 0 */
     TkPoly moment;      /* M* and its first and second derivative */
     TkPoly shift;       /* g = h/phi, h' = (x g)', h'' = (x g)'' */
+    TkPoly volume;      /* W, on the moment's break points (c[0] only) */
 } TkTable;
 
 /* Constants of tubefold.kink.geometry (straight_beta), copied by the generator. */
@@ -79,17 +81,21 @@ typedef struct {
     int closed;              /* d delta/dphi in closed form (cases a, c) */
 } TkBranch;
 
-/* Parameters of the FMU (the values it holds, always good ones). */
+/* Parameters of the FMU (the values it holds, always good ones); the pressure is an
+ * input, an argument of the evaluations (M_w). */
 typedef struct {
-    double p, R0, L, phi_reg;
+    double R0, L, phi_reg;
     int partition;
 } TkParams;
 
 /* A configured law: what the outputs need, derived from the parameters. */
 typedef struct {
     const TkTable *table;
-    double p, R0, L, phi_reg;
-    double Mw;        /* p pi R0^3 / 2 */
+    double R0, L, phi_reg;
+    double mw_unit;   /* M_w per pascal: pi/2 R0^3 */
+    double v_unit;    /* 2 R0^3: the volume of both halves per unit of the dimensionless half volume */
+    double v_straight;/* pi lam/2: the straight half tube's dimensionless volume */
+    double half_length; /* L/2: the largest delta */
     double half_lam;  /* L / (2 R0) */
     double reg_slope; /* M*(phi_reg) / phi_reg */
     double reg_dslope;/* d reg_slope / d phi_reg */
@@ -99,8 +105,8 @@ typedef struct {
     TkBranch branch[TK_MAX_BREAKS + 1];
 } TkLaw;
 
-/* Outputs, in value-reference order 1..6. */
-enum { TK_M, TK_Q, TK_DELTA, TK_MSTAR, TK_QSTAR, TK_DMDPHI, TK_NOUT };
+/* Outputs: M .. dM_dphi (value references 1..6), then V and dV_dphi. */
+enum { TK_M, TK_Q, TK_DELTA, TK_MSTAR, TK_QSTAR, TK_DMDPHI, TK_V, TK_DV, TK_NOUT };
 /* Knowns of the partial derivatives. */
 enum { TK_D_PHI, TK_D_P, TK_D_R0, TK_D_L, TK_D_PHIREG, TK_NKNOWN };
 
@@ -111,14 +117,19 @@ TK_INTERNAL int tk_configure(TkLaw *law, const TkParams *par, char *problem, siz
 /* The branch holding x = |phi| >= 0: the number of break points below x. */
 TK_INTERNAL int tk_branch_of(const TkLaw *law, double x);
 
-/* The six outputs at phi; br: evaluate on this branch (NULL: on the branch holding
+/* M_w [N m] at the gauge pressure p: p pi/2 R0^3, 0 where p <= 0 (the tube is slack). */
+TK_INTERNAL double tk_wrinkling_moment(const TkLaw *law, double p);
+
+/* The outputs at phi and M_w; br: evaluate on this branch (NULL: on the branch holding
  * |phi|, the law itself).  |phi| <= law->limit. */
-TK_INTERNAL void tk_outputs(const TkLaw *law, double phi, const TkBranch *br, double out[TK_NOUT]);
+TK_INTERNAL void tk_outputs(const TkLaw *law, double phi, const TkBranch *br, double Mw, double out[TK_NOUT]);
 
 /* M* at phi (signed, with the ramp) as tk_outputs has it, from the moment table alone. */
 TK_INTERNAL double tk_moment_factor(const TkLaw *law, double phi, const TkBranch *br);
 
-/* d out[i] / d known[k] at phi, exact derivatives of the same polynomials; br as above. */
-TK_INTERNAL void tk_partials(const TkLaw *law, double phi, const TkBranch *br, double d[TK_NOUT][TK_NKNOWN]);
+/* d out[i] / d known[k] at phi and the gauge pressure p, exact derivatives of the same
+ * polynomials; br as above. */
+TK_INTERNAL void tk_partials(const TkLaw *law, double phi, const TkBranch *br, double p,
+                             double d[TK_NOUT][TK_NKNOWN]);
 
 #endif

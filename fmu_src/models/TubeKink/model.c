@@ -1,31 +1,33 @@
 /* model.c: the kink joint of TubeKinkNative.fmu as a model behind model.h
  * (fmu_src/native/model.h).
  *
- * Variables (config.h): the input phi, the outputs M, Q, delta, M_star, Q_star, dM_dphi
- * (kink_law.c computes them from the tables) and the fixed parameters p, R0, L,
- * partition, phi_reg.  The parameters are checked one by one by the layer (the bounds of
- * variables.py of this folder) and together here (model_configure: the tube long enough for the
- * partition's kink, phi_reg below the end of the domain).
+ * Variables (config.h): the inputs phi and p (the gauge pressure), the outputs M, Q,
+ * delta, M_star, Q_star, dM_dphi, V, dV_dphi (kink_law.c computes them from the tables)
+ * and the fixed parameters R0, L, partition, phi_reg.  The parameters are checked one
+ * by one by the layer (the bounds of variables.py of this folder) and together here
+ * (model_configure: the tube long enough for the partition's kink, phi_reg below the end
+ * of the domain).  p scales M, Q and dM_dphi (M_w = p pi R0^3 / 2; p <= 0: 0).
  *
  * Discrete state: the active branch, signed: 0 for |phi| in [0, b0], +-k for +-phi in
- * (b[k-1], b[k]] (kink_law.h, "Branches").  It is set when the model is configured and
+ * (b[k-1], b[k]] (kink_law.h, "Branches"): closed on the right, the side FMI puts an
+ * event indicator z = |phi| - b on when it is 0 (z <= 0), so the branch never moves
+ * past a break point phi has only touched.  It is set when the model is configured and
  * changes only in model_update_discrete_states (the layer calls it in event mode): to
- * the branch of phi, except with |phi| exactly on a break point and moving outwards
- * since the last accepted point (a solver that located the crossing to the bit): then
- * to the branch beyond, which the input is entering.  Evaluated EVALUATE_ACTIVE (model exchange, continuous-time mode) the
- * outputs follow the active branch, continued up to lo_reach / hi_reach past its ends
- * (at most TK_CONTINUATION = 0.01 rad, and at most half the width of either branch
- * there) so that a solver may overshoot a break point while it locates it; farther than
- * that, or on the other side of phi = 0, they are the law at phi itself (as
- * EVALUATE_FOLLOW, co-simulation and event mode, always).
+ * the branch of phi.  Evaluated EVALUATE_ACTIVE (model exchange, event and continuous-
+ * time mode) the outputs follow the active branch, continued up to lo_reach / hi_reach
+ * past its ends (at most TK_CONTINUATION = 0.01 rad, and at most half the width of
+ * either branch there) so that a solver may overshoot a break point while it locates
+ * it; farther than that, or on the other side of phi = 0, they are the law at phi itself
+ * (as EVALUATE_FOLLOW, co-simulation and initialization, always).  After an update the
+ * active branch holds phi, and the two evaluations agree.
  *
  * Event indicators: for the k-th break point b (k < n_breaks), z[2k] = phi - b and
  * z[2k+1] = -phi - b: each is > 0 exactly where |phi| lies beyond b on its side, the
- * branch rule (closed on the right).  Unused ones (partitions with fewer break points)
- * are 1.
+ * branch rule.  Unused ones (partitions with fewer break points) are 1.  They do not
+ * depend on p.
  *
- * Domain: |phi| <= limit (kink_law.h).  Outside it the outputs and derivatives are those
- * at the nearest end, with STATUS_DISCARD.
+ * Domain: |phi| <= limit (kink_law.h) and p <= P_MAX (its declared max).  Outside it the
+ * outputs and derivatives are those at the nearest end, with STATUS_DISCARD.
  */
 #include "model.h"
 
@@ -36,15 +38,15 @@
 
 #include "kink_law.h"
 
+#define P_MAX (model_variables[VR_P].max)
+
 struct Model {
-    double phi;        /* the input, as set */
+    double phi, p;     /* the inputs, as set */
     TkParams par;      /* the parameters, as set (each inside its bounds) */
     int branch;        /* the active branch, signed */
-    double accepted;   /* the input at the last accepted point */
-    int last_move;     /* sign of the last change of phi between accepted points */
     int configured;    /* law is derived from par */
     TkLaw law;
-    int fresh;         /* out[] holds the outputs at phi for cached_br */
+    int fresh;         /* out[] holds the outputs at (phi, p) for cached_br */
     int fresh_m;       /* out[TK_M], out[TK_MSTAR] do (reading M alone evaluates one polynomial) */
     const TkBranch *cached_br;
     int cached_follow;
@@ -53,10 +55,10 @@ struct Model {
     const TkBranch *cached_d_br;
     int cached_d_follow;
     double d[TK_NOUT][TK_NKNOWN];
-    int domain_logged; /* the out-of-domain message for this phi was logged */
+    int domain_logged; /* the out-of-domain message for these inputs was logged */
 };
 
-#define STATE_MAGIC 0x544b4d32u /* "TKM2" */
+#define STATE_MAGIC 0x544b4d33u /* "TKM3" */
 
 /* What model_state_save writes (no pointers, no padding left uninitialized). */
 typedef struct {
@@ -76,17 +78,23 @@ void model_reset(Model *m)
 {
     memset(m, 0, sizeof *m);
     m->phi = model_variables[VR_PHI].start;
-    m->par.p = model_variables[VR_P].start;
+    m->p = model_variables[VR_P].start;
     m->par.R0 = model_variables[VR_R0].start;
     m->par.L = model_variables[VR_L].start;
     m->par.partition = (int)model_variables[VR_PARTITION].start;
     m->par.phi_reg = model_variables[VR_PHI_REG].start;
 }
 
+static void stale(Model *m)
+{
+    m->fresh = m->fresh_m = m->fresh_d = 0;
+    m->domain_logged = 0;
+}
+
 static void unconfigure(Model *m)
 {
     m->configured = 0;
-    m->fresh = m->fresh_m = m->fresh_d = 0;
+    stale(m);
 }
 
 /* ------------------------------------------------------------------ set */
@@ -97,11 +105,15 @@ Status model_set_real(Model *m, unsigned vr, double value, const ModelLog *log)
     case VR_PHI:
         if (value != m->phi) {
             m->phi = value;
-            m->fresh = m->fresh_m = m->fresh_d = 0;
-            m->domain_logged = 0;
+            stale(m);
         }
         return STATUS_OK;
-    case VR_P: m->par.p = value; break;
+    case VR_P:
+        if (value != m->p) {
+            m->p = value;
+            stale(m);
+        }
+        return STATUS_OK;
     case VR_R0: m->par.R0 = value; break;
     case VR_L: m->par.L = value; break;
     case VR_PHI_REG: m->par.phi_reg = value; break;
@@ -125,8 +137,14 @@ Status model_set_integer(Model *m, unsigned vr, int value, const ModelLog *log)
     return STATUS_OK;
 }
 
+void model_set_time(Model *m, double time)
+{
+    (void)m, (void)time; /* the law does not depend on time */
+}
+
 /* ------------------------------------------------------------------ configure, branches */
 
+/* The branch of phi: closed on the right in |phi| (a break point belongs to the branch below it). */
 static int natural_branch(const Model *m)
 {
     double x = fabs(m->phi);
@@ -147,42 +165,12 @@ Status model_configure(Model *m, const ModelLog *log)
     }
     m->configured = 1;
     m->branch = natural_branch(m);
-    m->accepted = m->phi;
-    m->last_move = 0;
     return STATUS_OK;
 }
 
 int model_configured(const Model *m)
 {
     return m->configured;
-}
-
-/* The branch across the break point |phi| sits on exactly, on phi's side (0: none). */
-static int beyond_break(const Model *m)
-{
-    double x = fabs(m->phi);
-    int k;
-    for (k = 0; k < m->law.n_breaks; k++)
-        if (x == m->law.breaks[k])
-            return m->phi < 0.0 ? -(k + 1) : k + 1;
-    return 0;
-}
-
-static int sign(double x)
-{
-    return (x > 0.0) - (x < 0.0);
-}
-
-/* The branch the input belongs to: its own, except with |phi| exactly on a break point
- * and moving away from 0 (since the last accepted point, or in the last move between
- * accepted points): the one beyond, which it is entering. */
-static int desired_branch(const Model *m)
-{
-    int beyond = beyond_break(m);
-    int move = m->phi != m->accepted ? sign(m->phi - m->accepted) : m->last_move;
-    if (beyond != 0 && move * sign(m->phi) > 0)
-        return beyond;
-    return natural_branch(m);
 }
 
 Status model_update_discrete_states(Model *m, ModelEvent *ev, const ModelLog *log)
@@ -192,7 +180,7 @@ Status model_update_discrete_states(Model *m, ModelEvent *ev, const ModelLog *lo
     (void)ev; /* no time events, no continuous states: nothing else happens */
     if (!m->configured)
         return STATUS_OK;
-    next = desired_branch(m);
+    next = natural_branch(m);
     if (next == m->branch)
         return STATUS_OK;
     log->log(log->env, STATUS_OK, "logEvents", "branch %d -> %d at phi = %s rad", m->branch, next,
@@ -202,41 +190,41 @@ Status model_update_discrete_states(Model *m, ModelEvent *ev, const ModelLog *lo
     return STATUS_OK;
 }
 
-void model_set_time(Model *m, double time)
-{
-    (void)m, (void)time; /* the law does not depend on time */
-}
-
 int model_step_completed(Model *m)
 {
-    if (!m->configured)
-        return 0;
-    if (m->phi != m->accepted)
-        m->last_move = sign(m->phi - m->accepted);
-    m->accepted = m->phi;
-    return desired_branch(m) != m->branch;
+    return m->configured && natural_branch(m) != m->branch;
 }
 
 /* ------------------------------------------------------------------ evaluation */
 
-/* The angle to evaluate at (phi, or the nearest end of the domain) and its status. */
-static Status domain(Model *m, double *phi, const ModelLog *log)
+/* The angle and pressure to evaluate at (the inputs, or the nearest end of the domain)
+ * and their status. */
+static Status domain(Model *m, double *phi, double *p, const ModelLog *log)
 {
     double limit = m->law.limit;
     char a[32], b[32], c[32];
-    if (-limit <= m->phi && m->phi <= limit) {
-        *phi = m->phi;
-        return STATUS_OK;
+    Status s = STATUS_OK;
+    *phi = m->phi;
+    *p = m->p;
+    if (!(-limit <= m->phi && m->phi <= limit)) {
+        *phi = m->phi > 0.0 ? limit : -limit;
+        if (!m->domain_logged)
+            log->log(log->env, STATUS_DISCARD, NULL,
+                     "phi = %s rad is outside the domain |phi| <= %s rad of the %s partition for L/R0 = %s; "
+                     "the outputs are those at phi = %s rad", model_repr(m->phi, a), model_repr(limit, b),
+                     m->law.table->name, model_repr(m->par.L / m->par.R0, c), model_repr(*phi, b));
+        s = STATUS_DISCARD;
     }
-    *phi = m->phi > 0.0 ? limit : -limit;
-    if (!m->domain_logged) {
+    if (!(m->p <= P_MAX)) {
+        *p = P_MAX;
+        if (!m->domain_logged)
+            log->log(log->env, STATUS_DISCARD, NULL, "p = %s Pa is above its range, p <= %s Pa; the outputs are "
+                     "those at p = %s Pa", model_repr(m->p, a), model_repr(P_MAX, b), model_repr(P_MAX, c));
+        s = STATUS_DISCARD;
+    }
+    if (s != STATUS_OK)
         m->domain_logged = 1;
-        log->log(log->env, STATUS_DISCARD, NULL,
-                 "phi = %s rad is outside the domain |phi| <= %s rad of the %s partition for L/R0 = %s; "
-                 "the outputs are those at phi = %s rad", model_repr(m->phi, a), model_repr(limit, b),
-                 m->law.table->name, model_repr(m->par.L / m->par.R0, c), model_repr(*phi, b));
-    }
-    return STATUS_DISCARD;
+    return s;
 }
 
 /* The branch to evaluate on (NULL: the law itself at phi). */
@@ -262,25 +250,43 @@ static Status ensure_configured(Model *m, const ModelLog *log)
 
 Status model_check_domain(Model *m, const ModelLog *log)
 {
-    double phi;
+    double phi, p;
     Status s = ensure_configured(m, log);
-    return s != STATUS_OK ? s : domain(m, &phi, log);
+    return s != STATUS_OK ? s : domain(m, &phi, &p, log);
+}
+
+/* The index in out[] of output vr, or -1. */
+static int output_index(unsigned vr)
+{
+    switch (vr) {
+    case VR_M: return TK_M;
+    case VR_Q: return TK_Q;
+    case VR_DELTA: return TK_DELTA;
+    case VR_M_STAR: return TK_MSTAR;
+    case VR_Q_STAR: return TK_QSTAR;
+    case VR_DM_DPHI: return TK_DMDPHI;
+    case VR_V: return TK_V;
+    case VR_DV_DPHI: return TK_DV;
+    default: return -1;
+    }
 }
 
 Status model_get_real(Model *m, unsigned vr, Evaluation how, double *value, const ModelLog *log)
 {
     Status s;
-    double phi;
+    double phi, p;
     const TkBranch *br;
+    int i;
     switch (vr) {
     case VR_PHI: *value = m->phi; return STATUS_OK;
-    case VR_P: *value = m->par.p; return STATUS_OK;
+    case VR_P: *value = m->p; return STATUS_OK;
     case VR_R0: *value = m->par.R0; return STATUS_OK;
     case VR_L: *value = m->par.L; return STATUS_OK;
     case VR_PHI_REG: *value = m->par.phi_reg; return STATUS_OK;
-    case VR_M: case VR_Q: case VR_DELTA: case VR_M_STAR: case VR_Q_STAR: case VR_DM_DPHI:
-        break;
-    default:
+    default: break;
+    }
+    i = output_index(vr);
+    if (i < 0) {
         log->log(log->env, STATUS_ERROR, NULL, "the model has no Real variable with valueReference %u", vr);
         return STATUS_ERROR;
     }
@@ -289,24 +295,24 @@ Status model_get_real(Model *m, unsigned vr, Evaluation how, double *value, cons
         *value = 0.0;
         return s;
     }
-    s = domain(m, &phi, log);
+    s = domain(m, &phi, &p, log);
     br = branch_for(m, phi, how);
     if (m->cached_br != br || m->cached_follow != (how == EVALUATE_FOLLOW)) {
         m->fresh = m->fresh_m = 0;
         m->cached_br = br;
         m->cached_follow = how == EVALUATE_FOLLOW;
     }
-    if (vr == VR_M || vr == VR_M_STAR) {
+    if (i == TK_M || i == TK_MSTAR) {
         if (!m->fresh && !m->fresh_m) {
             m->out[TK_MSTAR] = tk_moment_factor(&m->law, phi, br);
-            m->out[TK_M] = m->law.Mw * m->out[TK_MSTAR];
+            m->out[TK_M] = tk_wrinkling_moment(&m->law, p) * m->out[TK_MSTAR];
             m->fresh_m = 1;
         }
     } else if (!m->fresh) {
-        tk_outputs(&m->law, phi, br, m->out);
+        tk_outputs(&m->law, phi, br, tk_wrinkling_moment(&m->law, p), m->out);
         m->fresh = m->fresh_m = 1;
     }
-    *value = m->out[vr - VR_M]; /* VR_M .. VR_DM_DPHI are the outputs in TK_M .. order */
+    *value = m->out[i];
     return s;
 }
 
@@ -352,31 +358,31 @@ Status model_partial_derivative(Model *m, unsigned unknown, unsigned known, Eval
                                 const ModelLog *log)
 {
     Status s;
-    double phi;
+    double phi, p;
     const TkBranch *br;
-    int k = known_index(known);
-    if (!(unknown >= VR_M && unknown <= VR_DM_DPHI)) {
+    int i = output_index(unknown), k = known_index(known);
+    if (i < 0) {
         log->log(log->env, STATUS_ERROR, NULL, "valueReference %u is not an output (the unknowns of a derivative "
-                 "are the outputs, %u to %u)", unknown, (unsigned)VR_M, (unsigned)VR_DM_DPHI);
+                 "are the outputs M, Q, delta, M_star, Q_star, dM_dphi, V, dV_dphi)", unknown);
         return STATUS_ERROR;
     }
     if (k < 0) {
-        log->log(log->env, STATUS_ERROR, NULL, "valueReference %u is neither the input phi nor a Real parameter "
+        log->log(log->env, STATUS_ERROR, NULL, "valueReference %u is neither an input nor a Real parameter "
                  "(the knowns of a derivative are phi, p, R0, L, phi_reg)", known);
         return STATUS_ERROR;
     }
     s = ensure_configured(m, log);
     if (s != STATUS_OK)
         return s;
-    s = domain(m, &phi, log);
+    s = domain(m, &phi, &p, log);
     br = branch_for(m, phi, how);
     if (!m->fresh_d || m->cached_d_br != br || m->cached_d_follow != (how == EVALUATE_FOLLOW)) {
-        tk_partials(&m->law, phi, br, m->d);
+        tk_partials(&m->law, phi, br, p, m->d);
         m->fresh_d = 1;
         m->cached_d_br = br;
         m->cached_d_follow = how == EVALUATE_FOLLOW;
     }
-    *value = m->d[unknown - VR_M][k];
+    *value = m->d[i][k];
     return s;
 }
 
@@ -394,7 +400,7 @@ void model_state_save(const Model *m, unsigned char *bytes)
     s.magic = STATE_MAGIC;
     s.size = (uint32_t)sizeof s;
     s.phi = m->phi;
-    s.p = m->par.p;
+    s.p = m->p;
     s.R0 = m->par.R0;
     s.L = m->par.L;
     s.phi_reg = m->par.phi_reg;
@@ -409,7 +415,8 @@ Status model_state_restore(Model *m, const unsigned char *bytes, const ModelLog 
     SavedState s;
     Model next;
     memcpy(&s, bytes, sizeof s);
-    if (s.magic != STATE_MAGIC || s.size != sizeof s || !isfinite(s.phi) || !model_in_bounds(VR_P, s.p)
+    /* the inputs: any finite value (one beyond its range is the getters' to answer) */
+    if (s.magic != STATE_MAGIC || s.size != sizeof s || !isfinite(s.phi) || !isfinite(s.p)
         || !model_in_bounds(VR_R0, s.R0) || !model_in_bounds(VR_L, s.L) || !model_in_bounds(VR_PHI_REG, s.phi_reg)
         || !model_in_bounds(VR_PARTITION, (double)s.partition) || (s.configured != 0 && s.configured != 1)) {
         log->log(log->env, STATUS_ERROR, NULL, "not a state of this model (bad header or values); state unchanged");
@@ -417,7 +424,7 @@ Status model_state_restore(Model *m, const unsigned char *bytes, const ModelLog 
     }
     model_reset(&next);
     next.phi = s.phi;
-    next.par.p = s.p;
+    next.p = s.p;
     next.par.R0 = s.R0;
     next.par.L = s.L;
     next.par.phi_reg = s.phi_reg;

@@ -12,6 +12,7 @@ inverse half-widths, and the coefficients of
 
     M*(x), dM*/dx, d2M*/dx2                     from KinkTable.moment
     g(x) = h/x, h'(x) = (x g)', h''(x)          from KinkTable.ratio
+    W(x) = -(pi/2) int_0^x M*                   the moment's antiderivative (the volume)
 
 as static arrays, in the layout ``kink_law.h`` declares (per interval, highest power
 first, in t = (x - mid) * inv_half).  The derivative polynomials are made with
@@ -33,6 +34,8 @@ from typing import Mapping, Sequence
 
 import numpy as np
 
+from tubefold.kink.table import STRAIGHT_TABLE_SLENDERNESS
+
 from .variables import PARTITIONS
 
 __all__ = ["build_tables", "generate", "table_source", "write_tables", "GENERATED", "STRAIGHT_TABLE_SLENDERNESS",
@@ -40,10 +43,6 @@ __all__ = ["build_tables", "generate", "table_source", "write_tables", "GENERATE
 
 #: The file the hook writes.
 GENERATED = "kink_tables.c"
-#: The straight partition's table ends where the kink region fills the half tube of
-#: this L/R0 (its moment grows without bound as phi -> pi/2); the FMUs' straight domain
-#: is min(that end, straight_domain_end(L/R0)) of the tube at hand.
-STRAIGHT_TABLE_SLENDERNESS = 1.0e4
 #: Relative tolerance of the tables the FMUs are built with.
 TOLERANCE = 1e-9
 HALF_PI = math.pi / 2.0
@@ -51,7 +50,10 @@ _PREFIX = {"minimum-energy": "me", "straight": "st", "wrinkled": "wr"}
 
 
 def build_tables(tolerance: float = TOLERANCE) -> dict:
-    """The three verified tables (partition name -> KinkTable), in the order of PARTITIONS."""
+    """The three verified tables (partition name -> KinkTable), in the order of PARTITIONS:
+    those every law of the library evaluates (the straight one to
+    straight_domain_end(STRAIGHT_TABLE_SLENDERNESS), ``tubefold.kink.table.table_extent``);
+    the FMUs' straight domain is min(that end, straight_domain_end(L/R0))."""
     from tubefold.kink.geometry import straight_domain_end
     from tubefold.kink.table import KinkTable
 
@@ -102,7 +104,7 @@ def _poly_set(prefix: str, polys: Sequence, breaks_name: str | None, out: list[s
         ncs.append(c.shape[1])
         out.append(_array(f"{prefix}_c{k}", c, c.shape[1]))
     return (f"{{{b.size - 1}, {breaks_name}_breaks, {breaks_name}_mid, {breaks_name}_inv_half, "
-            f"{{{', '.join(map(str, ncs))}}}, {{{', '.join(f'{prefix}_c{k}' for k in range(3))}}}}}")
+            f"{{{', '.join(map(str, ncs))}}}, {{{', '.join(f'{prefix}_c{k}' for k in range(len(polys)))}}}}}")
 
 
 def table_source(tables: Mapping[str, object]) -> str:
@@ -131,6 +133,8 @@ def table_source(tables: Mapping[str, object]) -> str:
                    f"{ratio.breaks.size - 1}; phi_max = {_num(meta['phi_max'])} rad, tolerance "
                    f"{meta['tolerance']!r}, verified error {meta['verified_error']:.3g} */\n")
         m_init = _poly_set(f"{pre}_m", [moment, slope, slope.derivative()], None, out)
+        # W = -(pi/2) int_0^x M*, as tubefold.joint.JointLaw makes it (Eq. 51 integrated)
+        v_init = _poly_set(f"{pre}_v", [moment.antiderivative(-HALF_PI)], f"{pre}_m", out)
         shared = np.array_equal(np.asarray(ratio.breaks), np.asarray(moment.breaks))
         s_init = _poly_set(f"{pre}_s", [ratio, shift_slope, shift_slope.derivative()],
                            f"{pre}_m" if shared else None, out)
@@ -142,7 +146,7 @@ def table_source(tables: Mapping[str, object]) -> str:
         crossover = _num(meta["crossover"]) if name == "minimum-energy" else "0.0"
         entries.append(f'    {{"{name}", {int(straight)}, {_num(table_max)}, {_num(need)}, {_num(closed_above)}, '
                        f'{crossover},\n'
-                       f"     {m_init},\n     {s_init}}}")
+                       f"     {m_init},\n     {s_init},\n     {v_init}}}")
         out.append("\n")
     out.append("const TkTable tk_tables[3] = {\n" + ",\n".join(entries) + "\n};\n\n")
 

@@ -7,8 +7,10 @@ TubeKinkNative.fmu and TubeKink.fmu, of the C variable table and ``config.h``
 ``fmu_src/README.md`` (:func:`readme_table`; a test checks it).
 
 The bounds of p, R0, L and phi_reg are chosen so that no output over- or underflows for
-any combination inside them (M_w = p pi R0^3 / 2 stays between 1e-33 and 2e21 N.m, the
-ramp slope below 2e12 M_w).  What depends on several parameters is checked at
+any combination inside them (M_w = p pi R0^3 / 2 stays below 2e21 N.m, the ramp slope
+below 2e12 M_w).  The gauge pressure p is a continuous input: any finite value is
+taken (p <= 0: the tube is slack, M = Q = dM_dphi = 0), above its max the FMU answers
+fmi2Discard.  What depends on several parameters is checked at
 fmi2ExitInitializationMode: L/R0 against the partition's least slenderness, phi_reg
 against the end of the domain (``constraint``).  The input phi is declared on
 [-pi/2, pi/2], the largest domain of any partition; a finite phi beyond the selected
@@ -19,14 +21,18 @@ from __future__ import annotations
 
 import math
 
+from dataclasses import replace
+
 from ...variables import Unit, Variable, by_name as _by_name, readme_table as _readme_table
 
-__all__ = ["VARIABLES", "UNITS", "PARTITIONS", "EVENT_INDICATORS", "partition_code", "partition_name",
-           "by_name", "readme_table", "HALF_PI", "PHI_REG_MAX", "SYMBOLS"]
+__all__ = ["VARIABLES", "PYTHONFMU_VARIABLES", "UNITS", "PARTITIONS", "EVENT_INDICATORS", "partition_code",
+           "partition_name", "by_name", "readme_table", "HALF_PI", "PHI_REG_MAX", "SYMBOLS", "P_MAX"]
 
 HALF_PI = math.pi / 2.0
 #: Largest double below pi/2: phi_reg must lie below the end of the domain, which is at most pi/2.
 PHI_REG_MAX = math.nextafter(HALF_PI, 0.0)
+#: The largest gauge pressure [Pa] the FMUs take without fmi2Discard.
+P_MAX = 1.0e12
 
 #: Integer codes of the ``partition`` parameter (index = code), as tubefold names the partitions.
 PARTITIONS: tuple[str, ...] = ("minimum-energy", "straight", "wrinkled")
@@ -61,6 +67,8 @@ UNITS: tuple[Unit, ...] = (
     Unit("N.m", (("kg", 1), ("m", 2), ("s", -2))),
     Unit("N.m/rad", (("kg", 1), ("m", 2), ("s", -2), ("rad", -1))),
     Unit("Pa", (("kg", 1), ("m", -1), ("s", -2)), (("kPa", 1.0e-3),)),
+    Unit("m3", (("m", 3),), (("l", 1000.0),)),
+    Unit("m3/rad", (("m", 3), ("rad", -1)), (("l/rad", 1000.0),)),
 )
 
 _RAMP = ("for |phi| < phi_reg the law is regularized: M = M(phi_reg) phi / phi_reg "
@@ -92,16 +100,16 @@ VARIABLES: tuple[Variable, ...] = (
              "is 2 phi",
              unit="rad", display_unit="deg", quantity="Angle", start=0.0, min=-HALF_PI, max=HALF_PI,
              constraint="see *Domain*"),
-    _output(1, "M", "N.m", "Kink moment M = M_w M*, M_w = p pi R0^3 / 2; odd in phi, it acts to straighten "
-            "the tube; " + _RAMP,
+    _output(1, "M", "N.m", "Kink moment M = M_w M*, M_w = p pi R0^3 / 2 (0 where p <= 0); odd in phi, it acts "
+            "to straighten the tube; " + _RAMP,
             "kink moment M = M_w M*, odd in phi, acts to straighten the tube",
             ("phi", "p", "R0", "partition", "phi_reg"), quantity="Torque"),
     _output(2, "Q", "N", "Axial force at the tube ends, Q = M / (d delta / d phi) (Eq. 50 as corrected); "
-            "even in phi",
+            "even in phi; 0 where p <= 0",
             "axial force at the tube ends, Q = M / (d delta/d phi), even in phi",
             ("phi", "p", "R0", "L", "partition", "phi_reg"), quantity="Force", minimum=0.0),
     _output(3, "delta", "m", "Axial displacement of one tube end, delta = R0 ((L/(2 R0))(1 - cos phi) + "
-            "h(phi)) (Eq. 49); even in phi",
+            "h(phi)) (Eq. 49), at most L/2; even in phi",
             "axial displacement of one tube end, even in phi",
             ("phi", "R0", "L", "partition"), quantity="Length", display_unit="mm", minimum=0.0),
     _output(4, "M_star", "1", "Moment factor M* = M / M_w (Eq. 2); 2 at phi = 0+; odd in phi",
@@ -109,10 +117,13 @@ VARIABLES: tuple[Variable, ...] = (
     _output(5, "Q_star", "1", "Force factor Q* = Q / (p pi R0^2); 1/2 at phi = 0+; even in phi",
             "force factor Q* = Q / (p pi R0^2), even", ("phi", "R0", "L", "partition", "phi_reg"), minimum=0.0),
     _output(6, "dM_dphi", "N.m/rad", "Tangent stiffness of the joint law, dM/dphi = M_w dM*/dphi; even in phi; "
-            "M(phi_reg) / phi_reg on the regularization ramp",
+            "M(phi_reg) / phi_reg on the regularization ramp; 0 where p <= 0",
             "tangent stiffness dM/dphi, even", ("phi", "p", "R0", "partition", "phi_reg")),
-    _parameter(7, "p", "Pa", 6900.0, (1.0e-6, 1.0e12), "Internal (gauge) pressure",
-               "internal (gauge) pressure", quantity="Pressure", display_unit="kPa"),
+    Variable("p", 7, "input", "continuous", "Real",
+             "Internal (gauge) pressure, an input: M, Q and dM_dphi scale with it; p <= 0: the tube is slack and "
+             "M = Q = dM_dphi = 0; above 1e12 Pa the FMU answers fmi2Discard",
+             "internal (gauge) pressure; p <= 0: slack, no moment", unit="Pa", display_unit="kPa",
+             quantity="Pressure", start=6900.0, max=P_MAX),
     _parameter(8, "R0", "m", 0.03, (1.0e-9, 1.0e3), "Tube radius", "tube radius", quantity="Length",
                display_unit="mm"),
     _parameter(9, "L", "m", 1.38, (1.0e-9, 1.0e9),
@@ -130,7 +141,22 @@ VARIABLES: tuple[Variable, ...] = (
                "fmi2ExitInitializationMode); " + _RAMP,
                "half-width of the regularization ramp at phi = 0", quantity="Angle", display_unit="deg",
                constraint="below the end of the domain"),
+    _output(12, "V", "m3", "Gas volume of the kinked tube of length L, both halves, V = 2 R0^3 (pi L/(2 R0) + "
+            "W(phi)), W = -(pi/2) int_0^|phi| M* (Eq. 51 integrated, the table's M*, no ramp); even in phi",
+            "gas volume of the kinked tube of length L, both halves, even in phi",
+            ("phi", "R0", "L", "partition"), quantity="Volume", display_unit="l", minimum=0.0),
+    _output(13, "dV_dphi", "m3/rad", "Rate of the gas volume, dV/dphi = -pi R0^3 sign(phi) M*(|phi|) (Eq. 51, the "
+            "table's M*, no ramp); odd in phi; above the ramp M = -(p/2) dV_dphi",
+            "rate of the gas volume dV/dphi, odd in phi", ("phi", "R0", "partition"), display_unit="l/rad"),
 )
+
+#: The variables TubeKink.fmu (the pythonfmu slave) serves for now: the table without V
+#: and dV_dphi, and p a fixed parameter in [1e-6, 1e12] Pa (the slave takes p as an
+#: input, and gives the volume, in a later version).
+PYTHONFMU_VARIABLES: tuple[Variable, ...] = tuple(
+    replace(v, causality="parameter", variability="fixed", initial="exact", min=1.0e-6, max=P_MAX,
+            description="Internal (gauge) pressure", summary="internal (gauge) pressure") if v.name == "p" else v
+    for v in VARIABLES if v.name not in ("V", "dV_dphi"))
 
 
 def by_name(name: str) -> Variable:

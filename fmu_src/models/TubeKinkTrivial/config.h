@@ -4,7 +4,7 @@
 
 #define MODEL_IDENTIFIER TubeKinkTrivial
 #define MODEL_NAME "TubeKinkTrivial"
-#define N_VARIABLES 12
+#define N_VARIABLES 14
 #define N_CONTINUOUS_STATES 0
 #define N_EVENT_INDICATORS 6
 
@@ -22,6 +22,8 @@ enum {
     VR_L = 9,
     VR_PARTITION = 10,
     VR_PHI_REG = 11,
+    VR_V = 12,
+    VR_DV_DPHI = 13,
 };
 
 #endif
