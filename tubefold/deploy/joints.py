@@ -234,6 +234,10 @@ class FMUJoints(_FMUFolds):
     FMU rejects a bad phi at the set by keeping the old one and discarding the next
     doStep; the phi read back with M guards the extra reads at an event, which have no
     doStep.  ``owns_fmu``: close ``fmu`` with the joints.
+
+    An FMU with the outputs V and dV_dphi (``gives_volumes``) gives the folds' gas
+    volumes too (:meth:`volumes`: set phi, get V and dV/dphi, before the step), which
+    the gas of a deployment then sums (:class:`~tubefold.deploy.loads.FoldVolumes`).
     """
 
     name = "FMU"
@@ -243,6 +247,8 @@ class FMUJoints(_FMUFolds):
         super().__init__(zfold, fold_laws(zfold).breakpoints)
         self._vr_phi, self._vr_out = fmu.vrs("phi"), fmu.vrs("phi", "M")
         self._vr_in = fmu.vrs("phi", "p") if self.pressure_input else self._vr_phi
+        self.gives_volumes = "V" in fmu.vr and "dV_dphi" in fmu.vr
+        self._vr_volume = fmu.vrs("V", "dV_dphi") if self.gives_volumes else None
         phi0 = zfold.initial_phi()
         try:
             for j in range(self.folds):
@@ -255,6 +261,18 @@ class FMUJoints(_FMUFolds):
 
     def _put(self, s, x: float, q) -> None:
         self._set(s, self._vr_in, [x] if q is None else [x, q])
+
+    def volumes(self, phi) -> tuple[list, list]:
+        """(V [m^3], dV/dphi [m^3/rad]) of each fold at ``phi`` from its FMU's outputs
+        (phi set, no step: V depends on phi alone)."""
+        vol, rate = [], []
+        for s, x in zip(self.instances, _floats(phi)):
+            self._set(s, self._vr_phi, [x])
+            v, dv = self._get(s, self._vr_volume)
+            vol.append(v)
+            rate.append(dv)
+        self.calls += 2 * self.folds
+        return vol, rate
 
     def _read(self, j: int, s, phi: float, t: float) -> float:
         got_phi, m = self._get(s, self._vr_out)

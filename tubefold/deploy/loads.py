@@ -10,8 +10,11 @@ pressure.
   volume every fold sees its gauge pressure; with one per segment (``gas_model =
   "segments"``) fold j sees the mean of its two segments' pressures (each half of the
   fold takes M_half = -p dV_half/dphi at its own segment's pressure).
+* :class:`FMUGasPressure`: the same control volume from TubeGas.fmu in co-simulation
+  (``pressure_source(..., gas=FMU)``), whose step is the library's.
 * :class:`FoldVolumes`: the volumes V_j and rates dV_j/dphi of the folds, from the
-  library law's table (the law the gas sees, whichever law gives the moments).
+  library law's table (the law the gas sees, whichever law gives the moments), or from
+  the folds' FMUs where they give V (TubeKinkNative.fmu: V summed from the folds).
 * The dampers' coefficient and gravity are numbers of the scene
   (:attr:`~tubefold.deploy.scene.ZFold.damping_coefficient`, ``ZFold.gravity``); the
   chain's kernel applies them (:class:`~tubefold.deploy.mechanics.ChainKernel`).
@@ -19,16 +22,18 @@ pressure.
 from __future__ import annotations
 
 import math
+from pathlib import Path
 from typing import Optional, Sequence
 
 import numpy as np
 
 from ..kink.law import KinkLaw
+from .fmu import FMU
 from .joints import FoldJoints, LibraryJoints, fold_laws
 from .scene import ZFold
 
 __all__ = ["FoldVolumes", "ConstantPressure", "GasPressure", "SegmentGasPressure", "pressure_source", "straight_volume", "fold_potential",
-           "kink_law"]
+           "kink_law", "FMUGasPressure", "fmu_gas_parameters"]
 
 
 _KINK: dict = {}
@@ -75,14 +80,14 @@ def straight_volume(zfold: ZFold) -> float:
 class FoldVolumes:
     """The folds' gas volumes: ``of(phi)`` -> (V_j [m^3], dV_j/dphi [m^3/rad]) lists,
     both halves of each fold (``JointLaw.moment_volume``, one interval search a fold;
-    through the joints' own search when they are the library's), and the tube's
-    ``total(V_j)`` [m^3]."""
+    through the joints' own search when they are the library's, from the joints' FMUs
+    when they give V), and the tube's ``total(V_j)`` [m^3]."""
 
     def __init__(self, zfold: ZFold, joints: Optional[FoldJoints]) -> None:
         self.law = fold_laws(zfold)
         self._mv = self.law.moment_volume
-        if isinstance(joints, LibraryJoints):
-            self.of = joints.volumes  # the joints' own interval search
+        if isinstance(joints, LibraryJoints) or getattr(joints, "gives_volumes", False):
+            self.of = joints.volumes  # the joints' own interval search, or their FMUs' V
         #: the tube outside the folds' tubes: half of segment 1 and half of segment n [m^3]
         self.rest = straight_volume(zfold) - zfold.folds * math.pi * zfold.radius ** 2 * zfold.segment_length
 
@@ -247,6 +252,150 @@ class SegmentGasPressure(GasPressure):
                 "supplied_enthalpy": st.enthalpy_supplied, "work": st.work}
 
 
+class FMUGasPressure(GasPressure):
+    """The gas of one control volume (``gas_model = "single"``) from TubeGas.fmu (FMI 2.0
+    or 3.0), one co-simulation instance: the scene's gas, supply (a constant or a table
+    of at most 16 points, or the orifice), ambient and residual gas as the FMU's
+    parameters; per step V(t + h) (the folds' volumes summed) set, doStep(t, h), the
+    pressure read.  The FMU's step is the library's (ControlVolume.advance, the volume
+    linear from the last communication point to the one set), so the deployment is the
+    library's.  :meth:`mark`, :meth:`reset` and :meth:`trial` go through the FMU's
+    state (fmi2GetFMUstate / fmi2SetFMUstate; two buffers, reused); the choke
+    indicator is p_abs - p_c of the scene's supply.  ``fmu``: an open
+    :class:`~tubefold.deploy.fmu.FMU`; ``owns_fmu``: close it with :meth:`close`."""
+
+    name = "TubeGas FMU"
+    #: The FMU's outputs read at each communication point.
+    OUTPUTS = ("p", "p_abs", "T", "m", "mdot", "U", "W")
+
+    def __init__(self, zfold: ZFold, volumes: FoldVolumes, fmu, owns_fmu: bool = False) -> None:
+        super().__init__(zfold, volumes)
+        self.fmu, self._owns_fmu = fmu, owns_fmu
+        self._label = f"{fmu.path.name} (FMI {fmu.fmi_version}.0)"
+        self.instance = None
+        try:
+            self._fmi3 = fmu.fmi_version == 3
+            self._vr_V, self._vr_out = fmu.vrs("V")[0], fmu.vrs(*self.OUTPUTS)
+            self._reals, self._integers = fmu_gas_parameters(self.volume)
+            self.instance = fmu.slave(f"gas_{fmu.instances + 1}")
+        except Exception:
+            self.close()
+            raise
+        self.calls = 0
+        self._t = 0.0
+        self._m0 = None
+        self._cpTs = self.volume.gas.cp * self.supply.temperature
+        self._buffers = {}
+
+    def _read(self, t: float, v: float):
+        from ..gas import GasState
+
+        p, p_abs, T, m, mdot, U, W = (self.instance.getFloat64 if self._fmi3 else self.instance.getReal)(self._vr_out)
+        self.calls += 1
+        dm = m - self._m0
+        return GasState(t, m, T, v, p_abs, p, mdot, U, dm, self._cpTs * dm, W)
+
+    def start(self, volumes: Sequence[float], phi: list) -> list:
+        v = self._rest + sum(volumes)
+        self.fmu.initialize(self.instance, {**self._reals, "V": v}, self._integers)
+        self._m0 = (self.instance.getFloat64 if self._fmi3 else self.instance.getReal)(self.fmu.vrs("m"))[0]
+        self.state = self._read(0.0, v)
+        self.calls += 2
+        return [self.state.p] * self._n
+
+    def _step(self, t: float, h: float, volumes: Sequence[float]):
+        from fmpy.fmi1 import FMICallException  # fmpy defines it there (fmi2 and fmi3 raise it too)
+
+        v1 = self._rest + sum(volumes)
+        inst = self.instance
+        (inst.setFloat64 if self._fmi3 else inst.setReal)([self._vr_V], [v1])
+        try:
+            inst.doStep(t, h, False)
+        except FMICallException as exc:
+            raise RuntimeError(f"{self._label} refused the gas step at t = {t!r} s (h = {h!r} s, V = {v1!r} m^3): "
+                               f"{exc}") from exc
+        self.calls += 2
+        return self._read(t + h, v1)
+
+    def advance(self, t: float, h: float, volumes: Sequence[float], phi: list) -> list:
+        self.state = st = self._step(t, h, volumes)
+        return [st.p] * self._n
+
+    def _save(self, key: str):
+        """The FMU's state into the buffer ``key`` (made at the first use, reused)."""
+        import ctypes
+
+        inst = self.instance
+        buf = self._buffers.get(key)
+        if buf is None:
+            buf = self._buffers[key] = ctypes.c_void_p()
+        (inst.fmi3GetFMUState if self._fmi3 else inst.fmi2GetFMUstate)(inst.component, ctypes.byref(buf))
+        self.calls += 1
+        return buf
+
+    def _restore(self, buf) -> None:
+        inst = self.instance
+        (inst.fmi3SetFMUState if self._fmi3 else inst.fmi2SetFMUstate)(inst.component, buf)
+        self.calls += 1
+
+    def trial(self, t: float, h: float, volumes: Sequence[float], phi: list):
+        buf = self._save("trial")
+        try:
+            return self._step(t, h, volumes)
+        finally:
+            self._restore(buf)
+
+    def mark(self) -> tuple:
+        return self.state, self._save("mark")
+
+    def reset(self, mark: tuple) -> None:
+        self.state, buf = mark
+        self._restore(buf)
+
+    def close(self) -> None:
+        """Free the FMU's instance and its saved states (and the FMU if owned)."""
+        import ctypes
+
+        inst, self.instance = self.instance, None
+        try:
+            if inst is not None:
+                for buf in self._buffers.values():
+                    (inst.fmi3FreeFMUState if self._fmi3 else inst.fmi2FreeFMUstate)(inst.component, ctypes.byref(buf))
+                self._buffers = {}
+                FMU.release(inst)
+        finally:
+            if self._owns_fmu:
+                self._owns_fmu = False
+                self.fmu.close()
+
+
+def fmu_gas_parameters(volume) -> tuple[dict, dict]:
+    """(reals, integers) of TubeGas.fmu for a :class:`tubefold.gas.ControlVolume`: the
+    gas, the thermal model, the ambient and the residual gas, the supply (a prescribed
+    flow as a table of at most 16 points: its breakpoints, or one point for a
+    constant).  ValueError for a table of more points."""
+    from .. import gas
+    from ..fmu_src.models.TubeGas.variables import SUPPLIES, TABLE_POINTS, THERMAL_MODELS
+
+    supply = volume.supply
+    reals = {"R": volume.gas.R, "gamma": volume.gas.gamma, "T0": volume.temperature,
+             "p_ambient": volume.ambient_pressure, "T_s": supply.temperature,
+             "m_start": volume.start_mass or 0.0, "p_start": volume.start_pressure or 1.0}
+    integers = {"thermal": THERMAL_MODELS.index(volume.thermal)}
+    if isinstance(supply, gas.MassFlowSupply):
+        times = supply.breakpoints or (0.0,)
+        if len(times) > TABLE_POINTS:
+            raise ValueError(f"TubeGas.fmu takes a mass-flow table of at most {TABLE_POINTS} points; the supply "
+                             f"has {len(times)}")
+        for i, t in enumerate(times, 1):
+            reals[f"t_table[{i}]"], reals[f"mdot_table[{i}]"] = t, supply.mass_flow(t)
+        integers.update(supply=SUPPLIES.index("mass-flow"), n_table=len(times))
+    else:
+        reals.update(p_s=supply.pressure, A=supply.area, Cd=supply.discharge)
+        integers["supply"] = SUPPLIES.index("orifice")
+    return reals, integers
+
+
 def supply_of(zfold: ZFold):
     """The scene's supply (:class:`tubefold.gas.MassFlowSupply` or ``OrificeSupply``)."""
     from .. import gas
@@ -278,8 +427,19 @@ def control_volume(zfold: ZFold):
                              ambient_pressure=zfold.ambient_pressure, temperature=zfold.gas_temperature, **start)
 
 
-def pressure_source(zfold: ZFold, volumes: FoldVolumes):
-    """The pressure of the scene's ``gas_model``."""
+def pressure_source(zfold: ZFold, volumes: FoldVolumes, gas=None):
+    """The pressure of the scene's ``gas_model``; ``gas``: None for the library's, or
+    TubeGas.fmu (an open :class:`~tubefold.deploy.fmu.FMU`, or its path, opened and
+    closed with the source) for the one control volume (``gas_model = "single"``)."""
+    if gas is not None:
+        if zfold.gas_model != "single":
+            raise ValueError(f"a gas FMU is one control volume: it needs gas_model = 'single', not "
+                             f"{zfold.gas_model!r}")
+        if isinstance(gas, FMU):
+            return FMUGasPressure(zfold, volumes, gas)
+        if isinstance(gas, (str, Path)) and Path(gas).suffix == ".fmu":
+            return FMUGasPressure(zfold, volumes, FMU(gas), owns_fmu=True)
+        raise ValueError(f"gas must be None (the library's), an FMU or an .fmu path; got {gas!r}")
     if zfold.gas_model == "constant":
         return ConstantPressure(zfold)
     return (SegmentGasPressure if zfold.gas_model == "segments" else GasPressure)(zfold, volumes)

@@ -52,7 +52,7 @@ def _progress(zfold: ZFold, settling: Optional[Settled], deployed: Deployed, psi
 def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
            t_max: Optional[float] = None, progress: Optional[Callable[[float, float], None]] = None,
            progress_every: int = 500, iterations: int = 4, until: Optional[str] = None,
-           settle_tol: float = SETTLE_TOL) -> Deployment:
+           settle_tol: float = SETTLE_TOL, gas=None) -> Deployment:
     """Deploy the z-fold from rest at ``zfold.initial_phi()`` until every fold has reached
     phi = 0 (``until="deployed"``, the default when undamped) or, with damping, until the
     chain has also settled at its static equilibrium (``until="settled"``, the default
@@ -62,7 +62,9 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
     deployed by then raises RuntimeError; one that has deployed but not settled stops
     there with ``settle_time`` nan (default 20 ``time_scale()`` to deploy, ``SETTLE_T_MAX``
     of them to settle).  ``iterations``: the fixed-point iterations for the velocities
-    each step.  ``progress(fraction, t)`` is called every ``progress_every`` steps."""
+    each step.  ``progress(fraction, t)`` is called every ``progress_every`` steps.
+    ``gas``: the scene's gas from TubeGas.fmu (an :class:`FMU` or an .fmu path; the one
+    control volume, ``gas_model = "single"``) instead of the library's."""
     try:
         h = float(step)
     except (TypeError, ValueError):
@@ -81,7 +83,18 @@ def deploy(zfold: ZFold, law: FoldJoints, step: float, *, events: bool = True,
     if t_max is None:
         t_max = (SETTLE_T_MAX if settling else 20.0) * zfold.time_scale()
     volumes = FoldVolumes(zfold, law)
-    pressure = pressure_source(zfold, volumes)
+    pressure = pressure_source(zfold, volumes, gas)
+    try:
+        return _run(zfold, law, h, chain, c_damp, pressure, volumes, events, iterations, settling, until, tol,
+                    t_max, progress, progress_every)
+    finally:
+        if hasattr(pressure, "close"):
+            pressure.close()
+
+
+def _run(zfold, law, h, chain, c_damp, pressure, volumes, events, iterations, settling, until, tol, t_max,
+         progress, progress_every) -> Deployment:
+    """The master's loop of :func:`deploy` (its arguments checked)."""
     gas = pressure.needs_volumes
     phi0 = zfold.initial_phi()
     stepper = Stepper(chain, law, pressure, volumes, phi0, step=h, c_damp=c_damp, gravity=zfold.gravity,
@@ -153,7 +166,7 @@ def run(zfold: ZFold, law: LawChoice = "library", step: float = 1e-4, *, until: 
     table; an :class:`FMU` or .fmu path: one instance per fold, driven through
     ``interface``, "co-simulation" or "model-exchange"; or a factory ``ZFold ->
     FoldJoints``), communication step ``step`` [s], run until ``until`` ("deployed" or
-    "settled"; default: settled when damped); the other keywords go to :func:`deploy`.
-    The joints are closed afterwards."""
+    "settled"; default: settled when damped); the other keywords go to :func:`deploy`
+    (``gas``: TubeGas.fmu for the gas).  The joints are closed afterwards."""
     with joints_for(zfold, law, interface) as joints:
         return deploy(zfold, joints, step, until=until, **kw)
