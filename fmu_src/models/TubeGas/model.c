@@ -41,6 +41,11 @@ typedef char table_references_check[VR_MDOT_TABLE_1 - VR_T_TABLE_1 == GAS_TABLE_
 
 enum { X_M, X_U, X_W };
 
+/* The values at the current states and inputs (evaluate). */
+typedef struct {
+    double m, U, W, V, p_abs, T, mdot, dm, dU, dW;
+} Values;
+
 struct Model {
     /* inputs and parameters, as set (each inside its bounds) */
     double V, dV_dt;
@@ -53,7 +58,9 @@ struct Model {
     GasState cs;                   /* co-simulation: the gas at the last communication point */
     int32_t configured, started, cosim, regime;
     int32_t domain_logged;         /* the out-of-domain message for these values was logged */
-    int32_t reserved2;
+    int32_t fresh;                 /* `values` and `status` are those of the current values */
+    int32_t status, reserved2;
+    Values values;
     /* derived from the parameters (model_configure, model_state_restore) */
     GasVolume gas;
 };
@@ -150,11 +157,13 @@ static void start_state(Model *m)
     m->x[X_W] = 0.0;
     m->regime = (int32_t)gas_regime(&m->gas.supply, pressure_now(m));
     m->domain_logged = 0;
+    m->fresh = 0;
 }
 
 Status model_set_real(Model *m, unsigned vr, double value, const ModelLog *log)
 {
     double *p;
+    m->fresh = 0;
     switch (vr) {
     case VR_V:
         if (value != m->V) {
@@ -194,6 +203,7 @@ Status model_set_real(Model *m, unsigned vr, double value, const ModelLog *log)
 
 Status model_set_integer(Model *m, unsigned vr, int value, const ModelLog *log)
 {
+    m->fresh = 0;
     switch (vr) {
     case VR_THERMAL: m->thermal = value; break;
     case VR_SUPPLY: m->supply = value; break;
@@ -230,7 +240,10 @@ int model_configured(const Model *m)
 
 void model_set_time(Model *m, double time)
 {
-    m->time = time;
+    if (time != m->time) {
+        m->time = time;
+        m->fresh = 0;
+    }
 }
 
 static Status ensure_configured(Model *m, const ModelLog *log)
@@ -239,11 +252,6 @@ static Status ensure_configured(Model *m, const ModelLog *log)
 }
 
 /* ------------------------------------------------------------------ evaluation */
-
-/* The values at the current states and inputs. */
-typedef struct {
-    double m, U, W, V, p_abs, T, mdot, dm, dU, dW;
-} Values;
 
 /* Are the current values in the domain?  STATUS_DISCARD with the message (once)
  * otherwise. */
@@ -268,12 +276,29 @@ static Status in_domain(Model *m, const ModelLog *log)
     return STATUS_DISCARD;
 }
 
+static Status compute(Model *m, Values *v, const ModelLog *log);
+
+/* The values at the current states and inputs, computed once for them. */
 static Status evaluate(Model *m, Values *v, const ModelLog *log)
 {
     Status st;
-    int i;
-    if (ensure_configured(m, log) != STATUS_OK)
+    if (ensure_configured(m, log) != STATUS_OK) {
+        memset(v, 0, sizeof *v);
         return STATUS_ERROR;
+    }
+    if (!m->fresh) {
+        m->status = (int32_t)compute(m, &m->values, log);
+        m->fresh = 1;
+    }
+    *v = m->values;
+    st = (Status)m->status;
+    return st;
+}
+
+static Status compute(Model *m, Values *v, const ModelLog *log)
+{
+    Status st;
+    int i;
     st = in_domain(m, log);
     if (st != STATUS_OK) {
         double nan = NAN;
@@ -411,6 +436,7 @@ Status model_set_states(Model *m, const double x[], const ModelLog *log)
         if (x[i] != m->x[i]) {
             m->x[i] = x[i];
             m->domain_logged = 0;
+            m->fresh = 0;
         }
     return in_domain(m, log);
 }
@@ -523,6 +549,7 @@ int model_step_completed(Model *m)
 
 void model_cosim_start(Model *m)
 {
+    m->fresh = 0;
     m->cosim = 1;
     m->started = 1;
     m->regime = (int32_t)gas_regime(&m->gas.supply, m->cs.p_abs);
@@ -548,6 +575,7 @@ Status model_cosim_step(Model *m, double t0, double h, const ModelLog *log)
     }
     next.t = t1;
     m->cs = next;
+    m->fresh = 0;
     m->x[X_M] = next.m;
     m->x[X_U] = next.U;
     m->x[X_W] = next.work;
@@ -678,6 +706,7 @@ Status model_state_restore(Model *m, const unsigned char *bytes, const ModelLog 
     SavedState s;
     Model *n = &s.m;
     memcpy(&s, bytes, sizeof s);
+    n->fresh = 0;
     if (s.magic != STATE_MAGIC || s.size != sizeof s || !valid(n) || (n->configured && !derive(n, log))) {
         log->log(log->env, STATUS_ERROR, NULL, "not a state of this model (bad header or values); state unchanged");
         return STATUS_ERROR;
