@@ -23,8 +23,8 @@
  *   gas_host LIB GUID benchme STEPS ROUNDS [N]  (setTime, set the states, set V and
  *                                                dV_dt, get the derivatives and indicators;
  *                                                N: ignored, as benchmarks/timing.py passes it)
- *       the gas adiabatic, the orifice subsonic (p_s = 100 kPa, from 0.6 p_s); prints
- *       "ns_per_step MIN MEDIAN".
+ *       the gas adiabatic, the orifice subsonic (p_s = 100 kPa, from 0.6 p_s; steps of
+ *       1e-8 s); prints "ns_per_step MIN MEDIAN" and "regime R" at the end.
  *
  * Numbers print with %.17g.  Log messages print as "log STATUS CATEGORY MESSAGE".
  */
@@ -368,15 +368,20 @@ static int bench(int me_mode, int steps, int rounds)
                 t += 1e-6;
             } else {
                 set1(c, V_V, v);
-                DoStep(c, t, 1e-5, fmi2True);
+                DoStep(c, t, 1e-8, fmi2True); /* short steps: subsonic over any number of them */
                 GetReal(c, (const fmi2ValueReference[]){V_P}, 1, &p);
-                t += 1e-5;
+                t += 1e-8;
             }
         }
         ns[r] = (now_ns() - t0) / steps;
     }
     qsort(ns, (size_t)rounds, sizeof *ns, cmp);
     printf("ns_per_step %.3f %.3f\n", ns[0], ns[rounds / 2]);
+    {
+        fmi2Integer regime = -1;
+        GetInteger(c, (const fmi2ValueReference[]){V_REGIME}, 1, &regime);
+        printf("regime %d\n", (int)regime);
+    }
     free(ns);
     FreeInstance(c);
     return 0;
