@@ -27,7 +27,7 @@ DATA = Path(__file__).resolve().parent / "data"
 __all__ = ["DATA", "read_reference", "rel_error", "FMU", "open_fmu", "FMU_OUTPUTS", "FMU_DEFAULTS", "FMU_RTOL",
            "FMI2_DISCARD", "FMI2_ERROR", "fmu_value_references", "kink_law", "fmu_reference", "assert_close",
            "unzip_fmu", "FMUInstance", "NATIVE_VR", "NATIVE_OUTPUTS", "native_joint_law", "native_outputs",
-           "compile_native_host",
+           "compile_native_host", "aarch64_runner", "within_ulps", "AARCH64_CC",
            "run_native_host", "native_guid", "HOST_C"]
 
 #: Digits of the mpmath arithmetic that compares a result with a reference string.
@@ -274,6 +274,31 @@ def compile_native_host(dest: Path, cc: str = "gcc", flags: tuple[str, ...] = ()
     res = subprocess.run(cmd, capture_output=True, text=True)
     assert res.returncode == 0 and not res.stderr, " ".join(cmd) + "\n" + res.stderr
     return exe
+
+
+AARCH64_CC = "aarch64-linux-gnu-gcc"
+AARCH64_SYSROOT = Path("/usr/aarch64-linux-gnu")
+
+
+def aarch64_runner() -> tuple[list[str] | None, str]:
+    """([qemu-aarch64, -L, sysroot], "") to run aarch64-linux programs here, or (None, the
+    reason they cannot run: Debian's gcc-aarch64-linux-gnu, qemu-user)."""
+    import shutil
+
+    if shutil.which(AARCH64_CC) is None:
+        return None, f"{AARCH64_CC} (Debian: gcc-aarch64-linux-gnu) not installed"
+    qemu = shutil.which("qemu-aarch64") or shutil.which("qemu-aarch64-static")
+    if qemu is None:
+        return None, "qemu-aarch64 (Debian: qemu-user) not installed"
+    if not (AARCH64_SYSROOT / "lib" / "ld-linux-aarch64.so.1").is_file():
+        return None, f"no aarch64 C library in {AARCH64_SYSROOT} (Debian: libc6-arm64-cross)"
+    return [qemu, "-L", str(AARCH64_SYSROOT)], ""
+
+
+def within_ulps(a, b, n: int = 4) -> bool:
+    """Every number of ``a`` within ``n`` ulps of the one of ``b`` (scaled by the larger)."""
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return bool(np.all((x == y) | (np.abs(x - y) <= n * np.spacing(np.maximum(np.abs(x), np.abs(y))))))
 
 
 def run_native_host(cmd: list, *args, env: dict | None = None, timeout: float = 300) -> list[str]:

@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from support import FMU, compile_native_host, native_joint_law, run_native_host
+from support import AARCH64_CC, FMU, aarch64_runner, compile_native_host, native_joint_law, run_native_host
 from tubefold.fmu_src.models.TubeKink.variables import EVENT_INDICATORS, PARTITIONS, VARIABLES
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -730,20 +730,11 @@ def wine_env(tmp_path_factory):
     return {**os.environ, "WINEPREFIX": str(tmp_path_factory.mktemp("wineprefix")), "WINEDEBUG": "-all"}
 
 
-@pytest.mark.parametrize("mode", ["cs", "me", "bad"])
-def test_windows_dll_under_wine(fmi3, hosts, wine_env, mode):
-    """The x86_64-windows DLL in the FMI 3.0 C host under Wine: the same statuses and
-    events as the Linux binary, outputs and derivatives within 4 ulp (measured: 2; the C
-    libraries' sin, cos and pow differ in the last bit)."""
-    wine, windows = _wine(hosts)
-    linux, _ = hosts
-    dll = fmi3.dir / "binaries" / "x86_64-windows" / "TubeKinkNative.dll"
-    so = fmi3.dir / "binaries" / "x86_64-linux" / "TubeKinkNative.so"
-    args = [mode] + ([] if mode == "bad" else _host_args(0))
-    win = _run_host([wine, str(windows), str(dll), fmi3.md.guid, *args], env=wine_env)
-    lin = _run_host([str(linux), str(so), fmi3.md.guid, *args])
+def _same_within_4_ulp(other: str, lin: str) -> None:
+    """Another platform's host output ``other`` against the Linux x86_64 one ``lin``: the
+    same lines, statuses and events, outputs and derivatives within 4 ulp."""
     keys = "cs me init terminate bad"
-    w, ln = _host_lines(win, keys), _host_lines(lin, keys)
+    w, ln = _host_lines(other, keys), _host_lines(lin, keys)
     assert len(w) == len(ln) > 0
     for a, b in zip(w, ln):
         wa, wb = a.split(), b.split()
@@ -758,12 +749,83 @@ def test_windows_dll_under_wine(fmi3, hosts, wine_env, mode):
             assert np.all(np.abs(x - y) <= 4 * np.spacing(scale)), (a, b)
         else:
             assert wa == wb
+
+
+def _check_bad_statuses(lin: str) -> None:
+    statuses = {ln.split()[1]: int(ln.split()[2]) for ln in _host_lines(lin, "bad")}
+    assert statuses.pop("step_phi_outside_domain") == DISCARD
+    assert statuses.pop("step_p_above_max") == DISCARD
+    assert statuses.pop("me_get_phi_outside_domain") == DISCARD
+    assert set(statuses.values()) == {ERROR}
+
+
+@pytest.mark.parametrize("mode", ["cs", "me", "bad"])
+def test_windows_dll_under_wine(fmi3, hosts, wine_env, mode):
+    """The x86_64-windows DLL in the FMI 3.0 C host under Wine: the same statuses and
+    events as the Linux binary, outputs and derivatives within 4 ulp (measured: 2; the C
+    libraries' sin, cos and pow differ in the last bit)."""
+    wine, windows = _wine(hosts)
+    linux, _ = hosts
+    dll = fmi3.dir / "binaries" / "x86_64-windows" / "TubeKinkNative.dll"
+    so = fmi3.dir / "binaries" / "x86_64-linux" / "TubeKinkNative.so"
+    args = [mode] + ([] if mode == "bad" else _host_args(0))
+    win = _run_host([wine, str(windows), str(dll), fmi3.md.guid, *args], env=wine_env)
+    lin = _run_host([str(linux), str(so), fmi3.md.guid, *args])
+    _same_within_4_ulp(win, lin)
     if mode == "bad":
-        statuses = {ln.split()[1]: int(ln.split()[2]) for ln in _host_lines(lin, "bad")}
-        assert statuses.pop("step_phi_outside_domain") == DISCARD
-        assert statuses.pop("step_p_above_max") == DISCARD
-        assert statuses.pop("me_get_phi_outside_domain") == DISCARD
-        assert set(statuses.values()) == {ERROR}
+        _check_bad_statuses(lin)
+
+
+@pytest.fixture(scope="module")
+def aarch64_host(tmp_path_factory):
+    """The FMI 3.0 C host cross-compiled for aarch64-linux (run under qemu-user)."""
+    runner, why = aarch64_runner()
+    if runner is None:
+        pytest.skip(why)
+    exe = compile_native_host(tmp_path_factory.mktemp("host3_a64"), cc=AARCH64_CC, flags=("-Wpedantic",
+                              "-D_POSIX_C_SOURCE=200809L"), source=HOST_C)
+    return [*runner, str(exe)]
+
+
+@pytest.mark.parametrize("mode, partition", [(m, k) for m in ("cs", "me") for k in range(len(PARTITIONS))]
+                         + [("bad", 0)])
+def test_aarch64_linux_under_qemu(fmi3, hosts, aarch64_host, mode, partition):
+    """The aarch64-linux binary (Debian's gcc-aarch64-linux-gnu) in the FMI 3.0 C host
+    under qemu-user: the same statuses and events as x86_64, outputs and derivatives
+    within 4 ulp (measured: equal)."""
+    linux, _ = hosts
+    a64 = fmi3.dir / "binaries" / "aarch64-linux" / "TubeKinkNative.so"
+    assert a64.is_file(), "no aarch64-linux binary although the cross compiler is installed"
+    so = fmi3.dir / "binaries" / "x86_64-linux" / "TubeKinkNative.so"
+    args = [mode] + ([] if mode == "bad" else _host_args(partition))
+    arm = _run_host([*aarch64_host, str(a64), fmi3.md.guid, *args])
+    lin = _run_host([str(linux), str(so), fmi3.md.guid, *args])
+    _same_within_4_ulp(arm, lin)
+    if mode == "bad":
+        _check_bad_statuses(arm)
+
+
+def test_aarch64_rebuild_with_fmpys_cmake_project_is_bit_identical(fmi3, aarch64_host, tmp_path):
+    """sources/ rebuilt for aarch64-linux by fmpy.build.build_platform_binary (its CMake
+    project, gnu99: GCC would fuse a * b + c into fmadd there; strict_fp.h forbids it),
+    cross-compiled: in the C host under qemu-user the same output as the shipped aarch64
+    binary, byte for byte."""
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake (Debian: cmake) not installed: fmpy's source build needs it")
+    from fmpy.build import build_platform_binary
+
+    d = tmp_path / "fmu"
+    shutil.copytree(fmi3.dir, d, ignore=shutil.ignore_patterns("binaries"))
+    (tmp_path / "build").mkdir()
+    build_platform_binary(d, build_dir=tmp_path / "build", cmake_options={
+        "CMAKE_SYSTEM_NAME:STRING": "Linux", "CMAKE_SYSTEM_PROCESSOR:STRING": "aarch64",
+        "CMAKE_C_COMPILER:FILEPATH": shutil.which(AARCH64_CC)})
+    rebuilt = next((d / "binaries").rglob("TubeKinkNative.so"))  # in fmpy's folder for this machine
+    shipped = fmi3.dir / "binaries" / "aarch64-linux" / "TubeKinkNative.so"
+    for mode in ("cs", "me"):
+        for partition in range(len(PARTITIONS)):
+            args = [fmi3.md.guid, mode, *_host_args(partition)]
+            assert _run_host([*aarch64_host, str(rebuilt), *args]) == _run_host([*aarch64_host, str(shipped), *args])
 
 
 # ---------------------------------------------------------------------------- the command line

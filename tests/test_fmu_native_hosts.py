@@ -12,13 +12,14 @@ from __future__ import annotations
 import os
 import shutil
 import subprocess
+import sys
 import zipfile
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from support import compile_native_host, native_guid, run_native_host
+from support import AARCH64_CC, aarch64_runner, compile_native_host, native_guid, run_native_host, within_ulps
 
 ROOT = Path(__file__).resolve().parents[1]
 CHECKER = next((p for p in (ROOT.parent / "shared" / "tools" / "fmucheck" / "fmuCheck.linux64",
@@ -162,6 +163,46 @@ def test_wine_win64_same_statuses_and_outputs(linux_host, wine_host):
         assert [ln.split()[:4] for ln in a] == [ln.split()[:4] for ln in b]  # statuses, phi, events
 
 
+@pytest.fixture(scope="module")
+def aarch64_host(native_dir, tmp_path_factory):
+    """The C host cross-compiled for aarch64-linux, run under qemu-user on the FMU's
+    aarch64-linux binary."""
+    runner, why = aarch64_runner()
+    if runner is None:
+        pytest.skip(why)
+    so = native_dir / "binaries" / "aarch64-linux" / "TubeKinkNative.so"
+    assert so.is_file(), "the FMU has no aarch64-linux binary although the cross compiler is installed"
+    exe = compile_native_host(tmp_path_factory.mktemp("a64host"), cc=AARCH64_CC)
+    return [*runner, exe, so, native_guid(native_dir)]
+
+
+def _numbers(lines, kind, n_key):
+    """(keys, numbers) of the host's ``kind`` lines: the first n_key words, the rest as floats."""
+    rows = [ln.split() for ln in lines if ln.startswith(kind + " ")]
+    return [r[:n_key] for r in rows], np.array([[float(v) for v in r[n_key:]] for r in rows])
+
+
+def test_aarch64_linux_same_statuses_and_outputs_within_4_ulp(linux_host, aarch64_host):
+    """The aarch64-linux binary (Debian's cross compiler) in the same C host under
+    qemu-user: every case's status, value and message as on x86_64; the co-simulation
+    sweeps' outputs and derivatives within 4 ulp of x86_64's, with the same statuses;
+    model exchange: the same statuses and events, outputs and indicators within 4 ulp."""
+    lin, arm = parse_cases(run_native_host(linux_host, "cases")), parse_cases(run_native_host(aarch64_host, "cases"))
+    assert arm[0] == lin[0] == STATUS and arm[1] == lin[1] and arm[2] == lin[2]
+    assert run_native_host(aarch64_host, "cases")[-1] == "libpython: absent"
+    phis = [repr(x) for x in np.linspace(-1.57, 1.57, 157)] + ["1e-3", "1.0", "1.2052621624180369", "0.0"]
+    for partition in (0, 1, 2):
+        for p in ("6900.0", "0.0", "2.5e4"):
+            args = ("sweep", partition, p, 0.03, 1.38, 1e-3, *phis)
+            (ka, xa), (kb, xb) = (_numbers(run_native_host(h, *args), "out", 3) for h in (linux_host, aarch64_host))
+            assert ka == kb and len(ka) == len(phis)  # statuses and phi
+            assert within_ulps(xa, xb), (partition, p, float(np.max(np.abs(xa - xb))))
+        me = ("me", partition, *phis[::3])
+        (ka, xa), (kb, xb) = (_numbers(run_native_host(h, *me), "me", 4) for h in (linux_host, aarch64_host))
+        assert ka == kb  # statuses, phi, events
+        assert within_ulps(xa, xb), partition
+
+
 def _checker(fmu: Path, kind: str, tmp: Path) -> str:
     if CHECKER is None:
         pytest.skip("the FMU Compliance Checker (../shared/tools/fmucheck/fmuCheck.linux64) is absent")
@@ -217,22 +258,45 @@ def test_sources_rebuild_with_fmpys_defaults(native_fmu, native_dir, tmp_path):
     """sources/ alone builds with fmpy.build.build_platform_binary and nothing else (no
     libm: fmpy's CMake project ignores the buildDescription's libraries), and the rebuilt
     binary, in fmpy, gives the shipped one's outputs bit for bit."""
-    from support import FMU, NATIVE_OUTPUTS
-
     d = _rebuilt(native_fmu, tmp_path)
     assert "libm.so.6" not in _needed(d / "binaries" / "linux64" / "TubeKinkNative.so")
-    shipped, rebuilt = FMU(native_dir), FMU(d)
-    a, b = shipped.slave("shipped"), rebuilt.slave("rebuilt")
-    for f, s in ((shipped, a), (rebuilt, b)):
-        f.initialize(s, integers={"partition": 1})
+    _assert_same_outputs(native_dir, d)
+
+
+def _assert_same_outputs(shipped_fmu, rebuilt_fmu) -> None:
+    """Two builds of TubeKinkNative.fmu (FMU files or folders) in fmpy: the same outputs
+    bit for bit over a sweep of every partition, at two pressures."""
+    from support import FMU, NATIVE_OUTPUTS
+
+    shipped, rebuilt = FMU(shipped_fmu), FMU(rebuilt_fmu)
     vr = [shipped.vr[n] for n in NATIVE_OUTPUTS]
-    for k, phi in enumerate(np.linspace(-1.52, 1.52, 301)):
+    for partition in (0, 1, 2):
+        a, b = shipped.slave("shipped"), rebuilt.slave("rebuilt")
+        for f, s in ((shipped, a), (rebuilt, b)):
+            f.initialize(s, integers={"partition": partition})
+        for k, phi in enumerate(np.linspace(-1.52, 1.52, 301)):
+            for s in (a, b):
+                s.setReal([shipped.vr["phi"], shipped.vr["p"]], [float(phi), 6900.0 * (1 + k % 3)])
+                s.doStep(1e-3 * k, 1e-3)
+            assert a.getReal(vr) == b.getReal(vr), (partition, phi)
         for s in (a, b):
-            s.setReal([shipped.vr["phi"]], [float(phi)])
-            s.doStep(1e-3 * k, 1e-3)
-        assert a.getReal(vr) == b.getReal(vr), phi
-    for s in (a, b):
-        FMU.release(s)
+            FMU.release(s)
+
+
+def test_the_documented_one_command_source_build(native_fmu, tmp_path):
+    """README (Platforms: Apple Silicon): ``python -m fmpy.cli compile TubeKinkNative.fmu``
+    adds this machine's binary to the FMU in place from sources/ (here: the FMU without
+    its binaries); the result gives the shipped outputs bit for bit."""
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake not installed (fmpy compile needs it)")
+    fmu = _without_binaries(native_fmu, tmp_path / "TubeKinkNative.fmu")
+    res = subprocess.run([sys.executable, "-m", "fmpy.cli", "compile", str(fmu)], capture_output=True, text=True,
+                         timeout=600)
+    assert res.returncode == 0, res.stdout[-2000:] + res.stderr[-2000:]
+    with zipfile.ZipFile(fmu) as z:
+        assert [n for n in z.namelist() if n.startswith("binaries/") and not n.endswith("/")] == \
+            ["binaries/linux64/TubeKinkNative.so"]
+    _assert_same_outputs(native_fmu, fmu)
 
 
 def test_sources_rebuild_with_fmpy_and_pass_the_checker(native_fmu, tmp_path):

@@ -11,7 +11,9 @@ against the closed-form solution (mpmath, below):
 - model exchange through fmpy's CVode: states, derivatives, state and time events;
 - FMU states with continuous states (get, set, serialize) replaying bit for bit;
 - directional derivatives of the derivatives (the ME Jacobian); bad calls on states;
-- the Compliance Checker in both interfaces.
+- the Compliance Checker in both interfaces;
+- a plain C master (tests/native_host/host_states.c) on the linux64 binary (fmpy's
+  numbers bit for bit) and, cross-compiled, on the aarch64-linux binary under qemu-user.
 """
 from __future__ import annotations
 
@@ -27,7 +29,7 @@ import numpy as np
 import pytest
 from mpmath import mp, mpf
 
-from support import FMU
+from support import AARCH64_CC, FMU, aarch64_runner, compile_native_host, within_ulps
 
 ROOT = Path(__file__).resolve().parents[1]
 CHECKER = next((p for p in (ROOT.parent / "shared" / "tools" / "fmucheck" / "fmuCheck.linux64",
@@ -35,6 +37,7 @@ CHECKER = next((p for p in (ROOT.parent / "shared" / "tools" / "fmucheck" / "fmu
 PARAMS = dict(m=1.0, k=100.0, c=0.5, x0=0.1, v0=0.0, F_step=5.0, t_step=0.503)
 STOP = 2.0
 ERROR = 3
+HOST_STATES = ROOT / "tests" / "native_host" / "host_states.c"
 
 
 # ---------------------------------------------------------------------------- the closed form (mpmath)
@@ -277,6 +280,72 @@ def test_compliance_checker_is_clean(fmus, kind, tmp_path):
         for _ in range(2000):
             x, v = x + 1e-3 * v, v + 1e-3 * ((0.0 - k * x - c * v) / m)
         assert abs(out["x"][-1] - x) < 1e-14
+
+
+# ---------------------------------------------------------------------------- plain C masters
+@pytest.fixture(scope="module")
+def unzipped(fmus, tmp_path_factory):
+    """The FMI 2.0 SpringDamper.fmu extracted, and its GUID."""
+    from fmpy import read_model_description
+
+    d = tmp_path_factory.mktemp("sd_x")
+    with zipfile.ZipFile(fmus[2]) as z:
+        z.extractall(d)
+    return d, read_model_description(str(fmus[2])).guid
+
+
+#: value references: x, v, der(x), der(v); crossings; parameters F_step, t_step, c
+_REALS, _INTS = "1,2,3,4", "5"
+_RUNS = (("0.05", "40", "11=5.0", "12=0.503"), ("0.35", "6", "11=5.0", "12=0.503", "8=0.01"))
+
+
+def _host_rows(cmd, mode, h, n, *sets):
+    out = subprocess.run([*map(str, cmd), mode, "2", "1", h, n, _REALS, _INTS, *sets], capture_output=True,
+                         text=True, timeout=300)
+    assert out.returncode == 0, out.stdout + out.stderr
+    return [ln.split() for ln in out.stdout.splitlines() if ln.startswith(mode + " ")]
+
+
+def test_c_host_cosimulation_equals_fmpy_bit_for_bit(unzipped, tmp_path):
+    """host_states.c (no Python) drives the solver as fmpy's FMU2Slave does: the same
+    states, derivatives and crossings after every step, bit for bit."""
+    d, guid = unzipped
+    exe = compile_native_host(tmp_path, flags=("-Wpedantic",), source=HOST_STATES)
+    f = FMU(d)
+    names = {vr: name for name, vr in f.vr.items()}
+    for h, n, *sets in _RUNS:
+        rows = _host_rows([exe, d / "binaries" / "linux64" / "SpringDamper.so", guid], "cs", h, n, *sets)
+        s = f.slave("ref")
+        f.initialize(s, reals={names[int(a.split("=")[0])]: float(a.split("=")[1]) for a in sets})
+        for k, row in enumerate(rows):
+            s.doStep(k * float(h), float(h))
+            assert row[1] == "0"
+            assert [float(x) for x in row[3:7]] == s.getReal([1, 2, 3, 4]) and int(row[7]) == s.getInteger([5])[0]
+        FMU.release(s)
+
+
+def test_aarch64_linux_binary_under_qemu(unzipped, tmp_path):
+    """The aarch64-linux binary (Debian's gcc-aarch64-linux-gnu) in the same C host under
+    qemu-user, both interfaces: the same statuses and events as x86_64, the states,
+    derivatives and counts within 4 ulp (measured: equal; the solver's step control
+    takes no cbrt from the C library, whose last bit differs between the two)."""
+    runner, why = aarch64_runner()
+    if runner is None:
+        pytest.skip(why)
+    d, guid = unzipped
+    so = d / "binaries" / "aarch64-linux" / "SpringDamper.so"
+    assert so.is_file(), "no aarch64-linux binary although the cross compiler is installed"
+    (tmp_path / "a64").mkdir()
+    arm = [*runner, compile_native_host(tmp_path / "a64", cc=AARCH64_CC, flags=("-Wpedantic",), source=HOST_STATES),
+           so, guid]
+    lin = [compile_native_host(tmp_path, flags=("-Wpedantic",), source=HOST_STATES),
+           d / "binaries" / "linux64" / "SpringDamper.so", guid]
+    for mode in ("cs", "me"):
+        for h, n, *sets in _RUNS:
+            a, b = _host_rows(arm, mode, h, n, *sets), _host_rows(lin, mode, h, n, *sets)
+            k = 3 if mode == "me" else 2  # status, t (, event)
+            assert len(a) == len(b) == int(n) and [r[:k] for r in a] == [r[:k] for r in b]
+            assert within_ulps([[float(x) for x in r[k:]] for r in a], [[float(x) for x in r[k:]] for r in b])
 
 
 def test_cli_builds_the_test_model_only_when_named(tmp_path):

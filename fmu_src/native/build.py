@@ -14,7 +14,7 @@ platform, FMI 2.0 or 3.0).
    a hash of the modelDescription and every source file;
 3. compiles them for each platform (:data:`PLATFORMS`) whose compiler is installed, with
    fixed flags (any warning fails the build): the machine's C compiler for x86_64 Linux,
-   mingw-w64 for x86_64 Windows;
+   mingw-w64 for x86_64 Windows, Debian's gcc-aarch64-linux-gnu for aarch64 Linux;
 4. writes modelDescription.xml (:mod:`..model_description` or
    :mod:`..model_description_fmi3`), ``sources/buildDescription.xml``, the README and
    the license as documentation, packs the FMU and validates it with fmpy.
@@ -45,7 +45,7 @@ __all__ = ["build_native_fmu", "compile_shared_library", "build_description", "f
 HERE = Path(__file__).resolve().parent
 #: The shared C of the layers, in compile order after the version's layer (fmi2.c, fmi3.c).
 LAYER_C = ("fmi_common.c", "cosim.c", "repr.c")
-LAYER_HEADERS = ("model.h", "fmi_common.h", "cosim.h", "repr.h")
+LAYER_HEADERS = ("model.h", "fmi_common.h", "cosim.h", "repr.h", "strict_fp.h")
 #: Flags of every build: C99, every warning an error, no contraction of a * b + c into
 #: one rounding (the outputs must equal the library's, operation for operation).
 CFLAGS = ("-O2", "-Wall", "-Wextra", "-Werror", "-std=c99", "-ffp-contract=off", "-shared")
@@ -79,6 +79,12 @@ PLATFORMS: tuple[Platform, ...] = (
     Platform("x86_64-windows", {2: "win64", 3: "x86_64-windows"}, "x86_64-w64-mingw32-gcc", "MINGW_CC",
              CFLAGS + ("-static-libgcc", "-s", "-Wl,--no-insert-timestamp", "-Wl,--disable-auto-image-base"),
              ".dll", "gcc-mingw-w64-x86-64"),
+    # Debian's cross compiler.  FMI 2.0 standardizes no folder for aarch64 ("further
+    # names can be introduced by vendors"): the FMI 3.0 platform tuple in both versions.
+    # Importers that know only FMI 2.0's names look in linux64 on any 64-bit Linux (fmpy
+    # 0.3.32, FMI Library): on aarch64 they need the FMI 3.0 FMU (README: Platforms)
+    Platform("aarch64-linux", {2: "aarch64-linux", 3: "aarch64-linux"}, "aarch64-linux-gnu-gcc", "AARCH64_CC",
+             CFLAGS + ("-fPIC", "-fvisibility=hidden"), ".so", "gcc-aarch64-linux-gnu"),
 )
 
 

@@ -168,15 +168,33 @@ static double error_norm(double rtol, const double x[], const double x5[], const
     return sqrt(sum / NX);
 }
 
+/* The cube root of e > 0 (finite) from +, *, / and the exact frexp, ldexp alone: the
+ * same bits on every IEEE 754 platform (the C libraries' cbrt are not correctly rounded
+ * and differ: glibc's on x86_64 and aarch64 in the last bit, which would change the
+ * step sizes from one platform to the other).  e = m 2^(3q) with m in [0.5, 4);
+ * Newton's iteration from 1 has converged to an ulp or two after 7 steps. */
+static double cube_root(double e)
+{
+    int k, q, i;
+    double m = frexp(e, &k), y = 1.0;
+    q = (k >= 0 ? k : k - 2) / 3; /* floor(k / 3) */
+    m = ldexp(m, k - 3 * q);      /* k - 3q in {0, 1, 2} */
+    for (i = 0; i < 8; i++)
+        y = (2.0 * y + m / (y * y)) / 3.0;
+    return ldexp(y, q);
+}
+
 /* The step's factor for an error norm e: 0.9 e^(-1/6), within [0.2, 5] (the sixth root,
- * a little more cautious than the fifth the error's order suggests, from sqrt and cbrt:
- * no exp, log or pow, whose glibc 2.29 symbol versions would raise the glibc the
- * binary needs). */
+ * a little more cautious than the fifth the error's order suggests, from sqrt, correctly
+ * rounded by IEEE 754, and cube_root: no exp, log or pow, whose glibc 2.29 symbol
+ * versions would raise the glibc the binary needs). */
 static double factor(double e)
 {
     if (!(e > 0.0))
         return 5.0;
-    return fmin(5.0, fmax(0.2, 0.9 / sqrt(cbrt(e))));
+    if (!(e < 1e4)) /* 0.9 e^(-1/6) < 0.2 (and inf, NaN) */
+        return 0.2;
+    return fmin(5.0, fmax(0.2, 0.9 / sqrt(cube_root(e))));
 }
 
 #if N_EVENT_INDICATORS > 0

@@ -29,6 +29,7 @@
 #include <math.h>
 #include <stddef.h>
 
+#include "strict_fp.h" /* no fused multiply-add: outputs as tubefold's, bit for bit */
 #include "config.h" /* MODEL_IDENTIFIER, N_VARIABLES, N_CONTINUOUS_STATES, N_EVENT_INDICATORS, VR_* */
 #include "repr.h"   /* model_repr(): Python's repr() of a double, for messages */
 

@@ -21,6 +21,8 @@
 
 #include <stddef.h>
 
+#include "strict_fp.h" /* no fused multiply-add (the layer's header) */
+
 /* Symbols shared between the FMU's C files, not exported from the shared library. */
 #if defined(__GNUC__) && !defined(_WIN32) && !defined(__CYGWIN__)
 #define TK_INTERNAL __attribute__((visibility("hidden")))
