@@ -496,15 +496,20 @@ def test_fmu_state_replays_bit_for_bit(tubegas_fmus, v):
 
 
 # ---------------------------------------------------------------------------- the binary and the checker
-def test_binary_needs_glibc_2_17_at_most(tubegas_fmus, tmp_path):
+@pytest.mark.parametrize("folder,objdump", [("linux64", "objdump"), ("aarch64-linux", "aarch64-linux-gnu-objdump")])
+def test_binary_needs_glibc_2_17_at_most(tubegas_fmus, tmp_path, folder, objdump):
     """No exp, log or pow (gas.h): the gas loads on glibc 2.17 as the kink FMU does."""
-    if shutil.which("objdump") is None:
-        pytest.skip("objdump (binutils) not installed")
+    if shutil.which(objdump) is None:
+        pytest.skip(f"{objdump} (binutils) not installed")
     with zipfile.ZipFile(tubegas_fmus[2]) as z:
-        (tmp_path / "g.so").write_bytes(z.read("binaries/linux64/TubeGas.so"))
-    dyn = subprocess.run(["objdump", "-T", str(tmp_path / "g.so")], capture_output=True, text=True, check=True).stdout
+        if f"binaries/{folder}/TubeGas.so" not in z.namelist():
+            pytest.skip(f"no {folder} binary: its compiler is not installed")
+        (tmp_path / "g.so").write_bytes(z.read(f"binaries/{folder}/TubeGas.so"))
+    dyn = subprocess.run([objdump, "-T", str(tmp_path / "g.so")], capture_output=True, text=True, check=True).stdout
     versions = sorted({tuple(map(int, x.split("."))) for x in re.findall(r"GLIBC_([0-9.]+)", dyn)})
     assert versions and max(versions) <= (2, 17), versions
+    exported = {line.split()[-1] for line in dyn.splitlines() if " .text" in line and " g " in line}
+    assert exported and all(name.startswith("fmi2") for name in exported), exported
 
 
 @pytest.mark.parametrize("kind", ["me", "cs"])

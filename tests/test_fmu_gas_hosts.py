@@ -8,8 +8,13 @@ aarch64-linux binary under qemu-user against x86_64.
   shut) and over the mass-flow table, both thermal models: every output within 1e-12 of
   ControlVolume.advance (x86_64);
 - ``me``: the model-exchange grid of states and inputs against energy_rates (x86_64);
-- Wine and aarch64: the same statuses, and every number within 8 ulp of x86_64's (the
-  platforms' libm may round log1p and expm1 differently; the steps do not amplify it).
+- Wine and aarch64 (the FMU's binaries/aarch64-linux, under qemu-user): the same
+  statuses, and every number within 8 ulp of x86_64's (the platforms' libm may round
+  log1p and expm1 differently; the steps do not amplify it; measured: Wine 4 ulp, aarch64
+  identical).
+
+- sources/ rebuilt by fmpy's build with its defaults gives the shipped outputs bit for
+  bit; the host and sources/ run clean under ASan/UBSan and valgrind.
 
 Tests that need a missing tool skip with the reason.
 """
@@ -18,18 +23,18 @@ from __future__ import annotations
 import math
 import os
 import shutil
-import struct
+import subprocess
 import zipfile
 from pathlib import Path
 
 import pytest
 
-from support import compile_native_host, gas_parameters, gas_volume, native_guid, run_native_host
+from support import (AARCH64_CC, aarch64_runner, compile_native_host, gas_parameters, gas_volume, native_guid,
+                     run_native_host, within_ulps)
 
 ROOT = Path(__file__).resolve().parents[1]
 HOST = ROOT / "tests" / "native_host" / "gas_host.c"
 MINGW = "x86_64-w64-mingw32-gcc"
-AARCH64 = "aarch64-linux-gnu-gcc"
 OK, DISCARD, ERROR = 0, 2, 3
 TABLE = {"supply": 0, "n_table": 4, "t_table[1]": 0.0, "t_table[2]": 0.01, "t_table[3]": 0.02, "t_table[4]": 0.05,
          "mdot_table[1]": 1e-3, "mdot_table[2]": 3e-3, "mdot_table[3]": 3e-3, "mdot_table[4]": 0.0}
@@ -77,23 +82,14 @@ def wine_host(unzipped, tmp_path_factory):
 
 @pytest.fixture(scope="module")
 def aarch64_host(unzipped, tmp_path_factory):
-    """The host for aarch64 under qemu-user, with the FMU's aarch64-linux binary (or, from
-    a build without that platform, its sources/ compiled with the build's flags)."""
-    qemu = shutil.which("qemu-aarch64")
-    if shutil.which(AARCH64) is None or qemu is None:
-        pytest.skip(f"{AARCH64} (Debian: gcc-aarch64-linux-gnu) or qemu-aarch64 (qemu-user) not installed")
-    d = tmp_path_factory.mktemp("gas_aarch64")
-    shipped = sorted(unzipped.glob("binaries/aarch64-linux/TubeGas.so"))
-    if shipped:
-        lib = shipped[0]
-    else:
-        from tubefold.fmu_src.native.build import PLATFORMS, compile_shared_library
-
-        sources = sorted((unzipped / "sources").glob("*.c"))
-        lib = compile_shared_library(sources, d / "TubeGas.so", include_dirs=[unzipped / "sources"], cc=AARCH64,
-                                     flags=PLATFORMS[0].flags)
-    exe = compile_native_host(d, cc=AARCH64, source=HOST)
-    return [qemu, "-L", "/usr/aarch64-linux-gnu", exe, lib, native_guid(unzipped)]
+    """The host for aarch64 under qemu-user, with the FMU's aarch64-linux binary."""
+    runner, why = aarch64_runner()
+    if runner is None:
+        pytest.skip(why)
+    lib = unzipped / "binaries" / "aarch64-linux" / "TubeGas.so"
+    assert lib.is_file(), "the FMU has no aarch64-linux binary although the cross compiler is installed"
+    exe = compile_native_host(tmp_path_factory.mktemp("gas_aarch64"), cc=AARCH64_CC, source=HOST)
+    return [*runner, exe, lib, native_guid(unzipped)]
 
 
 def parse_cases(lines):
@@ -185,27 +181,15 @@ def test_model_exchange_in_c_is_energy_rates(linux_runs, thermal, supply):
             assert (z1, z2) == (1.0, 1.0)
 
 
-def _ulps(a: float, b: float) -> int:
-    if a == b or (math.isnan(a) and math.isnan(b)):
-        return 0
-    ia, ib = (struct.unpack("<q", struct.pack("<d", x))[0] for x in (a, b))
-    if (ia < 0) != (ib < 0):
-        return abs(ia) + abs(ib)
-    return abs(ia - ib)
-
-
 def _same_as_linux(linux_runs, other, what: str) -> None:
     assert parse_cases(other["cases"])[0] == STATUS, what
-    worst = 0
     for key, got in other.items():
         if key == "cases":
             continue
         want = linux_runs[key]
         assert len(got) == len(want), (what, key)
-        for g, w in zip(got, want):
-            assert g[0] == w[0], (what, key)
-            worst = max(worst, *(_ulps(x, y) for x, y in zip(g[1:], w[1:])))
-    assert worst <= 8, (what, worst)
+        assert [g[0] for g in got] == [w[0] for w in want], (what, key)  # the statuses
+        assert within_ulps([g[1:] for g in got], [w[1:] for w in want], 8), (what, key)
 
 
 def test_win64_dll_under_wine_is_the_linux_binary(linux_runs, wine_host):
@@ -215,3 +199,68 @@ def test_win64_dll_under_wine_is_the_linux_binary(linux_runs, wine_host):
 
 def test_aarch64_binary_under_qemu_is_the_x86_64_binary(linux_runs, aarch64_host):
     _same_as_linux(linux_runs, _host_run(aarch64_host), "aarch64-linux under qemu-user")
+
+
+# ---------------------------------------------------------------------------- sources/, sanitizers, valgrind
+def test_sources_rebuild_with_fmpys_defaults(tubegas_fmus, unzipped, tmp_path):
+    """sources/ alone (no binaries) builds with fmpy.build.build_platform_binary and its
+    defaults (gnu99, no -ffp-contract flag: strict_fp.h keeps the roundings), and the
+    rebuilt FMU gives the shipped one's outputs bit for bit in fmpy, in co-simulation
+    (choked, subsonic, shut) and model exchange."""
+    if shutil.which("cmake") is None:
+        pytest.skip("cmake not installed (fmpy.build.build_platform_binary needs it)")
+    from fmpy.build import build_platform_binary
+
+    from support import FMU
+
+    d = tmp_path / "src"
+    shutil.copytree(unzipped, d)
+    shutil.rmtree(d / "binaries")
+    (tmp_path / "build").mkdir()
+    build_platform_binary(d, build_dir=tmp_path / "build")
+    shipped, rebuilt = FMU(unzipped), FMU(d)
+    names = [shipped.vr[n] for n in ("p", "p_abs", "T", "m", "mdot", "U", "W")]
+    for thermal in (0, 1):
+        a, b = shipped.slave("shipped"), rebuilt.slave("rebuilt")
+        for f, s in ((shipped, a), (rebuilt, b)):
+            f.initialize(s, integers={"thermal": thermal})
+        for k in range(1, 2001):
+            for s in (a, b):
+                s.setReal([shipped.vr["V"]], [0.0039 * (1.0 + 0.3 * min(k, 400) / 400.0)])
+                s.doStep(1e-3 * (k - 1), 1e-3)
+            assert a.getReal(names) == b.getReal(names), (thermal, k)
+        for s in (a, b):
+            FMU.release(s)
+
+
+def _sanitized_host(unzipped, tmp_path):
+    from tubefold.fmu_src.native.build import fmi_include_dir
+
+    san = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1", "-std=c99"]
+    src = sorted(str(p) for p in (unzipped / "sources").glob("*.c"))
+    lib, exe = tmp_path / "TubeGas.so", tmp_path / "gas_host"
+    res = subprocess.run(["gcc", *san, "-shared", "-fPIC", f"-I{unzipped / 'sources'}", f"-I{fmi_include_dir()}",
+                          *src, "-o", str(lib), "-lm"], capture_output=True, text=True)
+    if res.returncode != 0 and "asan" in res.stderr:
+        pytest.skip(f"gcc has no AddressSanitizer runtime here: {res.stderr.strip()[:200]}")
+    assert res.returncode == 0, res.stderr
+    subprocess.run(["gcc", *san, f"-I{fmi_include_dir()}", str(HOST), "-o", str(exe), "-ldl", "-lm"], check=True)
+    return exe, lib
+
+
+def test_host_runs_clean_under_asan_ubsan(unzipped, tmp_path):
+    """sources/ and the C host built with AddressSanitizer (leaks included) and UBSan: the
+    cases, the co-simulation runs and the model-exchange grids report nothing."""
+    exe, lib = _sanitized_host(unzipped, tmp_path)
+    run = subprocess.run([str(exe), str(lib), native_guid(unzipped), "all"], capture_output=True, text=True,
+                         timeout=600)
+    assert run.returncode == 0 and "Sanitizer" not in run.stderr and "runtime error" not in run.stderr, \
+        run.stderr[-3000:]
+
+
+def test_host_runs_clean_under_valgrind(linux_host):
+    if shutil.which("valgrind") is None:
+        pytest.skip("valgrind is not installed")
+    run = subprocess.run(["valgrind", "-q", "--error-exitcode=9", "--leak-check=full", *map(str, linux_host), "all"],
+                         capture_output=True, text=True, timeout=1200)
+    assert run.returncode == 0 and not run.stderr.strip(), run.stderr[-3000:]

@@ -12,6 +12,8 @@
 #ifndef TUBEGAS_GAS_H
 #define TUBEGAS_GAS_H
 
+#include "strict_fp.h" /* no fused multiply-add (the layer's header): the library's roundings */
+
 /* The points of the mass-flow table (variables.py, TABLE_POINTS). */
 #define GAS_TABLE_MAX 16
 
