@@ -12,7 +12,8 @@
   table's points, the directional derivatives against central differences;
 - statuses: bad parameters, NaN inputs, V <= 0, states out of the domain, a step that
   expands more than the gas allows; FMU states replaying bit for bit;
-- the Compliance Checker in both interfaces, the glibc the binary needs.
+- the Compliance Checker in both interfaces, the glibc the binary needs; a second
+  master (libcosim) against the library.
 """
 from __future__ import annotations
 
@@ -534,3 +535,49 @@ def test_compliance_checker_is_clean(tubegas_fmus, kind, tmp_path):
         assert _close(out["p_abs"][-1], st.p_abs) < 1e-12 and _close(out["m"][-1], st.m) < 1e-12
     else:  # the checker's forward Euler on the FMU's derivatives: p_abs within the Euler's error of p_s
         assert abs(out["p_abs"][-1] / lib.supply.pressure - 1.0) < 1e-3
+
+
+# ---------------------------------------------------------------------------- a second master
+def test_two_instances_in_libcosim_are_the_library(tubegas_fmus):
+    """libcosim (Open Simulation Platform, through libcosimpy): an isothermal and an
+    adiabatic instance in one execution, V overridden before each 1 ms step (the volume at
+    its end), through choking, subsonic flow and the valve's closing: every output within
+    1e-12 of ControlVolume.advance (mdot relative to the choked flow)."""
+    pytest.importorskip("libcosimpy")
+    from libcosimpy.CosimExecution import CosimExecution
+    from libcosimpy.CosimLogging import CosimLogLevel, log_output_level
+    from libcosimpy.CosimManipulator import CosimManipulator
+    from libcosimpy.CosimObserver import CosimObserver
+    from libcosimpy.CosimSlave import CosimLocalSlave
+
+    log_output_level(CosimLogLevel.ERROR)
+    ex = CosimExecution.from_step_size(1_000_000)
+    idx = {th: ex.add_local_slave(CosimLocalSlave(fmu_path=str(tubegas_fmus[2].resolve()), instance_name=f"gas{th}"))
+           for th in (0, 1)}
+    vr = {v.name.decode(): v.reference for v in ex.slave_variables(idx[0])}
+    obs = CosimObserver.create_last_value()
+    ex.add_observer(obs)
+    man = CosimManipulator.create_override()
+    ex.add_manipulator(man)
+    for th in (0, 1):
+        ex.integer_initial_value(idx[th], vr["thermal"], th)
+    libs = {th: gas_volume(gas_parameters(thermal=th)) for th in (0, 1)}
+    states = {th: libs[th].start(0.0039) for th in (0, 1)}
+    out = [vr[n] for n in OUTPUTS]
+    worst, seen = 0.0, set()
+    for k in range(1, 1800):
+        v1 = _volume(k, 0.0039)
+        for th in (0, 1):
+            man.slave_real_values(idx[th], [vr["V"]], [v1])
+        assert ex.step(1)
+        for th in (0, 1):
+            st = states[th] = libs[th].advance(states[th], (k - 1) * 1e-3, 1e-3, states[th].V, v1)
+            got = obs.last_real_values(idx[th], out)
+            want = (st.p, st.p_abs, st.T, st.m, st.mdot, st.U, st.work)
+            # mdot ~ sqrt(p_s - p_abs) near the valve: 1 ulp of p_abs is 1e-12 of mdot there,
+            # so its error is taken relative to the choked flow, the flow's scale
+            scales = (st.p_abs, None, None, None, libs[th].supply.choked_mass_flow, None, abs(st.U))
+            worst = max(worst, *(_close(g, w, sc) for g, w, sc in zip(got, want, scales)))
+            seen.add(obs.last_integer_values(idx[th], [vr["regime"]])[0])
+    assert worst <= RTOL, worst
+    assert seen == {1, 2, 3}
