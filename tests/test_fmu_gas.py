@@ -412,7 +412,16 @@ def test_a_volume_at_or_below_zero_is_discarded(tubegas_fmus, v):
         s.doStep(1e-3, 1e-3)
     assert e.value.status == DISCARD and "V = -0.001 m^3" in log[-1][1]
     assert _get(s, v)([vr[n] for n in OUTPUTS]) == before
-    FMU.release(s)
+    if v == 3:  # FMI 3.0: the FMU stays at the step's start, and a good step goes on from there
+        lib = gas_volume(params)
+        st = lib.advance(lib.start(params["V"]), 0.0, 1e-3, params["V"], params["V"])
+        _set(s, v)([vr["V"]], [0.004])
+        s.doStep(1e-3, 1e-3)
+        st = lib.advance(st, 1e-3, 1e-3, st.V, 0.004)
+        assert _get(s, v)([vr["p_abs"], vr["m"]]) == [st.p_abs, st.m]
+        FMU.release(s)
+    else:  # FMI 2.0: StepFailed, where only the getters, terminate and reset remain
+        FMU.release(s)
     f, m = _model(tubegas_fmus[v], v, params, log)
     _set(m, v)([vr["V"]], [0.0])
     with pytest.raises(FMICallException) as e:
@@ -440,6 +449,34 @@ def test_states_out_of_the_domain_are_discarded(tubegas_fmus, v):
     m.setContinuousStates((ctypes.c_double * 3)(1e-6, 0.2, 0.0), 3)  # back in the domain
     deriv(dx, 3)
     assert all(math.isfinite(d) for d in dx)
+    FMU.release(m)
+
+
+@pytest.mark.parametrize("v", [2, 3])
+def test_states_start_and_nominals(tubegas_fmus, v):
+    """The start states are ControlVolume.start's (m, U; W = 0), the nominals the start
+    mass and energy; before the run starts, the start follows the input V."""
+    params = gas_parameters(thermal=1, p_start=50.0)
+    lib = gas_volume(params)
+    f = FMU(tubegas_fmus[v])
+    m = f.model(messages=[])
+    reals, ints = gas_start_values({**params, "V": 0.002})
+    if v == 2:
+        m.setupExperiment(startTime=0.0)
+        m.enterInitializationMode()
+    else:
+        m.enterInitializationMode(startTime=0.0)
+    _set(m, v)(f.vrs(*reals), list(reals.values()))
+    (m.setInteger if v == 2 else m.setInt64)(f.vrs(*ints), list(ints.values()))
+    assert _get(m, v)([f.vr["m"]]) == [lib.start(0.002).m]
+    _set(m, v)([f.vr["V"]], [params["V"]])  # the start volume changes in initialization mode
+    m.exitInitializationMode()
+    x, nominal = (ctypes.c_double * 3)(), (ctypes.c_double * 3)()
+    m.getContinuousStates(x, 3)
+    st = lib.start(params["V"])
+    assert list(x) == [st.m, st.U, 0.0]
+    m.getNominalsOfContinuousStates(nominal, 3)
+    assert list(nominal) == [st.m, st.U, st.U]
     FMU.release(m)
 
 
