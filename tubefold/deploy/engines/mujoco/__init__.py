@@ -1,0 +1,1 @@
+"""The z-fold in MuJoCo (``docs/theory.md §14``)."""
