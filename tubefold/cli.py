@@ -5,6 +5,7 @@ and the FMU build.
     tubefold pinch --delta 0.003 0.01 --end-stiffness 1
     tubefold figures DIR
     tubefold build-fmu [--out DIR]
+    tubefold deploy SCENE.toml [--out DIR] [--json] [--step H] [--law library|PATH.fmu]
     tubefold sweep SPEC.toml --out RESULTS [--scheduler ADDRESS] [--workers N] [--csv]
     tubefold sweep-plot RESULTS [--out DIR]
 
@@ -86,6 +87,23 @@ def _parser() -> argparse.ArgumentParser:
     b.add_argument("--native", action="store_true", help="build TubeKinkNative.fmu (C) instead")
     b.add_argument("--fmi-version", type=int, choices=(2, 3), default=2,
                    help="FMI version of TubeKinkNative.fmu (default %(default)s; 3 needs --native)")
+
+    d = sub.add_parser("deploy", help="deploy one z-fold scene (histories, pictures, summary)",
+                       description="Deploy the z-fold of SCENE.toml (its tables [geometry], [wall], [gas], "
+                                   "[law], [loads], [start]: the fields a sweep spec's [fixed] takes; and [run]: "
+                                   "law, interface, step, until, t_max), write its histories (Parquet, or CSV) "
+                                   "and pictures into --out, and print a summary.")
+    d.add_argument("scene", help="the scene (TOML)")
+    d.add_argument("--out", help="output directory (default dist/SCENE-NAME)")
+    d.add_argument("--json", action="store_true", help="print the summary as one JSON object")
+    d.add_argument("--step", type=float, help="communication step [s] (default: [run] step, else 1e-4)")
+    d.add_argument("--law", help="'library' or the path of TubeKink.fmu / TubeKinkNative.fmu (FMI 2.0 or 3.0)")
+    d.add_argument("--interface", choices=("co-simulation", "model-exchange"), help="how an FMU law is driven")
+    d.add_argument("--until", choices=("deployed", "settled"), help="default: settled when damped")
+    d.add_argument("--t-max", type=float, help="[s] (default: 20 time scales to deploy, 60 to settle)")
+    d.add_argument("--csv", action="store_true", help="write the histories as CSV instead of Parquet")
+    d.add_argument("--no-plots", action="store_true", help="write no picture")
+    d.add_argument("--gif", action="store_true", help="also write an animated GIF")
 
     w = sub.add_parser("sweep", help="run a design study of z-fold deployments (Dask)",
                        description="Run every case of the study SPEC.toml (tubefold/deploy/spec.py) on a "
@@ -185,6 +203,15 @@ def _build_fmu(args, out) -> None:
         out.write(f"{build(args.out or 'dist')}\n")
 
 
+def _deploy(args, out) -> None:
+    from .deploy.command import deploy_scene, summary_text
+
+    _, summary = deploy_scene(args.scene, args.out, step=args.step, law=args.law, interface=args.interface,
+                              until=args.until, t_max=args.t_max, table_format="csv" if args.csv else "parquet",
+                              plots=not args.no_plots, gif=args.gif)
+    out.write(json.dumps(summary) + "\n" if args.json else summary_text(summary))
+
+
 def _sweep(args, out) -> None:
     try:
         from .deploy.sweep import run_sweep
@@ -211,7 +238,7 @@ def _sweep_plot(args, out) -> None:
 
 
 _COMMANDS = {"kink": _kink, "pinch": _pinch, "figures": _figures, "build-fmu": _build_fmu,
-             "sweep": _sweep, "sweep-plot": _sweep_plot}
+             "deploy": _deploy, "sweep": _sweep, "sweep-plot": _sweep_plot}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -1,2 +1,2 @@
-"""Deployment engines: what advances a z-fold in time (:mod:`.mujoco`: MuJoCo, with the
-fold law in an engine plugin that hosts the FMU)."""
+"""The engines that deploy a scene: :mod:`.planar` (the planar chain master) and
+:mod:`.mujoco` (MuJoCo, the fold law in an engine plugin that hosts the FMU)."""
