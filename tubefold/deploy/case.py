@@ -64,7 +64,7 @@ import numpy as np
 from ..kink.law import PARTITIONS
 from .engines.planar import run
 from .fmu import FMU
-from .scene import FIELDS, SceneError, ZFold, case_identity
+from .scene import CONTACTS, EVENTS, FIELDS, GROUNDS, HINGES, INTEGRATORS, STOPS, SceneError, ZFold, case_identity
 
 __all__ = [
     "PARAMETERS",
@@ -90,7 +90,8 @@ PARAMETERS: dict[str, tuple[str, Any]] = {f.name: (f.kind, f.default) for f in F
 #: The choices of each "str" parameter.
 CHOICES: dict[str, tuple] = {"partition": tuple(PARTITIONS), "gas_model": ("constant", "single", "segments"),
                              "species": ("nitrogen", "air"), "thermal": ("isothermal", "adiabatic"),
-                             "supply": ("mass-flow", "orifice")}
+                             "supply": ("mass-flow", "orifice"), "integrator": INTEGRATORS, "contact": CONTACTS,
+                             "hinge": HINGES, "ground": GROUNDS, "stops": STOPS, "events": EVENTS}
 _COLUMN_KIND = {"int": "int", "float": "float", "str": "str", "floats": "floats", "pairs": "str",
                 "optional-float": "float"}
 

@@ -26,7 +26,19 @@ by a step to 6900 Pa at t = 0, in space:
   stops at |phi| = pi/2, ``gravity`` (g_x, g_y) [m/s^2] in the chain's plane (x along
   the clamped segment);
 * ``start``: ``phi0`` [rad] (every fold at +-phi0, alternating), ``perturbation``
-  (per-fold offsets [rad]).
+  (per-fold offsets [rad]);
+* ``mujoco``: what the MuJoCo engine adds (the planar engine ignores it;
+  ``docs/theory.md §14``): ``integrator`` and ``timestep`` [s] (default: the run's
+  step), ``contact`` ("segments": the segments with each other and with the ground,
+  neighbours excluded; "none"), ``hinge`` ("axis", "edge" or "auto") where the folds'
+  hinges sit, ``fold_tilts`` [rad] (each fold's hinge axis turned about its segment out
+  of the chain's normal), ``gravity_normal`` [m/s^2] (gravity's component normal to the
+  chain's plane), ``ground`` ("none" or "plane": a plane across gravity,
+  ``ground_distance`` [m] below the base's axis, default R0), ``friction``,
+  ``contact_time`` [s] and ``contact_margin`` [m] of the contacts, ``stops`` ("impact":
+  located Newton impacts; "limit": MuJoCo's joint limits, ``stop_duration`` [s] their
+  contact time) and ``events`` ("located": MuJoCo's step cut at the law's breakpoints;
+  "stages": as the plugin sees them).
 
 A field's name is unique over the groups, so a scene is given either flat (``ZFold(
 segments=3, damping=0.5)``, a sweep spec's ``[fixed]`` table) or by group (TOML tables
@@ -58,7 +70,8 @@ else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
 __all__ = ["ZFold", "SceneError", "Field", "FIELDS", "GROUPS", "FIRST_FIELDS", "GAS_MODELS", "SUPPLIES",
-           "THERMAL_MODELS", "SPECIES", "DEFAULT_AREAL_DENSITY", "HALF_PI", "load_scene", "read_scene", "scene_from_dict",
+           "THERMAL_MODELS", "SPECIES", "INTEGRATORS", "CONTACTS", "HINGES", "GROUNDS", "STOPS", "EVENTS",
+           "DEFAULT_AREAL_DENSITY", "HALF_PI", "load_scene", "read_scene", "scene_from_dict",
            "case_identity", "check_damping_ratio"]
 
 HALF_PI = 0.5 * math.pi
@@ -69,7 +82,14 @@ GAS_MODELS = ("constant", "single", "segments")
 SUPPLIES = ("mass-flow", "orifice")
 THERMAL_MODELS = ("isothermal", "adiabatic")
 SPECIES = ("nitrogen", "air")
-GROUPS = ("geometry", "wall", "gas", "law", "loads", "start")
+GROUPS = ("geometry", "wall", "gas", "law", "loads", "start", "mujoco")
+#: The MuJoCo group's choices.
+INTEGRATORS = ("RK4", "Euler", "implicit", "implicitfast")
+CONTACTS = ("segments", "none")
+HINGES = ("auto", "axis", "edge")
+GROUNDS = ("none", "plane")
+STOPS = ("impact", "limit")
+EVENTS = ("located", "stages")
 
 
 class SceneError(ValueError):
@@ -226,6 +246,32 @@ FIELDS: tuple[Field, ...] = (
        _positive),
     _f("perturbation", "start", "floats", (), "rad", "offsets d_j of the folds' start angles, +-(phi0 + d_j)",
        _floats),
+    _f("integrator", "mujoco", "str", "RK4", "", "MuJoCo's integrator", _choice(INTEGRATORS)),
+    _f("timestep", "mujoco", "optional-float", None, "s", "MuJoCo's step (default: the run's step)",
+       _optional(_positive)),
+    _f("contact", "mujoco", "str", "segments", "", "segments: contact of the segments with each other (not "
+       "neighbours) and with the ground; none", _choice(CONTACTS)),
+    _f("hinge", "mujoco", "str", "auto", "", "a fold's hinge on the tube's axis, or on the edge it closes on "
+       "(the stack's layers 2 R0 apart); auto: edge with contact", _choice(HINGES)),
+    _f("fold_tilts", "mujoco", "floats", (), "rad", "each fold's hinge axis turned about its segment's axis out "
+       "of the chain's normal (fewer than the folds: the rest 0)", _floats),
+    _f("gravity_normal", "mujoco", "float", 0.0, "m/s^2", "gravity's component normal to the chain's plane (z)",
+       _real),
+    _f("ground", "mujoco", "str", "none", "", "none, or plane: a plane across gravity (normal z without "
+       "gravity)", _choice(GROUNDS)),
+    _f("ground_distance", "mujoco", "optional-float", None, "m", "the ground's distance below the base's axis "
+       "(default R0: the tube lies on it)", _optional(_nonnegative)),
+    _f("friction", "mujoco", "float", 1.0, "", "Coulomb friction of every contact", _nonnegative),
+    _f("contact_time", "mujoco", "float", 1e-3, "s", "the contacts' time constant (critically damped)",
+       _positive),
+    _f("contact_margin", "mujoco", "optional-float", None, "m", "the distance at which contacts start (default "
+       "R0 / 10)", _optional(_nonnegative)),
+    _f("stops", "mujoco", "str", "impact", "", "impact: the stops as located Newton impacts; limit: MuJoCo's "
+       "joint limits", _choice(STOPS)),
+    _f("stop_duration", "mujoco", "optional-float", None, "s", "a joint limit's contact half-period (default "
+       "2 pi timestep)", _optional(_positive)),
+    _f("events", "mujoco", "str", "located", "", "located: MuJoCo's step cut at the law's breakpoints; stages: "
+       "the law's jumps where MuJoCo's stages meet them", _choice(EVENTS)),
 )
 _BY_NAME = {f.name: f for f in FIELDS}
 #: The fields of the first schema: a case id hashes these always (stored studies did).
@@ -374,6 +420,8 @@ class ZFold:
             raise SceneError(f"perturbation has {len(d)} offsets for {self.folds} folds")
         for j, dj in enumerate(d):
             self._check_start(f"fold {j + 1}'s start angle phi0 + perturbation", self.phi0 + dj, law.phi_max)
+        if len(self.fold_tilts) > self.folds:
+            raise SceneError(f"fold_tilts has {len(self.fold_tilts)} angles for {self.folds} folds")
 
     def _check_start(self, what: str, phi: float, phi_max: float) -> None:
         """A start angle [rad] must lie above phi_reg, below pi/2 (the stop) and in the

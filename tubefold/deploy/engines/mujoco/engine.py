@@ -5,7 +5,7 @@ and returns a :class:`MujocoDeployment` (``docs/theory.md §14``).
 One MuJoCo step per loop turn (``mj_step``: the fold laws inside it, in the plugin or
 the callback), and between steps what MuJoCo does not do:
 
-* **the stops** (``options.stops == "impact"``): a step after which a fold is past
+* **the stops** (``stops = "impact"``): a step after which a fold is past
   |psi| = pi is taken again, cut at the instant the fold reaches its stop (the root of
   the cubic Hermite interpolant of psi over the full step), and the fold's relative
   rate is reversed by a Newton impact with the z-fold's restitution and MuJoCo's mass
@@ -30,16 +30,18 @@ from typing import Callable, Optional
 
 import numpy as np
 
+from ...criteria import SETTLE_T_MAX, SETTLE_TOL, Deployed, Settled
 from ...joints import fold_law
-from ...model import HALF_PI, ZFold
-from ...results import fold_potential
-from .mjcf import LIMIT_TOLERANCE, model_xml, segment_pairs
-from .options import MujocoOptions
+from ...loads import fold_potential
+from ...mechanics import Chain
+from ...scene import HALF_PI, ZFold
+from .mjcf import INTERFACES, LIMIT_TOLERANCE, hinge_at_edge, model_xml, segment_pairs
 
-__all__ = ["deploy", "build_model", "MujocoDeployment", "hermite_root", "default_fmu", "SETTLE_TOL"]
+__all__ = ["deploy", "build_model", "MujocoDeployment", "hermite_root", "default_fmu", "LAWS"]
 
-#: Settled (damped runs): every |phi| within this [rad] (the planar master's band).
-SETTLE_TOL = 0.01
+#: Where the fold law is evaluated: the C plugin hosting the FMU, or the library's law in
+#: a Python passive-force callback (the fallback, and the comparison).
+LAWS = ("plugin", "callback")
 #: The nudge [rad of psi] that puts a fold just beyond a breakpoint of its law after a cut step.
 NUDGE = 2e-12
 #: A fold that strikes its stop this many times within CHATTER_STEPS steps rests on it.
@@ -84,29 +86,33 @@ def default_fmu() -> Path:
     return path
 
 
-def build_model(zfold: ZFold, options: MujocoOptions, fmu: Optional[str | Path] = None):
-    """(MjModel, MJCF text) of ``zfold``: the plugin loaded first (``options.law ==
-    "plugin"``; ``fmu`` default :func:`default_fmu`)."""
+def build_model(zfold: ZFold, timestep: float, *, law: str = "plugin", fmu: Optional[str | Path] = None,
+                interface: str = "auto", events: str = "steps"):
+    """(MjModel, MJCF text) of ``zfold`` (:func:`.mjcf.model_xml`): the plugin loaded
+    first (``law == "plugin"``; ``fmu`` default :func:`default_fmu`)."""
     import mujoco
 
-    if options.law == "plugin":
+    if law not in LAWS:
+        raise ValueError(f"law must be one of {', '.join(LAWS)}; got {law!r}")
+    if law == "plugin":
         from .build import load_plugin
 
         load_plugin()
-        fmu = fmu or options.fmu or default_fmu()
-    xml = model_xml(zfold, options, fmu, events="steps")
+        fmu = fmu or default_fmu()
+    xml = model_xml(zfold, timestep, law=law, fmu=fmu, interface=interface, events=events)
     return mujoco.MjModel.from_xml_string(xml), xml
 
 
 class _Callback:
-    """The library's law in MuJoCo's Python callbacks (``options.law == "callback"``):
+    """The library's law in MuJoCo's Python callbacks (``law == "callback"``):
     the passive force ``-M(q/2)`` per fold (the joint dampers are MuJoCo's), and the
     ``power`` user sensor.  Installs and removes them (process-wide callbacks)."""
 
-    def __init__(self, zfold: ZFold, model) -> None:
+    def __init__(self, zfold: ZFold, model, levels: "_Levels") -> None:
         self.law = fold_law(zfold).moment
         self.nf = zfold.folds
         self.adr = int(model.sensor_adr[model.sensor("power").id])
+        self.levels = levels
 
     def moment(self, phi: float) -> float:
         """M [N m] at phi, held at the stop |phi| = pi/2 within LIMIT_TOLERANCE beyond it (as
@@ -118,8 +124,17 @@ class _Callback:
         return self.law(phi)
 
     def passive(self, m, d) -> None:
-        f, moment = d.qfrc_passive, self.moment
-        for j, q in enumerate(d.qpos.tolist()):
+        """-M(q/2) on each fold, q held inside the fold's levels (the law's branch of the
+        step's start, as the plugin's events="steps": within a cut step the law is the
+        smooth one of the side it started on)."""
+        f, moment, lv = d.qfrc_passive, self.moment, self.levels
+        levels, index, stop = lv.levels, lv.index, lv.stop
+        for j, q in enumerate(d.qpos[:self.nf].tolist()):
+            k = index[j]
+            if q >= levels[k + 1] and not stop[k + 1]:
+                q = levels[k + 1] - NUDGE
+            elif q <= levels[k] and not stop[k]:
+                q = levels[k] + NUDGE
             f[j] -= moment(0.5 * q)
 
     def sensor(self, m, d, stage) -> None:
@@ -148,15 +163,18 @@ class MujocoDeployment:
     """The result of :func:`deploy`: times, the books, and the histories at every step.
 
     Histories (one row per MuJoCo step's start, and the last state): ``t`` [s], ``psi``
-    and ``dpsi`` (folds), ``kinetic`` and ``potential`` (MuJoCo's energies [J]),
-    ``law_work`` (the folds' laws' work on the tube since the start [J]),
-    ``constraint_work``, ``damping_work`` (the work of the constraints, i.e. contacts
-    and limits, and of the dampers, <= 0 [J]), ``impact_loss`` (kinetic energy lost in
-    the stops' impacts [J]), ``base_force``, ``base_torque`` (the clamp's reaction on
-    the tube, world frame [N], [N m])."""
+    and ``dpsi`` (folds), ``kinetic`` and ``potential`` (MuJoCo's energies [J]: gravity's
+    is the potential), ``law_work`` (the folds' laws' work on the tube since the start
+    [J], the plugin's state), ``constraint_work``, ``damping_work`` (the work of the
+    constraints, i.e. contacts and limits, and of the dampers, <= 0 [J]),
+    ``impact_loss`` (kinetic energy lost in the stops' impacts [J]), ``base_force``,
+    ``base_torque`` (the clamp's reaction on the tube at the base's root, world frame
+    [N], [N m]), ``ground_force`` (the ground's net force on the tube [N], zeros
+    without a ground)."""
 
     zfold: ZFold
-    options: MujocoOptions
+    step: float
+    law_name: str
     t: np.ndarray
     psi: np.ndarray
     dpsi: np.ndarray
@@ -168,6 +186,7 @@ class MujocoDeployment:
     impact_loss: np.ndarray
     base_force: np.ndarray
     base_torque: np.ndarray
+    ground_force: np.ndarray
     deploy_time: float
     zero_times: np.ndarray
     settle_time: float
@@ -176,71 +195,111 @@ class MujocoDeployment:
     steps: int
     event_steps: int
     impacts: int
-    contacts: dict  # pair name -> {"first_time_s", "episodes", "max_penetration_m"}
+    contacts: dict  # sensor name -> {"first_time_s", "episodes", "max_penetration_m"}
     wall_s: float
     xml: str = field(repr=False, default="")
+
+    @property
+    def phi(self) -> np.ndarray:
+        return 0.5 * self.psi
+
+    @property
+    def final_phi(self) -> np.ndarray:
+        return 0.5 * self.psi[-1]
 
     @property
     def settled(self) -> bool:
         return bool(np.isfinite(self.settle_time))
 
-    def energy_balance(self) -> np.ndarray:
-        """The book's residual at each point [J]: kinetic + potential energy now, minus
+    def balance(self) -> np.ndarray:
+        """The book's residual at each point [J]: kinetic and potential energy now minus
         at the start, minus the work of the laws, the constraints and the dampers, plus
         the impacts' loss; 0 but for the integrator's and the quadratures' errors."""
         e = self.kinetic + self.potential
         return e - e[0] - self.law_work - self.constraint_work - self.damping_work + self.impact_loss
 
     def energy(self) -> dict:
-        """The energy book at the end [J], and its residual relative to the laws' work."""
-        residual = self.energy_balance()
-        scale = max(float(np.max(np.abs(self.law_work))), 1e-300)
+        """The energy book at the end [J] (every piece, the contacts' and limits' loss
+        among them) and its residual relative to the laws' work, at the end
+        (``rel_error``) and the largest over the run (``max_rel_error``)."""
+        res = self.balance()
+        scale = float(np.max(np.abs(self.law_work))) or 1.0
         return {
             "kinetic_J": float(self.kinetic[-1]),
-            "potential_J": float(self.potential[-1] - self.potential[0]),
+            "gravity_J": float(self.potential[-1] - self.potential[0]),
             "law_work_J": float(self.law_work[-1]),
             "contact_J": float(-self.constraint_work[-1]),
             "damping_J": float(-self.damping_work[-1]),
-            "impact_J": float(self.impact_loss[-1]),
-            "rel_error": float(abs(residual[-1]) / scale),
-            "max_rel_error": float(np.max(np.abs(residual)) / scale),
+            "dissipated_J": float(self.impact_loss[-1]),
+            "residual_J": float(res[-1]),
+            "rel_error": abs(float(res[-1])) / (abs(float(self.law_work[-1])) or 1.0),
+            "max_rel_error": float(np.max(np.abs(res))) / scale,
         }
 
-    def summary(self) -> dict:
-        """The main numbers, with the planar engine's keys, and the contacts' and the
-        base reaction's."""
-        e = self.energy()
-        force = np.linalg.norm(self.base_force, axis=1)
-        torque = np.linalg.norm(self.base_torque, axis=1)
+    def base_peaks(self) -> dict:
+        """The largest |F| [N], |F_x|, |F_y| and |M| [N m] (the torque's z: about the
+        hinges' normal) of the base reaction, as the planar engine reports them, and the
+        largest |torque| in 3D."""
+        F, T = self.base_force, self.base_torque
+        return {"force": float(np.max(np.linalg.norm(F, axis=1))), "force_x": float(np.max(np.abs(F[:, 0]))),
+                "force_y": float(np.max(np.abs(F[:, 1]))), "moment": float(np.max(np.abs(T[:, 2]))),
+                "torque": float(np.max(np.linalg.norm(T, axis=1)))}
+
+    def crossing(self) -> Optional[dict]:
+        """The first contact of two segments that are not neighbours after they had been
+        apart (with contact on: they touch, and MuJoCo keeps them apart), as the planar
+        engine's first crossing: {"time", "segments"}; None if none."""
+        best = None
+        for name, c in self.contacts.items():
+            if name.startswith("contact_") and c["first_time_s"] is not None:
+                if best is None or c["first_time_s"] < best[0]:
+                    a, b = (int(x) for x in name.split("_")[1:])
+                    best = (c["first_time_s"], [a, b])
+        return None if best is None else {"time": best[0], "segments": best[1]}
+
+    def contact_summary(self) -> dict:
+        """The contacts: how many pairs touched, how many episodes, the first time of
+        each pair, the largest penetration [m] and the margin [m] it is to stay within."""
         touched = {k: v for k, v in self.contacts.items() if v["episodes"]}
+        z = self.zfold
+        return {"pairs": len(touched), "episodes": int(sum(v["episodes"] for v in touched.values())),
+                "first_time": min((v["first_time_s"] for v in touched.values()), default=None),
+                "max_penetration": max((v["max_penetration_m"] for v in touched.values()), default=0.0),
+                "margin": z.contact_margin if z.contact_margin is not None else 0.1 * z.radius,
+                "by_pair": touched}
+
+    def summary(self) -> dict:
+        """The main numbers: the planar engine's keys (``tubefold.deploy.recorder.
+        Deployment.summary``: deploy_time, settle_time, fold_times, energy_error,
+        max_energy_error, energy, base_peaks, first_crossing, final_phi, until, steps,
+        event_steps, impacts, wall_s, law, step) and the contacts' (``contacts``)."""
+        e = self.energy()
         return {
             "engine": "mujoco",
-            "deploy_time_s": float(self.deploy_time),
-            "fold_times_s": [float(x) for x in self.zero_times],
-            "settle_time_s": float(self.settle_time) if self.settled else None,
-            "energy_rel_error": e["max_rel_error"],
-            "energy_J": e,
-            "final_phi": [float(x) for x in 0.5 * self.psi[-1]],
+            "deploy_time": float(self.deploy_time) if math.isfinite(self.deploy_time) else None,
+            "settle_time": float(self.settle_time) if self.settled else None,
+            "fold_times": [float(x) if math.isfinite(x) else None for x in self.zero_times],
+            "energy_error": e["rel_error"],
+            "max_energy_error": e["max_rel_error"],
+            "energy": e,
+            "base_peaks": self.base_peaks(),
+            "first_crossing": self.crossing(),
+            "contacts": self.contact_summary(),
+            "final_phi": [float(x) for x in self.final_phi],
+            "until": self.until,
             "steps": int(self.steps),
+            "event_steps": int(self.event_steps),
             "impacts": int(self.impacts),
-            "base_force_peak_N": float(np.max(force)),
-            "base_torque_peak_Nm": float(np.max(torque)),
-            "base_force_final_N": [float(x) for x in self.base_force[-1]],
-            "base_torque_final_Nm": [float(x) for x in self.base_torque[-1]],
-            "contacts": {
-                "pairs": len(touched),
-                "episodes": int(sum(v["episodes"] for v in touched.values())),
-                "first_contact_s": min((v["first_time_s"] for v in touched.values()), default=None),
-                "max_penetration_m": max((v["max_penetration_m"] for v in touched.values()), default=0.0),
-                "by_pair": touched,
-            },
             "wall_s": float(self.wall_s),
+            "law": self.law_name,
+            "step": float(self.step),
         }
 
 
 class _Contacts:
-    """Each contact sensor's record: the first time it matched, the number of episodes
-    (matched after not matched), the deepest penetration (-dist, >= 0)."""
+    """Each contact sensor's record: the first time it matched after not matching (the
+    packed stack's segments may start in contact: that one counts once they part), the
+    episodes (matched after not matched), the deepest penetration (-dist, >= 0)."""
 
     def __init__(self, model, names: list[str]) -> None:
         self.names = names
@@ -249,18 +308,21 @@ class _Contacts:
         self.first = np.full(k, np.nan)
         self.episodes = np.zeros(k, dtype=int)
         self.depth = np.zeros(k)
-        self.on = np.zeros(k, dtype=bool)
+        self.on: Optional[np.ndarray] = None
 
     def add(self, t: float, sensordata: np.ndarray) -> None:
         if not self.names:
             return
         found = sensordata[self.adr] > 0.0
+        if self.on is None:  # the start: a pair already in contact is not a new episode
+            self.on = found
+            return
         if found.any() or self.on.any():
             new = found & ~self.on
-            self.episodes += new
-            self.first[new & np.isnan(self.first)] = t
-            dist = np.where(found, sensordata[self.adr + 1], 0.0)
-            self.depth = np.maximum(self.depth, -dist)
+            if new.any():
+                self.episodes += new
+                self.first[new & np.isnan(self.first)] = t
+            self.depth = np.maximum(self.depth, np.where(found, -sensordata[self.adr + 1], 0.0))
             self.on = found
 
     def result(self) -> dict:
@@ -271,12 +333,12 @@ class _Contacts:
 
 class _Levels:
     """The event levels of psi, sorted: the law's breakpoints (2 b: the law or its slope
-    jumps there) and, with located impacts, the stops +-pi; and for each fold the pair
-    of levels it lies between (a step that leaves it has crossed one)."""
+    jumps there; none unless located) and, with located impacts, the stops +-pi; and for
+    each fold the pair of levels it lies between (a step that leaves it has crossed one)."""
 
     def __init__(self, breakpoints, stops: bool, psi0: list) -> None:
         levels = sorted({2.0 * b for b in breakpoints})
-        self.levels = [-math.inf if not stops else -math.pi] + levels + [math.inf if not stops else math.pi]
+        self.levels = [-math.pi if stops else -math.inf] + levels + [math.pi if stops else math.inf]
         self.stop = [stops] + [False] * len(levels) + [stops]
         self.index = [self._find(x) for x in psi0]
 
@@ -286,8 +348,8 @@ class _Levels:
             k += 1
         return k
 
-    def crossing(self, j: int, x: float):
-        """The level fold j has crossed to reach x (its index, or None)."""
+    def crossing(self, j: int, x: float) -> Optional[int]:
+        """The level fold j has crossed to reach x (its index), or None."""
         k = self.index[j]
         if x > self.levels[k + 1]:
             return k + 1
@@ -296,9 +358,8 @@ class _Levels:
         return None
 
     def passed(self, j: int, level: int, upward: bool) -> None:
-        """Fold j is now beyond ``level`` (a stop: back inside, the bracket stays)."""
-        if not self.stop[level]:
-            self.index[j] = level if upward else level - 1
+        """Fold j is now beyond the law's ``level``."""
+        self.index[j] = level if upward else level - 1
 
 
 def _impact(model, data, j: int, restitution: float) -> float:
@@ -330,63 +391,81 @@ def _check_until(until: Optional[str], damped: bool) -> str:
     return until
 
 
-def deploy(zfold: ZFold, options: MujocoOptions = MujocoOptions(), *, until: Optional[str] = None,
-           t_max: Optional[float] = None, settle_tol: float = SETTLE_TOL, fmu: Optional[str | Path] = None,
-           progress: Optional[Callable[[float, float], None]] = None, progress_every: int = 2000) -> MujocoDeployment:
-    """Deploy ``zfold`` in MuJoCo with ``options`` from the folded start until every fold
-    has reached phi = 0 (``until="deployed"``, the default undamped) or the tube has
-    settled (``"settled"``, the default damped: deployed, and then, without gravity
-    and ground, every |phi| <= ``settle_tol`` with too little energy to leave the band,
-    as the planar master; otherwise the kinetic energy below that band's energy for a
-    whole ``time_scale()``).  ``t_max`` [s]: a run not deployed by then raises
-    RuntimeError; one deployed but not settled stops there (default 20 time scales to
-    deploy, 60 to settle).  ``fmu``: the law's FMU (default: ``options.fmu``, else
-    TubeKinkNative.fmu).  A MuJoCo error (the plugin's: a bad FMU, a status, a NaN)
-    propagates as ``mujoco.FatalError``."""
+def _planar(zfold: ZFold) -> bool:
+    """Whether the MuJoCo model is the planar master's chain (its settled test applies):
+    hinges on the axis, parallel, nothing normal to the plane, no ground."""
+    return (not hinge_at_edge(zfold) and not any(zfold.fold_tilts) and zfold.gravity_normal == 0.0
+            and zfold.ground == "none")
+
+
+def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Optional[str | Path] = None,
+           interface: str = "auto", until: Optional[str] = None, t_max: Optional[float] = None,
+           settle_tol: float = SETTLE_TOL, progress: Optional[Callable[[float, float], None]] = None,
+           progress_every: int = 2000) -> MujocoDeployment:
+    """Deploy the scene ``zfold`` in MuJoCo from the folded start until every fold has
+    reached phi = 0 (``until="deployed"``, the default undamped) or the tube has settled
+    (``"settled"``, the default damped: deployed, and then, for the planar master's
+    chain, at its static equilibrium as the planar engine tests it; otherwise with the
+    kinetic energy below the band's energy ``V(settle_tol)`` for a whole
+    ``time_scale()``).  MuJoCo's step: the scene's ``timestep``, else ``step`` [s].
+    ``law``: "plugin" (``fmu``, default TubeKinkNative.fmu, through ``interface``) or
+    "callback" (the library's law in Python).  ``t_max`` [s]: a run not deployed by then
+    raises RuntimeError; one deployed but not settled stops there (default 20 time
+    scales to deploy, 60 to settle).  A MuJoCo error (the plugin's: a bad FMU, a status,
+    a NaN) propagates as ``mujoco.FatalError``."""
     import mujoco
 
+    h = zfold.timestep if zfold.timestep is not None else step
+    if isinstance(h, bool) or not (isinstance(h, (int, float)) and math.isfinite(h) and h > 0.0):
+        raise ValueError(f"step (MuJoCo's timestep) must be a finite number > 0 s, got {step!r}")
+    h = float(h)
     damped = zfold.damping_coefficient > 0.0
     until = _check_until(until, damped)
-    model, xml = build_model(zfold, options, fmu)
+    tol = float(settle_tol)
+    if not (math.isfinite(tol) and 0.0 < tol < zfold.phi0):
+        raise ValueError(f"settle_tol = {settle_tol!r} rad must be > 0 and below phi0 = {zfold.phi0!r}")
+    if zfold.has_gas:
+        raise ValueError("the MuJoCo engine runs the constant pressure (gas_model = 'constant') so far")
+    located = zfold.events == "located"
+    model, xml = build_model(zfold, h, law=law, fmu=fmu, interface=interface,
+                             events="steps" if located else "stages")
     data = mujoco.MjData(model)
     mujoco.mj_resetDataKeyframe(model, data, 0)
     nf = zfold.folds
-    h = options.timestep
-    t_max = t_max if t_max is not None else (60.0 if until == "settled" else 20.0) * zfold.time_scale()
-    impacts_on = options.stops == "impact"
+    t_max = t_max if t_max is not None else (SETTLE_T_MAX if until == "settled" else 20.0) * zfold.time_scale()
+    impacts_on = zfold.stops == "impact"
     if impacts_on:
         model.jnt_limited[:nf] = 0
-    levels = _Levels(fold_law(zfold).breakpoints, impacts_on, data.qpos[:nf].tolist())
+    levels = _Levels(fold_law(zfold).breakpoints if located else (), impacts_on, data.qpos[:nf].tolist())
     e_rest = zfold.stop_restitution
 
-    kink = _kink(zfold)
-    band = float(fold_potential(zfold, kink, settle_tol))
-    planar_settling = not options.ground and not any(options.gravity)
+    planar = _planar(zfold)
+    settling = Settled(zfold, Chain.of(zfold), tol) if until == "settled" and planar else None
+    band = float(fold_potential(zfold, tol))
     window = zfold.time_scale()
 
-    sens = lambda name: int(model.sensor_adr[model.sensor(name).id])  # noqa: E731
-    a_kin, a_pot, a_pow = sens("kinetic"), sens("potential"), sens("power")
-    a_force, a_torque = sens("base_force"), sens("base_torque")
-    pair_names = [f"contact_{a}_{b}" for a, b in segment_pairs(zfold.segments)] if options.contact else []
-    if options.contact and options.ground:
-        pair_names += [f"ground_{k}" for k in range(2, zfold.segments + 1)]
-    contacts = _Contacts(model, pair_names)
-    plugin = options.law == "plugin"
+    def sens(name: str) -> int:
+        return int(model.sensor_adr[model.sensor(name).id])
+
+    a_kin, a_pot, a_pow, a_force, a_torque = (sens(n) for n in ("kinetic", "potential", "power", "base_force",
+                                                               "base_torque"))
+    contact, ground = zfold.contact != "none", zfold.ground == "plane"
+    names = [f"contact_{a}_{b}" for a, b in segment_pairs(zfold.segments)] if contact else []
+    if contact and ground:
+        names += [f"ground_{k}" for k in range(2, zfold.segments + 1)]
+    a_ground = sens("ground_force") if contact and ground else None
+    contacts = _Contacts(model, names)
+    plugin = law == "plugin"
     work_adr = []
     if plugin:
-        import mujoco as mj
-
-        ids = [mj.mj_name2id(model, mj.mjtObj.mjOBJ_PLUGIN, f"fold{j + 1}") for j in range(nf)]
+        ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_PLUGIN, f"fold{j + 1}") for j in range(nf)]
         work_adr = [int(model.plugin_stateadr[i]) + 1 for i in ids]
 
-    psi0 = data.qpos[:nf].copy()
-    start_sign = np.sign(psi0).tolist()
-    zero_times = [math.nan] * nf
-    undeployed = nf
-    state = np.empty(mujoco.mj_stateSize(model, mujoco.mjtState.mjSTATE_FULLPHYSICS))
+    start_sign = np.sign(data.qpos[:nf]).tolist()
+    deployed = Deployed(nf)
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    rows_t, rows_q, rows_v = [], [], []
-    rows_e = []  # kinetic, potential, law work, constraint power, damper power, impact loss, force, torque
+    state = np.empty(mujoco.mj_stateSize(model, spec))
+    rows_t, rows_q, rows_v, rows_e = [], [], [], []
     impacts, impact_loss, event_steps = 0, 0.0, 0
     recent: list[list[int]] = [[] for _ in range(nf)]  # the steps of each fold's recent impacts
     resting = [False] * nf
@@ -394,7 +473,16 @@ def deploy(zfold: ZFold, options: MujocoOptions = MujocoOptions(), *, until: Opt
     settle_time, calm_since = math.nan, math.nan
     steps = 0
 
-    callback = _Callback(zfold, model) if not plugin else None
+    def record(t: float, q: list, v: list, w_law: float, sd) -> None:
+        rows_t.append(t)
+        rows_q.append(q)
+        rows_v.append(v)
+        g = sd[a_ground:a_ground + 3].tolist() if a_ground is not None else [0.0, 0.0, 0.0]
+        rows_e.append((float(sd[a_kin]), float(sd[a_pot]), w_law, float(sd[a_pow]), float(sd[a_pow + 1]),
+                       impact_loss, *sd[a_force:a_force + 3].tolist(), *sd[a_torque:a_torque + 3].tolist(), *g))
+        contacts.add(t, sd)
+
+    callback = _Callback(zfold, model, levels) if not plugin else None
     wall0 = time.perf_counter()
     try:
         if callback:
@@ -407,23 +495,15 @@ def deploy(zfold: ZFold, options: MujocoOptions = MujocoOptions(), *, until: Opt
             w_law = sum(float(data.plugin_state[a]) for a in work_adr) if plugin else law_work_cb
             mujoco.mj_getState(model, data, state, spec)
             mujoco.mj_step(model, data)
-            sd = data.sensordata
-            # the sensors are those of the step's start (mj_step's mj_forward)
-            rows_t.append(t0)
-            rows_q.append(q0)
-            rows_v.append(v0)
-            rows_e.append((float(sd[a_kin]), float(sd[a_pot]), w_law, float(sd[a_pow]), float(sd[a_pow + 1]),
-                           impact_loss, *sd[a_force:a_force + 3].tolist(), *sd[a_torque:a_torque + 3].tolist()))
-            contacts.add(t0, sd)
+            record(t0, q0, v0, w_law, data.sensordata)  # the sensors of the step's start (mj_step's mj_forward)
             steps += 1
             q1 = data.qpos[:nf].tolist()
             hits = [(j, k) for j in range(nf) if not resting[j]
                     for k in (levels.crossing(j, q1[j]),) if k is not None]
             if hits:  # the step again, cut where the first crossing happens
                 v1 = data.qvel[:nf].tolist()
-                first = min((hermite_root(q0[j] - levels.levels[k], q1[j] - levels.levels[k], h * v0[j], h * v1[j]), j, k)
-                            for j, k in hits)
-                s, j, k = first
+                s, j, k = min((hermite_root(q0[i] - levels.levels[r], q1[i] - levels.levels[r], h * v0[i],
+                                            h * v1[i]), i, r) for i, r in hits)
                 level, upward = levels.levels[k], q1[j] > levels.levels[k]
                 mujoco.mj_setState(model, data, state, spec)
                 model.opt.timestep = max(s, 1e-9) * h
@@ -444,63 +524,55 @@ def deploy(zfold: ZFold, options: MujocoOptions = MujocoOptions(), *, until: Opt
                     data.qpos[j] = level + (NUDGE if upward else -NUDGE)
                     levels.passed(j, k, upward)
                 q1 = data.qpos[:nf].tolist()
-            if not plugin:  # the law's work over the step, by the trapezoidal rule (the approach side at a cut)
+                q_end = q1[:]
+                if not levels.stop[k]:
+                    q_end[j] = level - (NUDGE if upward else -NUDGE)  # the approach side, for the work
+            else:
+                q_end = q1
+            if not plugin:  # the law's work over the step, by the trapezoidal rule
                 m0 = [moment(0.5 * x) for x in q0]
-                end = list(q1)
-                if hits and not levels.stop[k]:
-                    end[j] = level - (NUDGE if upward else -NUDGE)
-                m1 = [moment(0.5 * x) for x in end]
-                law_work_cb -= sum(0.5 * (a + b) * (x - y) for a, b, x, y in zip(m0, m1, end, q0))
-            for j in range(nf):
-                if resting[j] and abs(q1[j]) < math.pi - 0.01:
-                    resting[j] = False
-                    model.jnt_limited[j] = 0
-                    recent[j] = []
+                m1 = [moment(0.5 * x) for x in q_end]
+                law_work_cb -= sum(0.5 * (a + b) * (x - y) for a, b, x, y in zip(m0, m1, q_end, q0))
+            for i in range(nf):
+                if resting[i] and abs(q1[i]) < math.pi - 0.01:
+                    resting[i] = False
+                    model.jnt_limited[i] = 0
+                    recent[i] = []
             t1 = data.time
-            if undeployed:
-                for j in range(nf):
-                    if math.isnan(zero_times[j]) and (q1[j] == 0.0 or math.copysign(1.0, q1[j]) != start_sign[j]):
-                        v1j = float(data.qvel[j])
-                        dt = t1 - t0
-                        zero_times[j] = t0 + dt * hermite_root(q0[j], q1[j], dt * v0[j], dt * v1j)
-                        undeployed -= 1
-            if not undeployed:
+            if not deployed.done:
+                dt = t1 - t0
+                for i in range(nf):
+                    if math.isnan(deployed.zero_times[i]) and (q1[i] == 0.0
+                                                               or math.copysign(1.0, q1[i]) != start_sign[i]):
+                        root = hermite_root(q0[i], q1[i], dt * v0[i], dt * float(data.qvel[i]))
+                        deployed.update(t0 + dt * root, [i])
+            if deployed.done:
                 if until == "deployed":
                     break
-                kinetic = float(sd[a_kin])
-                if planar_settling:
-                    if all(abs(0.5 * x) <= settle_tol for x in q1) and kinetic <= band:
-                        pot = float(np.sum(fold_potential(zfold, kink, 0.5 * np.asarray(q1))))
-                        if kinetic + pot <= band:
-                            settle_time = t1
-                            break
+                kinetic = float(data.sensordata[a_kin])  # at t0; the test at t1 recomputes it
+                if settling is not None:
+                    if settling.settled(q1, lambda: _kinetic(model, data)):
+                        settle_time = t1
+                        break
                 else:
                     if kinetic > band:
                         calm_since = math.nan
                     elif math.isnan(calm_since):
-                        calm_since = t1
-                    elif t1 - calm_since >= window:
+                        calm_since = t0
+                    elif t0 - calm_since >= window:
                         settle_time = calm_since
                         break
             if t1 > t_max:
-                if undeployed:
-                    raise RuntimeError(f"MuJoCo: not deployed by t = {t_max!r} s: folds "
-                                       f"{[j + 1 for j in range(nf) if math.isnan(zero_times[j])]} have not reached "
+                if not deployed.done:
+                    late = [i + 1 for i, x in enumerate(deployed.zero_times) if math.isnan(x)]
+                    raise RuntimeError(f"MuJoCo: not deployed by t = {t_max!r} s: folds {late} have not reached "
                                        f"phi = 0 (phi = {[0.5 * x for x in q1]})")
                 break
             if progress is not None and steps % progress_every == 0:
                 progress(min(t1 / t_max, 1.0), t1)
-        # the last state's sensors
-        mujoco.mj_forward(model, data)
-        sd = data.sensordata
-        q_end = data.qpos[:nf].tolist()
+        mujoco.mj_forward(model, data)  # the last state's sensors
         w_law = sum(float(data.plugin_state[a]) for a in work_adr) if plugin else law_work_cb
-        rows_t.append(data.time)
-        rows_q.append(q_end)
-        rows_v.append(data.qvel[:nf].tolist())
-        rows_e.append((float(sd[a_kin]), float(sd[a_pot]), w_law, float(sd[a_pow]), float(sd[a_pow + 1]),
-                       impact_loss, *sd[a_force:a_force + 3].tolist(), *sd[a_torque:a_torque + 3].tolist()))
-        contacts.add(data.time, sd)
+        record(data.time, data.qpos[:nf].tolist(), data.qvel[:nf].tolist(), w_law, data.sensordata)
     finally:
         if callback:
             callback.__exit__()
@@ -511,19 +583,25 @@ def deploy(zfold: ZFold, options: MujocoOptions = MujocoOptions(), *, until: Opt
     e = np.array(rows_e)
     dt = np.diff(t)
 
-    def work(power: np.ndarray) -> np.ndarray:  # the trapezoidal rule at the steps' starts
+    def work(power: np.ndarray) -> np.ndarray:  # the trapezoidal rule over the steps' starts
         return np.concatenate([[0.0], np.cumsum(0.5 * dt * (power[1:] + power[:-1]))])
 
+    label = (f"{Path(fmu or default_fmu()).name} in the MuJoCo plugin ({interface})" if plugin
+             else "the library law in a MuJoCo callback")
     return MujocoDeployment(
-        zfold=zfold, options=options, t=t, psi=np.array(rows_q), dpsi=np.array(rows_v), kinetic=e[:, 0],
+        zfold=zfold, step=h, law_name=label, t=t, psi=np.array(rows_q), dpsi=np.array(rows_v), kinetic=e[:, 0],
         potential=e[:, 1], law_work=e[:, 2], constraint_work=work(e[:, 3]), damping_work=work(e[:, 4]),
-        impact_loss=e[:, 5], base_force=e[:, 6:9], base_torque=e[:, 9:12], deploy_time=float(np.max(zero_times)),
-        zero_times=np.array(zero_times), settle_time=settle_time, settle_tol=settle_tol, until=until, steps=steps,
-        event_steps=event_steps, impacts=impacts, contacts=contacts.result(), wall_s=wall, xml=xml)
+        impact_loss=e[:, 5], base_force=e[:, 6:9], base_torque=e[:, 9:12], ground_force=e[:, 12:15],
+        deploy_time=deployed.deploy_time, zero_times=np.array(deployed.zero_times), settle_time=settle_time,
+        settle_tol=tol, until=until, steps=steps, event_steps=event_steps, impacts=impacts,
+        contacts=contacts.result(), wall_s=wall, xml=xml)
 
 
-def _kink(zfold: ZFold):
-    """The fold's KinkLaw (its table), for the folds' potential."""
-    from ....kink.law import KinkLaw
+def _kinetic(model, data) -> float:
+    """MuJoCo's kinetic energy at the data's state [J]."""
+    import mujoco
 
-    return KinkLaw(zfold.fold_tube, zfold.partition, method="table")
+    mujoco.mj_fwdPosition(model, data)
+    mujoco.mj_fwdVelocity(model, data)
+    mujoco.mj_energyVel(model, data)
+    return float(data.energy[1])
