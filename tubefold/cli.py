@@ -5,7 +5,8 @@ and the FMU build.
     tubefold pinch --delta 0.003 0.01 --end-stiffness 1
     tubefold figures DIR
     tubefold build-fmu [--out DIR]
-    tubefold deploy SCENE.toml [--out DIR] [--json] [--step H] [--law library|PATH.fmu]
+    tubefold deploy SCENE.toml [--out DIR] [--json] [--step H] [--law library|PATH.fmu] [--engine mujoco]
+    tubefold build-mujoco-plugin [--out DIR]
     tubefold sweep SPEC.toml --out RESULTS [--scheduler ADDRESS] [--workers N] [--csv]
     tubefold sweep-plot RESULTS [--out DIR]
 
@@ -98,12 +99,23 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument("--json", action="store_true", help="print the summary as one JSON object")
     d.add_argument("--step", type=float, help="communication step [s] (default: [run] step, else 1e-4)")
     d.add_argument("--law", help="'library' or the path of TubeKink.fmu / TubeKinkNative.fmu (FMI 2.0 or 3.0)")
-    d.add_argument("--interface", choices=("co-simulation", "model-exchange"), help="how an FMU law is driven")
+    d.add_argument("--interface", choices=("co-simulation", "model-exchange", "auto"),
+                   help="how an FMU law is driven (auto: MuJoCo's plugin picks model exchange where offered)")
     d.add_argument("--until", choices=("deployed", "settled"), help="default: settled when damped")
     d.add_argument("--t-max", type=float, help="[s] (default: 20 time scales to deploy, 60 to settle)")
     d.add_argument("--csv", action="store_true", help="write the histories as CSV instead of Parquet")
     d.add_argument("--no-plots", action="store_true", help="write no picture")
     d.add_argument("--gif", action="store_true", help="also write an animated GIF")
+    d.add_argument("--engine", choices=("planar", "mujoco"), help="the engine (default: [run] engine, else planar)")
+    d.add_argument("--mjcf", metavar="FILE", help="MuJoCo: also write the model as MJCF (XML) to FILE")
+
+    mp = sub.add_parser("build-mujoco-plugin", help="build the MuJoCo engine plugin that hosts the FMU",
+                        description="Compile the MuJoCo plugin tubefold.fmu_joint (and tubefold.power) against "
+                                    "the installed MuJoCo into DIR/libtubefold_fmu_joint.so (needs the 'mujoco' "
+                                    "extra, a C compiler and zlib's header); load it with "
+                                    "mujoco.mj_loadPluginLibrary.  `tubefold deploy --engine mujoco` builds one "
+                                    "into the user's cache by itself.")
+    mp.add_argument("--out", default="dist", help="output directory (default %(default)s)")
 
     w = sub.add_parser("sweep", help="run a design study of z-fold deployments (Dask)",
                        description="Run every case of the study SPEC.toml (tubefold/deploy/spec.py) on a "
@@ -203,12 +215,24 @@ def _build_fmu(args, out) -> None:
         out.write(f"{build(args.out or 'dist')}\n")
 
 
+def _build_mujoco_plugin(args, out) -> None:
+    try:
+        from .deploy.engines.mujoco.build import build_plugin
+    except ImportError as exc:  # pragma: no cover
+        raise CLIError(f"cannot build the plugin: {exc}") from None
+    try:
+        out.write(f"{build_plugin(args.out)}\n")
+    except ImportError as exc:
+        raise CLIError(f"the MuJoCo plugin needs the 'mujoco' extra ({exc}): pip install 'tubefold[mujoco]'") \
+            from None
+
+
 def _deploy(args, out) -> None:
     from .deploy.command import deploy_scene, summary_text
 
     _, summary = deploy_scene(args.scene, args.out, step=args.step, law=args.law, interface=args.interface,
                               until=args.until, t_max=args.t_max, table_format="csv" if args.csv else "parquet",
-                              plots=not args.no_plots, gif=args.gif)
+                              plots=not args.no_plots, gif=args.gif, engine=args.engine, mjcf=args.mjcf)
     out.write(json.dumps(summary) + "\n" if args.json else summary_text(summary))
 
 
@@ -238,7 +262,8 @@ def _sweep_plot(args, out) -> None:
 
 
 _COMMANDS = {"kink": _kink, "pinch": _pinch, "figures": _figures, "build-fmu": _build_fmu,
-             "deploy": _deploy, "sweep": _sweep, "sweep-plot": _sweep_plot}
+             "deploy": _deploy, "build-mujoco-plugin": _build_mujoco_plugin, "sweep": _sweep,
+             "sweep-plot": _sweep_plot}
 
 
 def main(argv: Sequence[str] | None = None) -> int:

@@ -36,7 +36,7 @@ from .loads import FoldVolumes, fold_potential, kink_law, straight_volume
 from .mechanics import Chain
 from .scene import ZFold
 
-__all__ = ["Recorder", "Deployment", "GAS_COLUMNS"]
+__all__ = ["Recorder", "Deployment", "GAS_COLUMNS", "write_columns"]
 
 #: The gas's recorded quantities: name -> unit.
 GAS_COLUMNS = {"p_abs": "Pa", "mass": "kg", "temperature": "K", "volume": "m^3", "internal_energy": "J",
@@ -396,30 +396,8 @@ class Deployment:
         return cols
 
     def write_histories(self, path: str | Path, fmt: str = "parquet") -> Path:
-        """Write :meth:`histories` to ``path`` (its suffix set to ``.parquet`` or ``.csv``
-        by ``fmt``); Parquet with the units in the schema's metadata (needs pyarrow),
-        CSV with the units in the header (``name [unit]``)."""
-        cols = self.histories()
-        if fmt == "parquet":
-            import pyarrow as pa
-            import pyarrow.parquet as pq
-
-            out = Path(path).with_suffix(".parquet")
-            fields = [pa.field(n, pa.float64(), metadata={"unit": u}) for n, u, _ in cols]
-            table = pa.Table.from_arrays([pa.array(np.asarray(v, dtype=float)) for _, _, v in cols],
-                                         schema=pa.schema(fields, metadata={"units": json.dumps(
-                                             {n: u for n, u, _ in cols})}))
-            pq.write_table(table, out)
-            return out
-        if fmt != "csv":
-            raise ValueError(f"format must be parquet or csv, got {fmt!r}")
-        out = Path(path).with_suffix(".csv")
-        data = np.column_stack([np.asarray(v, dtype=float) for _, _, v in cols])
-        with open(out, "w", encoding="utf-8") as f:
-            f.write(",".join(f"{n} [{u}]" for n, u, _ in cols) + "\n")
-            for row in data:
-                f.write(",".join(repr(float(x)) for x in row) + "\n")
-        return out
+        """Write :meth:`histories` to ``path`` (:func:`write_columns`)."""
+        return write_columns(self.histories(), path, fmt)
 
     def at(self, times: Sequence[float]) -> np.ndarray:
         """psi at the communication points nearest to ``times``."""
@@ -436,3 +414,30 @@ class Deployment:
     def band_energy(self) -> float:
         """V(settle_tol) [J] at the scene's pressure."""
         return float(fold_potential(self.zfold, self.settle_tol))
+
+
+def write_columns(cols: Sequence[tuple[str, str, np.ndarray]], path: str | Path, fmt: str = "parquet") -> Path:
+    """Write the histories ``cols`` ((name, unit, values per record), ...) to ``path``
+    (its suffix set to ``.parquet`` or ``.csv`` by ``fmt``); Parquet with the units in
+    the schema's metadata (needs pyarrow), CSV with the units in the header (``name
+    [unit]``)."""
+    if fmt == "parquet":
+        import pyarrow as pa
+        import pyarrow.parquet as pq
+
+        out = Path(path).with_suffix(".parquet")
+        fields = [pa.field(n, pa.float64(), metadata={"unit": u}) for n, u, _ in cols]
+        table = pa.Table.from_arrays([pa.array(np.asarray(v, dtype=float)) for _, _, v in cols],
+                                     schema=pa.schema(fields, metadata={"units": json.dumps(
+                                         {n: u for n, u, _ in cols})}))
+        pq.write_table(table, out)
+        return out
+    if fmt != "csv":
+        raise ValueError(f"format must be parquet or csv, got {fmt!r}")
+    out = Path(path).with_suffix(".csv")
+    data = np.column_stack([np.asarray(v, dtype=float) for _, _, v in cols])
+    with open(out, "w", encoding="utf-8") as f:
+        f.write(",".join(f"{n} [{u}]" for n, u, _ in cols) + "\n")
+        for row in data:
+            f.write(",".join(repr(float(x)) for x in row) + "\n")
+    return out

@@ -37,7 +37,7 @@ from ...mechanics import Chain
 from ...scene import HALF_PI, ZFold
 from .mjcf import INTERFACES, LIMIT_TOLERANCE, hinge_at_edge, model_xml, segment_pairs
 
-__all__ = ["deploy", "build_model", "MujocoDeployment", "hermite_root", "default_fmu", "LAWS"]
+__all__ = ["deploy", "build_model", "MujocoDeployment", "MujocoError", "hermite_root", "default_fmu", "LAWS"]
 
 #: Where the fold law is evaluated: the C plugin hosting the FMU, or the library's law in
 #: a Python passive-force callback (the fallback, and the comparison).
@@ -46,6 +46,10 @@ LAWS = ("plugin", "callback")
 NUDGE = 2e-12
 #: A fold that strikes its stop this many times within CHATTER_STEPS steps rests on it.
 CHATTER_IMPACTS, CHATTER_STEPS = 3, 10
+
+
+class MujocoError(RuntimeError):
+    """MuJoCo stopped the run (mju_error: the plugin's message names the fold and the FMU)."""
 
 
 def hermite_root(p0: float, p1: float, m0: float, m1: float) -> float:
@@ -163,7 +167,8 @@ class MujocoDeployment:
     """The result of :func:`deploy`: times, the books, and the histories at every step.
 
     Histories (one row per MuJoCo step's start, and the last state): ``t`` [s], ``psi``
-    and ``dpsi`` (folds), ``kinetic`` and ``potential`` (MuJoCo's energies [J]: gravity's
+    and ``dpsi`` (folds), ``moments`` (each fold law's M [N m] at the step's start: the
+    branch it starts on), ``tip_velocity`` (the free end's, world frame [m/s]), ``kinetic`` and ``potential`` (MuJoCo's energies [J]: gravity's
     is the potential), ``law_work`` (the folds' laws' work on the tube since the start
     [J], the plugin's state), ``constraint_work``, ``damping_work`` (the work of the
     constraints, i.e. contacts and limits, and of the dampers, <= 0 [J]),
@@ -178,6 +183,8 @@ class MujocoDeployment:
     t: np.ndarray
     psi: np.ndarray
     dpsi: np.ndarray
+    moments: np.ndarray
+    tip_velocity: np.ndarray
     kinetic: np.ndarray
     potential: np.ndarray
     law_work: np.ndarray
@@ -228,8 +235,8 @@ class MujocoDeployment:
             "kinetic_J": float(self.kinetic[-1]),
             "gravity_J": float(self.potential[-1] - self.potential[0]),
             "law_work_J": float(self.law_work[-1]),
-            "contact_J": float(-self.constraint_work[-1]),
-            "damping_J": float(-self.damping_work[-1]),
+            "contact_J": 0.0 - float(self.constraint_work[-1]),
+            "damping_J": 0.0 - float(self.damping_work[-1]),
             "dissipated_J": float(self.impact_loss[-1]),
             "residual_J": float(res[-1]),
             "rel_error": abs(float(res[-1])) / (abs(float(self.law_work[-1])) or 1.0),
@@ -244,6 +251,42 @@ class MujocoDeployment:
         return {"force": float(np.max(np.linalg.norm(F, axis=1))), "force_x": float(np.max(np.abs(F[:, 0]))),
                 "force_y": float(np.max(np.abs(F[:, 1]))), "moment": float(np.max(np.abs(T[:, 2]))),
                 "torque": float(np.max(np.linalg.norm(T, axis=1)))}
+
+    def collapse(self) -> dict:
+        """The base moment (the torque about z) against 2 M_w (:func:`tubefold.deploy.
+        criteria.collapse`, as the planar engine reports it)."""
+        from ...criteria import collapse
+
+        mw = np.full(self.t.size, self.zfold.wrinkling_moment)
+        return collapse(self.t, self.base_torque[:, 2], mw)
+
+    def tip_speed(self, time: Optional[float] = None) -> float:
+        """|velocity of the free end| [m/s] at the record nearest ``time`` (default the deployment)."""
+        k = min(int(np.searchsorted(self.t, self.deploy_time if time is None else time)), self.t.size - 1)
+        return float(np.linalg.norm(self.tip_velocity[k]))
+
+    def histories(self) -> list[tuple[str, str, np.ndarray]]:
+        """Every history as (name, unit, values per record), as the planar engine's
+        (:meth:`tubefold.deploy.recorder.Deployment.histories`) where they are the same."""
+        cols = [("t", "s", self.t)]
+        for j in range(self.zfold.folds):
+            cols += [(f"phi_{j + 1}", "rad", self.phi[:, j]), (f"dphi_{j + 1}", "rad/s", 0.5 * self.dpsi[:, j]),
+                     (f"M_{j + 1}", "N m", self.moments[:, j])]
+        F, T, G = self.base_force, self.base_torque, self.ground_force
+        cols += [(f"base_F{a}", "N", F[:, i]) for i, a in enumerate("xyz")]
+        cols += [(f"base_M{a}", "N m", T[:, i]) for i, a in enumerate("xyz")]
+        cols += [(f"ground_F{a}", "N", G[:, i]) for i, a in enumerate("xyz")]
+        cols += [("kinetic", "J", self.kinetic), ("gravity_energy", "J", self.potential - self.potential[0]),
+                 ("law_work", "J", self.law_work), ("contact_work", "J", self.constraint_work),
+                 ("damping_work", "J", self.damping_work), ("impact_loss", "J", self.impact_loss),
+                 ("balance", "J", self.balance())]
+        return cols
+
+    def write_histories(self, path: str | Path, fmt: str = "parquet") -> Path:
+        """Write :meth:`histories` to ``path`` (:func:`tubefold.deploy.recorder.write_columns`)."""
+        from ...recorder import write_columns
+
+        return write_columns(self.histories(), path, fmt)
 
     def crossing(self) -> Optional[dict]:
         """The first contact of two segments that are not neighbours after they had been
@@ -271,8 +314,8 @@ class MujocoDeployment:
     def summary(self) -> dict:
         """The main numbers: the planar engine's keys (``tubefold.deploy.recorder.
         Deployment.summary``: deploy_time, settle_time, fold_times, energy_error,
-        max_energy_error, energy, base_peaks, first_crossing, final_phi, until, steps,
-        event_steps, impacts, wall_s, law, step) and the contacts' (``contacts``)."""
+        max_energy_error, energy, base_peaks, collapse, first_crossing, tip_speed, final_phi,
+        until, steps, event_steps, impacts, wall_s, law, step) and the contacts' (``contacts``)."""
         e = self.energy()
         return {
             "engine": "mujoco",
@@ -283,7 +326,9 @@ class MujocoDeployment:
             "max_energy_error": e["max_rel_error"],
             "energy": e,
             "base_peaks": self.base_peaks(),
+            "collapse": self.collapse(),
             "first_crossing": self.crossing(),
+            "tip_speed": self.tip_speed(),
             "contacts": self.contact_summary(),
             "final_phi": [float(x) for x in self.final_phi],
             "until": self.until,
@@ -447,8 +492,8 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
     def sens(name: str) -> int:
         return int(model.sensor_adr[model.sensor(name).id])
 
-    a_kin, a_pot, a_pow, a_force, a_torque = (sens(n) for n in ("kinetic", "potential", "power", "base_force",
-                                                               "base_torque"))
+    a_kin, a_pot, a_pow, a_force, a_torque, a_tip = (sens(n) for n in ("kinetic", "potential", "power",
+                                                                      "base_force", "base_torque", "tip_velocity"))
     contact, ground = zfold.contact != "none", zfold.ground == "plane"
     names = [f"contact_{a}_{b}" for a, b in segment_pairs(zfold.segments)] if contact else []
     if contact and ground:
@@ -456,16 +501,17 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
     a_ground = sens("ground_force") if contact and ground else None
     contacts = _Contacts(model, names)
     plugin = law == "plugin"
-    work_adr = []
+    work_adr, moment_adr = [], []
     if plugin:
         ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_PLUGIN, f"fold{j + 1}") for j in range(nf)]
         work_adr = [int(model.plugin_stateadr[i]) + 1 for i in ids]
+        moment_adr = [a + 2 for a in work_adr]  # the plugin's state: p, work, angle, moment
 
     start_sign = np.sign(data.qpos[:nf]).tolist()
     deployed = Deployed(nf)
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state = np.empty(mujoco.mj_stateSize(model, spec))
-    rows_t, rows_q, rows_v, rows_e = [], [], [], []
+    rows_t, rows_q, rows_v, rows_m, rows_e = [], [], [], [], []
     impacts, impact_loss, event_steps = 0, 0.0, 0
     recent: list[list[int]] = [[] for _ in range(nf)]  # the steps of each fold's recent impacts
     resting = [False] * nf
@@ -479,15 +525,21 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
         rows_v.append(v)
         g = sd[a_ground:a_ground + 3].tolist() if a_ground is not None else [0.0, 0.0, 0.0]
         rows_e.append((float(sd[a_kin]), float(sd[a_pot]), w_law, float(sd[a_pow]), float(sd[a_pow + 1]),
-                       impact_loss, *sd[a_force:a_force + 3].tolist(), *sd[a_torque:a_torque + 3].tolist(), *g))
+                       impact_loss, *sd[a_force:a_force + 3].tolist(), *sd[a_torque:a_torque + 3].tolist(), *g,
+                       *sd[a_tip:a_tip + 3].tolist()))
         contacts.add(t, sd)
 
     callback = _Callback(zfold, model, levels) if not plugin else None
     wall0 = time.perf_counter()
+    fatal = mujoco.FatalError
     try:
         if callback:
             callback.__enter__()
             moment = callback.moment
+            rows_m.append([moment(0.5 * x) for x in data.qpos[:nf].tolist()])
+        else:
+            mujoco.mj_forward(model, data)  # the plugin's M at the start
+            rows_m.append([float(data.plugin_state[a]) for a in moment_adr])
         while True:
             t0 = data.time
             q0 = data.qpos[:nf].tolist()
@@ -512,6 +564,8 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
                 finally:
                     model.opt.timestep = h
                 event_steps += 1
+                if plugin:
+                    m_end = [float(data.plugin_state[a]) for a in moment_adr]
                 if levels.stop[k]:
                     data.qpos[j] = level
                     impact_loss += _impact(model, data, j, e_rest)
@@ -529,10 +583,13 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
                     q_end[j] = level - (NUDGE if upward else -NUDGE)  # the approach side, for the work
             else:
                 q_end = q1
+                if plugin:
+                    m_end = [float(data.plugin_state[a]) for a in moment_adr]
             if not plugin:  # the law's work over the step, by the trapezoidal rule
                 m0 = [moment(0.5 * x) for x in q0]
-                m1 = [moment(0.5 * x) for x in q_end]
-                law_work_cb -= sum(0.5 * (a + b) * (x - y) for a, b, x, y in zip(m0, m1, q_end, q0))
+                m_end = [moment(0.5 * x) for x in q_end]
+                law_work_cb -= sum(0.5 * (a + b) * (x - y) for a, b, x, y in zip(m0, m_end, q_end, q0))
+            rows_m.append(m_end)  # M at the step's end, the approach side at an event (as the planar record)
             for i in range(nf):
                 if resting[i] and abs(q1[i]) < math.pi - 0.01:
                     resting[i] = False
@@ -573,6 +630,8 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
         mujoco.mj_forward(model, data)  # the last state's sensors
         w_law = sum(float(data.plugin_state[a]) for a in work_adr) if plugin else law_work_cb
         record(data.time, data.qpos[:nf].tolist(), data.qvel[:nf].tolist(), w_law, data.sensordata)
+    except fatal as exc:
+        raise MujocoError(f"at t = {data.time!r} s: {exc}") from None
     finally:
         if callback:
             callback.__exit__()
@@ -589,7 +648,8 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
     label = (f"{Path(fmu or default_fmu()).name} in the MuJoCo plugin ({interface})" if plugin
              else "the library law in a MuJoCo callback")
     return MujocoDeployment(
-        zfold=zfold, step=h, law_name=label, t=t, psi=np.array(rows_q), dpsi=np.array(rows_v), kinetic=e[:, 0],
+        zfold=zfold, step=h, law_name=label, t=t, psi=np.array(rows_q), dpsi=np.array(rows_v),
+        moments=np.array(rows_m), tip_velocity=e[:, 15:18], kinetic=e[:, 0],
         potential=e[:, 1], law_work=e[:, 2], constraint_work=work(e[:, 3]), damping_work=work(e[:, 4]),
         impact_loss=e[:, 5], base_force=e[:, 6:9], base_torque=e[:, 9:12], ground_force=e[:, 12:15],
         deploy_time=deployed.deploy_time, zero_times=np.array(deployed.zero_times), settle_time=settle_time,

@@ -3,7 +3,8 @@
 The model of a scene (:class:`~tubefold.deploy.scene.ZFold`, its ``mujoco`` group
 included):
 
-* segment k is the body ``segment<k>``: a capsule of radius R0 along its local x, of
+* segment k is the body ``segment<k>`` (the last with the site ``tip`` at its free end
+  and the sensor ``tip_velocity``): a capsule of radius R0 along its local x, of
   length L_seg, with the wall model's mass ``m`` and inertia set explicitly (thin
   shell: ``m (L^2/12 + R0^2/2)`` about the two diameters, ``m R0^2`` about the axis;
   ``compiler inertiafromgeom="false"``, MuJoCo would otherwise compute a solid's); the
@@ -205,6 +206,8 @@ def model_xml(zfold: ZFold, timestep: float, *, law: str = "plugin", fmu: str | 
                       fromto=_vec((*offset, offset[0] + L, offset[1], offset[2])))
         if k == 1:
             ET.SubElement(body, "site", name="base", pos="0 0 0", size=_num(0.2 * R))
+        if k == n:
+            ET.SubElement(body, "site", name="tip", pos=_vec((offset[0] + L, offset[1], offset[2])), size=_num(0.2 * R))
         parent = body
     contact = ET.SubElement(root, "contact")
     for k in range(1, n):
@@ -213,6 +216,7 @@ def model_xml(zfold: ZFold, timestep: float, *, law: str = "plugin", fmu: str | 
     sensor = ET.SubElement(root, "sensor")
     ET.SubElement(sensor, "force", name="base_force", site="base")
     ET.SubElement(sensor, "torque", name="base_torque", site="base")
+    ET.SubElement(sensor, "framelinvel", name="tip_velocity", objtype="site", objname="tip")
     ET.SubElement(sensor, "e_kinetic", name="kinetic")
     ET.SubElement(sensor, "e_potential", name="potential")
     if plugin:
