@@ -167,8 +167,9 @@ class MujocoDeployment:
     """The result of :func:`deploy`: times, the books, and the histories at every step.
 
     Histories (one row per MuJoCo step's start, and the last state): ``t`` [s], ``psi``
-    and ``dpsi`` (folds), ``moments`` (each fold law's M [N m] at the step's start: the
-    branch it starts on), ``tip_velocity`` (the free end's, world frame [m/s]), ``kinetic`` and ``potential`` (MuJoCo's energies [J]: gravity's
+    and ``dpsi`` (folds), ``moments`` (each fold law's M [N m] at the point, the
+    approach side at an event, as the planar record), ``tip_velocity`` (the free end's,
+    world frame [m/s]), ``kinetic`` and ``potential`` (MuJoCo's energies [J]: gravity's
     is the potential), ``law_work`` (the folds' laws' work on the tube since the start
     [J], the plugin's state), ``constraint_work``, ``damping_work`` (the work of the
     constraints, i.e. contacts and limits, and of the dampers, <= 0 [J]),

@@ -104,6 +104,30 @@ typedef struct {
 
 static int same(double a, double b) { return a == b || (isnan(a) && isnan(b)); }
 
+/* The shortest text that reads back as x (Python's repr of a float), for messages: a
+ * ring of buffers per thread, so that a message may hold several. */
+static const char *repr(double x)
+{
+    static __thread char ring[8][32];
+    static __thread unsigned next;
+    char *buf = ring[next++ % 8];
+    int digits;
+    if (!isfinite(x)) {
+        snprintf(buf, 32, "%s", isnan(x) ? "nan" : (x > 0 ? "inf" : "-inf"));
+        return buf;
+    }
+    for (digits = 1; digits < 17; digits++) {
+        snprintf(buf, 32, "%.*g", digits, x);
+        if (strtod(buf, NULL) == x)
+            break;
+    }
+    if (digits == 17)
+        snprintf(buf, 32, "%.17g", x);
+    if (!strpbrk(buf, ".eni"))
+        strcat(buf, ".0");
+    return buf;
+}
+
 static const char *status_name(fmi2Status s)
 {
     switch (s) {
@@ -179,7 +203,7 @@ static int set_parameters(Fold *f)
             fmi2Integer k = p->integer;
             s = L->set_integer(f->c, &vr, 1, &k);
         }
-        if (p->variable->type == FMU_REAL ? check(f, s, "fmi2SetReal(%s = %.17g)", p->variable->name, p->real)
+        if (p->variable->type == FMU_REAL ? check(f, s, "fmi2SetReal(%s = %s)", p->variable->name, repr(p->real))
                                           : check(f, s, "fmi2Set%s(%s = %d)", fmu_type_name(p->variable->type),
                                                   p->variable->name, p->integer))
             return -1;
@@ -193,7 +217,7 @@ static int send_pressure(Fold *f, double p)
     if (!f->pressure || isnan(p) || same(p, f->p_sent))
         return 0;
     vr = f->pressure->value_reference;
-    if (check(f, f->lib->set_real(f->c, &vr, 1, &p), "fmi2SetReal(%s = %.17g)", f->pressure->name, p))
+    if (check(f, f->lib->set_real(f->c, &vr, 1, &p), "fmi2SetReal(%s = %s)", f->pressure->name, repr(p)))
         return -1;
     f->p_sent = p;
     return 0;
@@ -202,11 +226,12 @@ static int send_pressure(Fold *f, double p)
 static int read_moment(Fold *f, double *m, double t, double phi)
 {
     fmi2ValueReference vr = f->output->value_reference;
-    if (check(f, f->lib->get_real(f->c, &vr, 1, m), "fmi2GetReal(%s) at %s = %.17g, t = %.17g s", f->output->name,
-              f->input->name, phi, t))
+    if (check(f, f->lib->get_real(f->c, &vr, 1, m), "fmi2GetReal(%s) at %s = %s, t = %s s", f->output->name,
+              f->input->name, repr(phi), repr(t)))
         return -1;
     if (!isfinite(*m))
-        return fail(f, "%s = %g at %s = %.17g, t = %.17g s (not finite)", f->output->name, *m, f->input->name, phi, t);
+        return fail(f, "%s = %s at %s = %s, t = %s s (not finite)", f->output->name, repr(*m), f->input->name,
+                    repr(phi), repr(t));
     return 0;
 }
 
@@ -215,11 +240,12 @@ static int read_signs(Fold *f, unsigned char *signs, double t)
     int i;
     if (!f->nz)
         return 0;
-    if (check(f, f->lib->get_event_indicators(f->c, f->z, (size_t)f->nz), "fmi2GetEventIndicators at t = %.17g s", t))
+    if (check(f, f->lib->get_event_indicators(f->c, f->z, (size_t)f->nz), "fmi2GetEventIndicators at t = %s s",
+              repr(t)))
         return -1;
     for (i = 0; i < f->nz; i++) {
         if (isnan(f->z[i]))
-            return fail(f, "event indicator %d is NaN at t = %.17g s", i + 1, t);
+            return fail(f, "event indicator %d is NaN at t = %s s", i + 1, repr(t));
         signs[i] = f->z[i] > 0.0;
     }
     return 0;
@@ -232,22 +258,22 @@ static int event_iteration(Fold *f, int enter, double t)
     FmuLibrary *L = f->lib;
     fmi2EventInfo info;
     int k;
-    if (enter && check(f, L->enter_event_mode(f->c), "fmi2EnterEventMode at t = %.17g s", t))
+    if (enter && check(f, L->enter_event_mode(f->c), "fmi2EnterEventMode at t = %s s", repr(t)))
         return -1;
     for (k = 0;; k++) {
         memset(&info, 0, sizeof info);
-        if (check(f, L->new_discrete_states(f->c, &info), "fmi2NewDiscreteStates at t = %.17g s", t))
+        if (check(f, L->new_discrete_states(f->c, &info), "fmi2NewDiscreteStates at t = %s s", repr(t)))
             return -1;
         if (info.terminateSimulation)
-            return fail(f, "the FMU asked to terminate the simulation at t = %.17g s", t);
+            return fail(f, "the FMU asked to terminate the simulation at t = %s s", repr(t));
         if (!info.newDiscreteStatesNeeded)
             break;
         if (k == MAX_EVENT_ITERATIONS)
-            return fail(f, "no end of the event iteration after %d rounds at t = %.17g s", MAX_EVENT_ITERATIONS, t);
+            return fail(f, "no end of the event iteration after %d rounds at t = %s s", MAX_EVENT_ITERATIONS, repr(t));
     }
     f->has_next_event = info.nextEventTimeDefined == fmi2True;
     f->next_event_time = info.nextEventTime;
-    if (check(f, L->enter_continuous_time_mode(f->c), "fmi2EnterContinuousTimeMode at t = %.17g s", t))
+    if (check(f, L->enter_continuous_time_mode(f->c), "fmi2EnterContinuousTimeMode at t = %s s", repr(t)))
         return -1;
     f->cached = 0;
     return read_signs(f, f->signs, t);
@@ -265,12 +291,12 @@ static int start(Fold *f, double t0, double phi, double p)
         return -1;
     f->initialized = 1;
     f->p_sent = NAN;
-    if (check(f, L->setup_experiment(f->c, fmi2False, 0.0, t0, fmi2False, 0.0), "fmi2SetupExperiment(t0 = %.17g s)",
-              t0)
+    if (check(f, L->setup_experiment(f->c, fmi2False, 0.0, t0, fmi2False, 0.0), "fmi2SetupExperiment(t0 = %s s)",
+              repr(t0))
         || set_parameters(f) || send_pressure(f, p)
         || check(f, L->enter_initialization_mode(f->c), "fmi2EnterInitializationMode")
-        || check(f, L->set_real(f->c, &vr, 1, &phi), "fmi2SetReal(%s = %.17g) at initialization", f->input->name,
-                 phi)
+        || check(f, L->set_real(f->c, &vr, 1, &phi), "fmi2SetReal(%s = %s) at initialization", f->input->name,
+                 repr(phi))
         || check(f, L->exit_initialization_mode(f->c), "fmi2ExitInitializationMode"))
         return -1;
     if (L->model_exchange && event_iteration(f, 0, t0))
@@ -308,12 +334,13 @@ static int evaluate(Fold *f, double t, double phi, double p, int switch_branch, 
     }
     f->message[0] = '\0';
     if (t != f->t_fmu) {
-        if (check(f, L->set_time(f->c, t), "fmi2SetTime(%.17g s)", t))
+        if (check(f, L->set_time(f->c, t), "fmi2SetTime(%s s)", repr(t)))
             return -1;
         f->t_fmu = t;
     }
     if (send_pressure(f, p)
-        || check(f, L->set_real(f->c, &vr, 1, &phi), "fmi2SetReal(%s = %.17g) at t = %.17g s", f->input->name, phi, t))
+        || check(f, L->set_real(f->c, &vr, 1, &phi), "fmi2SetReal(%s = %s) at t = %s s", f->input->name, repr(phi),
+                 repr(t)))
         return -1;
     if (switch_branch) {
         unsigned char *now = f->signs + f->nz;
@@ -358,9 +385,9 @@ static int pressure_factor(Fold *f, double p, double *factor)
         *factor = p > 0.0 ? p / f->p_attribute : 0.0;
         return 0;
     }
-    return fail(f, "the pressure state is %.17g Pa, but the FMU has no input '%s' and its parameter p is %.17g Pa: "
+    return fail(f, "the pressure state is %s Pa, but the FMU has no input '%s' and its parameter p is %s Pa: "
                 "rebuild the FMU with a pressure input, or set pressure_scaling=\"linear\" for a law linear in p",
-                p, "p", f->p_attribute);
+                repr(p), "p", repr(f->p_attribute));
 }
 
 /* The FMU's input for the joint angle q at time t: angle_scale * q, held at the input's
@@ -371,17 +398,17 @@ static int law_input(Fold *f, double q, double t, double *phi)
     const FmuVariable *v = f->input;
     double x = f->angle_scale * q;
     if (!isfinite(x))
-        return fail(f, "the joint angle is %g at t = %.17g s (not finite)", q, t);
+        return fail(f, "the joint angle is %s at t = %s s (not finite)", repr(q), repr(t));
     if (f->limit_tolerance > 0.0) {
         if (v->has_max && x > v->max) {
             if (x - v->max > f->limit_tolerance)
-                return fail(f, "%s = %.17g at t = %.17g s is beyond the input's max %.17g by more than "
-                            "limit_tolerance = %g", v->name, x, t, v->max, f->limit_tolerance);
+                return fail(f, "%s = %s at t = %s s is beyond the input's max %s by more than "
+                            "limit_tolerance = %s", v->name, repr(x), repr(t), repr(v->max), repr(f->limit_tolerance));
             x = v->max;
         } else if (v->has_min && x < v->min) {
             if (v->min - x > f->limit_tolerance)
-                return fail(f, "%s = %.17g at t = %.17g s is beyond the input's min %.17g by more than "
-                            "limit_tolerance = %g", v->name, x, t, v->min, f->limit_tolerance);
+                return fail(f, "%s = %s at t = %s s is beyond the input's min %s by more than "
+                            "limit_tolerance = %s", v->name, repr(x), repr(t), repr(v->min), repr(f->limit_tolerance));
             x = v->min;
         }
     }
@@ -448,10 +475,10 @@ static int accept(Fold *f, mjData *d, mjtNum *s)
         int follow = !f->events_at_steps;
         if (evaluate(f, t, phi, p, follow, &M)
             || check(f, L->completed_integrator_step(f->c, fmi2True, &enter, &terminate),
-                     "fmi2CompletedIntegratorStep at t = %.17g s", t))
+                     "fmi2CompletedIntegratorStep at t = %s s", repr(t)))
             return -1;
         if (terminate)
-            return fail(f, "the FMU asked to terminate the simulation at t = %.17g s", t);
+            return fail(f, "the FMU asked to terminate the simulation at t = %s s", repr(t));
         if ((enter && follow) || (f->has_next_event && t >= f->next_event_time)) {
             if (event_iteration(f, 1, t) || evaluate(f, t, phi, p, follow, &M))
                 return -1;
@@ -460,10 +487,10 @@ static int accept(Fold *f, mjData *d, mjtNum *s)
         fmi2ValueReference vr = f->input->value_reference;
         f->message[0] = '\0';
         if (send_pressure(f, p)
-            || check(f, L->set_real(f->c, &vr, 1, &phi), "fmi2SetReal(%s = %.17g) at t = %.17g s", f->input->name,
-                     phi, t)
-            || check(f, L->do_step(f->c, f->t_fmu, t - f->t_fmu, fmi2True), "fmi2DoStep(%.17g s, %.17g s)", f->t_fmu,
-                     t - f->t_fmu)
+            || check(f, L->set_real(f->c, &vr, 1, &phi), "fmi2SetReal(%s = %s) at t = %s s", f->input->name,
+                     repr(phi), repr(t))
+            || check(f, L->do_step(f->c, f->t_fmu, t - f->t_fmu, fmi2True), "fmi2DoStep(%s s, %s s)",
+                     repr(f->t_fmu), repr(t - f->t_fmu))
             || read_moment(f, &f->m_held, t, phi))
             return -1;
         f->t_fmu = t;
