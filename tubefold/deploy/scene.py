@@ -262,7 +262,7 @@ FIELDS: tuple[Field, ...] = (
     _f("ground_distance", "mujoco", "optional-float", None, "m", "the ground's distance below the base's axis "
        "(default R0: the tube lies on it)", _optional(_nonnegative)),
     _f("friction", "mujoco", "float", 1.0, "", "Coulomb friction of every contact", _nonnegative),
-    _f("contact_time", "mujoco", "float", 1e-3, "s", "the contacts' time constant (critically damped)",
+    _f("contact_time", "mujoco", "float", 5e-4, "s", "the contacts' time constant (critically damped)",
        _positive),
     _f("contact_margin", "mujoco", "optional-float", None, "m", "the distance at which contacts start (default "
        "R0 / 10)", _optional(_nonnegative)),

@@ -44,6 +44,9 @@ __all__ = ["deploy", "build_model", "MujocoDeployment", "MujocoError", "hermite_
 LAWS = ("plugin", "callback")
 #: The nudge [rad of psi] that puts a fold just beyond a breakpoint of its law after a cut step.
 NUDGE = 2e-12
+#: While segments are in contact (within their margin), MuJoCo's step is cut into this
+#: many: the contacts' forces, and their work, are resolved over their short duration.
+CONTACT_SUBSTEPS = 10
 #: A fold that strikes its stop this many times within CHATTER_STEPS steps rests on it.
 CHATTER_IMPACTS, CHATTER_STEPS = 3, 10
 
@@ -427,6 +430,17 @@ def _impact(model, data, j: int, restitution: float) -> float:
     return 0.5 * float(v @ M @ v - v1 @ M @ v1)
 
 
+def _moved(data) -> None:
+    """After the state was set or changed between steps (a rewind, a nudge, an impact):
+    MuJoCo's flags of what it computed lazily (the energies, the post-constraint forces
+    of the force sensors, the subtree velocities) are cleared, so that the next step's
+    sensors are of the new state (MuJoCo 4.1's mj_setState leaves them)."""
+    data.flg_energypos = 0
+    data.flg_energyvel = 0
+    data.flg_rnepost = 0
+    data.flg_subtreevel = 0
+
+
 def _check_until(until: Optional[str], damped: bool) -> str:
     if until is None:
         return "settled" if damped else "deployed"
@@ -541,13 +555,21 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
         else:
             mujoco.mj_forward(model, data)  # the plugin's M at the start
             rows_m.append([float(data.plugin_state[a]) for a in moment_adr])
+        fine = False  # in contact: MuJoCo's step divided into CONTACT_SUBSTEPS
         while True:
+            hs = h / CONTACT_SUBSTEPS if fine else h
+            model.opt.timestep = hs
             t0 = data.time
             q0 = data.qpos[:nf].tolist()
             v0 = data.qvel[:nf].tolist()
             w_law = sum(float(data.plugin_state[a]) for a in work_adr) if plugin else law_work_cb
             mujoco.mj_getState(model, data, state, spec)
             mujoco.mj_step(model, data)
+            if contact and not fine and data.ncon:  # a contact began within the step: again, finer
+                mujoco.mj_setState(model, data, state, spec)
+                _moved(data)
+                fine = True
+                continue
             record(t0, q0, v0, w_law, data.sensordata)  # the sensors of the step's start (mj_step's mj_forward)
             steps += 1
             q1 = data.qpos[:nf].tolist()
@@ -555,15 +577,16 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
                     for k in (levels.crossing(j, q1[j]),) if k is not None]
             if hits:  # the step again, cut where the first crossing happens
                 v1 = data.qvel[:nf].tolist()
-                s, j, k = min((hermite_root(q0[i] - levels.levels[r], q1[i] - levels.levels[r], h * v0[i],
-                                            h * v1[i]), i, r) for i, r in hits)
+                s, j, k = min((hermite_root(q0[i] - levels.levels[r], q1[i] - levels.levels[r], hs * v0[i],
+                                            hs * v1[i]), i, r) for i, r in hits)
                 level, upward = levels.levels[k], q1[j] > levels.levels[k]
                 mujoco.mj_setState(model, data, state, spec)
-                model.opt.timestep = max(s, 1e-9) * h
+                _moved(data)
+                model.opt.timestep = max(s, 1e-9) * hs
                 try:
                     mujoco.mj_step(model, data)
                 finally:
-                    model.opt.timestep = h
+                    model.opt.timestep = hs
                 event_steps += 1
                 if plugin:
                     m_end = [float(data.plugin_state[a]) for a in moment_adr]
@@ -578,6 +601,7 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
                 else:  # just beyond the breakpoint: the next step starts on the branch there
                     data.qpos[j] = level + (NUDGE if upward else -NUDGE)
                     levels.passed(j, k, upward)
+                _moved(data)
                 q1 = data.qpos[:nf].tolist()
                 q_end = q1[:]
                 if not levels.stop[k]:
@@ -596,6 +620,7 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
                     resting[i] = False
                     model.jnt_limited[i] = 0
                     recent[i] = []
+            fine = contact and data.ncon > 0
             t1 = data.time
             if not deployed.done:
                 dt = t1 - t0
@@ -628,6 +653,7 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
                 break
             if progress is not None and steps % progress_every == 0:
                 progress(min(t1 / t_max, 1.0), t1)
+        model.opt.timestep = h
         mujoco.mj_forward(model, data)  # the last state's sensors
         w_law = sum(float(data.plugin_state[a]) for a in work_adr) if plugin else law_work_cb
         record(data.time, data.qpos[:nf].tolist(), data.qvel[:nf].tolist(), w_law, data.sensordata)

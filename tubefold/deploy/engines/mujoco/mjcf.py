@@ -46,6 +46,10 @@ STOP_IMPEDANCE = 0.9999
 #: The plugin holds the law at the end of its domain (|phi| = pi/2, the stop) while a
 #: fold presses this far [rad of phi] into its stop's compliance; beyond, an error.
 LIMIT_TOLERANCE = 0.05
+#: solimp of the contacts: the impedance rises from 0 at first touch (a force that sets
+#: in smoothly, so that the steps integrate it, and its work, to their order) to 0.95
+#: over 1 mm.
+CONTACT_SOLIMP = "0 0.95 0.001 0.5 2"
 #: How the plugin drives the FMU: model exchange where offered, or the one named.
 INTERFACES = ("auto", "model-exchange", "co-simulation")
 
@@ -167,7 +171,7 @@ def model_xml(zfold: ZFold, timestep: float, *, law: str = "plugin", fmu: str | 
     default = ET.SubElement(root, "default")
     ET.SubElement(default, "geom", type="capsule", size=_num(R), rgba="0.85 0.75 0.55 1",
                   friction=f"{_num(zfold.friction)} 0.005 0.0001", solref=f"{_num(zfold.contact_time)} 1",
-                  margin=_num(margin), condim="3")
+                  margin=_num(margin), condim="3", solimp=CONTACT_SOLIMP)
     ET.SubElement(default, "joint", type="hinge", limited="true", range=f"{_num(-math.pi)} {_num(math.pi)}",
                   damping=_num(zfold.damping_coefficient),
                   solreflimit=_stop_solref(zfold, timestep),
