@@ -34,7 +34,7 @@ by a step to 6900 Pa at t = 0, in space:
   hinges sit, ``fold_tilts`` [rad] (each fold's hinge axis turned about its segment out
   of the chain's normal), ``gravity_normal`` [m/s^2] (gravity's component normal to the
   chain's plane), ``ground`` ("none" or "plane": a plane across gravity,
-  ``ground_distance`` [m] below the base's axis, default R0), ``friction``,
+  ``ground_distance`` [m] below the base's axis, default R0 + the margin), ``friction``,
   ``contact_time`` [s] and ``contact_margin`` [m] of the contacts, ``stops`` ("impact":
   located Newton impacts; "limit": MuJoCo's joint limits, ``stop_duration`` [s] their
   contact time) and ``events`` ("located": MuJoCo's step cut at the law's breakpoints;
@@ -260,12 +260,13 @@ FIELDS: tuple[Field, ...] = (
     _f("ground", "mujoco", "str", "none", "", "none, or plane: a plane across gravity (normal z without "
        "gravity)", _choice(GROUNDS)),
     _f("ground_distance", "mujoco", "optional-float", None, "m", "the ground's distance below the base's axis "
-       "(default R0: the tube lies on it)", _optional(_nonnegative)),
+       "(default R0 + contact_margin: the tube lies on it)", _optional(_nonnegative)),
     _f("friction", "mujoco", "float", 1.0, "", "Coulomb friction of every contact", _nonnegative),
-    _f("contact_time", "mujoco", "float", 5e-4, "s", "the contacts' time constant (critically damped)",
+    _f("contact_time", "mujoco", "float", 2.5e-4, "s", "the contacts' time constant (critically damped; MuJoCo "
+       "takes at least 2 timesteps)",
        _positive),
-    _f("contact_margin", "mujoco", "optional-float", None, "m", "the distance at which contacts start (default "
-       "R0 / 10)", _optional(_nonnegative)),
+    _f("contact_margin", "mujoco", "optional-float", None, "m", "the contacts' skin: their force acts within "
+       "this distance of the capsules and the ground (default R0 / 10)", _optional(_nonnegative)),
     _f("stops", "mujoco", "str", "impact", "", "impact: the stops as located Newton impacts; limit: MuJoCo's "
        "joint limits", _choice(STOPS)),
     _f("stop_duration", "mujoco", "optional-float", None, "s", "a joint limit's contact half-period (default "

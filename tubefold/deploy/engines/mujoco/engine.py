@@ -44,9 +44,12 @@ __all__ = ["deploy", "build_model", "MujocoDeployment", "MujocoError", "hermite_
 LAWS = ("plugin", "callback")
 #: The nudge [rad of psi] that puts a fold just beyond a breakpoint of its law after a cut step.
 NUDGE = 2e-12
-#: While segments are in contact (within their margin), MuJoCo's step is cut into this
-#: many: the contacts' forces, and their work, are resolved over their short duration.
+#: While contacts are on (within their margin) and the tube moves, MuJoCo's step is cut
+#: into this many (a step in which one begins is taken again): the contacts' forces, and
+#: their work, are resolved over their short duration ...
 CONTACT_SUBSTEPS = 10
+#: ... "moves": its kinetic energy above this fraction of the folds' start energy.
+CONTACT_REST = 1e-9
 #: A fold that strikes its stop this many times within CHATTER_STEPS steps rests on it.
 CHATTER_IMPACTS, CHATTER_STEPS = 3, 10
 
@@ -305,14 +308,21 @@ class MujocoDeployment:
         return None if best is None else {"time": best[0], "segments": best[1]}
 
     def contact_summary(self) -> dict:
-        """The contacts: how many pairs touched, how many episodes, the first time of
-        each pair, the largest penetration [m] and the margin [m] it is to stay within."""
-        touched = {k: v for k, v in self.contacts.items() if v["episodes"]}
+        """The contacts: how many pairs came within the margin, how many episodes, the
+        first time of each pair, the margin [m], the largest depth a contact reached into
+        it (``margin - least distance``, <= margin: the capsules never overlapped) and the
+        largest penetration of the capsules themselves (0 unless a contact went through)."""
+        touched = {k: v for k, v in self.contacts.items() if v["episodes"] or v["least_distance_m"] is not None}
         z = self.zfold
-        return {"pairs": len(touched), "episodes": int(sum(v["episodes"] for v in touched.values())),
-                "first_time": min((v["first_time_s"] for v in touched.values()), default=None),
+        margin = z.contact_margin if z.contact_margin is not None else 0.1 * z.radius
+        least = min((v["least_distance_m"] for v in touched.values() if v["least_distance_m"] is not None),
+                    default=None)
+        return {"pairs": sum(1 for v in touched.values() if v["episodes"]),
+                "episodes": int(sum(v["episodes"] for v in touched.values())),
+                "first_time": min((v["first_time_s"] for v in touched.values() if v["first_time_s"] is not None),
+                                  default=None),
+                "margin": margin, "max_depth": None if least is None else margin - least,
                 "max_penetration": max((v["max_penetration_m"] for v in touched.values()), default=0.0),
-                "margin": z.contact_margin if z.contact_margin is not None else 0.1 * z.radius,
                 "by_pair": touched}
 
     def summary(self) -> dict:
@@ -339,6 +349,7 @@ class MujocoDeployment:
             "steps": int(self.steps),
             "event_steps": int(self.event_steps),
             "impacts": int(self.impacts),
+            "fmu_calls": None,  # inside MuJoCo's step: the plugin does not count them
             "wall_s": float(self.wall_s),
             "law": self.law_name,
             "step": float(self.step),
@@ -346,9 +357,10 @@ class MujocoDeployment:
 
 
 class _Contacts:
-    """Each contact sensor's record: the first time it matched after not matching (the
-    packed stack's segments may start in contact: that one counts once they part), the
-    episodes (matched after not matched), the deepest penetration (-dist, >= 0)."""
+    """Each contact sensor's record: the first time it matched (a contact within the
+    margin) after not matching (a pair in contact at the start counts once it has
+    parted), the episodes (matched after not matched), the least distance of the
+    capsules' surfaces (< 0: they overlap, the contact went through its skin)."""
 
     def __init__(self, model, names: list[str]) -> None:
         self.names = names
@@ -356,7 +368,7 @@ class _Contacts:
         k = len(names)
         self.first = np.full(k, np.nan)
         self.episodes = np.zeros(k, dtype=int)
-        self.depth = np.zeros(k)
+        self.least = np.full(k, np.inf)
         self.on: Optional[np.ndarray] = None
 
     def add(self, t: float, sensordata: np.ndarray) -> None:
@@ -371,12 +383,14 @@ class _Contacts:
             if new.any():
                 self.episodes += new
                 self.first[new & np.isnan(self.first)] = t
-            self.depth = np.maximum(self.depth, np.where(found, -sensordata[self.adr + 1], 0.0))
+            self.least = np.minimum(self.least, np.where(found, sensordata[self.adr + 1], np.inf))
             self.on = found
 
     def result(self) -> dict:
         return {n: {"first_time_s": float(self.first[i]) if self.episodes[i] else None,
-                    "episodes": int(self.episodes[i]), "max_penetration_m": float(self.depth[i])}
+                    "episodes": int(self.episodes[i]),
+                    "least_distance_m": float(self.least[i]) if math.isfinite(self.least[i]) else None,
+                    "max_penetration_m": max(0.0, -float(self.least[i])) if math.isfinite(self.least[i]) else 0.0}
                 for i, n in enumerate(self.names)}
 
 
@@ -502,6 +516,7 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
     planar = _planar(zfold)
     settling = Settled(zfold, Chain.of(zfold), tol) if until == "settled" and planar else None
     band = float(fold_potential(zfold, tol))
+    e_scale = float(np.sum(fold_potential(zfold, zfold.initial_phi())))  # the law's energy of the fold
     window = zfold.time_scale()
 
     def sens(name: str) -> int:
@@ -560,12 +575,13 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
             hs = h / CONTACT_SUBSTEPS if fine else h
             model.opt.timestep = hs
             t0 = data.time
+            ncon0 = data.ncon
             q0 = data.qpos[:nf].tolist()
             v0 = data.qvel[:nf].tolist()
             w_law = sum(float(data.plugin_state[a]) for a in work_adr) if plugin else law_work_cb
             mujoco.mj_getState(model, data, state, spec)
             mujoco.mj_step(model, data)
-            if contact and not fine and data.ncon:  # a contact began within the step: again, finer
+            if contact and not fine and data.ncon > ncon0:  # a contact began within the step: again, finer
                 mujoco.mj_setState(model, data, state, spec)
                 _moved(data)
                 fine = True
@@ -620,7 +636,8 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
                     resting[i] = False
                     model.jnt_limited[i] = 0
                     recent[i] = []
-            fine = contact and data.ncon > 0
+            # finer while contacts are on and the tube moves (at rest on them: the full step)
+            fine = contact and data.ncon > 0 and float(data.sensordata[a_kin]) > CONTACT_REST * e_scale
             t1 = data.time
             if not deployed.done:
                 dt = t1 - t0
@@ -629,16 +646,15 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
                                                                or math.copysign(1.0, q1[i]) != start_sign[i]):
                         root = hermite_root(q0[i], q1[i], dt * v0[i], dt * float(data.qvel[i]))
                         deployed.update(t0 + dt * root, [i])
-            if deployed.done:
-                if until == "deployed":
-                    break
-                kinetic = float(data.sensordata[a_kin])  # at t0; the test at t1 recomputes it
+            if deployed.done and until == "deployed":
+                break
+            if until == "settled":
                 if settling is not None:
-                    if settling.settled(q1, lambda: _kinetic(model, data)):
+                    if deployed.done and settling.settled(q1, lambda: _kinetic(model, data)):
                         settle_time = t1
                         break
-                else:
-                    if kinetic > band:
+                else:  # at rest: the kinetic energy (at t0) below the band's for a time scale
+                    if float(data.sensordata[a_kin]) > band:
                         calm_since = math.nan
                     elif math.isnan(calm_since):
                         calm_since = t0
@@ -646,7 +662,7 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
                         settle_time = calm_since
                         break
             if t1 > t_max:
-                if not deployed.done:
+                if not deployed.done and until == "deployed":
                     late = [i + 1 for i, x in enumerate(deployed.zero_times) if math.isnan(x)]
                     raise RuntimeError(f"MuJoCo: not deployed by t = {t_max!r} s: folds {late} have not reached "
                                        f"phi = 0 (phi = {[0.5 * x for x in q1]})")

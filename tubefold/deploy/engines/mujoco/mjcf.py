@@ -20,7 +20,10 @@ included):
   fold closes on, so that the folded stack's layers lie 2 R0 apart;
 * gravity (:func:`gravity_vector`), an optional ground plane across it, contact
   (capsules against capsules and the ground, with friction) except between neighbours
-  (``<exclude>``; their contact is the fold's stop); contact sensors per pair
+  (``<exclude>``; their contact is the fold's stop), acting within MuJoCo's margin
+  (``contact_margin``, a skin on every capsule and the ground: its force rises from 0 at
+  the skin's edge, and the capsules themselves meet only if a contact goes through it);
+  contact sensors per pair
   (``contact_<a>_<b>``, ``ground_<k>``: matches and the least distance; ``ground_force``:
   the net force), the energy sensors and the ``tubefold.power`` sensor (the
   constraints' and the dampers' power);
@@ -168,10 +171,11 @@ def model_xml(zfold: ZFold, timestep: float, *, law: str = "plugin", fmu: str | 
         ET.SubElement(ext, "plugin", plugin=POWER_PLUGIN)
 
     margin = zfold.contact_margin if zfold.contact_margin is not None else 0.1 * R
+    # each geom carries half: MuJoCo adds a pair's
     default = ET.SubElement(root, "default")
     ET.SubElement(default, "geom", type="capsule", size=_num(R), rgba="0.85 0.75 0.55 1",
                   friction=f"{_num(zfold.friction)} 0.005 0.0001", solref=f"{_num(zfold.contact_time)} 1",
-                  margin=_num(margin), condim="3", solimp=CONTACT_SOLIMP)
+                  margin=_num(0.5 * margin), condim="3", solimp=CONTACT_SOLIMP)
     ET.SubElement(default, "joint", type="hinge", limited="true", range=f"{_num(-math.pi)} {_num(math.pi)}",
                   damping=_num(zfold.damping_coefficient),
                   solreflimit=_stop_solref(zfold, timestep),
@@ -179,7 +183,7 @@ def model_xml(zfold: ZFold, timestep: float, *, law: str = "plugin", fmu: str | 
 
     world = ET.SubElement(root, "worldbody")
     if ground:
-        dist = zfold.ground_distance if zfold.ground_distance is not None else R
+        dist = zfold.ground_distance if zfold.ground_distance is not None else R + margin
         nrm = ground_normal(zfold)
         ET.SubElement(world, "geom", name="ground", type="plane", size="0 0 1",
                       pos=_vec([-dist * c for c in nrm]), zaxis=_vec(nrm), rgba="0.3 0.35 0.4 1")

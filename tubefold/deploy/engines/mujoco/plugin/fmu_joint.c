@@ -98,6 +98,7 @@ typedef struct {
     int cached, cache_switched; /* the cache holds M; on the branch of its phi (indicators checked) */
     double t_cache, phi_cache, p_cache, m_cache;  /* the FMU's M at the last evaluation */
     double m_held;           /* CS: the output held through the step */
+    fmi2Status last_status;  /* the last call's (check) */
     char message[512];       /* the FMU's last logged message (warning or worse) */
     char error[2048];
 } Fold;
@@ -171,13 +172,18 @@ static int fail(Fold *f, const char *format, ...)
     return -1;
 }
 
-/* 0 for fmi2OK and fmi2Warning; -1 (a failure naming the call) otherwise. */
-static int check(Fold *f, fmi2Status s, const char *format, ...)
+/* A call's status: 0 for fmi2OK and fmi2Warning, -1 (a failure naming the call) otherwise.
+ * A macro, so that the message's arguments are evaluated only on a failure (the status,
+ * the call, once: kept in the fold). */
+#define check(F, STATUS, ...)                                                                     \
+    ((F)->last_status = (STATUS), ok_status((F)->last_status) ? 0 : check_failed((F), (F)->last_status, __VA_ARGS__))
+
+static int ok_status(fmi2Status s) { return s == fmi2OK || s == fmi2Warning; }
+
+static int check_failed(Fold *f, fmi2Status s, const char *format, ...)
 {
     char call[256];
     va_list ap;
-    if (s == fmi2OK || s == fmi2Warning)
-        return 0;
     va_start(ap, format);
     vsnprintf(call, sizeof call, format, ap);
     va_end(ap);
