@@ -32,7 +32,7 @@ import numpy as np
 
 from ...criteria import SETTLE_T_MAX, SETTLE_TOL, Deployed, Settled
 from ...joints import fold_law
-from ...loads import fold_potential
+from ...loads import FoldVolumes, fold_potential, pressure_source
 from ...mechanics import Chain
 from ...scene import HALF_PI, ZFold
 from .mjcf import INTERFACES, LIMIT_TOLERANCE, hinge_at_edge, model_xml, segment_pairs
@@ -104,13 +104,35 @@ def build_model(zfold: ZFold, timestep: float, *, law: str = "plugin", fmu: Opti
 
     if law not in LAWS:
         raise ValueError(f"law must be one of {', '.join(LAWS)}; got {law!r}")
+    scaling = False
     if law == "plugin":
         from .build import load_plugin
 
         load_plugin()
         fmu = fmu or default_fmu()
-    xml = model_xml(zfold, timestep, law=law, fmu=fmu, interface=interface, events=events)
+        scaling = zfold.has_gas and not fmu_has_input(fmu, "p")
+    xml = model_xml(zfold, timestep, law=law, fmu=fmu, interface=interface, events=events,
+                    pressure_scaling=scaling)
     return mujoco.MjModel.from_xml_string(xml), xml
+
+
+def fmu_has_input(fmu: str | Path, name: str) -> bool:
+    """Whether the FMU (an .fmu or an unpacked directory) declares a Real input ``name``."""
+    import xml.etree.ElementTree as ET
+    import zipfile
+
+    path = Path(fmu)
+    try:
+        if path.is_dir():
+            text = (path / "modelDescription.xml").read_bytes()
+        else:
+            with zipfile.ZipFile(path) as z:
+                text = z.read("modelDescription.xml")
+    except (OSError, KeyError, zipfile.BadZipFile):
+        return False  # the plugin says what is wrong with it
+    root = ET.fromstring(text)
+    return any(v.get("name") == name and v.get("causality") == "input" and v.find("Real") is not None
+               for v in root.iter("ScalarVariable"))
 
 
 class _Callback:
@@ -123,21 +145,22 @@ class _Callback:
         self.nf = zfold.folds
         self.adr = int(model.sensor_adr[model.sensor("power").id])
         self.levels = levels
+        self.pressure = [zfold.pressure] * zfold.folds  # each fold's [Pa], set by the runner with a gas
 
-    def moment(self, phi: float) -> float:
-        """M [N m] at phi, held at the stop |phi| = pi/2 within LIMIT_TOLERANCE beyond it (as
-        the plugin's limit_tolerance)."""
+    def moment(self, phi: float, p: Optional[float] = None) -> float:
+        """M [N m] at phi and the gauge pressure p [Pa] (None: the scene's), held at the
+        stop |phi| = pi/2 within LIMIT_TOLERANCE beyond it (as the plugin's limit_tolerance)."""
         if abs(phi) > HALF_PI:
             if abs(phi) - HALF_PI > LIMIT_TOLERANCE:
                 raise ValueError(f"phi = {phi!r} rad is beyond the stop pi/2 by more than {LIMIT_TOLERANCE} rad")
             phi = math.copysign(HALF_PI, phi)
-        return self.law(phi)
+        return self.law(phi, p)
 
     def passive(self, m, d) -> None:
         """-M(q/2) on each fold, q held inside the fold's levels (the law's branch of the
         step's start, as the plugin's events="steps": within a cut step the law is the
         smooth one of the side it started on)."""
-        f, moment, lv = d.qfrc_passive, self.moment, self.levels
+        f, moment, lv, p = d.qfrc_passive, self.moment, self.levels, self.pressure
         levels, index, stop = lv.levels, lv.index, lv.stop
         for j, q in enumerate(d.qpos[:self.nf].tolist()):
             k = index[j]
@@ -145,7 +168,7 @@ class _Callback:
                 q = levels[k + 1] - NUDGE
             elif q <= levels[k] and not stop[k]:
                 q = levels[k] + NUDGE
-            f[j] -= moment(0.5 * q)
+            f[j] -= moment(0.5 * q, p[j])
 
     def sensor(self, m, d, stage) -> None:
         import mujoco
@@ -201,6 +224,8 @@ class MujocoDeployment:
     base_force: np.ndarray
     base_torque: np.ndarray
     ground_force: np.ndarray
+    pressure: np.ndarray  # each fold's gauge pressure [Pa] at each record
+    gas: Optional[dict]  # the gas's recorded quantities (tubefold.deploy.recorder.GAS_COLUMNS), None without
     deploy_time: float
     zero_times: np.ndarray
     settle_time: float
@@ -264,7 +289,7 @@ class MujocoDeployment:
         criteria.collapse`, as the planar engine reports it)."""
         from ...criteria import collapse
 
-        mw = np.full(self.t.size, self.zfold.wrinkling_moment)
+        mw = np.maximum(self.pressure[:, 0], 0.0) * (0.5 * math.pi * self.zfold.radius ** 3)
         return collapse(self.t, self.base_torque[:, 2], mw)
 
     def tip_speed(self, time: Optional[float] = None) -> float:
@@ -278,7 +303,7 @@ class MujocoDeployment:
         cols = [("t", "s", self.t)]
         for j in range(self.zfold.folds):
             cols += [(f"phi_{j + 1}", "rad", self.phi[:, j]), (f"dphi_{j + 1}", "rad/s", 0.5 * self.dpsi[:, j]),
-                     (f"M_{j + 1}", "N m", self.moments[:, j])]
+                     (f"M_{j + 1}", "N m", self.moments[:, j]), (f"p_{j + 1}", "Pa", self.pressure[:, j])]
         F, T, G = self.base_force, self.base_torque, self.ground_force
         cols += [(f"base_F{a}", "N", F[:, i]) for i, a in enumerate("xyz")]
         cols += [(f"base_M{a}", "N m", T[:, i]) for i, a in enumerate("xyz")]
@@ -287,6 +312,10 @@ class MujocoDeployment:
                  ("law_work", "J", self.law_work), ("contact_work", "J", self.constraint_work),
                  ("damping_work", "J", self.damping_work), ("impact_loss", "J", self.impact_loss),
                  ("balance", "J", self.balance())]
+        if self.gas is not None:
+            from ...recorder import GAS_COLUMNS
+
+            cols += [(f"gas_{k}", GAS_COLUMNS[k], v) for k, v in self.gas.items()]
         return cols
 
     def write_histories(self, path: str | Path, fmt: str = "parquet") -> Path:
@@ -353,7 +382,19 @@ class MujocoDeployment:
             "wall_s": float(self.wall_s),
             "law": self.law_name,
             "step": float(self.step),
+            **({"gas": self.gas_summary()} if self.gas is not None else {}),
         }
+
+    def gas_summary(self) -> dict:
+        """The gas's numbers, as the planar engine's summary has them."""
+        from ...loads import straight_volume
+
+        g = self.gas
+        p = g["p_abs"] - self.zfold.ambient_pressure
+        return {"mass_start": float(g["mass"][0]), "mass_supplied": float(g["supplied_mass"][-1]),
+                "mass_end": float(g["mass"][-1]), "pressure_start": float(p[0]), "pressure_peak": float(np.max(p)),
+                "pressure_end": float(p[-1]), "volume_start": float(g["volume"][0]),
+                "volume_end": float(g["volume"][-1]), "straight_volume": straight_volume(self.zfold)}
 
 
 class _Contacts:
@@ -498,8 +539,6 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
     tol = float(settle_tol)
     if not (math.isfinite(tol) and 0.0 < tol < zfold.phi0):
         raise ValueError(f"settle_tol = {settle_tol!r} rad must be > 0 and below phi0 = {zfold.phi0!r}")
-    if zfold.has_gas:
-        raise ValueError("the MuJoCo engine runs the constant pressure (gas_model = 'constant') so far")
     located = zfold.events == "located"
     model, xml = build_model(zfold, h, law=law, fmu=fmu, interface=interface,
                              events="steps" if located else "stages")
@@ -512,6 +551,15 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
         model.jnt_limited[:nf] = 0
     levels = _Levels(fold_law(zfold).breakpoints if located else (), impacts_on, data.qpos[:nf].tolist())
     e_rest = zfold.stop_restitution
+    gas = zfold.has_gas
+    volumes = FoldVolumes(zfold, None)
+    pressure = pressure_source(zfold, volumes)
+    p_now = pressure.start(volumes.of((0.5 * data.qpos[:nf]).tolist())[0] if gas else None,
+                           (0.5 * data.qpos[:nf]).tolist())
+    p_prev, h_prev = list(p_now), None
+    rows_p, rows_gas = [list(p_now)], []
+    if gas:
+        rows_gas.append(pressure.row())
 
     planar = _planar(zfold)
     settling = Settled(zfold, Chain.of(zfold), tol) if until == "settled" and planar else None
@@ -531,11 +579,12 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
     a_ground = sens("ground_force") if contact and ground else None
     contacts = _Contacts(model, names)
     plugin = law == "plugin"
-    work_adr, moment_adr = [], []
+    work_adr, moment_adr, pressure_adr = [], [], []
     if plugin:
         ids = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_PLUGIN, f"fold{j + 1}") for j in range(nf)]
         work_adr = [int(model.plugin_stateadr[i]) + 1 for i in ids]
         moment_adr = [a + 2 for a in work_adr]  # the plugin's state: p, work, angle, moment
+        pressure_adr = [a - 1 for a in work_adr]
 
     start_sign = np.sign(data.qpos[:nf]).tolist()
     deployed = Deployed(nf)
@@ -566,8 +615,11 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
         if callback:
             callback.__enter__()
             moment = callback.moment
-            rows_m.append([moment(0.5 * x) for x in data.qpos[:nf].tolist()])
+            rows_m.append([moment(0.5 * x, p) for x, p in zip(data.qpos[:nf].tolist(), p_now)])
+            callback.pressure = list(p_now)
         else:
+            for a, x in zip(pressure_adr, p_now):
+                data.plugin_state[a] = x
             mujoco.mj_forward(model, data)  # the plugin's M at the start
             rows_m.append([float(data.plugin_state[a]) for a in moment_adr])
         fine = False  # in contact: MuJoCo's step divided into CONTACT_SUBSTEPS
@@ -579,6 +631,14 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
             q0 = data.qpos[:nf].tolist()
             v0 = data.qvel[:nf].tolist()
             w_law = sum(float(data.plugin_state[a]) for a in work_adr) if plugin else law_work_cb
+            if gas:  # the pressure over the step: the gas's, extrapolated to the step's middle
+                k = 0.5 * hs / h_prev if h_prev else 0.0
+                p_hold = [a + k * (a - b) for a, b in zip(p_now, p_prev)]
+                if plugin:
+                    for a, x in zip(pressure_adr, p_hold):
+                        data.plugin_state[a] = x
+                else:
+                    callback.pressure = p_hold
             mujoco.mj_getState(model, data, state, spec)
             mujoco.mj_step(model, data)
             if contact and not fine and data.ncon > ncon0:  # a contact began within the step: again, finer
@@ -627,8 +687,8 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
                 if plugin:
                     m_end = [float(data.plugin_state[a]) for a in moment_adr]
             if not plugin:  # the law's work over the step, by the trapezoidal rule
-                m0 = [moment(0.5 * x) for x in q0]
-                m_end = [moment(0.5 * x) for x in q_end]
+                m0 = [moment(0.5 * x, p) for x, p in zip(q0, callback.pressure)]
+                m_end = [moment(0.5 * x, p) for x, p in zip(q_end, callback.pressure)]
                 law_work_cb -= sum(0.5 * (a + b) * (x - y) for a, b, x, y in zip(m0, m_end, q_end, q0))
             rows_m.append(m_end)  # M at the step's end, the approach side at an event (as the planar record)
             for i in range(nf):
@@ -636,6 +696,12 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
                     resting[i] = False
                     model.jnt_limited[i] = 0
                     recent[i] = []
+            if gas:  # the gas over the step, the folds' volumes from the angles at its ends
+                phi1 = [0.5 * x for x in q1]
+                p_prev, p_now, h_prev = p_now, pressure.advance(t0, data.time - t0, volumes.of(phi1)[0], phi1), \
+                    data.time - t0
+                rows_gas.append(pressure.row())
+            rows_p.append(list(p_now))
             # finer while contacts are on and the tube moves (at rest on them: the full step)
             fine = contact and data.ncon > 0 and float(data.sensordata[a_kin]) > CONTACT_REST * e_scale
             t1 = data.time
@@ -650,7 +716,7 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
                 break
             if until == "settled":
                 if settling is not None:
-                    if deployed.done and settling.settled(q1, lambda: _kinetic(model, data)):
+                    if deployed.done and settling.settled(q1, lambda: _kinetic(model, data), p_now if gas else None):
                         settle_time = t1
                         break
                 else:  # at rest: the kinetic energy (at t0) below the band's for a time scale
@@ -695,6 +761,7 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
         moments=np.array(rows_m), tip_velocity=e[:, 15:18], kinetic=e[:, 0],
         potential=e[:, 1], law_work=e[:, 2], constraint_work=work(e[:, 3]), damping_work=work(e[:, 4]),
         impact_loss=e[:, 5], base_force=e[:, 6:9], base_torque=e[:, 9:12], ground_force=e[:, 12:15],
+        pressure=np.array(rows_p), gas=({k: np.array([r[k] for r in rows_gas]) for k in rows_gas[0]} if gas else None),
         deploy_time=deployed.deploy_time, zero_times=np.array(deployed.zero_times), settle_time=settle_time,
         settle_tol=tol, until=until, steps=steps, event_steps=event_steps, impacts=impacts,
         contacts=contacts.result(), wall_s=wall, xml=xml)

@@ -118,7 +118,8 @@ def _stop_solref(zfold: ZFold, timestep: float) -> str:
     return f"{_num(-omega * omega)} {_num(-2.0 * zeta * omega)}"
 
 
-def _plugin_instance(parent: ET.Element, j: int, zfold: ZFold, fmu: str, interface: str, events: str) -> None:
+def _plugin_instance(parent: ET.Element, j: int, zfold: ZFold, fmu: str, interface: str, events: str,
+                     scaling: bool) -> None:
     from ....fmu_src.variables import partition_code
 
     inst = ET.SubElement(parent, "instance", name=f"fold{j + 1}")
@@ -129,18 +130,22 @@ def _plugin_instance(parent: ET.Element, j: int, zfold: ZFold, fmu: str, interfa
         "partition": str(partition_code(zfold.partition)), "phi_reg": _num(zfold.phi_reg),
         "limit_tolerance": _num(LIMIT_TOLERANCE), "events": events,
     }
+    if scaling:  # the FMU's p is a parameter: the gas's pressure scales M (the kink law is linear in p)
+        config["pressure_scaling"] = "linear"
     for key, value in config.items():
         ET.SubElement(inst, "config", key=key, value=value)
 
 
 def model_xml(zfold: ZFold, timestep: float, *, law: str = "plugin", fmu: str | Path | None = None,
-              interface: str = "auto", events: str = "stages") -> str:
+              interface: str = "auto", events: str = "stages", pressure_scaling: bool = False) -> str:
     """The MJCF text of the scene ``zfold`` with MuJoCo's step ``timestep`` [s].  ``law``:
     "plugin" (the fold plugin hosting ``fmu``, written as an absolute path, driven
     through ``interface``) or "callback" (no fold plugin; the ``user`` sensor ``power``
     that the callback fills).  ``events``: the plugin's attribute, "stages" for a model
     stepped as it is (the law's jumps seen where MuJoCo evaluates them), "steps" for a
-    master that cuts the steps at them.  ValueError for a bad argument."""
+    master that cuts the steps at them.  ``pressure_scaling``: the plugin scales M by the
+    pressure its state holds over the FMU's p (an FMU without a p input; docs/theory.md
+    §14).  ValueError for a bad argument."""
     if not (isinstance(timestep, (int, float)) and math.isfinite(timestep) and timestep > 0):
         raise ValueError(f"timestep must be a finite number > 0 [s], got {timestep!r}")
     if law not in ("plugin", "callback"):
@@ -167,7 +172,7 @@ def model_xml(zfold: ZFold, timestep: float, *, law: str = "plugin", fmu: str | 
         ext = ET.SubElement(root, "extension")
         plug = ET.SubElement(ext, "plugin", plugin=PLUGIN_NAME)
         for j in range(nf):
-            _plugin_instance(plug, j, zfold, str(Path(fmu).resolve()), interface, events)
+            _plugin_instance(plug, j, zfold, str(Path(fmu).resolve()), interface, events, pressure_scaling)
         ET.SubElement(ext, "plugin", plugin=POWER_PLUGIN)
 
     margin = zfold.contact_margin if zfold.contact_margin is not None else 0.1 * R
