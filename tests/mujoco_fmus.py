@@ -61,7 +61,7 @@ def build_spring(directory: Path, *, model_exchange: bool = True, description_gu
                  name: str = "LinearSpring.fmu") -> Path:
     """LinearSpring.fmu in ``directory``: the binary compiled with the GUID ``GUID``, the
     modelDescription with ``description_guid``; ``model_exchange=False``: CS only."""
-    from tubefold.fmu_src.build_native import fmi_include_dir
+    from tubefold.fmu_src.native.build import fmi_include_dir
 
     cc = require_compiler()
     stage = directory / (name + ".stage")

@@ -64,7 +64,12 @@ def test_energy_books_close_and_converge_at_order_two():
         d = zf.run(z, "library", h, until="deployed")
         e = d.energy()
         errs.append(e["max_rel_error"])
-        heat.append(abs(e["gas"]["heat_J"]) / e["gas"]["supplied_enthalpy_J"])
+        g = e["gas"]
+        heat.append(abs(g["heat_J"]) / g["supplied_enthalpy_J"])
+        # each piece against the gas model's own book (its update, not the records' quadrature)
+        assert g["supplied_enthalpy_J"] == pytest.approx(g["supplied_enthalpy_model_J"], rel=1e-4)
+        assert g["work_J"] == pytest.approx(g["work_model_J"], rel=1e-3)
+        assert e["pressure_work_J"] == pytest.approx(g["work_J"], rel=1e-12)  # in space p_abs = p_gauge
     assert errs[1] < 1e-3 and heat[1] < 1e-3
     for series in (errs, heat):
         orders = [math.log2(series[i] / series[i + 1]) for i in range(2)]
@@ -95,7 +100,7 @@ def test_supply_events_are_step_ends():
     from tubefold.deploy.loads import supply_of
 
     p_c = supply_of(z).critical_pressure
-    k = np.argmax(d.gas["p_abs"] > p_c)
+    k = np.argmax(d.gas["p_abs"] >= p_c)
     assert 0 < k and abs(d.gas["p_abs"][k] - p_c) <= 1e-6 * p_c  # the step ended where choking ends
 
 
@@ -134,3 +139,19 @@ def test_fmu_with_p_as_a_parameter_refuses_a_changing_pressure(tubekink_fmu):
                          "test_fmu_with_p_as_a_parameter_refuses_a_changing_pressure checks the refusal")
 def test_gas_driven_deploy_time_is_the_same_through_every_law_path():
     """Library, co-simulation, model exchange, FMI 3.0: the gas-driven deploy time."""
+
+
+def test_cli_deploy_json_with_gas(tmp_path, capsys):
+    """`tubefold deploy examples/zfold_gas.toml --json`: the gas's masses and pressures."""
+    import json
+    from pathlib import Path
+
+    from tubefold.cli import main
+
+    scene = Path(__file__).resolve().parents[1] / "examples" / "zfold_gas.toml"
+    assert main(["deploy", str(scene), "--out", str(tmp_path), "--json", "--no-plots", "--step", "2e-4"]) == 0
+    s = json.loads(capsys.readouterr().out)
+    g = s["gas"]
+    assert g["mass_end"] == pytest.approx(g["mass_start"] + g["mass_supplied"], rel=1e-15)
+    assert g["pressure_start"] == 10.0 and g["pressure_start"] < g["pressure_end"] <= g["pressure_peak"] < 6900.0
+    assert s["deploy_time"] == max(s["fold_times"]) and s["energy_error"] < 1e-3

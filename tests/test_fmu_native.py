@@ -1,9 +1,9 @@
 """TubeKinkNative.fmu: the build, the co-simulation interface, derivatives, FMU states.
 
 Built once per session (``native_fmu`` in conftest.py, as ``tubefold build-fmu
---native``).  Checked here: fmpy validate; contents (linux64 and win64 binaries,
+TubeKinkNative``).  Checked here: fmpy validate; contents (linux64 and win64 binaries,
 sources/ with buildDescription.xml); the modelDescription written from
-fmu_src/variables.py with both interfaces and a content GUID; config.h and
+the model's variable table with both interfaces and a content GUID; config.h and
 model_variables.c generated from the same table; glibc symbol versions; co-simulation
 outputs against the library's joint law (tubefold.joint.JointLaw) through fmpy, a plain
 C host and libcosimpy; bad parameters raising in fmpy.simulate_fmu with the reason;
@@ -16,7 +16,6 @@ import math
 import re
 import shutil
 import subprocess
-import sys
 import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
@@ -28,8 +27,6 @@ from support import (FMU, NATIVE_OUTPUTS, NATIVE_VR, compile_native_host, native
                      run_native_host)
 
 ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
 
 VR = NATIVE_VR
 VR_OUT = [VR[n] for n in NATIVE_OUTPUTS]
@@ -107,13 +104,17 @@ def test_fmpy_validate_is_clean(native_fmu):
 def test_contents_binaries_and_sources(native_fmu):
     from fmpy.model_description import read_build_description
 
-    from fmu_src.build_native import C_SOURCES, HEADERS, mingw_compiler
+    from tubefold.fmu_src.models.TubeKink import SPEC
+    from tubefold.fmu_src.native.build import LAYER_HEADERS, layer_sources, platform
 
+    C_SOURCES = layer_sources(2) + SPEC.c_files + ("token.c",)
+    HEADERS = LAYER_HEADERS + SPEC.headers
     with zipfile.ZipFile(native_fmu) as z:
         names = set(z.namelist())
     sources = {f"sources/{n}" for n in C_SOURCES + HEADERS} | {"sources/buildDescription.xml"}
     assert {"modelDescription.xml", "binaries/linux64/TubeKinkNative.so"} | sources <= names
-    assert ("binaries/win64/TubeKinkNative.dll" in names) == (mingw_compiler() is not None)
+    assert ("binaries/win64/TubeKinkNative.dll" in names) == (platform("x86_64-windows").cc() is not None)
+    assert "documentation/licenses/LICENSE.txt" in names
     assert not any(n.startswith("resources/") or n.endswith(".py") for n in names)
     assert not any(Path(n).name.startswith("fmi2") and n.endswith(".h") for n in names)  # the importer brings them
     (bc,) = read_build_description(str(native_fmu), validate=True)
@@ -122,8 +123,9 @@ def test_contents_binaries_and_sources(native_fmu):
 
 
 def test_model_description_has_both_interfaces_from_the_table(native_dir):
-    from fmu_src.model_description import model_description
-    from fmu_src.variables import VARIABLES
+    from tubefold.fmu_src.model_description import model_description
+    from tubefold.fmu_src.models.TubeKink import SPEC
+    from tubefold.fmu_src.models.TubeKink.variables import VARIABLES
 
     md = ET.parse(native_dir / "modelDescription.xml").getroot()
     me, cs = md.find("ModelExchange"), md.find("CoSimulation")
@@ -136,7 +138,7 @@ def test_model_description_has_both_interfaces_from_the_table(native_dir):
     svs = md.find("ModelVariables")
     assert [(sv.get("name"), int(sv.get("valueReference"))) for sv in svs] == [
         (v.name, v.value_reference) for v in VARIABLES]
-    ref = ET.fromstring(model_description("TubeKinkNative", guid=md.get("guid")))
+    ref = ET.fromstring(model_description(SPEC, "TubeKinkNative", guid=md.get("guid")))
     for tag in ("UnitDefinitions", "ModelVariables", "ModelStructure", "DefaultExperiment"):
         assert ET.tostring(md.find(tag)) == ET.tostring(ref.find(tag)), tag
     for v, sv in zip(VARIABLES, svs):  # the declared bounds are the table's
@@ -148,23 +150,28 @@ def test_model_description_has_both_interfaces_from_the_table(native_dir):
 
 
 def test_guid_names_the_content(native_fmu, native_dir, tmp_path):
-    """Two builds of the same sources: the same GUID, the same modelDescription."""
-    from fmu_src.build_native import build_native_fmu
+    """Two builds of the same sources, in other folders: the same GUID, the same bytes
+    (the win64 DLL included: no PE time stamp, a fixed image base)."""
+    from tubefold.fmu_src.build import build_fmu
 
-    again = build_native_fmu(tmp_path / "again", win64=False)
+    again = build_fmu(tmp_path / "again", "TubeKink")
     with zipfile.ZipFile(again) as z:
         xml = z.read("modelDescription.xml")
     assert xml == (native_dir / "modelDescription.xml").read_bytes()
+    assert again.read_bytes() == native_fmu.read_bytes()
     assert re.fullmatch(r"\{[0-9a-f-]{36}\}", native_guid(native_dir))
     with zipfile.ZipFile(native_fmu) as z:
-        assert native_guid(native_dir).encode() in z.read("sources/kink_tables.c")
+        assert native_guid(native_dir).encode() in z.read("sources/token.c")
 
 
-def test_config_h_and_variable_table_are_generated_from_variables_py():
-    from fmu_src.native.generate import HERE, config_header, variables_source
+def test_config_h_and_variable_table_are_generated_from_the_table():
+    from tubefold.fmu_src.native.generate import config_header, stale_config, variables_source
+    from tubefold.fmu_src.registry import MODELS
 
-    assert (HERE / "config.h").read_text(encoding="utf-8") == config_header()
-    assert (HERE / "model_variables.c").read_text(encoding="utf-8") == variables_source()
+    for spec in MODELS.values():
+        assert stale_config(spec) == [], spec.name
+        assert (spec.directory / "config.h").read_text(encoding="utf-8") == config_header(spec)
+        assert (spec.directory / "model_variables.c").read_text(encoding="utf-8") == variables_source(spec)
 
 
 def test_linux_binary_needs_glibc_2_17_at_most_and_no_python(native_dir):
@@ -183,7 +190,7 @@ def test_linux_binary_needs_glibc_2_17_at_most_and_no_python(native_dir):
 
 
 def test_sources_compile_warning_free_and_pedantic(native_dir, tmp_path):
-    from fmu_src.build_native import fmi_include_dir
+    from tubefold.fmu_src.native.build import fmi_include_dir
 
     src = native_dir / "sources"
     for opt in ("-O0", "-O3"):
@@ -306,12 +313,15 @@ def test_numbers_in_messages_are_python_reprs(native_dir):
         status, _, msgs = f.call(f.s.setReal, [VR["R0"]], [x])
         assert status == 3 and msgs[0][2] == (f"fmi2SetReal: R0 = {x!r} m rejected: outside its range "
                                               "[1e-09, 1000.0] m (R0 unchanged)"), msgs
+        f.s.reset()  # out of FMI 2.0's error state
+        f.s.setupExperiment(startTime=0.0)
+        f.s.enterInitializationMode()
     f.s.freeInstance()
 
 
 def test_straight_domain_end_equals_tubefolds(native_dir):
     """The straight partition's domain, computed in C, is tubefold's to the last bit."""
-    from fmu_src.build_native import STRAIGHT_TABLE_SLENDERNESS
+    from tubefold.fmu_src.models.TubeKink.tables import STRAIGHT_TABLE_SLENDERNESS
     from tubefold.kink.geometry import straight_domain_end
 
     table_end = straight_domain_end(STRAIGHT_TABLE_SLENDERNESS)
@@ -371,7 +381,7 @@ def test_directional_derivative_misuse(native_dir):
     assert status == 3 and "valueReference 7 is not an output" in msgs[0][2]
     status, _, msgs = f.call(f.s.getDirectionalDerivative, [VR["M"]], [VR["partition"]], [1.0])
     assert status == 3 and "valueReference 10 is neither the input phi nor a Real parameter" in msgs[0][2]
-    f.close()
+    f.s.freeInstance()  # in FMI 2.0's error state: no fmi2Terminate
 
 
 # ---------------------------------------------------------------------------- FMU states
@@ -398,7 +408,57 @@ def test_fmu_state_round_trip_and_serialization(native_dir):
         assert status == 3 and "not an FMU state" in msgs[0][2], msgs
     assert b.s.getReal(VR_OUT) == at_03  # unchanged
     a.close()
-    b.close()
+    b.s.freeInstance()  # in FMI 2.0's error state: no fmi2Terminate
+
+
+#: fields of the FMI 2.0 layer's state header: (offset, struct format)
+_HEADER = {"type": (8, "<i"), "state": (12, "<i"), "step_discarded": (16, "<i"), "time": (24, "<d"),
+           "last_successful_time": (40, "<d")}
+
+
+@pytest.mark.parametrize("field, value", [("state", 0), ("state", 0x40 << 2), ("state", 1 << 2), ("state", 3),
+                                          ("type", 0), ("step_discarded", 2), ("time", math.nan),
+                                          ("last_successful_time", math.inf)])
+def test_fmu_state_with_a_bad_header_is_refused(native_dir, field, value):
+    """fmi2SetFMUstate refuses a state of the other interface, with a mode that is none
+    or several or the other interface's (Event Mode in co-simulation), times not finite
+    or flags not 0 or 1; the instance keeps its values."""
+    import struct
+
+    f = Slave(native_dir).start({"partition": 2})
+    at = f.outputs_at(0.4)
+    blob = bytearray(f.s.serializeFMUstate(f.s.getFMUstate()))
+    struct.pack_into(_HEADER[field][1], blob, _HEADER[field][0], value)
+    state = f.s.deSerializeFMUstate(bytes(blob))  # only the size and the tag are checked here
+    status, _, msgs = f.call(f.s.setFMUstate, state)
+    assert status == 3 and "not an FMU state of this TubeKinkNative co-simulation instance" in msgs[0][2], msgs
+    assert f.s.getReal(VR_OUT) == at
+    f.s.freeInstance()
+
+
+def test_error_state_after_fmi2_error(native_dir):
+    """After an fmi2Error the instance is in FMI 2.0's error state: fmi2DoStep and the
+    setters are refused, the getters, fmi2SetFMUstate and fmi2Reset are not."""
+    f = Slave(native_dir).start()
+    at = f.outputs_at(0.2)
+    state = f.s.getFMUstate()
+    status, _, msgs = f.call(f.s.setReal, [VR["p"]], [7000.0])  # a fixed parameter after initialization
+    assert status == 3 and "fixed parameter" in msgs[0][2]
+    for call, args in ((f.s.doStep, (1e-3, 1e-3)), (f.s.setReal, ([VR["phi"]], [0.3])), (f.s.terminate, ()),
+                       (f.s.getRealStatus, (2,))):
+        status, _, msgs = f.call(call, *args)
+        assert status == 3 and msgs == [(3, "logStatusError", f"fmi2{call.__name__[0].upper()}"
+                                         f"{call.__name__[1:]}: illegal call sequence: not allowed in Error")], msgs
+    assert f.s.getReal(VR_OUT) == at  # getters: the values as they stand
+    f.s.setFMUstate(state)  # back to the saved state
+    f.s.doStep(1e-3, 1e-3)
+    f.s.setReal([VR["phi"]], [0.5])
+    assert f.call(f.s.setReal, [VR["phi"]], [float("nan")])[0] == 3
+    f.s.reset()  # or to the start
+    f.start({"partition": 1})
+    f.outputs_at(0.3)
+    f.s.freeFMUstate(state)
+    f.close()
 
 
 def test_libcosim_runs_the_native_fmu(native_fmu, native_dir):

@@ -1,7 +1,7 @@
-"""TubeKinkNative.fmu as an FMI 3.0 FMU (issue 12): the FMI 3.0 layer over the same model.
+"""TubeKinkNative.fmu as an FMI 3.0 FMU: the FMI 3.0 layer over the same model.
 
-Built once per module (``build_native_fmu(..., fmi_version=3)``, as ``tubefold build-fmu
---native --fmi-version 3``) next to the FMI 2.0 FMU.  Checked here, through real
+Built once per module (``build_fmu(..., fmi_version=3)``, as ``tubefold build-fmu
+TubeKinkNative --fmi-version 3``) next to the FMI 2.0 FMU.  Checked here, through real
 masters: fmpy validate and the modelDescription (interfaces, flags, units, display
 units, the partition enumeration, the same parameters as FMI 2.0, ModelStructure);
 outputs and derivatives through fmpy's FMU3Slave and FMU3Model equal to the FMI 2.0
@@ -26,12 +26,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-ROOT = Path(__file__).resolve().parents[1]
-if str(ROOT) not in sys.path:
-    sys.path.insert(0, str(ROOT))
+from support import FMU, compile_native_host, native_joint_law, run_native_host
+from tubefold.fmu_src.models.TubeKink.variables import EVENT_INDICATORS, PARTITIONS, VARIABLES
 
-from fmu_src.variables import EVENT_INDICATORS, PARTITIONS, VARIABLES  # noqa: E402
-from support import FMU, compile_native_host, native_joint_law, run_native_host  # noqa: E402
+ROOT = Path(__file__).resolve().parents[1]
 
 OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
 VR = {v.name: v.value_reference for v in VARIABLES}
@@ -47,9 +45,9 @@ TUBES = ((6900.0, 0.03, 1.38), (2.0e4, 0.05, 0.4), (500.0, 0.01, 3.0))
 @pytest.fixture(scope="module")
 def fmus(native_fmu, tmp_path_factory):
     """(FMI 3.0 FMU, FMI 2.0 FMU), built as the CLI does."""
-    from fmu_src.build_native import build_native_fmu
+    from tubefold.fmu_src.build import build_fmu
 
-    return build_native_fmu(tmp_path_factory.mktemp("native3") / "fmi3", fmi_version=3), native_fmu
+    return build_fmu(tmp_path_factory.mktemp("native3") / "fmi3", "TubeKink", fmi_version=3), native_fmu
 
 
 class Unzipped:
@@ -559,6 +557,42 @@ def test_fmu_state_get_set_serialize(fmi3, kind):
         inst.freeInstance()
 
 
+#: fields of the FMI 3.0 layer's state header: (offset, struct format)
+_HEADER = {"state": (12, "<i"), "time": (16, "<d"), "start": (24, "<d"), "stop": (32, "<d"), "stop_defined": (48, "<i")}
+MODES = {"instantiated": 1, "initialization": 2, "event": 4, "continuous-time": 8, "step": 16, "terminated": 32}
+
+
+@pytest.mark.parametrize("kind, field, value", [
+    ("cs", "state", 0), ("cs", "state", 0x40), ("cs", "state", MODES["event"]), ("cs", "state", 3),
+    ("me", "state", MODES["step"]), ("me", "state", 0), ("cs", "time", math.nan), ("me", "time", math.inf),
+    ("cs", "start", math.nan), ("cs", "stop_defined", 2), ("cs", "stop", 1.0),
+])
+def test_fmu_state_with_a_bad_header_is_refused(fmi3, kind, field, value):
+    """fmi3SetFMUState (and fmi3DeserializeFMUState) refuse a state whose mode is none or
+    several of the interface's, or another interface's, whose times are not finite, or
+    whose flags are not 0 or 1; the message says so and the instance keeps its values."""
+    import struct
+
+    log: list = []
+    f = fmi3.open(kind, log=log)
+    f.setFloat64([VR["phi"]], [0.3])
+    blob = bytearray(f.serializeFMUState(f.getFMUState()))
+    good = bytes(blob)
+    offset, fmt = _HEADER[field]
+    struct.pack_into(fmt, blob, offset, value)
+    assert status_of(f.deserializeFMUState, bytes(blob)) == ERROR
+    assert "not an FMU state of this FMU's" in log[-1][2] and "interface" in log[-1][2], log[-1]
+    g = fmi3.open(kind, log=log)
+    state = g.deserializeFMUState(good)  # a good state, then its bytes changed in place
+    ctypes.memmove(state, bytes(blob), len(blob))
+    before = g.getFloat64(VR_OUT)
+    assert status_of(g.setFMUState, state) == ERROR
+    assert "not an FMU state of this FMU's" in log[-1][2]
+    assert g.getFloat64(VR_OUT) == before  # nothing restored
+    for inst in (f, g):
+        inst.freeInstance()
+
+
 def test_fmu_state_of_the_other_interface_is_refused(fmi3):
     cs, me = fmi3.open("cs"), fmi3.open("me", log=[])
     blob = cs.serializeFMUState(cs.getFMUState())
@@ -613,11 +647,11 @@ def _host_lines(out: str, prefix: str) -> list[str]:
 @pytest.fixture(scope="module")
 def hosts(tmp_path_factory):
     """(Linux host, Windows host or None)."""
-    from fmu_src.build_native import mingw_compiler
+    from tubefold.fmu_src.native.build import platform
 
     d = tmp_path_factory.mktemp("host3")
     linux = compile_native_host(d, flags=("-Wpedantic", "-D_POSIX_C_SOURCE=200809L"), source=HOST_C)
-    mingw = mingw_compiler()
+    mingw = platform("x86_64-windows").cc()
     return linux, compile_native_host(d, cc=mingw, flags=("-Wpedantic",), source=HOST_C) if mingw else None
 
 
@@ -714,21 +748,30 @@ def test_windows_dll_under_wine(fmi3, hosts, wine_env, mode):
 
 # ---------------------------------------------------------------------------- the command line
 def test_cli_builds_fmi3(tmp_path):
-    out = subprocess.run([sys.executable, "-m", "tubefold.cli", "build-fmu", "--native", "--fmi-version", "3",
-                          "--out", str(tmp_path)], capture_output=True, text=True, cwd=ROOT)
-    assert out.returncode == 0, out.stdout + out.stderr
-    fmu = tmp_path / "TubeKinkNative.fmu"
+    """``build-fmu TubeKinkNative --fmi-version 3`` and the older ``--native --fmi-version
+    3`` give the same FMU; the pythonfmu kind is refused in FMI 3.0 with the reason."""
+    def cli(*args):
+        return subprocess.run([sys.executable, "-m", "tubefold.cli", "build-fmu", *map(str, args)],
+                              capture_output=True, text=True, cwd=ROOT)
+
+    new = cli("TubeKinkNative", "--fmi-version", "3", "--out", tmp_path / "new")
+    assert new.returncode == 0 and new.stderr == "", new.stdout + new.stderr
+    assert new.stdout.split() == [str(tmp_path / "new" / "TubeKinkNative.fmu")]
+    old = cli("--native", "--fmi-version", "3", "--out", tmp_path / "old")
+    assert old.returncode == 0 and "--kind native" in old.stderr, old.stdout + old.stderr
+    fmu = tmp_path / "new" / "TubeKinkNative.fmu"
+    assert fmu.read_bytes() == (tmp_path / "old" / "TubeKinkNative.fmu").read_bytes()  # byte-reproducible
     with zipfile.ZipFile(fmu) as z:
         assert ET.fromstring(z.read("modelDescription.xml")).get("fmiVersion") == "3.0"
-    bad = subprocess.run([sys.executable, "-m", "tubefold.cli", "build-fmu", "--fmi-version", "3",
-                          "--out", str(tmp_path)], capture_output=True, text=True, cwd=ROOT)
-    assert bad.returncode != 0 and "--native" in bad.stderr
+    bad = cli("TubeKink", "--kind", "python", "--fmi-version", "3", "--out", tmp_path)
+    assert bad.returncode == 2 and "TubeKink.fmu (--kind python) is FMI 2.0 only" in bad.stderr, bad.stderr
 
 
 # ---------------------------------------------------------------------------- rebuilt from sources/
 def test_rebuild_from_sources(fmi3, tmp_path):
     """sources/ and its buildDescription rebuild the x86_64-linux binary with fmpy's CMake
-    build; the rebuilt FMU passes fmpy validate and gives the same outputs (2 ulp)."""
+    build and its defaults; the rebuilt FMU passes fmpy validate and gives the same
+    outputs (2 ulp)."""
     from fmpy.build import build_platform_binary
     from fmpy.validation import validate_fmu
 
@@ -738,8 +781,7 @@ def test_rebuild_from_sources(fmi3, tmp_path):
     shutil.copytree(fmi3.dir, d)
     shutil.rmtree(d / "binaries")
     (tmp_path / "build").mkdir()
-    build_platform_binary(d, build_dir=tmp_path / "build",
-                          cmake_options={"CMAKE_C_STANDARD_LIBRARIES:STRING": "-lm"})
+    build_platform_binary(d, build_dir=tmp_path / "build")
     assert (d / "binaries" / "x86_64-linux" / "TubeKinkNative.so").is_file()
     assert validate_fmu(str(d)) == []
     rebuilt = Unzipped(d)
@@ -763,7 +805,7 @@ def test_host_runs_clean_under_asan_ubsan(fmi3, tmp_path):
     """sources/ and the C host built with AddressSanitizer (leaks included) and UBSan:
     the state-machine cases, a co-simulation sweep (phi outside the domain and NaN
     included) and a model-exchange run report nothing."""
-    from fmu_src.build_native import fmi_include_dir
+    from tubefold.fmu_src.native.build import fmi_include_dir
 
     san = ["-fsanitize=address,undefined", "-fno-sanitize-recover=all", "-g", "-O1", "-std=c99"]
     src = sorted(str(p) for p in (fmi3.dir / "sources").glob("*.c"))

@@ -289,12 +289,12 @@ def _dvolume_mp(t):
 
 CASES = {
     # (thermal, supply, reference supply, start pressure, T0, t_end, what the scheme gets exactly):
-    # each stays in one regime of the orifice
-    "adiabatic-orifice-subsonic": ("adiabatic", lambda: _orifice(), lambda: _ref_orifice(), 4500.0, 280.0, 0.05, ()),
+    # each stays in one regime of the orifice (mp.odefun needs an analytic right-hand side)
+    "adiabatic-orifice-subsonic": ("adiabatic", lambda: _orifice(), lambda: _ref_orifice(), 5500.0, 280.0, 0.05, ()),
     # choked: the mass flow is constant, so m and H are exact
     "adiabatic-orifice-choked": ("adiabatic", lambda: _orifice(), lambda: _ref_orifice(), 300.0, 280.0, 0.05,
                                  ("m", "H")),
-    "isothermal-orifice-subsonic": ("isothermal", lambda: _orifice(), lambda: _ref_orifice(), 4500.0, 280.0, 0.05,
+    "isothermal-orifice-subsonic": ("isothermal", lambda: _orifice(), lambda: _ref_orifice(), 5500.0, 280.0, 0.05,
                                     ()),
     "adiabatic-table": ("adiabatic", lambda: MassFlowSupply(((0.0, 1e-4), (0.05, 6e-4)), TS),
                         lambda: ref.Prescribed(1e-4, 1e-2, TS), 2000.0, 280.0, 0.05, ("m", "H")),
@@ -325,11 +325,15 @@ def test_moving_volume_converges_at_order_2(name, trajectories):
     m, U, H, W, p = trajectories[name]
     errs = {"m": [], "p": [], "H": [], "W": []}
     for n in (40, 80, 160):
-        s = _run(cv, _volume, t_end, n)[-1]
+        states = _run(cv, _volume, t_end, n)
+        s = states[-1]
         errs["m"].append(_rel(s.m, m))
         errs["p"].append(_rel(s.p_abs, p))
         errs["H"].append(_rel(s.enthalpy_supplied, H))
         errs["W"].append(_rel(s.work, W))
+    if isinstance(cv.supply, OrificeSupply):  # the run stayed in the regime it started in
+        assert len({cv.supply.choke_indicator(x.p_abs) < 0.0 for x in states}) == 1
+        assert max(x.p_abs for x in states) < PS
     for key, e in errs.items():
         if key in exact:
             assert max(e) <= 1e-14, (key, e)
@@ -378,7 +382,8 @@ def test_mass_is_start_plus_supplied(thermal, supply):
 @pytest.mark.parametrize("thermal", ["isothermal", "adiabatic"])
 def test_rates_are_the_references(thermal):
     """rates(t, m, T, V, dV/dt) equals the reference's (dm/dt, dT/dt), written from
-    d(m c_v T)/dt = mdot c_p T_s - p dV/dt, at choked, subsonic and shut states."""
+    d(m c_v T)/dt = mdot c_p T_s - p dV/dt, at choked, subsonic and shut states; and
+    energy_rates(t, m, U, V, dV/dt) is the same ODE in (m, U)."""
     cv = ControlVolume(NITROGEN, thermal, _orifice(), start_pressure=100.0)
     for m, T, V, dv in ((1e-5, 250.0, 3e-3, 0.02), (2e-4, 320.0, 3e-3, -0.01), (3e-4, 300.0, 3.5e-3, 0.0),
                         (4e-4, 300.0, 3e-3, 0.1)):
@@ -386,6 +391,15 @@ def test_rates_are_the_references(thermal):
         want = ref.rates(N2, thermal, _ref_orifice(), 0, m, T, V, dv)
         assert abs(got[0] - float(want[0])) <= 1e-15 * abs(float(want[0])) + 1e-300
         assert abs(got[1] - float(want[1])) <= 1e-13 * (abs(float(want[1])) + 1e-9)
+        # the (m, U) form: dU/dt = c_v (T dm/dt + m dT/dt) of the reference's rates
+        U = m * NITROGEN.cv * (T if thermal == "adiabatic" else cv.temperature)
+        dm, dU = cv.energy_rates(0.0, m, U, V, dv)
+        with mp.workdps(30):
+            T_used = T if thermal == "adiabatic" else cv.temperature
+            want = ref.rates(N2, thermal, _ref_orifice(), 0, m, T_used, V, dv)
+            want_dU = N2.cv * (T_used * want[0] + m * want[1])
+        assert abs(dm - float(want[0])) <= 1e-15 * abs(float(want[0]))
+        assert abs(dU - float(want_dU)) <= 1e-13 * (abs(float(want_dU)) + 1e-9)
 
 
 def test_gauge_pressure_and_the_slack_tube():

@@ -74,6 +74,7 @@ __all__ = [
     "Case",
     "MEASURED",
     "PARTITION_NAMES",
+    "build_model",
     "run_case",
     "run_cases",
     "failed_row",
@@ -81,6 +82,7 @@ __all__ = [
     "open_fmu",
     "check_parameter",
     "identity",
+    "UNITS",
 ]
 
 #: The varied and fixed parameters of a case: name -> (kind, default); kind "int",
@@ -133,6 +135,16 @@ COLUMNS: list[tuple[str, str]] = [
     ("stop_impacts", "int"), ("fold_stop_impacts", "ints"), ("energy_error", "float"), ("steps", "int"),
     ("wall_s", "float"), ("worker", "str"),
 ]
+#: The unit of each parameter and measured column: SI, "1" for a dimensionless number or
+#: a count, "" for a name (the parameters' from tubefold.deploy.scene.FIELDS).
+UNITS: dict[str, str] = {
+    **{f.name: (f.unit or ("" if f.kind == "str" else "1")) for f in FIELDS},
+    "deploy_time": "s", "settle_time": "s", "fold_deploy_times": "s", "peak_root_moment": "N m",
+    "peak_base_force": "N", "peak_base_moment": "N m", "collapse_time": "s", "collapse_ratio": "1",
+    "crossing_time": "s", "crossing_segments": "1", "gas_mass_start": "kg", "gas_mass_supplied": "kg",
+    "gas_mass_end": "kg", "pressure_peak": "Pa", "tip_speed": "m/s", "max_fold_rate": "rad/s",
+    "stop_impacts": "1", "fold_stop_impacts": "1", "energy_error": "1", "steps": "1",
+}
 #: The measured columns, null in a row of a case that failed before its run finished.
 MEASURED = [name for name, _ in COLUMNS[COLUMNS.index(("deploy_time", "float")):COLUMNS.index(("wall_s", "float"))]]
 
@@ -233,6 +245,16 @@ def _measure(zfold: ZFold, dep) -> dict:
     }
 
 
+def build_model(params: dict) -> ZFold:
+    """The model of a case's parameters (every name of :data:`PARAMETERS`, or some of
+    them: the others take their defaults); ValueError, naming the parameter, for values
+    the model refuses.  The spec checks every case with it before anything runs."""
+    kw = dict(params)
+    if "perturbation" in kw:
+        kw["perturbation"] = tuple(kw["perturbation"])
+    return ZFold(**kw)
+
+
 def _worker_name() -> str:
     return f"{socket.gethostname()}:{os.getpid()}"
 
@@ -263,7 +285,7 @@ def run_case(case: Case, settings: RunSettings) -> dict:
     row = _row(case, settings)
     t0 = time.perf_counter()
     try:
-        zfold = ZFold(**case.params)
+        zfold = build_model(case.params)
         kw = {"until": settings.until}
         if settings.t_max is not None:
             kw["t_max"] = settings.t_max

@@ -58,13 +58,15 @@ class Recorder:
         self.a: list = []
         self.M: list = []
         self.p: list = []
-        self.gas: Optional[dict] = {k: [] for k in GAS_COLUMNS} if gas else None
+        self.gas: Optional[list] = [] if gas else None  # the gas's states
+        self._source = stepper.pressure
         self.events: dict = {}
         self.add(stepper)
 
     def add(self, s) -> None:
         """The stepper's current point (after a step, or the start)."""
-        k = len(self.t)
+        if s.hits:
+            self.events[len(self.t)] = (list(s.approach), list(s.depart), s.v_before, list(s.M_next))
         self.t.append(s.t)
         self.psi.extend(s.psi)
         self.v.extend(s.v)
@@ -72,12 +74,8 @@ class Recorder:
         self.M.extend(s.M)
         if not self._constant:
             self.p.extend(s.p)
-        if s.hits:
-            self.events[k] = (list(s.approach), list(s.depart), s.v_before, list(s.M_next))
         if self.gas is not None:
-            g = self.gas
-            for name, value in s.pressure.row().items():
-                g[name].append(value)
+            self.gas.append(s.pressure.state)
 
     def arrays(self) -> dict:
         k = len(self.t)
@@ -87,7 +85,11 @@ class Recorder:
                 out[name] = np.tile(np.array(self._p0, dtype=float), (k, 1))
                 continue
             out[name] = np.array(getattr(self, name), dtype=float).reshape(k, -1)
-        out["gas"] = None if self.gas is None else {n: np.array(v, dtype=float) for n, v in self.gas.items()}
+        if self.gas is None:
+            out["gas"] = None
+        else:
+            rows = [self._source.row(st) for st in self.gas]
+            out["gas"] = {n: np.array([r[n] for r in rows], dtype=float) for n in GAS_COLUMNS}
         return out
 
 

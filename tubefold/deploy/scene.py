@@ -386,10 +386,6 @@ class ZFold:
             raise SceneError(f"group must be one of {', '.join(GROUPS)}; got {name!r}")
         return {f.name: self._values[f.name] for f in FIELDS if f.group == name}
 
-    def row(self) -> dict:
-        """Every field as a sweep row holds it (lists for tuples)."""
-        return {f.name: _json_value(f, self._values[f.name]) for f in FIELDS}
-
     def replace(self, **changes: Any) -> "ZFold":
         """A copy with ``changes`` (flat fields), checked as the constructor does."""
         for key in changes:
@@ -410,8 +406,8 @@ class ZFold:
         try:
             law = KinkLaw(self.fold_tube, self.partition, method="exact")  # checks the domain and the fit
         except ValueError as exc:
-            raise SceneError(f"segment_length = {self.segment_length!r} m, radius = {self.radius!r} m, "
-                             f"partition = {self.partition!r}: {exc}") from None
+            raise SceneError(f"{exc} (segment_length = {self.segment_length!r} m, radius = {self.radius!r} m, "
+                             f"partition = {self.partition!r})") from None
         if not self.phi_reg < law.phi_max:
             raise SceneError(f"phi_reg = {self.phi_reg!r} rad must be below the law's domain end "
                              f"{law.phi_max!r} rad")

@@ -54,7 +54,7 @@ def mujoco_paths() -> tuple[Path, Path, str]:
 
 
 def _fmi_headers() -> Path:
-    from ....fmu_src.build_native import fmi_include_dir
+    from ....fmu_src.native.build import fmi_include_dir
 
     return fmi_include_dir()
 

@@ -76,23 +76,24 @@ def hermite_root(p0: float, p1: float, m0: float, m1: float) -> float:
 
 
 def default_fmu() -> Path:
-    """TubeKinkNative.fmu of this tubefold, built once into the user's cache (the
-    plugin's default law)."""
+    """TubeKinkNative.fmu of this tubefold (this machine's binary), built once into the
+    user's cache (the plugin's default law)."""
     import hashlib
 
     import tubefold
 
-    from ....fmu_src import build_native
+    from .... import fmu_src
+    from ....fmu_src.build import build_fmu
     from .build import cache_dir
 
     h = hashlib.sha256()
-    for name in sorted(build_native.HEADERS + build_native.C_SOURCES):
-        if name != build_native.GENERATED:
-            h.update(name.encode() + b"\0" + (build_native.NATIVE / name).read_bytes())
+    root = Path(fmu_src.__file__).resolve().parent
+    for f in sorted([*(root / "native").glob("*.[ch]"), *(root / "models" / "TubeKink").glob("*.[chp]*")]):
+        h.update(f.name.encode() + b"\0" + f.read_bytes())
     folder = cache_dir() / f"TubeKinkNative-{tubefold.__version__}-{h.hexdigest()[:16]}"
-    path = folder / build_native.FMU_NAME
+    path = folder / "TubeKinkNative.fmu"
     if not path.is_file():
-        build_native.build_native_fmu(folder, win64=False)
+        build_fmu(folder, "TubeKink", kind="native", platforms=["x86_64-linux"])
     return path
 
 

@@ -120,7 +120,7 @@ def _stop_solref(zfold: ZFold, timestep: float) -> str:
 
 def _plugin_instance(parent: ET.Element, j: int, zfold: ZFold, fmu: str, interface: str, events: str,
                      scaling: bool) -> None:
-    from ....fmu_src.variables import partition_code
+    from ....fmu_src.models.TubeKink.variables import partition_code
 
     inst = ET.SubElement(parent, "instance", name=f"fold{j + 1}")
     config = {
