@@ -254,3 +254,25 @@ def test_mjcf_for_the_callback_has_no_plugin():
     assert "tubefold.fmu_joint" not in xml and 'name="power"' in xml
     with pytest.raises(ValueError, match="needs the law's FMU"):
         model_xml(ZFold(), 1e-4)
+
+
+def test_a_sweep_in_mujoco(plugin, native_fmu, tmp_path):
+    """engine = "mujoco" in a study's [run]: every case in MuJoCo (the plugin hosting the
+    study's FMU), the rows as the planar engine's, the engine in the case id."""
+    from tubefold.deploy.spec import parse_spec
+    from tubefold.deploy.store import ResultStore
+    from tubefold.deploy.sweep import run_sweep
+
+    text = ('[study]\nname = "mujoco"\n[run]\nengine = "mujoco"\nlaw = "TubeKinkNative.fmu"\n'
+            f'fmu = "{native_fmu}"\nstep = 1e-4\nuntil = "deployed"\n'
+            '[fixed]\ndamping = 0.5\ncontact = "none"\n[grid]\npressure = [6900.0, 13800.0]\n')
+    spec = tmp_path / "study.toml"
+    spec.write_text(text)
+    result = run_sweep(str(spec), str(tmp_path / "out"), workers=0, progress=False)
+    rows = ResultStore(str(tmp_path / "out")).load().to_pylist()
+    assert result.failed == 0 and [r["status"] for r in rows] == ["ok", "ok"]
+    assert {r["engine"] for r in rows} == {"mujoco"}
+    t = sorted((r["pressure"], r["deploy_time"]) for r in rows)
+    assert abs(t[0][1] - 0.7356753) < 1e-5 and abs(t[1][1] / t[0][1] - 2 ** -0.5) < 1e-5
+    planar = parse_spec(text.replace('engine = "mujoco"\n', ""))
+    assert planar.cases[0].case_id not in {r["case_id"] for r in rows}  # the engine is in the id

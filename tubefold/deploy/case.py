@@ -69,6 +69,7 @@ from .scene import CONTACTS, EVENTS, FIELDS, GROUNDS, HINGES, INTEGRATORS, STOPS
 __all__ = [
     "PARAMETERS",
     "LAWS",
+    "ENGINES",
     "COLUMNS",
     "RunSettings",
     "Case",
@@ -114,6 +115,8 @@ def identity(params: dict) -> dict:
     return case_identity(params)
 
 
+#: The engines a study may run its cases in.
+ENGINES = ("planar", "mujoco")
 #: Partitions a case may name.
 PARTITION_NAMES = tuple(PARTITIONS)
 #: Joint laws: the library's table, or one of the two FMUs (one instance per fold).
@@ -125,7 +128,7 @@ LAWS = ("library", "TubeKink.fmu", "TubeKinkNative.fmu")
 COLUMNS: list[tuple[str, str]] = [
     ("case_id", "str"), ("index", "int"),
     *[(name, _COLUMN_KIND[kind]) for name, (kind, _) in PARAMETERS.items()],
-    ("law", "str"), ("step", "float"), ("until", "str"), ("t_max", "float"),
+    ("law", "str"), ("engine", "str"), ("step", "float"), ("until", "str"), ("t_max", "float"),
     ("status", "str"), ("error", "str"),
     ("deploy_time", "float"), ("settle_time", "float"), ("fold_deploy_times", "floats"),
     ("peak_root_moment", "float"), ("peak_base_force", "float"), ("peak_base_moment", "float"),
@@ -162,10 +165,15 @@ class RunSettings:
     t_max: Optional[float] = None
     fmu: Optional[str] = None
     fmu_digest: Optional[str] = None
+    engine: str = "planar"
 
     def identity(self) -> dict:
-        """The settings that enter a case's id (the FMU's path does not)."""
-        return {"law": self.law, "step": self.step, "until": self.until, "t_max": self.t_max}
+        """The settings that enter a case's id (the FMU's path does not; the engine where
+        it is not the planar one, so that the planar studies keep their ids)."""
+        out = {"law": self.law, "step": self.step, "until": self.until, "t_max": self.t_max}
+        if self.engine != "planar":
+            out["engine"] = self.engine
+        return out
 
 
 @dataclass(frozen=True)
@@ -212,6 +220,18 @@ def _law(settings: RunSettings):
     if settings.fmu is None or settings.fmu_digest is None:
         raise ValueError(f"law {settings.law!r} needs the FMU's path and digest in the run settings")
     return open_fmu(settings.fmu, settings.fmu_digest)
+
+
+def _mujoco_run(zfold: ZFold, settings: RunSettings, kw: dict):
+    """The case in MuJoCo (:func:`tubefold.deploy.engines.mujoco.deploy`): "library" in a
+    Python callback, TubeKinkNative.fmu in the plugin (the spec's file where this process
+    sees it, else the worker's own build)."""
+    from .engines import mujoco as engine
+
+    if settings.law == "library":
+        return engine.deploy(zfold, settings.step, law="callback", **kw)
+    fmu = settings.fmu if settings.fmu is not None and Path(settings.fmu).is_file() else None
+    return engine.deploy(zfold, settings.step, law="plugin", fmu=fmu, **kw)
 
 
 # --------------------------------------------------------------------------- the case
@@ -262,8 +282,8 @@ def _worker_name() -> str:
 def _row(case: Case, settings: RunSettings) -> dict:
     """A row with the case's parameters and settings, status "ok" and nothing measured."""
     row: dict = {"case_id": case.case_id, "index": case.index, **case.params,
-                 **settings.identity(), "status": "ok", "error": None, **dict.fromkeys(MEASURED),
-                 "wall_s": None, "worker": None}
+                 **settings.identity(), "engine": settings.engine, "status": "ok", "error": None,
+                 **dict.fromkeys(MEASURED), "wall_s": None, "worker": None}
     for f in FIELDS:
         if f.name in row and f.kind == "floats":
             row[f.name] = [float(x) for x in row[f.name]]
@@ -289,7 +309,10 @@ def run_case(case: Case, settings: RunSettings) -> dict:
         kw = {"until": settings.until}
         if settings.t_max is not None:
             kw["t_max"] = settings.t_max
-        dep = run(zfold, _law(settings), settings.step, **kw)
+        if settings.engine == "mujoco":
+            dep = _mujoco_run(zfold, settings, kw)
+        else:
+            dep = run(zfold, _law(settings), settings.step, **kw)
         row.update(_measure(zfold, dep))
         if dep.until == "settled" and not dep.settled:
             row["status"] = "failed"

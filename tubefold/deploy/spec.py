@@ -6,6 +6,7 @@
     name = "pressure-damping-segments"
 
     [run]                         # the same for every case
+    # engine = "mujoco"           # "planar" (default) or "mujoco" (the scenes' [mujoco] fields)
     law = "library"               # "library", "TubeKink.fmu" or "TubeKinkNative.fmu"
     # fmu = "dist/TubeKink.fmu"   # the FMU of an FMU law (default: built for the study)
     step = 1e-3                   # communication step [s]
@@ -86,7 +87,7 @@ from typing import Optional
 
 import numpy as np
 
-from .case import LAWS, PARAMETERS, Case, RunSettings, build_model, check_parameter, identity
+from .case import ENGINES, LAWS, PARAMETERS, Case, RunSettings, build_model, check_parameter, identity
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -104,7 +105,7 @@ METHODS = ("monte-carlo", "latin-hypercube")
 MAX_CASES = 1_000_000
 _SECTIONS = ("study", "run", "fixed", "grid", "random")
 _STUDY_KEYS = ("name", "description")
-_RUN_KEYS = ("law", "fmu", "step", "until", "t_max", "batch")
+_RUN_KEYS = ("engine", "law", "fmu", "step", "until", "t_max", "batch")
 _RANDOM_KEYS = ("samples", "seed", "method")
 _DISTRIBUTIONS = ("uniform", "normal", "choice")
 
@@ -433,9 +434,15 @@ def _check_cases(params: list[dict], sources, alternatives, hints: dict) -> None
 # ---------------------------------------------------------------------------- the spec
 def _run_settings(run: dict, base_dir: Path) -> tuple[RunSettings, Optional[Path], Optional[int]]:
     _keys("run", run, _RUN_KEYS)
+    engine = run.get("engine", "planar")
+    if engine not in ENGINES:
+        raise SpecError(f"run.engine: must be one of {', '.join(ENGINES)}; got {engine!r}")
     law = run.get("law", "library")
     if law not in LAWS:
         raise SpecError(f"run.law: must be one of {', '.join(LAWS)}; got {law!r}")
+    if engine == "mujoco" and law == "TubeKink.fmu":
+        raise SpecError("run.law: MuJoCo's plugin hosts native FMUs: 'library' (a Python callback) or "
+                        "'TubeKinkNative.fmu'")
     if "step" not in run:
         raise SpecError("run.step: required (the communication step [s])")
     step = _number("run.step", run["step"])
@@ -461,7 +468,7 @@ def _run_settings(run: dict, base_dir: Path) -> tuple[RunSettings, Optional[Path
         fmu = (base_dir / fmu).resolve()
         if not fmu.is_file():
             raise SpecError(f"run.fmu: {str(fmu)!r} is not a file")
-    return RunSettings(law=law, step=step, until=until, t_max=t_max), fmu, batch
+    return RunSettings(law=law, step=step, until=until, t_max=t_max, engine=engine), fmu, batch
 
 
 def study_from_dict(spec: dict, base_dir: str | Path = ".", source: str = "") -> Study:

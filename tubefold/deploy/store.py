@@ -53,7 +53,7 @@ _TYPES = {"str": pa.string(), "int": pa.int64(), "float": pa.float64(), "floats"
 UNITS: dict[str, str] = {
     "case_id": "", "index": "1",
     # the run settings
-    "law": "", "step": "s", "until": "", "t_max": "s", "status": "", "error": "",
+    "law": "", "engine": "", "step": "s", "until": "", "t_max": "s", "status": "", "error": "",
     # the scene's parameters and what a case measured (tubefold.deploy.case.UNITS)
     **CASE_UNITS,
     "wall_s": "s", "worker": "",
