@@ -446,6 +446,8 @@ class _Levels:
         self.levels = [-math.pi if stops else -math.inf] + levels + [math.pi if stops else math.inf]
         self.stop = [stops] + [False] * len(levels) + [stops]
         self.index = [self._find(x) for x in psi0]
+        self.lower = [self.levels[k] for k in self.index]  # each fold's bracket, for the fast test
+        self.upper = [self.levels[k + 1] for k in self.index]
 
     def _find(self, x: float) -> int:
         k = 0
@@ -464,7 +466,15 @@ class _Levels:
 
     def passed(self, j: int, level: int, upward: bool) -> None:
         """Fold j is now beyond the law's ``level``."""
-        self.index[j] = level if upward else level - 1
+        k = self.index[j] = level if upward else level - 1
+        self.lower[j], self.upper[j] = self.levels[k], self.levels[k + 1]
+
+    def inside(self, x: list) -> bool:
+        """Whether every fold is strictly inside its bracket (no level crossed)."""
+        for q, a, b in zip(x, self.lower, self.upper):
+            if not a < q < b:
+                return False
+        return True
 
 
 def _impact(model, data, j: int, restitution: float) -> float:
@@ -591,7 +601,7 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
     deployed = Deployed(nf)
     spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
     state = np.empty(mujoco.mj_stateSize(model, spec))
-    rows_t, rows_q, rows_v, rows_m, rows_e = [], [], [], [], []
+    rows_t, rows_q, rows_v, rows_m, rows_e, rows_w = [], [], [], [], [], []
     impacts, impact_loss, event_steps = 0, 0.0, 0
     recent: list[list[int]] = [[] for _ in range(nf)]  # the steps of each fold's recent impacts
     resting = [False] * nf
@@ -599,15 +609,27 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
     settle_time, calm_since = math.nan, math.nan
     steps = 0
 
+    # the sensors recorded each step, in the order of the rows' columns (see the end)
+    ground_cols = list(range(a_ground, a_ground + 3)) if a_ground is not None else []
+    picked = np.array([a_kin, a_pot, a_pow, a_pow + 1, *range(a_force, a_force + 3),
+                       *range(a_torque, a_torque + 3), *range(a_tip, a_tip + 3), *ground_cols], dtype=int)
+    sd_v, ps_v = data.sensordata, data.plugin_state  # views of MuJoCo's buffers (they do not move)
+
+    def fold_slice(adr: list) -> slice:  # the plugin's states lie 4 apart, fold after fold
+        return slice(adr[0], adr[-1] + 1, 4) if adr and adr == list(range(adr[0], adr[-1] + 1, 4)) else None
+
+    work_s, moment_s = fold_slice(work_adr), fold_slice(moment_adr)
+    if plugin and (work_s is None or moment_s is None):  # pragma: no cover - the MJCF's instances are in order
+        raise RuntimeError("the fold plugins' states are not in the folds' order")
+
     def record(t: float, q: list, v: list, w_law: float, sd) -> None:
         rows_t.append(t)
         rows_q.append(q)
         rows_v.append(v)
-        g = sd[a_ground:a_ground + 3].tolist() if a_ground is not None else [0.0, 0.0, 0.0]
-        rows_e.append((float(sd[a_kin]), float(sd[a_pot]), w_law, float(sd[a_pow]), float(sd[a_pow + 1]),
-                       impact_loss, *sd[a_force:a_force + 3].tolist(), *sd[a_torque:a_torque + 3].tolist(), *g,
-                       *sd[a_tip:a_tip + 3].tolist()))
-        contacts.add(t, sd)
+        rows_e.append(sd[picked].tolist())
+        rows_w.append((w_law, impact_loss))
+        if contacts.names:
+            contacts.add(t, sd)
 
     callback = _Callback(zfold, model, levels) if not plugin else None
     wall0 = time.perf_counter()
@@ -622,16 +644,18 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
             for a, x in zip(pressure_adr, p_now):
                 data.plugin_state[a] = x
             mujoco.mj_forward(model, data)  # the plugin's M at the start
-            rows_m.append([float(data.plugin_state[a]) for a in moment_adr])
+            rows_m.append(ps_v[moment_s].tolist())
         fine = False  # in contact: MuJoCo's step divided into CONTACT_SUBSTEPS
+        qpos_v, qvel_v, opt = data.qpos, data.qvel, model.opt
         while True:
             hs = h / CONTACT_SUBSTEPS if fine else h
-            model.opt.timestep = hs
+            if opt.timestep != hs:
+                opt.timestep = hs
             t0 = data.time
             ncon0 = data.ncon
-            q0 = data.qpos[:nf].tolist()
-            v0 = data.qvel[:nf].tolist()
-            w_law = sum(float(data.plugin_state[a]) for a in work_adr) if plugin else law_work_cb
+            q0 = qpos_v.tolist()
+            v0 = qvel_v.tolist()
+            w_law = float(ps_v[work_s].sum()) if plugin else law_work_cb
             if gas:  # the pressure over the step: the gas's, extrapolated to the step's middle
                 k = 0.5 * hs / h_prev if h_prev else 0.0
                 p_hold = [a + k * (a - b) for a, b in zip(p_now, p_prev)]
@@ -649,9 +673,9 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
                 continue
             record(t0, q0, v0, w_law, data.sensordata)  # the sensors of the step's start (mj_step's mj_forward)
             steps += 1
-            q1 = data.qpos[:nf].tolist()
-            hits = [(j, k) for j in range(nf) if not resting[j]
-                    for k in (levels.crossing(j, q1[j]),) if k is not None]
+            q1 = qpos_v.tolist()
+            hits = [] if levels.inside(q1) else [(j, k) for j in range(nf) if not resting[j]
+                                                 for k in (levels.crossing(j, q1[j]),) if k is not None]
             if hits:  # the step again, cut where the first crossing happens
                 v1 = data.qvel[:nf].tolist()
                 s, j, k = min((hermite_root(q0[i] - levels.levels[r], q1[i] - levels.levels[r], hs * v0[i],
@@ -666,7 +690,7 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
                     model.opt.timestep = hs
                 event_steps += 1
                 if plugin:
-                    m_end = [float(data.plugin_state[a]) for a in moment_adr]
+                    m_end = ps_v[moment_s].tolist()
                 if levels.stop[k]:
                     data.qpos[j] = level
                     impact_loss += _impact(model, data, j, e_rest)
@@ -686,7 +710,7 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
             else:
                 q_end = q1
                 if plugin:
-                    m_end = [float(data.plugin_state[a]) for a in moment_adr]
+                    m_end = ps_v[moment_s].tolist()
             if not plugin:  # the law's work over the step, by the trapezoidal rule
                 m0 = [moment(0.5 * x, p) for x, p in zip(q0, callback.pressure)]
                 m_end = [moment(0.5 * x, p) for x, p in zip(q_end, callback.pressure)]
@@ -738,7 +762,7 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
                 progress(min(t1 / t_max, 1.0), t1)
         model.opt.timestep = h
         mujoco.mj_forward(model, data)  # the last state's sensors
-        w_law = sum(float(data.plugin_state[a]) for a in work_adr) if plugin else law_work_cb
+        w_law = float(ps_v[work_s].sum()) if plugin else law_work_cb
         record(data.time, data.qpos[:nf].tolist(), data.qvel[:nf].tolist(), w_law, data.sensordata)
     except fatal as exc:
         raise MujocoError(f"at t = {data.time!r} s: {exc}") from None
@@ -750,6 +774,8 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
         progress(1.0, data.time)
     t = np.array(rows_t)
     e = np.array(rows_e)
+    w = np.array(rows_w)
+    ground_f = e[:, 16:19] if a_ground is not None else np.zeros((t.size, 3))
     dt = np.diff(t)
 
     def work(power: np.ndarray) -> np.ndarray:  # the trapezoidal rule over the steps' starts
@@ -759,9 +785,9 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
              else "the library law in a MuJoCo callback")
     return MujocoDeployment(
         zfold=zfold, step=h, law_name=label, t=t, psi=np.array(rows_q), dpsi=np.array(rows_v),
-        moments=np.array(rows_m), tip_velocity=e[:, 15:18], kinetic=e[:, 0],
-        potential=e[:, 1], law_work=e[:, 2], constraint_work=work(e[:, 3]), damping_work=work(e[:, 4]),
-        impact_loss=e[:, 5], base_force=e[:, 6:9], base_torque=e[:, 9:12], ground_force=e[:, 12:15],
+        moments=np.array(rows_m), tip_velocity=e[:, 10:13], kinetic=e[:, 0],
+        potential=e[:, 1], law_work=w[:, 0], constraint_work=work(e[:, 2]), damping_work=work(e[:, 3]),
+        impact_loss=w[:, 1], base_force=e[:, 4:7], base_torque=e[:, 7:10], ground_force=ground_f,
         pressure=np.array(rows_p), gas=({k: np.array([r[k] for r in rows_gas]) for k in rows_gas[0]} if gas else None),
         deploy_time=deployed.deploy_time, zero_times=np.array(deployed.zero_times), settle_time=settle_time,
         settle_tol=tol, until=until, steps=steps, event_steps=event_steps, impacts=impacts,
