@@ -775,7 +775,7 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
     t = np.array(rows_t)
     e = np.array(rows_e)
     w = np.array(rows_w)
-    ground_f = e[:, 16:19] if a_ground is not None else np.zeros((t.size, 3))
+    ground_f = e[:, 13:16] if a_ground is not None else np.zeros((t.size, 3))
     dt = np.diff(t)
 
     def work(power: np.ndarray) -> np.ndarray:  # the trapezoidal rule over the steps' starts
