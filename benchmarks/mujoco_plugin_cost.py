@@ -17,8 +17,8 @@ the loop but the callback's), from the folded start, each round from the same st
   MuJoCo's plain step, what a user's loop would run);
 * ``plugin, LinearSpring``: the plugin hosting a trivial spring FMU (tau = k theta;
   tests/mujoco_spring/spring.c): the plugin's and FMI's own cost, without the law;
-* ``callback``: the library's law in ``mujoco.set_mjcb_passive`` (as benchmarks/
-  mujoco_peer.py had it).
+* ``callback``: the library's law in ``mujoco.set_mjcb_passive`` (held at the stop as
+  the plugin holds it).
 
 Each round times every variant once, in turn (a burst of load hits all alike); the
 table has the best round's time per step and the median over rounds of each variant's

@@ -144,8 +144,8 @@ def model_xml(zfold: ZFold, timestep: float, *, law: str = "plugin", fmu: str | 
     that the callback fills).  ``events``: the plugin's attribute, "stages" for a model
     stepped as it is (the law's jumps seen where MuJoCo evaluates them), "steps" for a
     master that cuts the steps at them.  ``pressure_scaling``: the plugin scales M by the
-    pressure its state holds over the FMU's p (an FMU without a p input; docs/theory.md
-    §14).  ValueError for a bad argument."""
+    pressure its state holds over the FMU's p (an FMU without a p input;
+    docs/theory.md §14).  ValueError for a bad argument."""
     if not (isinstance(timestep, (int, float)) and math.isfinite(timestep) and timestep > 0):
         raise ValueError(f"timestep must be a finite number > 0 [s], got {timestep!r}")
     if law not in ("plugin", "callback"):

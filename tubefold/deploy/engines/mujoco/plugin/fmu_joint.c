@@ -14,8 +14,8 @@
  * default): where an indicator has changed sign since the last evaluation, the plugin
  * enters event mode at that evaluation, lets the FMU update its discrete states (the
  * law's branch) and reads M on the branch entered; so M is the law at phi, and a jump
- * of the law is seen by the integrator within the step it falls in (docs/theory.md
- * §14: first order at each such step).  events="steps": the branch changes only at an
+ * of the law is seen by the integrator within the step it falls in
+ * (docs/theory.md §14: first order at each such step).  events="steps": the branch changes only at an
  * evaluation at the time of the last accepted point (the step's start, or mj_forward
  * between steps); an integrator's later stages see the active branch continued, a
  * smooth law: what a master that cuts MuJoCo's step at the law's breakpoints needs.
