@@ -39,9 +39,11 @@ def require_compiler() -> str:
     return cc
 
 
-def model_description(guid: str, model_exchange: bool = True) -> str:
+def model_description(guid: str, model_exchange: bool = True, p_parameter: bool = False) -> str:
     rows = []
     for name, vr, causality, variability, start in VARIABLES:
+        if p_parameter and name == "p":  # the same binary; p declared as a parameter
+            causality, variability = "parameter", "fixed"
         initial = ' initial="exact"' if causality == "parameter" else ""
         attr = f' start="{start}"' if start is not None else ""
         rows.append(f'    <ScalarVariable name="{name}" valueReference="{vr}" causality="{causality}" '
@@ -58,9 +60,10 @@ def model_description(guid: str, model_exchange: bool = True) -> str:
 
 
 def build_spring(directory: Path, *, model_exchange: bool = True, description_guid: str = GUID,
-                 name: str = "LinearSpring.fmu") -> Path:
+                 name: str = "LinearSpring.fmu", p_parameter: bool = False) -> Path:
     """LinearSpring.fmu in ``directory``: the binary compiled with the GUID ``GUID``, the
-    modelDescription with ``description_guid``; ``model_exchange=False``: CS only."""
+    modelDescription with ``description_guid``; ``model_exchange=False``: CS only;
+    ``p_parameter``: p declared a parameter, not an input."""
     from tubefold.fmu_src.native.build import fmi_include_dir
 
     cc = require_compiler()
@@ -71,7 +74,7 @@ def build_spring(directory: Path, *, model_exchange: bool = True, description_gu
            f'-DSPRING_GUID="{GUID}"', str(SPRING_C), "-o", str(lib), "-lm"]
     res = subprocess.run(cmd, capture_output=True, text=True)
     assert res.returncode == 0 and not res.stderr, res.stderr
-    (stage / "modelDescription.xml").write_text(model_description(description_guid, model_exchange))
+    (stage / "modelDescription.xml").write_text(model_description(description_guid, model_exchange, p_parameter))
     fmu = directory / name
     with zipfile.ZipFile(fmu, "w", zipfile.ZIP_DEFLATED) as z:
         for p in sorted(stage.rglob("*")):
@@ -98,8 +101,10 @@ def plugin(tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="session")
 def spring_fmus(tmp_path_factory) -> dict:
-    """LinearSpring.fmu in its variants: "me" (ME and CS), "cs" (CS only), "wrong_guid"."""
+    """LinearSpring.fmu in its variants: "me" (ME and CS), "cs" (CS only), "wrong_guid",
+    "p_parameter" (p a parameter)."""
     d = tmp_path_factory.mktemp("spring")
     return {"me": build_spring(d), "cs": build_spring(d, model_exchange=False, name="LinearSpringCS.fmu"),
             "wrong_guid": build_spring(d, description_guid="{00000000-0000-0000-0000-000000000000}",
-                                       name="LinearSpringBadGUID.fmu")}
+                                       name="LinearSpringBadGUID.fmu"),
+            "p_parameter": build_spring(d, p_parameter=True, name="LinearSpringFixedP.fmu")}

@@ -276,3 +276,22 @@ def test_a_sweep_in_mujoco(plugin, native_fmu, tmp_path):
     assert abs(t[0][1] - 0.7356753) < 1e-5 and abs(t[1][1] / t[0][1] - 2 ** -0.5) < 1e-5
     planar = parse_spec(text.replace('engine = "mujoco"\n', ""))
     assert planar.cases[0].case_id not in {r["case_id"] for r in rows}  # the engine is in the id
+
+
+def test_the_gas_drives_the_folds_in_mujoco(plugin, native_fmu):
+    """examples/zfold_gas.toml (nitrogen through a choked orifice, one control volume):
+    the gas's pressure reaches each fold's FMU through its p input every step; the
+    deployment and the gas's pressure match the planar gas master's."""
+    from pathlib import Path
+
+    from tubefold.deploy.scene import read_scene
+
+    z = read_scene(Path(__file__).resolve().parents[1] / "examples" / "zfold_gas.toml")[0].replace(contact="none")
+    ref = run(z, "library", 5e-5, until="deployed")
+    d = deploy(z, 1e-4, fmu=native_fmu, until="deployed")
+    assert np.max(np.abs(d.zero_times - ref.zero_times)) < 1e-5 * ref.deploy_time
+    g, gr = d.summary()["gas"], ref.summary()["gas"]
+    assert abs(g["pressure_peak"] - gr["pressure_peak"]) < 1e-4 * gr["pressure_peak"]
+    assert g["mass_supplied"] == pytest.approx(gr["mass_supplied"], rel=1e-5)
+    assert d.pressure[0, 0] < 100.0 < d.pressure[-1, 0]  # from the residual gas up
+    assert d.energy()["max_rel_error"] < 1e-4

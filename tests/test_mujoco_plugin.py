@@ -1,9 +1,10 @@
 """The MuJoCo plugin tubefold.fmu_joint (tubefold/deploy/engines/mujoco/plugin/): an FMI
 2.0 FMU as a joint's passive force inside MuJoCo's step.
 
-* its moments are the FMU's, to the bit (TubeKinkNative.fmu against the same FMU
-  through fmpy), and the library's JointLaw to rounding, at the same angles, on every
-  branch of the law, in both of the plugin's event modes, with a pressure scaled;
+* its moments are the FMU's and the library's JointLaw's, to the bit (TubeKinkNative.fmu
+  against the same FMU through fmpy and JointLaw), at the same angles, on every branch of
+  the law, in both of the plugin's event modes, at the pressure its state hands to the
+  FMU's input (or scales M by, for an FMU whose p is a parameter);
 * a second FMU, the trivial LinearSpring (tests/mujoco_spring/spring.c): its force is
   MuJoCo's own joint spring's to rounding; model exchange converges as RK4 (order 4)
   and co-simulation with its output held over a step at order 1, stepped once a step;
@@ -95,9 +96,7 @@ def test_moments_equal_the_fmu_to_the_bit_and_the_library_law(plugin, native_fmu
             ref.append(s.getReal([vr_m])[0])
         FMU.release(s)
     np.testing.assert_array_equal(got[:, 0], ref)  # the FMU's own numbers, to the bit
-    lib = np.array([law.moment(float(x)) for x in phis])
-    ulp = np.spacing(np.maximum(np.abs(lib), 1e-300))
-    assert np.all(np.abs(got[:, 0] - lib) <= 4 * ulp), float(np.max(np.abs(got[:, 0] - lib) / ulp))
+    np.testing.assert_array_equal(got[:, 0], [law.moment(float(x)) for x in phis])  # and JointLaw's
 
 
 def test_events_at_stages_and_at_steps(plugin, native_fmu):
@@ -116,32 +115,48 @@ def test_events_at_stages_and_at_steps(plugin, native_fmu):
         mujoco.mj_forward(model, data)
         m = -data.qfrc_passive[0]
         if events == "stages":
-            assert m == pytest.approx(law.moment(b - 1e-3), rel=1e-15)
+            assert m == law.moment(b - 1e-3)
         else:  # the branch above the crossover, continued
             assert m != law.moment(b - 1e-3) and abs(m - law.moment(b + 1e-3)) < 0.05 * abs(m)
 
 
-def test_pressure_scaling_linear(plugin, native_fmu):
-    """TubeKinkNative.fmu has p as a parameter: with pressure_scaling="linear" the
-    plugin's pressure state scales M (exact for the kink law, M linear in p > 0; none at
-    p <= 0); without it a changed pressure is an error naming the fold."""
+def test_pressure_reaches_the_kink_law(plugin, native_fmu):
+    """TubeKinkNative.fmu takes p as an input: the plugin hands its pressure state to it,
+    and the moments are JointLaw's at that pressure (none at p <= 0)."""
     z = ZFold(contact="none")
     law = fold_law(z)
-    xml = model_xml(z, 1e-4, law="plugin", fmu=native_fmu)
-    scaled = xml.replace('<config key="p"', '<config key="pressure_scaling" value="linear" /><config key="p"')
-    model = mujoco.MjModel.from_xml_string(scaled)
+    model = mujoco.MjModel.from_xml_string(model_xml(z, 1e-4, law="plugin", fmu=native_fmu))
     data = mujoco.MjData(model)
     adr = [int(model.plugin_stateadr[i]) for i in range(model.nplugin) if model.plugin_statenum[i] == 4]
+    assert np.all(data.plugin_state[adr] == z.pressure)  # the attribute p is the state's start
     for p in (3450.0, 13800.0, 0.0, -5.0):
         data.plugin_state[adr] = p
         data.qpos[:] = 0.8
         mujoco.mj_forward(model, data)
-        np.testing.assert_allclose(-data.qfrc_passive, law.moment(0.4, p), rtol=1e-15, atol=0)
-    model = mujoco.MjModel.from_xml_string(xml)
-    data = mujoco.MjData(model)
-    data.plugin_state[adr[0]] = 5000.0
-    with pytest.raises(mujoco.FatalError, match=r"fold1.*no input 'p'.*pressure_scaling"):
-        mujoco.mj_forward(model, data)
+        assert np.all(-data.qfrc_passive == law.moment(0.4, p))
+
+
+def test_pressure_scaling_linear(plugin, spring_fmus):
+    """An FMU whose p is a parameter: with pressure_scaling="linear" the plugin's pressure
+    state scales M by p / p0 (exact for a law linear in p, as the kink law; none at
+    p <= 0); without it a changed pressure is an error naming the fold."""
+    fmu = spring_fmus["p_parameter"]
+    scaled = mujoco.MjModel.from_xml_string(pendulum_xml(fmu, config=spring_config(p="2.0",
+                                                                                   pressure_scaling="linear")))
+    data = mujoco.MjData(scaled)
+    data.qpos[0] = 0.5
+    for p, factor in ((2.0, 1.0), (6.0, 3.0), (0.0, 0.0), (-1.0, 0.0)):
+        data.plugin_state[0] = p
+        mujoco.mj_forward(scaled, data)
+        assert -data.qfrc_passive[0] == 3.0 * 2.0 * 0.5 * factor
+    fixed = mujoco.MjModel.from_xml_string(pendulum_xml(fmu, config=spring_config(p="2.0")))
+    data = mujoco.MjData(fixed)
+    data.plugin_state[0] = 5.0
+    with pytest.raises(mujoco.FatalError, match=r"'spring'.*no input 'p'.*pressure_scaling"):
+        mujoco.mj_forward(fixed, data)
+    with pytest.raises(ValueError, match="pressure_scaling=\"linear\" is for FMUs without a pressure input"):
+        mujoco.MjModel.from_xml_string(pendulum_xml(spring_fmus["me"], config=spring_config(
+            p="2.0", pressure_scaling="linear")))
 
 
 # ---------------------------------------------------------------------- a linear spring

@@ -570,7 +570,7 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
     p_prev, h_prev = list(p_now), None
     rows_p, rows_gas = [list(p_now)], []
     if gas:
-        rows_gas.append(pressure.row())
+        rows_gas.append(pressure.row(pressure.state))
 
     planar = _planar(zfold)
     settling = Settled(zfold, Chain.of(zfold), tol) if until == "settled" and planar else None
@@ -725,7 +725,7 @@ def deploy(zfold: ZFold, step: float = 1e-4, *, law: str = "plugin", fmu: Option
                 phi1 = [0.5 * x for x in q1]
                 p_prev, p_now, h_prev = p_now, pressure.advance(t0, data.time - t0, volumes.of(phi1)[0], phi1), \
                     data.time - t0
-                rows_gas.append(pressure.row())
+                rows_gas.append(pressure.row(pressure.state))
             rows_p.append(list(p_now))
             # finer while contacts are on and the tube moves (at rest on them: the full step)
             fine = contact and data.ncon > 0 and float(data.sensordata[a_kin]) > CONTACT_REST * e_scale
