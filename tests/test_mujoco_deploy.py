@@ -295,3 +295,12 @@ def test_the_gas_drives_the_folds_in_mujoco(plugin, native_fmu):
     assert g["mass_supplied"] == pytest.approx(gr["mass_supplied"], rel=1e-5)
     assert d.pressure[0, 0] < 100.0 < d.pressure[-1, 0]  # from the residual gas up
     assert d.energy()["max_rel_error"] < 1e-4
+
+
+def test_build_mujoco_plugin_command(tmp_path, capsys):
+    from mujoco_fmus import require_compiler
+
+    require_compiler()
+    assert main(["build-mujoco-plugin", "--out", str(tmp_path)]) == 0
+    built = capsys.readouterr().out.strip()
+    assert built == str(tmp_path / "libtubefold_fmu_joint.so") and (tmp_path / "libtubefold_fmu_joint.so").is_file()

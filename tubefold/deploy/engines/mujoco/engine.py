@@ -109,7 +109,11 @@ def build_model(zfold: ZFold, timestep: float, *, law: str = "plugin", fmu: Opti
     if law == "plugin":
         from .build import load_plugin
 
-        load_plugin()
+        try:
+            load_plugin()
+        except RuntimeError as exc:  # no compiler, no zlib header
+            raise RuntimeError(f"{exc}\n(without the plugin the library's law runs in a Python callback: "
+                               "law = \"library\" in the run, or --law library)") from None
         fmu = fmu or default_fmu()
         scaling = zfold.has_gas and not fmu_has_input(fmu, "p")
     xml = model_xml(zfold, timestep, law=law, fmu=fmu, interface=interface, events=events,
