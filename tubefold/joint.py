@@ -159,6 +159,7 @@ class JointLaw:
         r3 = self.radius * self.radius * self.radius  # two products, as the native FMU has it (no pow)
         self._mw_unit = _HALF_PI * r3
         self._v_unit = 2.0 * r3  # volume of both halves per dimensionless half volume [m^3]
+        self._dv_unit = -_HALF_PI * self._v_unit  # dV/dphi per M*: -pi R0^3 [m^3/rad]
         self._v_straight = _HALF_PI * lam  # the straight half tube, pi lam / 2 (R0 = 1)
         self._Mw = self._mw_of(self.pressure)
         self._half_lam = 0.5 * lam
@@ -243,10 +244,12 @@ class JointLaw:
         if type(phi) is float and -self.phi_max <= phi <= self.phi_max:
             x = -phi if phi < 0.0 else phi
             ms, w = self._mv.scalar(x)
-            dv = -_HALF_PI * self._v_unit * ms  # Eq. (51): dV/dphi = -(2/p) M above the ramp
+            dv = self._dv_unit * ms  # Eq. (51): dV/dphi = -(2/p) M above the ramp
             m = Mw * (self._reg_slope * x if x < self.phi_reg else ms)
             v = self._v_unit * (self._v_straight + w)
-            return (-m, v, -dv) if phi < 0.0 else (m, v, dv)
+            if phi < 0.0:
+                return -m, v, -dv
+            return m, v, dv
         arr, scalar = self._angles(phi)
         if scalar:
             return self.moment_volume(float(arr), pressure)
@@ -302,7 +305,7 @@ class JointLaw:
     def _scalar(self, phi: float, Mw: float) -> JointValues:
         x = -phi if phi < 0.0 else phi
         ms, dms, g, dh, w = self._all.scalar(x)
-        dv = -_HALF_PI * self._v_unit * ms  # Eq. (51), the table's M* (no ramp)
+        dv = self._dv_unit * ms  # Eq. (51), the table's M* (no ramp)
         v = self._v_unit * (self._v_straight + w)
         if x < self.phi_reg:
             ms = self._reg_slope * x
@@ -334,7 +337,7 @@ class JointLaw:
     def _vector(self, arr: np.ndarray, Mw: float) -> JointValues:
         x = np.abs(arr)
         ms, dms, g, dh, w = (v.reshape(arr.shape) for v in self._all(x.reshape(-1)))
-        dv = -_HALF_PI * self._v_unit * ms
+        dv = self._dv_unit * ms
         vol = self._v_unit * (self._v_straight + w)
         ramp = x < self.phi_reg
         ms = np.where(ramp, self._reg_slope * x, ms)

@@ -142,7 +142,12 @@ class LibraryJoints(FoldJoints):
     def volumes(self, phi) -> tuple[tuple, tuple]:
         """(V [m^3], dV/dphi [m^3/rad]) of each fold at ``phi`` (both halves)."""
         mv = self._mv
-        unit, vol, rate = zip(*[mv(x) for x in (phi if type(phi) is list else _floats(phi))])
+        unit, vol, rate = [], [], []
+        for x in (phi if type(phi) is list else _floats(phi)):
+            m, v, dv = mv(x)
+            unit.append(m)
+            vol.append(v)
+            rate.append(dv)
         self._seen, self._unit = phi, unit
         return vol, rate
 

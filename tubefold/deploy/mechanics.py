@@ -212,9 +212,11 @@ class ChainKernel:
         self.w, self.alpha, self.Q, self._moments = [0.0] * n, [0.0] * n, [0.0] * n, None
         self.w1, self.alpha1, self.zeros = [0.0] * n, [0.0] * n, [0.0] * n
         self._f, self._col = [0.0] * n, [0.0] * n
+        self.gq = [0.0] * n  # gravity's generalized force on each absolute angle [N m]
 
     def configure(self, psi: Floats) -> None:
-        """The generators p, q at the relative angles ``psi``, and M's factors."""
+        """The generators p, q at the relative angles ``psi``, gravity's generalized
+        forces there, and M's factors."""
         l, k, pc, ps, qc, qs = self.l, self.k, self.pc, self.ps, self.qc, self.qs
         th = 0.0
         for i in range(self.n):
@@ -225,6 +227,10 @@ class ChainKernel:
             ps[i] = ki * s
             qc[i] = li * c
             qs[i] = li * s
+        if self.gravity:  # k_a (e_a x g) = -g_x ps_a + g_y pc_a
+            gx, gy, gq = self.gx, self.gy, self.gq
+            for i in range(self.n):
+                gq[i] = gy * pc[i] - gx * ps[i]
         self.factor(self.diag, 0.0, self.m_factor)
 
     def factor(self, diag: Floats, eps: float, out: Factor) -> None:
@@ -310,23 +316,31 @@ class ChainKernel:
         """Q into ``self.Q`` [N m]: the folds' moments tau = ``moments`` (+ c ``dampers``,
         the relative rates, if given) acting as -tau on each pair, Q_a = -tau_a +
         tau_{a+1} on the absolute angles, and gravity's k_a (e_a x g) = -g_x ps_a + g_y pc_a."""
-        Q, n = self.Q, self.n
-        if dampers is None:
-            nxt = 0.0
+        Q, n, nxt = self.Q, self.n, 0.0
+        if self.gravity:  # gravity's part from configure()
+            gq = self.gq
+            if dampers is None:
+                for i in range(n - 1, -1, -1):
+                    tau = moments[i]
+                    Q[i] = -tau + nxt + gq[i]
+                    nxt = tau
+            else:
+                c = self.c
+                for i in range(n - 1, -1, -1):
+                    tau = c * dampers[i] + moments[i]
+                    Q[i] = -tau + nxt + gq[i]
+                    nxt = tau
+        elif dampers is None:
             for i in range(n - 1, -1, -1):
                 tau = moments[i]
                 Q[i] = -tau + nxt
                 nxt = tau
         else:
-            c, nxt = self.c, 0.0
+            c = self.c
             for i in range(n - 1, -1, -1):
                 tau = c * dampers[i] + moments[i]
                 Q[i] = -tau + nxt
                 nxt = tau
-        if self.gravity:
-            gx, gy, pc, ps = self.gx, self.gy, self.pc, self.ps
-            for i in range(n):
-                Q[i] += gy * pc[i] - gx * ps[i]
 
     def velocities(self, moments, hh: float, iterations: int, v_out: Floats) -> None:
         """The rates omega1 (``w1``) at the end of a step hh [s] from the current point,

@@ -138,6 +138,8 @@ class OrificeSupply:
         self.flow = FlowFunction(gas.gamma)
         #: C_d A p_s sqrt(gamma / (R T_s)) [kg/s]: mdot = this * psi
         self.scale = cd * self.area * self.pressure * math.sqrt(gas.gamma / (gas.R * self.temperature))
+        self._choked = self.scale * math.sqrt(self.flow.choked_squared)
+        self._p_c = self.flow.critical_ratio * self.pressure
 
     @property
     def critical_pressure(self) -> float:
@@ -161,6 +163,8 @@ class OrificeSupply:
         ps = self.pressure
         if p_abs >= ps:
             return 0.0
+        if p_abs < self._p_c:  # choked (the same value as the branch below gives there)
+            return self._choked
         return self.scale * math.sqrt(self.flow.squared(ps, p_abs))
 
     def choke_indicator(self, p_abs: float) -> float:

@@ -173,7 +173,7 @@ class ControlVolume:
         """
         try:
             ok = 0.0 < h < _INF and 0.0 < v1 < _INF and type(state) is GasState \
-                and _matches(t, state.t) and _matches(v0, state.V)
+                and (t == state.t or _matches(t, state.t)) and (v0 == state.V or _matches(v0, state.V))
         except TypeError:
             ok = False
         if not ok:
