@@ -2,9 +2,9 @@
 
 Run from the repository root:  .venv/bin/python benchmarks/bench_pinch.py
 
-Targets (issue 3): <= 100 us per scalar call, <= 50 ms per 10^4-element array call,
+Targets: <= 100 us per scalar call, <= 50 ms per 10^4-element array call,
 <= 1e-10 relative error against tests/data/pinch_reference.csv (mpmath).
-The table path (``method="table"``, tolerance 1e-9; issue 4): <= 1 s to build, <= 3 us per
+The table path (``method="table"``, tolerance 1e-9): <= 1 s to build, <= 3 us per
 scalar call, <= 10 x ``np.sin`` on the same 10^6-element array, timed side by side.
 """
 from __future__ import annotations

@@ -8,7 +8,7 @@ the domain with both signs.  Every ``--error-every`` steps a NaN is set instead 
 step is discarded, the next good phi recovers), so the error and logging paths are
 soaked too.  RSS (VmRSS from /proc/self/status) is sampled after a warm-up of 10^4
 steps and then every 10 % of the run; the growth reported is last sample - first
-sample.  Target (issue 5): under 1 MB.  Exit status 1 if the target is missed.
+sample.  Target: under 1 MB.  Exit status 1 if the target is missed.
 """
 from __future__ import annotations
 

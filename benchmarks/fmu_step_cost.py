@@ -13,7 +13,7 @@ the domain, so no two consecutive steps see the same angle (no cache hits).
 Also: instantiation time, from fmpy's FMU2Slave (the library bound) through
 fmi2ExitInitializationMode (the table is loaded there), first instance in the process and the median of later ones.
 
-Targets (issue 5): per-step cost <= 1.3 x the trivial slave; instantiation < 50 ms.
+Targets: per-step cost <= 1.3 x the trivial slave; instantiation < 50 ms.
 Without --fmu the FMU is built first (tubefold build-fmu into a temporary directory).
 """
 from __future__ import annotations

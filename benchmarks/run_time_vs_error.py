@@ -1,4 +1,4 @@
-"""Run time against error for the kink law (issue 4): the paper's procedure, the exact
+"""Run time against error for the kink law: the paper's procedure, the exact
 path at several quadrature orders, and the verified tables at several tolerances.
 
     .venv/bin/python benchmarks/run_time_vs_error.py            # full run, < 5 min
@@ -60,7 +60,7 @@ EXACT_NODES = (32, 24, 16, 12, 8)
 TABLE_TOLS = (1e-6, 1e-9, 1e-10, 1e-11)
 PAPER_STEPS = (1e-3, 1e-4, 1e-5)
 
-# targets of issues 2 and 4
+# the targets
 T_TABLE_ERR, T_TABLE_BUILD, T_TABLE_SCALAR, T_TABLE_SIN = 1e-9, 1.0, 3e-6, 10.0
 T_EXACT_ERR, T_EXACT_SCALAR, T_EXACT_1E4 = 1e-10, 100e-6, 50e-3
 
@@ -457,7 +457,7 @@ def main() -> None:
             out.append(f"| {p} | {tol:g} | {dt:.3f} | {ve:.1e} | {iv['moment']}, {iv['ratio']} |")
 
     # targets
-    out.append("\n## Targets (issues 2 and 4)\n")
+    out.append("\n## Targets\n")
     t9 = by.get("tol=1e-09")
 
     def verdict(ok: bool) -> str:

@@ -119,3 +119,19 @@ def test_citation_pattern():
     for text, refs in samples.items():
         got = [r for m in _CITATION.finditer(text) for r in _REF.findall(m.group("refs"))]
         assert got == refs, (text, got)
+
+
+def test_no_file_names_an_issue_by_number():
+    """Issue numbers belong in the tracker and the commit history, not in the tree: no
+    text file of the project names one ("issue" or "issues" followed by a number)."""
+    pattern = re.compile(r"\bissues?\s+(?:#\s*)?\d", re.IGNORECASE)
+    hits = []
+    for name in SHIPPED + ("tests", "bin", "README.md", "pyproject.toml", ".ci"):
+        top = ROOT / name
+        if not top.exists():
+            continue
+        for path in _text_files(top):
+            for lineno, line in enumerate(path.read_text(encoding="utf-8", errors="replace").splitlines(), 1):
+                if pattern.search(line):
+                    hits.append(f"{path.relative_to(ROOT)}:{lineno}: {line.strip()[:80]}")
+    assert not hits, "issue numbers in the tree:\n" + "\n".join(hits)

@@ -1,4 +1,4 @@
-"""PinchLaw(method="table"): the verified table of the volume solution (issue 4).
+"""PinchLaw(method="table"): the verified table of the volume solution.
 
 tubefold.pinch.table.PinchTable fits Q*/delta*, beta/delta* and F2(beta)/delta* of the
 volume solution (Sec. 4.1, Eqs. 15-20 with the F1 restored in Eq. 20) on [0, 1] for one

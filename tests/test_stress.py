@@ -1,4 +1,4 @@
-"""Numerical stress tests of KinkLaw and PinchLaw (issue 4).
+"""Numerical stress tests of KinkLaw and PinchLaw.
 
 Edges of every domain, both evaluation methods, every partition, extreme tubes and
 pressures, and every kind of input.  Each result must be finite, come without a
