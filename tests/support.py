@@ -93,8 +93,8 @@ def open_fmu(path: str | Path, unzipdir: str | Path | None = None) -> FMU:
 # value references from the one table of FMU variables, the library's reference values of
 # the FMU's outputs, and FMU2Slave instances through fmpy.
 
-#: the FMU's outputs, in value-reference order
-FMU_OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
+#: the FMUs' outputs, in value-reference order (V and dV_dphi after the parameters)
+FMU_OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi", "V", "dV_dphi")
 #: the default parameters of the FMU (the paper's experiment)
 FMU_DEFAULTS = dict(p=6900.0, R0=0.03, L=1.38, partition=0, phi_reg=1e-3)
 #: relative tolerance of the FMU against the library (with an absolute floor, see assert_close)
@@ -102,12 +102,12 @@ FMU_RTOL = 1e-9
 FMI2_DISCARD, FMI2_ERROR = 2, 3
 
 
-def fmu_value_references(native: bool = False) -> dict[str, int]:
-    """{name: value reference} of TubeKink.fmu's variables (TubeKinkNative.fmu's with
-    ``native``: the whole table of fmu_src/models/TubeKink/variables.py)."""
-    from tubefold.fmu_src.models.TubeKink.variables import PYTHONFMU_VARIABLES, VARIABLES
+def fmu_value_references() -> dict[str, int]:
+    """{name: value reference} of the variables of both FMUs of the kink model (the one
+    table of fmu_src/models/TubeKink/variables.py)."""
+    from tubefold.fmu_src.models.TubeKink.variables import VARIABLES
 
-    return {v.name: v.value_reference for v in (VARIABLES if native else PYTHONFMU_VARIABLES)}
+    return {v.name: v.value_reference for v in VARIABLES}
 
 
 @lru_cache(maxsize=None)
@@ -120,8 +120,9 @@ def kink_law(p: float, R0: float, L: float, partition: int, method: str = "table
 
 
 def fmu_reference(phi, p=6900.0, R0=0.03, L=1.38, partition=0, phi_reg=1e-3, method="table") -> dict:
-    """The FMU's outputs from the library, made here from tubefold.KinkLaw: the law at
-    |phi|, the ramp below phi_reg, the symmetries (M, M* odd; the rest even)."""
+    """The FMU's outputs from the library, made here from tubefold.KinkLaw (p > 0): the
+    law at |phi|, the ramp up to phi_reg, the symmetries (M, M*, dV/dphi odd; the rest
+    even); V of both halves, dV/dphi = -2 M / p of the law (no ramp, Eq. 51)."""
     import math
 
     law = kink_law(p, R0, L, partition, method)
@@ -141,6 +142,8 @@ def fmu_reference(phi, p=6900.0, R0=0.03, L=1.38, partition=0, phi_reg=1e-3, met
         "Q_star": law.force_factor(x) * scale,
         "delta": law.end_displacement(x),
         "dM_dphi": mw * dms,
+        "V": 2.0 * law.volume(x),
+        "dV_dphi": np.where(phi < 0.0, 1.0, -1.0) * 2.0 * law.moment(x) / p,
     }
 
 
@@ -228,9 +231,8 @@ class FMUInstance:
 # ---------------------------------------------------------------------------- TubeKinkNative.fmu
 ROOT = Path(__file__).resolve().parents[1]
 HOST_C = ROOT / "tests" / "native_host" / "host.c"
-NATIVE_VR = fmu_value_references(native=True)  # both FMUs are made from the model's one table
-#: TubeKinkNative.fmu's outputs, in value-reference order (V and dV_dphi after the parameters)
-NATIVE_OUTPUTS = FMU_OUTPUTS + ("V", "dV_dphi")
+NATIVE_VR = fmu_value_references()  # both FMUs are made from the model's one table
+NATIVE_OUTPUTS = FMU_OUTPUTS
 
 
 @lru_cache(maxsize=None)

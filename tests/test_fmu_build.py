@@ -16,8 +16,8 @@ import pytest
 
 from tubefold.fmu_src.models.TubeKink.variables import PARTITIONS as PARTITIONS_BY_CODE
 
-OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
-PARAMETERS = ("p", "R0", "L", "partition", "phi_reg")
+OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi", "V", "dV_dphi")
+PARAMETERS = ("R0", "L", "partition", "phi_reg")
 
 
 @pytest.fixture(scope="module")
@@ -126,6 +126,8 @@ def test_unit_definitions_with_base_units(md_xml):
         "N.m": {"kg": "1", "m": "2", "s": "-2"},
         "N.m/rad": {"kg": "1", "m": "2", "s": "-2", "rad": "-1"},
         "Pa": {"kg": "1", "m": "-1", "s": "-2"},
+        "m3": {"m": "3"},
+        "m3/rad": {"m": "3", "rad": "-1"},
         "1": {},
     }
     for name, exps in expected.items():
@@ -138,7 +140,7 @@ def test_unit_definitions_with_base_units(md_xml):
 
 def test_every_real_has_a_unit_and_every_variable_a_description(variables):
     units = {"phi": "rad", "M": "N.m", "Q": "N", "delta": "m", "M_star": "1", "Q_star": "1",
-             "dM_dphi": "N.m/rad", "p": "Pa", "R0": "m", "L": "m", "phi_reg": "rad"}
+             "dM_dphi": "N.m/rad", "p": "Pa", "R0": "m", "L": "m", "phi_reg": "rad", "V": "m3", "dV_dphi": "m3/rad"}
     assert set(variables) == set(units) | {"partition"}
     for name, sv in variables.items():
         assert len(sv.get("description", "")) > 10, name
@@ -149,30 +151,31 @@ def test_every_real_has_a_unit_and_every_variable_a_description(variables):
 
 
 def test_causality_variability_start_min_max(variables):
-    phi = variables["phi"]
-    assert (phi.get("causality"), phi.get("variability")) == ("input", "continuous")
-    assert float(phi[0].get("start")) == 0.0
-    assert float(phi[0].get("min")) == -math.pi / 2 and float(phi[0].get("max")) == math.pi / 2
+    for name, start in (("phi", 0.0), ("p", 6900.0)):  # the inputs
+        sv = variables[name]
+        assert (sv.get("causality"), sv.get("variability")) == ("input", "continuous"), name
+        assert float(sv[0].get("start")) == start, name
+    phi, p = variables["phi"][0], variables["p"][0]
+    assert float(phi.get("min")) == -math.pi / 2 and float(phi.get("max")) == math.pi / 2
+    assert p.get("min") is None and float(p.get("max")) == 1e12  # any finite p; above 1e12 fmi2Discard
     for name in OUTPUTS:
         sv = variables[name]
         assert (sv.get("causality"), sv.get("variability"), sv.get("initial")) == ("output", "continuous", "calculated")
         assert sv[0].get("start") is None
-    for name in ("delta", "Q", "Q_star"):  # M* > 0 and d delta/d phi > 0 on (0, phi_max]
+    for name in ("delta", "Q", "Q_star", "V"):  # M* > 0 and d delta/d phi > 0 on (0, phi_max]
         assert float(variables[name][0].get("min")) == 0.0
-    starts = {"p": 6900.0, "R0": 0.03, "L": 1.38, "partition": 0, "phi_reg": 1e-3}
+    starts = {"R0": 0.03, "L": 1.38, "partition": 0, "phi_reg": 1e-3}
     for name, start in starts.items():
         sv = variables[name]
         assert (sv.get("causality"), sv.get("variability"), sv.get("initial")) == ("parameter", "fixed", "exact")
         assert float(sv[0].get("start")) == start, name
     part = variables["partition"][0]
     assert (part.get("min"), part.get("max")) == ("0", "2")
-    # the declared bounds are the slave's table's (p a fixed parameter there, for now)
-    from tubefold.fmu_src.models.TubeKink.variables import PYTHONFMU_VARIABLES
+    from tubefold.fmu_src.models.TubeKink.variables import by_name  # the declared bounds are the table's
 
-    table = {v.name: v for v in PYTHONFMU_VARIABLES}
-    for name in ("p", "R0", "L", "phi_reg"):
+    for name in ("R0", "L", "phi_reg"):
         assert (float(variables[name][0].get("min")), float(variables[name][0].get("max"))) == (
-            table[name].min, table[name].max), name
+            by_name(name).min, by_name(name).max), name
 
 
 def test_model_structure(md_xml, variables):
@@ -180,19 +183,20 @@ def test_model_structure(md_xml, variables):
     ms = md_xml.find("ModelStructure")
     outs = {int(u.get("index")): u for u in ms.find("Outputs")}
     assert set(outs) == {index[n] for n in OUTPUTS}
-    for u in outs.values():
-        assert u.get("dependencies") == str(index["phi"])
-        assert u.get("dependenciesKind") == "dependent"
+    on_p = {index[n] for n in ("M", "Q", "dM_dphi")}  # M_w = p pi R0^3 / 2; the rest is geometry
+    for i, u in outs.items():
+        assert u.get("dependencies") == (f"{index['phi']} {index['p']}" if i in on_p else str(index["phi"]))
+        assert set(u.get("dependenciesKind").split()) == {"dependent"}
     inits = {int(u.get("index")): u for u in ms.find("InitialUnknowns")}
     assert set(inits) == {index[n] for n in OUTPUTS}
-    allowed = {index[n] for n in ("phi",) + PARAMETERS}
+    allowed = {index[n] for n in ("phi", "p") + PARAMETERS}
     for i, u in inits.items():
         deps = [int(d) for d in u.get("dependencies").split()]
         assert deps == sorted(deps) and index["phi"] in deps and set(deps) <= allowed
     assert index["p"] in [int(d) for d in inits[index["M"]].get("dependencies").split()]
     assert index["L"] in [int(d) for d in inits[index["Q"]].get("dependencies").split()]
     # value references are the registration order
-    assert [int(sv.get("valueReference")) for sv in md_xml.find("ModelVariables")] == list(range(12))
+    assert [int(sv.get("valueReference")) for sv in md_xml.find("ModelVariables")] == list(range(14))
 
 
 RUNTIME = {"joint.py": "tubefold/joint.py", "piecewise.py": "tubefold/piecewise.py",
@@ -289,7 +293,7 @@ def test_runs_with_numpy_only(tubekink_fmu, tmp_path):
         s.setInteger([10], [2]); s.exitInitializationMode()
         for k in range(100):
             s.setReal([0], [0.015 * k]); s.doStep(0.01 * k, 0.01)
-            out = s.getReal([1, 2, 3, 4, 5, 6])
+            out = s.getReal([1, 2, 3, 4, 5, 6, 12, 13])
             assert all(v == v for v in out)
         print("M*", out[3])
         s.terminate(); s.freeInstance()

@@ -1,12 +1,12 @@
-"""TubeKink.fmu: bad input never crashes the host and never yields NaN.
+"""TubeKink.fmu: bad input gets a status and a reason, never a crash or a NaN.
 
-pythonfmu 0.7.0 returns fmi2OK from fmi2SetReal/fmi2SetInteger/fmi2ExitInitialization
-Mode unless the slave raises, and a raise becomes fmi2Fatal with the slave freed.  So the
-contract tested here (fmu_src/README.md, "Errors"): the call that brings a bad value
-logs one fmi2Error message naming the variable and the value, the previous good value
-is kept (outputs finite), fmi2DoStep returns fmi2Discard while the rejection is pending,
-and a good value makes the instance work again (for fixed parameters: in
-initialization mode, or after fmi2Reset).
+What a user of fmpy sees (fmu_src/README.md, "Statuses"): the call that brings a bad
+value fails with fmi2Error (fmpy raises FMICallException) and logs one message naming
+the variable and the value; the value is not stored; the instance is in FMI 2.0's error
+state until fmi2Reset (or fmi2SetFMUstate of a state saved before).  Inputs outside the
+domain are taken; the step and the outputs read there return fmi2Discard with the
+reason, the outputs being those at the nearest end of the domain.  test_fmu_statuses.py
+compares every status with TubeKinkNative.fmu's, case by case.
 """
 from __future__ import annotations
 
@@ -18,7 +18,8 @@ import textwrap
 import numpy as np
 import pytest
 
-from support import FMI2_ERROR, FMUInstance, assert_close, fmu_reference, fmu_value_references
+from support import FMI2_DISCARD, FMI2_ERROR, FMU_OUTPUTS, FMUInstance, assert_close, fmu_reference
+from support import fmu_value_references
 
 VR = fmu_value_references()
 
@@ -33,100 +34,152 @@ def unzipped(tubekink_unzipped):
     return tubekink_unzipped
 
 
-BAD_PHI = [math.nan, math.inf, -math.inf, math.nextafter(math.pi / 2, 4.0), -1.6, 10.0, 1e308]
+def fails(call, status=FMI2_ERROR):
+    """``call()`` raises fmpy's FMICallException with ``status``."""
+    from fmpy.fmi1 import FMICallException
+
+    with pytest.raises(FMICallException) as e:
+        call()
+    assert e.value.status == status, e.value
 
 
-@pytest.mark.parametrize("bad", BAD_PHI, ids=repr)
-def test_bad_phi_in_step_mode(unzipped, bad):
+def in_error_state(f):
+    """The instance is in FMI 2.0's error state: a step and a setter are refused, the
+    getters still answer (finite values)."""
+    fails(lambda: f.s.doStep(0.0, 1e-3))
+    fails(lambda: f.s.setReal([VR["phi"]], [0.1]))
+    assert all(m.startswith(("fmi2DoStep: illegal call sequence: not allowed in Error",
+                             "fmi2SetReal: illegal call sequence: not allowed in Error")) for _, m in f.messages)
+    f.messages.clear()
+
+
+def works_after_reset(f, params=None, phi=0.6):
+    """fmi2Reset makes the instance new: a good start and step give the law."""
+    f.s.reset()
+    f.start(params or {})
+    got = f.step(phi)
+    assert_close({k: [v] for k, v in got.items()}, fmu_reference([phi], **(params or {})))
+    assert f.messages == []
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf, -math.inf], ids=repr)
+def test_non_finite_phi_is_an_error(unzipped, bad):
     f = Logged(unzipped)
     f.step(0.4)
     before = f.outputs()
     f.messages.clear()
-    f.s.setReal([VR["phi"]], [bad])  # no exception: fmi2OK
-    f.one_error("phi", repr(bad))
-    assert f.outputs() == before  # previous good phi kept
-    assert f.s.getReal([VR["phi"]]) == [0.4]
-    f.assert_discard()
-    f.assert_discard()  # still pending, no new message
-    assert f.messages == []
-    got = f.step(-0.8)  # recovered
+    fails(lambda: f.s.setReal([VR["phi"]], [bad]))
+    f.one_error("fmi2SetReal", "phi", repr(bad), "not a finite number", "phi unchanged")
+    assert f.s.getReal([VR["phi"]]) == [0.4]  # not stored
+    assert f.outputs() == before  # the getters answer in the error state
+    in_error_state(f)
+    works_after_reset(f, phi=-0.8)
+    f.close()
+
+
+@pytest.mark.parametrize("phi", [math.nextafter(math.pi / 2, 4.0), -1.6, 10.0, 1e308])
+def test_phi_beyond_the_domain_discards_the_step(unzipped, phi):
+    """phi is taken (fmi2OK); the step is discarded (StepFailed, fmi2Terminated) and the
+    outputs, those at the nearest end of the domain, come with fmi2Discard."""
+    from fmpy.fmi2 import fmi2LastSuccessfulTime, fmi2Terminated
+
+    f = Logged(unzipped)
+    f.step(0.4, t=0.0)
+    good = f.s.getFMUstate()
+    f.s.setReal([VR["phi"]], [phi])
+    assert f.messages == [] and f.s.getReal([VR["phi"]]) == [phi]
+    fails(lambda: f.s.doStep(1e-3, 1e-3), FMI2_DISCARD)
+    assert [st for st, _ in f.messages] == [FMI2_DISCARD]
+    assert f"phi = {phi!r} rad is outside the domain |phi| <= 1.5707963267948966 rad" in f.messages[0][1]
+    assert f.s.getBooleanStatus(fmi2Terminated) is True
+    assert f.s.getRealStatus(fmi2LastSuccessfulTime) == 1e-3
+    f.messages.clear()
+    fails(lambda: f.s.getReal(f.out), FMI2_DISCARD)
+    f.s.setFMUstate(good)  # the master goes back and steps again
+    assert f.s.getBooleanStatus(fmi2Terminated) is False
+    got = f.step(-0.8, t=1e-3)
     assert_close({k: [v] for k, v in got.items()}, fmu_reference([-0.8]))
-    assert f.messages == []
+    f.s.freeFMUstate(good)
     f.close()
 
 
-def test_phi_beyond_the_straight_domain(unzipped):
-    f = Logged(unzipped, init_params={"partition": 1})  # L/R0 = 46: domain ends at 1.5242 rad
-    f.step(1.52)
+def test_outputs_beyond_the_domain_are_those_at_its_end(unzipped):
+    import ctypes
+
+    f = Logged(unzipped, init_params={"partition": 1})  # straight, L/R0 = 46: the domain ends at 1.5242 rad
+    end = f.step(1.5241772311405197)
     f.s.setReal([VR["phi"]], [1.53])
-    msg = f.one_error("phi = 1.53", "straight", "1.524")
-    assert "46" in msg
-    f.assert_discard()
-    f.step(1.5)
-    f.close()
-
-
-def test_bad_phi_in_initialization_mode(unzipped):
-    f = Logged(unzipped, phi=math.nan)
-    f.one_error("phi = nan")
-    assert f.s.getReal([VR["phi"]]) == [0.0]
-    f.assert_discard()
-    f.step(0.3)
-    f.close()
+    values = (ctypes.c_double * len(f.out))()
+    status = f.s.dll.fmi2GetReal(f.s.component, (ctypes.c_uint * len(f.out))(*f.out), len(f.out), values)
+    assert status == FMI2_DISCARD and list(values) == list(end.values())
+    msg = f.messages[-1][1]
+    assert "phi = 1.53 rad is outside the domain" in msg and "straight" in msg and "L/R0 = 46.0" in msg
+    assert "the outputs are those at phi = 1.5241772311405197 rad" in msg
+    f.s.freeInstance()
 
 
 def test_phi_outside_the_domain_at_initialization(unzipped):
     f = Logged(unzipped, init_params={"partition": 1}, phi=1.55)  # fine for pi/2, not for straight L/R0=46
-    f.one_error("phi = 1.55", "initialization", "straight")
-    f.assert_discard()
-    f.step(1.0)
+    assert f.messages == []  # taken; the domain is the step's business
+    fails(lambda: f.s.doStep(0.0, 1e-3), FMI2_DISCARD)
+    assert "phi = 1.55 rad" in f.messages[-1][1] and "straight" in f.messages[-1][1]
     f.close()
 
 
-@pytest.mark.parametrize("name", ["p", "R0", "L", "phi_reg"])
+@pytest.mark.parametrize("name", ["R0", "L", "phi_reg"])
 @pytest.mark.parametrize("bad", [0.0, -1.0, math.nan, math.inf, -math.inf], ids=repr)
-def test_bad_parameter(unzipped, name, bad):
+def test_bad_parameter_is_an_error(unzipped, name, bad):
     f = Logged(unzipped, init=False)
     default = f.s.getReal([VR[name]])[0]
-    f.s.setReal([VR[name]], [bad])
-    f.one_error(f"{name} = {bad!r}")
+    fails(lambda: f.s.setReal([VR[name]], [bad]))
+    why = "not a finite number" if not math.isfinite(bad) else "outside its range"
+    f.one_error(f"fmi2SetReal: {name} = {bad!r}", why, f"({name} unchanged)")
     assert f.s.getReal([VR[name]]) == [default]
-    f.s.exitInitializationMode()
-    assert f.messages == []  # one message per bad value
-    f.outputs()
-    f.assert_discard()
-    # fixed parameters cannot change in step mode; fmi2Reset makes the instance new
-    f.s.reset()
-    f.start({name: default * 1.5})
-    got = f.step(0.6)
-    assert_close({k: [v] for k, v in got.items()}, fmu_reference([0.6], **{name: default * 1.5}))
+    fails(lambda: f.s.exitInitializationMode())  # the error state: only getters, reset, states
+    f.one_error("illegal call sequence: not allowed in Error")
+    works_after_reset(f, {name: default * 1.5})
     f.close()
 
 
-def test_bad_then_good_parameter_in_initialization_mode(unzipped):
-    f = Logged(unzipped, init=False)
-    f.s.setReal([VR["p"]], [-5.0])
-    f.one_error("p = -5.0")
-    f.s.setReal([VR["p"]], [5000.0])
-    f.s.exitInitializationMode()
+@pytest.mark.parametrize("p", [0.0, -1.0, 1e-300, 1e12])
+def test_any_finite_pressure_is_taken(unzipped, p):
+    f = Logged(unzipped, init_params={"p": p})
     got = f.step(0.6)
-    assert_close({k: [v] for k, v in got.items()}, fmu_reference([0.6], p=5000.0))
-    assert f.messages == []
+    assert f.messages == [] and f.s.getReal([VR["p"]]) == [p]
+    assert got["M"] == (0.0 if p <= 0.0 else pytest.approx(fmu_reference([0.6], p=p)["M"][0], rel=1e-9))
+    f.close()
+
+
+def test_a_good_value_after_an_error_needs_a_reset(unzipped):
+    f = Logged(unzipped, init=False)
+    fails(lambda: f.s.setReal([VR["R0"]], [-5.0]))
+    f.one_error("R0 = -5.0")
+    fails(lambda: f.s.setReal([VR["R0"]], [0.05]))
+    f.one_error("illegal call sequence: not allowed in Error")
+    works_after_reset(f, {"R0": 0.05})
     f.close()
 
 
 @pytest.mark.parametrize("partition", [0, 2])
 def test_tube_too_short_for_the_kink(unzipped, partition):
-    f = Logged(unzipped, init_params={"partition": partition, "L": 0.1})  # L/R0 = 3.3 < 2 pi
-    f.one_error("L = 0.1", "too short", "6.28")
-    assert f.outputs() == [0.0] * 6
-    f.assert_discard()
-    f.s.setReal([VR["phi"]], [0.2])
-    f.assert_discard()  # a parameter problem: phi does not clear it
-    f.s.reset()
-    f.start({"partition": partition, "L": 0.2})
-    f.step(1.5)
+    f = Logged(unzipped, init_params={"partition": partition, "L": 0.1}, init=False)  # L/R0 = 3.3 < 2 pi
+    fails(lambda: f.s.exitInitializationMode())
+    f.one_error("fmi2ExitInitializationMode", "L = 0.1", "too short", "6.28")
+    fails(lambda: f.s.getReal(f.out))  # no law to read: every read says why
+    f.one_error("too short")
+    in_error_state(f)
+    works_after_reset(f, {"partition": partition, "L": 0.2}, phi=1.5)
     f.close()
+
+
+def test_fmpy_simulate_fmu_raises_on_parameters_that_do_not_fit(tubekink_fmu):
+    """As with TubeKinkNative.fmu: simulate_fmu raises, with the reason in the log."""
+    from fmpy import simulate_fmu
+    from fmpy.fmi1 import FMICallException
+
+    with pytest.raises(FMICallException) as e:
+        simulate_fmu(str(tubekink_fmu), start_values={"L": 0.1}, stop_time=0.01, output_interval=1e-3)
+    assert e.value.status == FMI2_ERROR and "fmi2ExitInitializationMode" in str(e.value)
 
 
 def test_short_tube_shrinks_the_straight_domain(unzipped):
@@ -135,100 +188,90 @@ def test_short_tube_shrinks_the_straight_domain(unzipped):
     got = f.step(0.8)
     assert_close({k: [v] for k, v in got.items()}, fmu_reference([0.8], partition=1, L=0.1))
     f.s.setReal([VR["phi"]], [0.9])
-    f.one_error("phi = 0.9", "0.833")
-    f.assert_discard()
+    fails(lambda: f.s.doStep(1e-3, 1e-3), FMI2_DISCARD)
+    assert "phi = 0.9 rad" in f.messages[-1][1] and "0.833" in f.messages[-1][1]
     f.close()
 
 
 def test_straight_tube_too_short_for_phi_reg(unzipped):
-    f = Logged(unzipped, init_params={"partition": 1, "L": 1e-4})  # domain 8.3e-4 rad < phi_reg
+    f = Logged(unzipped, init_params={"partition": 1, "L": 1e-4}, init=False)  # domain 8.3e-4 rad < phi_reg
+    fails(lambda: f.s.exitInitializationMode())
     f.one_error("phi_reg = 0.001", "L = 0.0001", "straight", "below the end of the domain")
-    f.assert_discard()
-    f.close()
+    f.s.freeInstance()
 
 
 @pytest.mark.parametrize("bad", [3, -1, 99, 2**31 - 1])
 def test_unknown_partition(unzipped, bad):
     f = Logged(unzipped, init=False)
-    f.s.setInteger([VR["partition"]], [bad])
-    f.one_error(f"partition = {bad}")
+    fails(lambda: f.s.setInteger([VR["partition"]], [bad]))
+    f.one_error(f"partition = {bad}", "partition unchanged")
     assert f.s.getInteger([VR["partition"]]) == [0]
-    f.s.exitInitializationMode()
-    f.assert_discard()
-    f.close()
+    f.s.freeInstance()
 
 
 def test_phi_reg_beyond_the_domain(unzipped):
-    f = Logged(unzipped, init_params={"phi_reg": 1.6})
+    f = Logged(unzipped, init=False)
+    fails(lambda: f.s.setReal([VR["phi_reg"]], [1.6]))
     f.one_error("phi_reg = 1.6")
-    f.assert_discard()
-    f.close()
+    f.s.freeInstance()
 
 
-def test_fixed_parameter_in_step_mode_is_ignored(unzipped):
+def test_fixed_parameter_in_step_mode_is_an_error(unzipped):
     f = Logged(unzipped)
-    f.s.setReal([VR["p"]], [1.0e4])
-    f.one_error("p = 10000.0", "fixed")
-    f.s.setInteger([VR["partition"]], [2])
-    f.one_error("partition = 2", "fixed")
-    assert f.s.getReal([VR["p"]]) == [6900.0] and f.s.getInteger([VR["partition"]]) == [0]
-    got = f.step(0.5)  # not blocked: the law is unchanged
-    assert_close({k: [v] for k, v in got.items()}, fmu_reference([0.5]))
-    f.close()
+    fails(lambda: f.s.setReal([VR["R0"]], [0.05]))
+    f.one_error("R0", "illegal call sequence", "fixed parameter")
+    assert f.s.getReal([VR["R0"]]) == [0.03]
+    f.s.reset()
+    f.start({})
+    fails(lambda: f.s.setInteger([VR["partition"]], [2]))
+    f.one_error("partition", "illegal call sequence", "fixed parameter")
+    assert f.s.getInteger([VR["partition"]]) == [0]
+    f.s.freeInstance()
 
 
-def test_host_misuse_is_logged_not_fatal(unzipped):
+@pytest.mark.parametrize("call, words", [
+    (lambda s: s.setReal([99], [1.0]), ("fmi2SetReal", "no variable with valueReference 99")),
+    (lambda s: s.setReal([VR["M"]], [1.0]), ("M is an output",)),
+    (lambda s: s.setReal([VR["dV_dphi"]], [1.0]), ("dV_dphi is an output",)),
+    (lambda s: s.getReal([99]), ("fmi2GetReal", "99")),
+    (lambda s: s.getInteger([5]), ("fmi2GetInteger", "Q_star (valueReference 5) is not an Integer variable")),
+    (lambda s: s.setBoolean([0], [True]), ("fmi2SetBoolean", "has none")),
+    (lambda s: s.getString([0]), ("fmi2GetString", "has none")),
+    (lambda s: s.doStep(0.0, -1.0), ("communicationStepSize = -1.0 s",)),
+    (lambda s: s.doStep(0.0, 0.0), ("communicationStepSize = 0.0 s",)),
+    (lambda s: s.enterInitializationMode(), ("illegal call sequence: not allowed in StepComplete",)),
+])
+def test_host_misuse_is_an_error_with_its_reason(unzipped, call, words):
     f = Logged(unzipped)
-    f.s.setReal([99], [1.0])
-    f.one_error("99")
-    f.s.setReal([VR["M"]], [1.0])
-    f.one_error("M = 1.0", "output")
-    assert f.s.getReal([99]) == [0.0]
-    f.one_error("99")
-    assert f.s.getInteger([5]) == [0]
-    f.one_error("5")
-    f.step(0.2)
+    fails(lambda: call(f.s))
+    f.one_error(*words)
+    in_error_state(f)
+    works_after_reset(f)
     f.close()
 
 
-def test_do_step_before_initialization_and_negative_step(unzipped):
+def test_do_step_before_initialization(unzipped):
+    f = Logged(unzipped, init=False)
+    fails(lambda: f.s.doStep(0.0, 1e-3))
+    f.one_error("fmi2DoStep", "illegal call sequence: not allowed in InitializationMode")
+    f.s.freeInstance()
+
+
+def test_simulate_fmu_stops_on_phi_beyond_the_domain(tubekink_fmu, native_fmu):
+    """fmpy's simulate_fmu stops at the discarded step and raises at the outputs read
+    there (fmi2Discard), as with TubeKinkNative.fmu."""
+    from fmpy import simulate_fmu
     from fmpy.fmi1 import FMICallException
 
-    f = Logged(unzipped, init=False)
-    f.assert_discard()
-    f.one_error("fmi2DoStep", "fmi2ExitInitializationMode")
-    f.s.exitInitializationMode()
-    with pytest.raises(FMICallException):
-        f.s.doStep(0.0, -1.0)
-    f.one_error("communicationStepSize = -1.0")
-    f.step(0.1)
-    f.close()
-
-
-def test_simulate_fmu_stops_cleanly_on_a_bad_input(tubekink_fmu):
-    from fmpy import simulate_fmu
-
     signal = np.array([(0.0, 0.0), (0.5, 1.0), (0.5, 3.0), (1.0, 3.0)], dtype=[("time", float), ("phi", float)])
-    res = simulate_fmu(str(tubekink_fmu), input=signal, output=["phi", "M"], stop_time=1.0, output_interval=1e-2)
-    assert np.all(np.isfinite(res["M"]))
-    assert res["time"][-1] <= 0.51  # stopped at the last good step (fmi2Terminated after the discard)
+    for fmu in (tubekink_fmu, native_fmu):
+        with pytest.raises(FMICallException) as e:
+            simulate_fmu(str(fmu), fmi_type="CoSimulation", input=signal, output=["phi", "M"], stop_time=1.0,
+                         output_interval=1e-2, start_values={"p": 6900.0})
+        assert e.value.status == FMI2_DISCARD and "fmi2GetReal" in str(e.value), fmu.name
 
 
 # ---------------------------------------------------------------------------- FMU states
-def _call_error(f, call, *words):
-    """``call()`` fails with fmi2Error and logs one message holding ``words``; the
-    instance goes on working (a good step, outputs right)."""
-    from fmpy.fmi1 import FMICallException
-
-    with pytest.raises(FMICallException) as e:
-        call()
-    assert e.value.status == FMI2_ERROR
-    f.one_error(*words)
-    got = f.step(0.6)
-    assert_close({k: [v] for k, v in got.items()}, fmu_reference([0.6]))
-    assert f.messages == []
-
-
 def _serialized(f):
     state = f.s.getFMUstate()
     data = f.s.serializeFMUstate(state)
@@ -260,22 +303,60 @@ def _damaged(data: bytes, kind: str, md) -> bytes:
     ("other build", ("fmi2DeSerializeFMUstate", "another build")),
 ])
 def test_deserializing_bad_bytes_is_an_error(unzipped, kind, words):
+    """fmi2Error, no state made; a good state saved before takes the instance back."""
     f = Logged(unzipped)
     f.step(0.4)
+    good = f.s.getFMUstate()
     data = _damaged(_serialized(f), kind, unzipped[0])
     f.messages.clear()
-    _call_error(f, lambda: f.s.deSerializeFMUstate(data), *words)
+    fails(lambda: f.s.deSerializeFMUstate(data))
+    f.one_error(*words)
+    f.s.setFMUstate(good)
+    got = f.step(0.6)
+    assert_close({k: [v] for k, v in got.items()}, fmu_reference([0.6]))
+    f.s.freeFMUstate(good)
     f.close()
+
+
+def test_a_header_of_impossible_fields_is_an_error(unzipped):
+    """The layer's fields of a serialized state (mode, flags, times, inputs) are checked:
+    bytes with a valid CRC but a mode that is none or several, or a NaN time, are refused."""
+    import struct
+    import zlib
+
+    f = Logged(unzipped)
+    f.step(0.4)
+    data = _serialized(f)
+    guid_len = len(unzipped[0].guid)
+    layer = 16 + guid_len + 8  # magic, GUID, payload length
+    for offset, field in ((0, struct.pack("<i", 0)), (0, struct.pack("<i", 6)), (4, struct.pack("<i", 2)),
+                          (8, struct.pack("<d", math.nan)), (40, struct.pack("<d", math.inf))):
+        bad = bytearray(data)
+        bad[layer + offset:layer + offset + len(field)] = field
+        bad[-4:] = struct.pack("<I", zlib.crc32(bytes(bad[:-4])))
+        fails(lambda: f.s.deSerializeFMUstate(bytes(bad)))
+        f.one_error("fmi2DeSerializeFMUstate", "header")
+    f.s.freeInstance()
 
 
 def test_set_fmu_state_null_or_freed_is_an_error(unzipped):
     f = Logged(unzipped)
     f.step(0.4)
+    good = f.s.getFMUstate()
     f.messages.clear()
-    _call_error(f, lambda: f.s.setFMUstate(None), "fmi2SetFMUstate", "NULL")  # ctypes passes NULL
+    fails(lambda: f.s.setFMUstate(None))  # ctypes passes NULL
+    f.one_error("fmi2SetFMUstate", "NULL")
+    import ctypes
+
     state = f.s.getFMUstate()
-    f.s.freeFMUstate(state)
-    _call_error(f, lambda: f.s.setFMUstate(state), "fmi2SetFMUstate", "not an FMU state")
+    freed = ctypes.c_void_p(state.value)
+    f.s.freeFMUstate(state)  # and the host's copy is NULL now (FMI 2.0)
+    assert state.value is None
+    fails(lambda: f.s.setFMUstate(freed))
+    f.one_error("fmi2SetFMUstate", "not an FMU state")
+    f.s.setFMUstate(good)
+    f.step(0.5)
+    f.s.freeFMUstate(good)
     f.close()
 
 
@@ -284,27 +365,32 @@ def test_a_good_state_survives_serialization_after_errors(unzipped):
     at = f.step(1.3)
     data = _serialized(f)
     f.messages.clear()
-    _call_error(f, lambda: f.s.deSerializeFMUstate(data[:-1]), "length")
+    fails(lambda: f.s.deSerializeFMUstate(data[:-1]))
+    f.one_error("length")
     state = f.s.deSerializeFMUstate(data)
     f.s.setFMUstate(state)
     f.s.freeFMUstate(state)
     assert f.outputs() == list(at.values())
+    f.step(1.2, t=1e-3)
     f.close()
 
 
-def test_terminated_clears_after_a_good_step(unzipped):
-    """fmi2Terminated (fmi2GetBooleanStatus) is true after a discarded step and false
-    again after a good one, as in TubeKinkNative.fmu."""
+def test_terminated_after_a_discard_and_clear_after_a_restored_state(unzipped):
+    """fmi2Terminated (fmi2GetBooleanStatus) is true after a discarded step; a state
+    saved before restores it with the rest, as in TubeKinkNative.fmu."""
     from fmpy.fmi2 import fmi2Terminated
 
     f = Logged(unzipped)
     f.step(0.4)
     assert f.s.getBooleanStatus(fmi2Terminated) is False
-    f.s.setReal([VR["phi"]], [math.nan])
-    f.assert_discard()
+    good = f.s.getFMUstate()
+    f.s.setReal([VR["p"]], [5e12])
+    fails(lambda: f.s.doStep(1e-3, 1e-3), FMI2_DISCARD)
     assert f.s.getBooleanStatus(fmi2Terminated) is True
-    f.step(0.5, t=1e-3)
+    f.s.setFMUstate(good)
     assert f.s.getBooleanStatus(fmi2Terminated) is False
+    f.step(0.5, t=1e-3)
+    f.s.freeFMUstate(good)
     f.close()
 
 
@@ -312,13 +398,18 @@ NULL_HOST = textwrap.dedent("""
     import sys
     from tubefold.deploy.fmu import FMU
     s = FMU(sys.argv[1], unzipdir=sys.argv[2]).slave("null")
-    s.setupExperiment(startTime=0.0); s.enterInitializationMode(); s.exitInitializationMode()
+    def start():
+        s.setupExperiment(startTime=0.0); s.enterInitializationMode(); s.exitInitializationMode()
+    start()
     lib, c = s.dll, s.component
     for name in ("fmi2GetReal", "fmi2SetReal", "fmi2GetInteger", "fmi2SetInteger", "fmi2GetBoolean",
                  "fmi2SetBoolean", "fmi2GetString", "fmi2SetString"):
         print(name, getattr(lib, name)(c, None, 1, None))
+        lib.fmi2Reset(c); start()
     print("fmi2GetRealStatus", lib.fmi2GetRealStatus(c, 2, None))
+    lib.fmi2Reset(c); start()
     print("fmi2GetBooleanStatus", lib.fmi2GetBooleanStatus(c, 3, None))
+    lib.fmi2Reset(c); start()
     print("fmi2DoStep on NULL", lib.fmi2DoStep(None, 0.0, 1e-3, 0))
     s.setReal([0], [0.5]); s.doStep(0.0, 1e-3)
     print("M", s.getReal([1])[0])
@@ -328,10 +419,24 @@ NULL_HOST = textwrap.dedent("""
 
 def test_null_arrays_and_instances_are_errors_not_crashes(tubekink_fmu, tmp_path):
     """Raw FMI calls with NULL arrays or a NULL instance (pythonfmu's wrapper would
-    dereference them): fmi2Error, and the instance goes on.  In a subprocess host."""
+    dereference them): fmi2Error, and the instance goes on after fmi2Reset.  In a
+    subprocess host."""
     res = subprocess.run([sys.executable, "-c", NULL_HOST, str(tubekink_fmu), str(tmp_path / "x")],
                          capture_output=True, text=True, timeout=120)
     assert res.returncode == 0, res.stdout + res.stderr
     lines = dict(line.rsplit(" ", 1) for line in res.stdout.splitlines() if not line.startswith("["))  # not fmpy's log
     assert float(lines.pop("M")) == pytest.approx(fmu_reference([0.5])["M"][0], rel=1e-9)
     assert len(lines) == 11 and set(lines.values()) == {str(FMI2_ERROR)}, lines
+
+
+def test_outputs_stay_finite_through_every_error(unzipped):
+    """After every refusal above, what the getters return is finite."""
+    f = Logged(unzipped)
+    for call in (lambda: f.s.setReal([VR["phi"]], [math.nan]), lambda: f.s.setReal([VR["R0"]], [math.inf]),
+                 lambda: f.s.setReal([VR["p"]], [-math.inf])):
+        f.s.reset()
+        f.start({})
+        f.step(1.1)
+        fails(call)
+        assert all(np.isfinite(f.s.getReal([VR[n] for n in FMU_OUTPUTS])))
+    f.s.freeInstance()

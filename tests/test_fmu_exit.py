@@ -22,8 +22,8 @@ SCRIPT = textwrap.dedent("""
     import numpy as np
     from fmpy import simulate_fmu
     t = np.linspace(0.0, 0.2, 201)
-    u = np.zeros(t.size, dtype=[("time", float), ("phi", float)])
-    u["time"], u["phi"] = t, 1.5 * np.sin(2 * math.pi * t)
+    u = np.zeros(t.size, dtype=[("time", float), ("phi", float), ("p", float)])
+    u["time"], u["phi"], u["p"] = t, 1.5 * np.sin(2 * math.pi * t), 6900.0 * (1.0 + t)
     for _ in range(3):
         res = simulate_fmu(sys.argv[1], input=u, output=["M"], output_interval=1e-3, stop_time=0.2)
     print("ok", res.size)

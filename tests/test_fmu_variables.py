@@ -34,10 +34,6 @@ def test_value_references_are_the_order_and_names_unique():
     assert len({v.name for v in V.VARIABLES}) == len(V.VARIABLES)
     assert [v.name for v in V.VARIABLES] == ["phi", "M", "Q", "delta", "M_star", "Q_star", "dM_dphi",
                                              "p", "R0", "L", "partition", "phi_reg", "V", "dV_dphi"]
-    # TubeKink.fmu's for now: the first twelve, p a fixed parameter
-    assert [v.name for v in V.PYTHONFMU_VARIABLES] == [v.name for v in V.VARIABLES[:12]]
-    p = V.PYTHONFMU_VARIABLES[7]
-    assert (p.causality, p.variability, p.min, p.max) == ("parameter", "fixed", 1e-6, 1e12)
 
 
 def test_defaults_are_the_papers_experiment():

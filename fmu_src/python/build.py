@@ -40,10 +40,10 @@ from .. import archive
 from ..model_description import model_description, rewrite_model_description
 from ..models.TubeKink import SPEC
 from ..models.TubeKink.tables import STRAIGHT_TABLE_SLENDERNESS, TOLERANCE, build_tables
-from ..models.TubeKink.variables import HALF_PI, PARTITIONS, PYTHONFMU_VARIABLES
+from ..models.TubeKink.variables import HALF_PI, PARTITIONS, by_name
 
-__all__ = ["build_fmu", "assemble_fmu", "runtime_modules", "runtime_variables", "slave_variables", "PARTITIONS",
-           "FMU_NAME", "STRAIGHT_TABLE_SLENDERNESS"]
+__all__ = ["build_fmu", "assemble_fmu", "runtime_modules", "runtime_variables", "slave_variables", "guard_flags",
+           "PARTITIONS", "FMU_NAME", "STRAIGHT_TABLE_SLENDERNESS", "DOMAIN_VR"]
 
 HERE = Path(__file__).resolve().parent
 SLAVE_SCRIPT = HERE / "tubekink_slave.py"  # the FMU's entry script (tiny)
@@ -51,6 +51,9 @@ SLAVE_MODULE = HERE / "slave.py"  # the implementation, copied to _tubekink_rt/s
 GUARD_SOURCE = HERE / "guard.c"  # binaries/linux64/TubeKink.so, in front of pythonfmu's wrapper
 MODEL_IDENTIFIER = SPEC.identifier("python")
 WRAPPED_LIBRARY = "TubeKink_pythonfmu.so"  # pythonfmu's linux64 wrapper, renamed (guard.c loads it)
+#: The value reference guard.c reads the slave's domain end through (no variable has it;
+#: the guard refuses it from a host).  pythonfmu passes value references as C ints.
+DOMAIN_VR = 0x7FFFFF00
 README = SPEC.readme["python"]
 FMU_NAME = MODEL_IDENTIFIER + ".fmu"
 RUNTIME_PACKAGE = "_tubekink_rt"
@@ -62,9 +65,8 @@ _SLAVE_FIELDS = ("name", "value_reference", "causality", "variability", "type", 
 
 
 def slave_variables() -> tuple:
-    """The variables the slave serves (``PYTHONFMU_VARIABLES`` of the model's table: p a
-    fixed parameter, no volume outputs, until the slave takes p as an input)."""
-    return PYTHONFMU_VARIABLES
+    """The variables the slave serves: the model's table."""
+    return SPEC.variables
 
 
 def build_fmu(out_dir: str | Path = "dist", *, tolerance: float = TOLERANCE) -> Path:
@@ -99,7 +101,7 @@ def runtime_modules() -> dict[str, Path]:
 def runtime_variables(variables: Iterable = None) -> str:
     """``_tubekink_rt/variables.py``: the slave's variable table as a self-contained
     module (the standard library only): ``VARIABLES`` (rows with the fields the slave
-    reads), ``PARTITIONS`` and ``HALF_PI``."""
+    reads), ``PARTITIONS``, ``HALF_PI`` and ``DOMAIN_VR``."""
     rows = []
     for v in slave_variables() if variables is None else variables:
         fields = ", ".join(f"{f}={getattr(v, f)!r}" for f in _SLAVE_FIELDS)
@@ -109,6 +111,7 @@ def runtime_variables(variables: Iterable = None) -> str:
             "from collections import namedtuple\n\n"
             f"Variable = namedtuple(\"Variable\", {list(_SLAVE_FIELDS)!r})\n\n"
             f"HALF_PI = {HALF_PI!r}\n"
+            f"DOMAIN_VR = {DOMAIN_VR!r}  # guard.c reads the end of the domain through it\n"
             f"PARTITIONS = {tuple(PARTITIONS)!r}\n"
             "VARIABLES = (\n" + "\n".join(rows) + "\n)\n")
 
@@ -211,12 +214,22 @@ def _content(files: Mapping[str, bytes]) -> list[bytes]:
     return parts
 
 
+def guard_flags(guid: str) -> list[str]:
+    """The compiler flags of guard.c beyond the common ones: the GUID, the value
+    references of the inputs, p's max (a hex float: exact), the private value reference
+    of the domain end, and libdl (named as the shared object: glibc 2.34 and later link
+    the dl* functions from libc, and the binary must name libdl for older ones)."""
+    vr_phi, p = by_name("phi").value_reference, by_name("p")
+    return [f'-DTUBEKINK_GUID="{guid}"', f"-DTUBEKINK_VR_PHI={vr_phi}u", f"-DTUBEKINK_VR_P={p.value_reference}u",
+            f"-DTUBEKINK_P_MAX={float(p.max).hex()}", f"-DTUBEKINK_VR_DOMAIN={DOMAIN_VR:#x}u",
+            "-Wl,--push-state,--no-as-needed", "-l:libdl.so.2", "-Wl,--pop-state"]
+
+
 def _compile_guard(guid: str, work: Path) -> Path:
     """guard.c compiled into work/TubeKink.so for this GUID (C compiler: $CC, else gcc)."""
     from ..native.build import compile_shared_library
 
-    return compile_shared_library([GUARD_SOURCE], work / f"{MODEL_IDENTIFIER}.so",
-                                  extra_flags=[f'-DTUBEKINK_GUID="{guid}"', "-ldl", "-lpthread"])
+    return compile_shared_library([GUARD_SOURCE], work / f"{MODEL_IDENTIFIER}.so", extra_flags=guard_flags(guid))
 
 
 def _version_of(distribution: str) -> str:

@@ -5,25 +5,27 @@ Inside the FMU this module is ``resources/_tubekink_rt/slave.py``.  The package 
 holds copies of tubefold's ``joint`` (the law: :class:`JointLaw`), ``piecewise``,
 ``validation`` and ``kink/geometry`` modules, the model's variable table (``variables.py``,
 written by the build from fmu_src/models/TubeKink/variables.py: names, value references,
-defaults, bounds) and one precomputed table
-per partition (``tables/<partition>.npz``).  The FMU's entry script
-``tubekink_slave.py`` only imports :class:`TubeKink` from here.
+defaults, bounds) and one precomputed table per partition (``tables/<partition>.npz``).
+The FMU's entry script ``tubekink_slave.py`` only imports :class:`TubeKink` from here.
 
 At run time this imports math, os, pythonfmu, the runtime copies and numpy; never
 tubefold, scipy or matplotlib.  Nothing is integrated: the law is a table lookup, and
-this module only maps FMI calls onto :class:`JointLaw` (docs/theory.md §9).
+this module only maps FMI calls onto :class:`JointLaw` (docs/theory.md §9): every output
+is JointLaw's at the inputs (phi, p), bit for bit.
 
-Error handling.  pythonfmu 0.7.0 turns any Python exception into fmi2Fatal *and frees
-the Python object*, after which any further call on the instance touches freed memory;
-and it returns fmi2OK from every fmi2Set*/fmi2ExitInitializationMode that does not
-raise.  So nothing here raises.  A bad value is rejected at the call that brings it (one
-log message, status fmi2Error, naming the variable and the value), the previous good
-value is kept (outputs never become NaN), and fmi2DoStep returns fmi2Discard while a
-rejection is pending.  Setting a good value again clears it.
+Statuses.  pythonfmu 0.7.0 turns any Python exception into fmi2Fatal *and frees the
+Python object* (any later call on the instance touches freed memory), and returns fmi2OK
+from every other call.  So nothing here raises: a call's status is the worst status this
+module logs during it, which the FMU's C layer (guard.c) reads from the log and returns
+(fmu_src/README.md, "Statuses").  A value this module refuses is logged with fmi2Error and
+not stored (the previous value stays); inputs outside the domain are taken, and every
+output read and step at them is logged with fmi2Discard (the outputs are those at the
+nearest end of the domain).  Without the C layer (the win64 binary is pythonfmu's wrapper
+alone) fmi2DoStep returns fmi2Discard while a refused value is pending, until a good
+value of the same variable is set.
 """
 from __future__ import annotations
 
-import math
 import os
 
 from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real
@@ -33,32 +35,61 @@ from pythonfmu.enums import Fmi2Status
 # instance's resources folder, which a host may delete (fmpy's simulate_fmu does) while
 # the process goes on loading the FMU from other copies.
 from . import geometry, variables
-from .joint import KINK_TABLE_KIND, KINK_TABLE_POLYNOMIALS, JointLaw
+from .joint import KINK_TABLE_KIND, KINK_TABLE_POLYNOMIALS, JointLaw, JointValues
 from .piecewise import load_polynomials
 
 __all__ = ["TubeKink"]
 
 PARTITIONS = variables.PARTITIONS
 HALF_PI = variables.HALF_PI
-_NAN = float("nan")
-_VR = {v.name: v.value_reference for v in variables.VARIABLES}
-VR_PHI, VR_PARTITION = _VR["phi"], _VR["partition"]
-VR_M, VR_Q, VR_DELTA, VR_MSTAR, VR_QSTAR, VR_DMDPHI = (_VR[n] for n in ("M", "Q", "delta", "M_star", "Q_star",
-                                                                      "dM_dphi"))
-if (VR_PHI, VR_M, VR_Q, VR_DELTA, VR_MSTAR, VR_QSTAR, VR_DMDPHI) != tuple(range(7)):  # TubeKink._values
-    raise ImportError("the variable table: phi, M, Q, delta, M_star, Q_star, dM_dphi must have the value "
-                      "references 0 .. 6 (the slave indexes its outputs by them); pythonfmu's build fails here")
-_REAL_PARAMETERS = {v.value_reference: v for v in variables.VARIABLES
-                    if v.causality == "parameter" and v.type == "Real"}
-#: reading one of these evaluates all outputs at once (JointLaw.evaluate)
-_FULL_OUTPUTS = frozenset((VR_Q, VR_DELTA, VR_QSTAR, VR_DMDPHI))
+#: the value reference guard.c reads the end of the domain through (not a variable)
+DOMAIN_VR = variables.DOMAIN_VR
+_VARS = {v.value_reference: v for v in variables.VARIABLES}
+_VR = {v.name: vr for vr, v in _VARS.items()}
+VR_PHI, VR_P, VR_PARTITION = _VR["phi"], _VR["p"], _VR["partition"]
+P_MAX = _VARS[VR_P].max
+_N = 1 + max(_VARS)
+_REAL_PARAMETERS = {vr: v for vr, v in _VARS.items() if v.causality == "parameter" and v.type == "Real"}
+_OUTPUT_VRS = frozenset(vr for vr, v in _VARS.items() if v.causality == "output")
+_REALS = frozenset(vr for vr, v in _VARS.items() if v.type == "Real")
+
+# The outputs as bits of a mask, and what each evaluation of JointLaw gives (the cheapest
+# one that covers the outputs read is used): moment_factor -> M, M_star;
+# moment_volume -> M, V, dV_dphi; evaluate -> all.
+_BIT = {vr: 1 << k for k, vr in enumerate(sorted(_OUTPUT_VRS))}
+_ALL = sum(_BIT.values())
+_MASK_M = _BIT[_VR["M"]] | _BIT[_VR["M_star"]]
+_MASK_MV = _BIT[_VR["M"]] | _BIT[_VR["V"]] | _BIT[_VR["dV_dphi"]]
+_EVALUATE_FIELDS = {"M": "moment", "Q": "end_force", "delta": "delta", "M_star": "moment_factor",
+                    "Q_star": "force_factor", "dM_dphi": "stiffness", "V": "volume", "dV_dphi": "volume_rate"}
+if set(_EVALUATE_FIELDS) != {_VARS[vr].name for vr in _OUTPUT_VRS}:
+    raise ImportError("the variable table's outputs are not JointLaw's: "
+                      f"{sorted(_VARS[vr].name for vr in _OUTPUT_VRS)}")
+#: (value reference, index in JointValues) of every output, for an evaluate() result
+_FROM_EVALUATE = tuple((_VR[name], JointValues._fields.index(field)) for name, field in _EVALUATE_FIELDS.items())
 
 _INSTANTIATED, _INITIALIZATION, _STEP = 0, 1, 2
 
 # Per process, shared by all instances (read-only once made): the tables by path, and the
-# laws by (path, p, R0, L, phi_reg).
+# laws by (path, R0, L, phi_reg); the pressure is an argument of every evaluation.
 _TABLES: dict = {}
 _LAWS: dict = {}
+# The outputs each list of value references a host reads needs (a mask; None: the list
+# holds something that is not a Real variable), per process, for the lists seen.
+_PLANS: dict = {}
+_MAX_PLANS = 256
+
+
+def _plan(vrs) -> int | None:
+    key = tuple(vrs)
+    if not _REALS.issuperset(key):
+        return None
+    mask = 0
+    for vr in key:
+        mask |= _BIT.get(vr, 0)
+    if len(_PLANS) < _MAX_PLANS:
+        _PLANS[key] = mask
+    return mask
 
 
 def _dedupe_sys_path(entry) -> None:
@@ -73,11 +104,11 @@ def _dedupe_sys_path(entry) -> None:
     sys.path[first + 1:] = [p for p in sys.path[first + 1:] if p != entry]
 
 
-def _law(resources: str, partition: str, p: float, R0: float, L: float, phi_reg: float) -> JointLaw:
+def _law(resources: str, partition: str, R0: float, L: float, phi_reg: float) -> JointLaw:
     """The joint law of this tube on the FMU's table of ``partition``, cached per process.
     Raises ValueError (from JointLaw or the straight domain) for a tube the law refuses."""
     path = os.path.join(resources, __name__.rpartition(".")[0], "tables", partition + ".npz")
-    key = (path, p, R0, L, phi_reg)
+    key = (path, R0, L, phi_reg)
     law = _LAWS.get(key)
     if law is None:
         table = _TABLES.get(path)
@@ -86,18 +117,20 @@ def _law(resources: str, partition: str, p: float, R0: float, L: float, phi_reg:
         meta, polys = table
         # the straight partition's domain ends where the kink region fills the half tube
         phi_max = geometry.straight_domain_end(L / R0) if partition == "straight" else None
-        law = _LAWS[key] = JointLaw(polys["moment"], polys["ratio"], meta, pressure=p, radius=R0, length=L,
-                                    phi_reg=phi_reg, phi_max=phi_max)
+        # the pressure is passed to every evaluation: the law's default is not used
+        law = _LAWS[key] = JointLaw(polys["moment"], polys["ratio"], meta, pressure=_VARS[VR_P].start,
+                                    radius=R0, length=L, phi_reg=phi_reg, phi_max=phi_max)
     return law
 
 
 class TubeKink(Fmi2Slave):
-    """Kink joint law M(phi), Q(phi), delta(phi) of an inflated tube (Fay & Steele 2000)."""
+    """Kink joint law M(phi, p), Q, delta, V of an inflated tube (Fay & Steele 2000)."""
 
     author = "tubefold developers"
     description = (
         "Kink joint law of a pressurized inextensional tube (Fay & Steele 2000): "
-        "moment M, axial force Q and end displacement delta as functions of the kink angle phi"
+        "moment M, axial force Q, end displacement delta and gas volume V as functions of the kink angle phi "
+        "and the gauge pressure p"
     )
     version = "0.1.0"
     license = "MIT"
@@ -108,278 +141,264 @@ class TubeKink(Fmi2Slave):
         self._resources = os.path.dirname(os.path.dirname(os.path.abspath(__file__))) \
             if self.resources is None else str(self.resources)
         _dedupe_sys_path(self.resources)
-        for v in variables.VARIABLES:  # input and parameters at their defaults
+        #: the Real values by value reference: inputs and parameters as set, outputs as last computed
+        self._v = [0.0] * _N
+        for vr, v in _VARS.items():
             if v.causality != "output":
-                setattr(self, v.name, v.start)
+                if v.type == "Real":
+                    self._v[vr] = float(v.start)
+                else:
+                    self.partition = int(v.start)
         self._mode = _INSTANTIATED
-        self._rejected: dict = {}  # variable -> message, while a bad value is pending
+        self._rejected: dict = {}  # variable -> message, while a refused value is pending (no guard.c)
         self._dirty = True  # parameters changed since the last _configure()
         self._law = None  # the JointLaw of the parameters, once configured and valid
-        self._limit = HALF_PI  # largest |phi| that fmi2SetReal accepts now
-        self._reset_cache()
+        self._config_error = None  # why the parameters do not make a law
+        self._fresh = 0  # mask of the outputs in _v that hold the law at the inputs
+        self._outside = None  # the inputs are outside the domain: the message, else None
 
-        getters = {"phi": self._get_phi, "M": self._get_M, "Q": self._get_Q, "delta": self._get_delta,
-                   "M_star": self._get_Mstar, "Q_star": self._get_Qstar, "dM_dphi": self._get_dM}
-        for v in variables.VARIABLES:  # registration order = value reference order
-            kind = Real if v.type == "Real" else Integer
-            extra = {"initial": Fmi2Initial[v.initial]} if v.causality == "output" else {"start": v.start}
-            self.register_variable(kind(v.name, causality=Fmi2Causality[v.causality],
-                                        variability=Fmi2Variability[v.variability],
-                                        getter=getters.get(v.name, self._param_getter(v.name)), **extra))
-        # fmi2GetReal dispatch by value reference (None: not a Real)
-        self._real_getters = [var.getter if isinstance(var, Real) else None for var in self.vars.values()]
+        for vr, v in sorted(_VARS.items()):  # registration order = value reference order
+            if v.type == "Real":
+                var = Real(v.name, causality=Fmi2Causality[v.causality], variability=Fmi2Variability[v.variability],
+                           getter=self._getter(vr), **self._start(v))
+            else:
+                var = Integer(v.name, causality=Fmi2Causality[v.causality],
+                              variability=Fmi2Variability[v.variability], getter=lambda: self.partition,
+                              **self._start(v))
+            self.register_variable(var)
 
-    def _param_getter(self, name):
-        return lambda: getattr(self, name)
+    @staticmethod
+    def _start(v) -> dict:
+        return {"initial": Fmi2Initial[v.initial]} if v.causality == "output" else {"start": v.start}
 
-    # ------------------------------------------------------------------ rejections
+    def _getter(self, vr: int):
+        return lambda: self.get_real([vr])[0]
+
+    # ------------------------------------------------------------------ logging
     def _log(self, message: str, status) -> None:
         """Log through pythonfmu.  The FMI logger takes the message as a printf format
-        (pythonfmu passes no arguments), so '%' is escaped."""
+        (pythonfmu passes no arguments), so '%' is doubled."""
         Fmi2Slave.log(self, message.replace("%", "%%"), status)
 
-    def _error(self, name: str, message: str) -> None:
-        """Reject: one log message (fmi2Error); fmi2DoStep discards while it is pending."""
+    def _error(self, name: str, message: str) -> bool:
+        """Refuse a value: one fmi2Error message; pending until a good value of ``name``."""
         self._rejected[name] = message
         self._log(message, Fmi2Status.error)
+        return False
 
-    def _misuse(self, message: str) -> None:
-        """A call the FMU cannot serve (unknown valueReference, setting an output or a
-        fixed parameter in step mode): logged (fmi2Error), the value ignored, the law
-        unchanged, so the steps go on."""
+    def _misuse(self, message: str) -> bool:
+        """A call the FMU cannot serve (unknown value reference, setting an output or a
+        fixed parameter in step mode): fmi2Error, the value ignored."""
         self._log(message, Fmi2Status.error)
+        return False
 
     def _internal_error(self, where: str, exc: BaseException) -> None:
         self._rejected["internal"] = f"internal error in {where}: {exc!r}"
         try:
-            self._log(f"TubeKink: internal error in {where}: {exc!r}", Fmi2Status.error)
+            self._log(f"{type(self).__name__}: internal error in {where}: {exc!r}", Fmi2Status.error)
         except Exception:  # pragma: no cover
             pass
 
-    def _domain_text(self) -> str:
-        if self._law is not None and not self._dirty:
-            return (f"the end of the domain of the {PARTITIONS[self.partition]} partition for "
-                    f"L/R0 = {self.L / self.R0!r}")
-        return "pi/2"
-
     # ------------------------------------------------------------------ fmi2Set*
-    def _set_phi(self, v) -> None:
-        v = float(v)
-        if -self._limit <= v <= self._limit:  # False for NaN
-            self.phi = v
-            self._rejected.pop("phi", None)
-        elif math.isnan(v) or math.isinf(v):
-            self._error("phi", f"phi = {v!r} rad rejected: not a finite number (phi stays {self.phi!r})")
-        else:
-            self._error("phi", f"phi = {v!r} rad rejected: |phi| exceeds {self._limit!r} rad, "
-                               f"{self._domain_text()} (phi stays {self.phi!r})")
-
-    def _set_parameter(self, var, v: float) -> None:
-        name, unit = var.name, var.unit
-        if self._mode == _STEP:
-            self._misuse(f"{name} = {v!r} {unit} rejected: {name} is a fixed parameter, it cannot "
-                         f"change after initialization ({name} stays {getattr(self, name)!r})")
-        elif not var.min <= v <= var.max:  # False for NaN
-            self._error(name, f"{name} = {v!r} {unit} rejected: it must be a number in [{var.min!r}, "
-                              f"{var.max!r}] {unit} ({name} stays {getattr(self, name)!r})")
-        else:
-            setattr(self, name, v)
-            self._rejected.pop(name, None)
-            self._invalidate()
-
     def set_real(self, vrs, values):
         try:
-            for vr, v in zip(vrs, values):
-                if vr == VR_PHI:
-                    if -self._limit <= v <= self._limit:  # the hot path
-                        self.phi = v
+            v = self._v
+            for vr, x in zip(vrs, values):
+                if vr == VR_PHI or vr == VR_P:  # the inputs: any finite value
+                    if x - x == 0.0:  # False for NaN and +-inf
+                        if x != v[vr]:
+                            self._fresh = 0
+                        v[vr] = x  # as set, -0.0 too (the outputs are the same)
                         if self._rejected:
-                            self._rejected.pop("phi", None)
-                    else:
-                        self._set_phi(v)
-                elif vr in _REAL_PARAMETERS:
-                    self._set_parameter(_REAL_PARAMETERS[vr], float(v))
-                elif 0 <= vr < len(self._real_getters) and self._real_getters[vr] is not None:
-                    name = self.vars[vr].name
-                    self._misuse(f"{name} = {v!r} rejected: {name} is an output, it cannot be set")
-                else:
-                    self._misuse(f"fmi2SetReal: TubeKink has no Real variable with valueReference {vr!r} "
-                                 f"(value {v!r} ignored)")
+                            self._rejected.pop(_VARS[vr].name, None)
+                        continue
+                    var = _VARS[vr]
+                    return self._error(var.name, f"{var.name} = {x!r} {var.unit} rejected: not a finite number "
+                                                 f"({var.name} unchanged)")
+                if not self._set_parameter(vr, x):
+                    return None  # as TubeKinkNative.fmu: the values after a refused one are not set
         except Exception as exc:  # never let an exception reach pythonfmu's wrapper
             self._internal_error("fmi2SetReal", exc)
 
+    def _set_parameter(self, vr: int, x: float) -> bool:
+        var = _REAL_PARAMETERS.get(vr)
+        if var is None:
+            return self._misuse(self._not_settable(vr, "Real"))
+        name, unit = var.name, var.unit
+        if self._mode == _STEP:
+            return self._misuse(f"illegal call sequence: {name} is a fixed parameter; it cannot change after "
+                                "initialization")
+        if not var.min <= x <= var.max:  # False for NaN
+            why = "not a finite number" if x - x != 0.0 else f"outside its range [{var.min!r}, {var.max!r}] {unit}"
+            return self._error(name, f"{name} = {x!r} {unit} rejected: {why} ({name} unchanged)")
+        self._v[vr] = x
+        self._rejected.pop(name, None)
+        self._invalidate()
+        return True
+
+    @staticmethod
+    def _not_settable(vr: int, type_name: str) -> str:
+        var = _VARS.get(vr)
+        if var is None:
+            return f"no variable with valueReference {vr!r}"
+        if var.causality == "output":
+            return f"{var.name} is an output; it cannot be set"
+        return f"{var.name} (valueReference {vr!r}) is not a{'n' if type_name[0] in 'AEIOU' else ''} " \
+               f"{type_name} variable"
+
     def set_integer(self, vrs, values):
         try:
-            for vr, v in zip(vrs, values):
+            for vr, x in zip(vrs, values):
                 if vr != VR_PARTITION:
-                    self._misuse(f"fmi2SetInteger: TubeKink has no Integer variable with valueReference "
-                                 f"{vr!r} (value {v!r} ignored)")
-                elif self._mode == _STEP:
-                    self._misuse(f"partition = {v!r} rejected: partition is a fixed parameter, it cannot "
-                                 f"change after initialization (partition stays {self.partition!r})")
-                elif not 0 <= v < len(PARTITIONS):
+                    return self._misuse(self._not_settable(vr, "Integer"))
+                if self._mode == _STEP:
+                    return self._misuse("illegal call sequence: partition is a fixed parameter; it cannot change "
+                                        "after initialization")
+                if not 0 <= x < len(PARTITIONS):
                     codes = ", ".join(f"{k} ({name})" for k, name in enumerate(PARTITIONS))
-                    self._error("partition", f"partition = {v!r} rejected: it must be one of {codes} "
-                                             f"(partition stays {self.partition!r})")
-                else:
-                    self.partition = int(v)
-                    self._rejected.pop("partition", None)
-                    self._invalidate()
+                    return self._error("partition", f"partition = {x!r} rejected: it must be one of {codes} "
+                                                    f"(partition unchanged)")
+                self.partition = int(x)
+                self._rejected.pop("partition", None)
+                self._invalidate()
         except Exception as exc:
             self._internal_error("fmi2SetInteger", exc)
 
     def set_boolean(self, vrs, values):
-        self._misuse(f"fmi2SetBoolean: TubeKink has no Boolean variables (valueReferences {list(vrs)!r})")
+        if len(vrs):
+            self._misuse(f"no Boolean variable with valueReference {vrs[0]!r} (TubeKink has none)")
 
     def set_string(self, vrs, values):
-        self._misuse(f"fmi2SetString: TubeKink has no String variables (valueReferences {list(vrs)!r})")
+        if len(vrs):
+            self._misuse(f"no String variable with valueReference {vrs[0]!r} (TubeKink has none)")
 
     # ------------------------------------------------------------------ fmi2Get*
+    # Outputs are computed when read, from the current inputs, and kept until an input
+    # or a parameter changes (_fresh: which of them hold the law at the inputs).
     def get_real(self, vrs):
         try:
-            if len(vrs) > 1 and not _FULL_OUTPUTS.isdisjoint(vrs):  # one evaluation for all outputs
-                if self.phi != self._k_f:
-                    self._eval_full(self.phi)
-                values = self._values
-                if min(vrs) >= 0:
-                    return [values[vr] for vr in vrs]  # IndexError for a parameter or a bad vr
-                return self._get_real_checked(vrs)
-            getters = self._real_getters
-            return [getters[vr]() for vr in vrs]
-        except Exception:
-            return self._get_real_checked(vrs)
+            need = _PLANS.get(tuple(vrs))
+            if need is None:
+                need = _plan(vrs)
+                if need is None:
+                    return self._get_real_checked(vrs)
+            if need & ~self._fresh:
+                self._refresh(need)
+            elif need and self._outside:
+                self._log(self._outside, Fmi2Status.discard)
+            v = self._v
+            return [v[vr] for vr in vrs]
+        except Exception as exc:
+            self._internal_error("fmi2GetReal", exc)
+            return [0.0] * len(vrs)
 
     def _get_real_checked(self, vrs):
-        out = []
-        for vr in vrs:
-            try:
-                if vr < 0:
-                    raise IndexError(vr)
-                out.append(float(self._real_getters[vr]()))
-            except Exception as exc:
-                self._log(f"fmi2GetReal: TubeKink has no Real variable with valueReference {vr!r} "
-                         f"(returned 0.0): {exc!r}", Fmi2Status.error)
-                out.append(0.0)
-        return out
+        """A list that holds something other than Real variables: the domain end for
+        guard.c, or an error."""
+        if tuple(vrs) == (VR_PHI, VR_P, DOMAIN_VR):
+            law = None if self._dirty else self._law
+            return [self._v[VR_PHI], self._v[VR_P], law.phi_max if law is not None else 0.0]
+        bad = next(vr for vr in vrs if vr not in _REALS)
+        var = _VARS.get(bad)
+        self._log(f"no variable with valueReference {bad!r}" if var is None else
+                  f"{var.name} (valueReference {bad!r}) is not a Real variable", Fmi2Status.error)
+        return [0.0] * len(vrs)
 
     def get_integer(self, vrs):
-        out = []
         for vr in vrs:
-            if vr == VR_PARTITION:
-                out.append(self.partition)
-            else:
-                self._log(f"fmi2GetInteger: TubeKink has no Integer variable with valueReference {vr!r} "
-                         f"(returned 0)", Fmi2Status.error)
-                out.append(0)
-        return out
+            if vr != VR_PARTITION:
+                var = _VARS.get(vr)
+                self._log(f"no variable with valueReference {vr!r}" if var is None else
+                          f"{var.name} (valueReference {vr!r}) is not an Integer variable", Fmi2Status.error)
+                return [0] * len(vrs)
+        return [self.partition] * len(vrs)
 
     def get_boolean(self, vrs):
-        self._log(f"fmi2GetBoolean: TubeKink has no Boolean variables (valueReferences {list(vrs)!r})",
-                 Fmi2Status.error)
-        return [False for _ in vrs]
+        if len(vrs):
+            self._log(f"no Boolean variable with valueReference {vrs[0]!r} (TubeKink has none)", Fmi2Status.error)
+        return [False] * len(vrs)
 
     def get_string(self, vrs):
-        self._log(f"fmi2GetString: TubeKink has no String variables (valueReferences {list(vrs)!r})",
-                 Fmi2Status.error)
-        return ["" for _ in vrs]
+        if len(vrs):
+            self._log(f"no String variable with valueReference {vrs[0]!r} (TubeKink has none)", Fmi2Status.error)
+        return [""] * len(vrs)
 
-    def _get_phi(self) -> float:
-        return self.phi
-
-    # Outputs are computed when read, from the current phi, and cached per phi (the
-    # cache keys are the phi they hold; NaN = stale).  Reading M or M_star evaluates
-    # M* only (JointLaw.moment_factor); reading any of Q, Q_star, delta, dM_dphi
-    # evaluates all outputs at once (JointLaw.evaluate).
     def _invalidate(self) -> None:
         """A parameter changed: configure again before the next output."""
         self._dirty = True
-        self._limit = HALF_PI
-        self._reset_cache()
+        self._fresh = 0
 
-    def _reset_cache(self) -> None:
-        self._k_m = self._k_f = _NAN
-        self._ms = self._M = 0.0
-        #: phi and the outputs at phi = _k_f, indexed by value reference (phi, M, Q, delta, M*, Q*, dM/dphi)
-        self._values = (0.0,) * 7
-
-    def _get_M(self) -> float:
-        phi = self.phi
-        if phi == self._k_m:
-            return self._M
+    def _refresh(self, need: int) -> None:
+        """Evaluate the law at the inputs for the outputs of mask ``need``."""
         if self._dirty:
-            self._configure()
-        self._k_m = phi
-        if self._law is None:
-            self._ms = self._M = 0.0
-            return 0.0
-        ms = self._ms = self._moment_factor(phi)
-        M = self._M = self._Mw * ms
-        return M
-
-    def _get_Mstar(self) -> float:
-        if self.phi != self._k_m:
-            self._get_M()
-        return self._ms
-
-    def _eval_full(self, phi: float) -> None:
-        if self._dirty:
-            self._configure()
-        self._k_f = self._k_m = phi
-        if self._law is None:
-            self._ms = self._M = 0.0
-            self._values = (phi,) + (0.0,) * 6
+            self._configure()  # logs why, if the parameters make no law
+        elif self._law is None:  # fmi2Error at every read, as at initialization
+            self._log(self._config_error, Fmi2Status.error)
+        law, v = self._law, self._v
+        if law is None:
+            for vr in _OUTPUT_VRS:
+                v[vr] = 0.0
             return
-        M, dM, Q, delta, ms, Qs, _, _ = self._evaluate(phi)
-        self._M, self._ms = M, ms
-        self._values = (phi, M, Q, delta, ms, Qs, dM)
+        phi, p = self._domain(law)
+        if need & ~_MASK_M == 0:  # M, M_star: M* only
+            ms = law.moment_factor(phi)
+            v[_VR["M_star"]] = ms
+            v[_VR["M"]] = law.wrinkling_moment_at(p) * ms
+            self._fresh |= _MASK_M
+        elif need & ~_MASK_MV == 0:  # M, V, dV_dphi: one interval search for two polynomials
+            v[_VR["M"]], v[_VR["V"]], v[_VR["dV_dphi"]] = law.moment_volume(phi, p)
+            self._fresh |= _MASK_MV
+        else:
+            values = law.evaluate(phi, p)
+            for vr, k in _FROM_EVALUATE:
+                v[vr] = values[k]
+            self._fresh = _ALL
 
-    def _full_output(self, vr: int) -> float:
-        if self.phi != self._k_f:
-            self._eval_full(self.phi)
-        return self._values[vr]
-
-    def _get_dM(self) -> float:
-        return self._full_output(VR_DMDPHI)
-
-    def _get_delta(self) -> float:
-        return self._full_output(VR_DELTA)
-
-    def _get_Q(self) -> float:
-        return self._full_output(VR_Q)
-
-    def _get_Qstar(self) -> float:
-        return self._full_output(VR_QSTAR)
+    def _domain(self, law: JointLaw) -> tuple[float, float]:
+        """The inputs to evaluate at: (phi, p), or the nearest end of the domain, with an
+        fmi2Discard message (kept in _outside: every read there logs it)."""
+        phi, p = self._v[VR_PHI], self._v[VR_P]
+        limit = law.phi_max
+        if -limit <= phi <= limit and p <= P_MAX:
+            self._outside = None
+            return phi, p
+        why = []
+        if not -limit <= phi <= limit:
+            end = limit if phi > 0.0 else -limit
+            why.append(f"phi = {phi!r} rad is outside the domain |phi| <= {limit!r} rad of the "
+                       f"{PARTITIONS[self.partition]} partition for L/R0 = {self._v[_VR['L']] / self._v[_VR['R0']]!r}; "
+                       f"the outputs are those at phi = {end!r} rad")
+            phi = end
+        if not p <= P_MAX:
+            why.append(f"p = {p!r} Pa is above its range, p <= {P_MAX!r} Pa; the outputs are those at "
+                       f"p = {P_MAX!r} Pa")
+            p = P_MAX
+        self._outside = "; ".join(why)
+        self._log(self._outside, Fmi2Status.discard)
+        return phi, p
 
     # ------------------------------------------------------------------ configuration
     def _configure(self) -> None:
         """Make the law of the parameters (loading the chosen partition's table, only
-        that one, once per process), check them together and phi against the domain.
-        Runs when an output is first read or at fmi2ExitInitializationMode, and again
-        only if a parameter changed."""
+        that one, once per process) and check them together.  Runs when an output is
+        first read or at fmi2ExitInitializationMode, and again only if a parameter
+        changed."""
         self._dirty = False
         self._law = None
-        self._limit = HALF_PI
-        self._reset_cache()
+        self._fresh = 0
         self._rejected.pop("configuration", None)
         name = PARTITIONS[self.partition]
+        R0, L, phi_reg = (self._v[_VR[n]] for n in ("R0", "L", "phi_reg"))
         try:
-            law = _law(self._resources, name, self.p, self.R0, self.L, self.phi_reg)
+            self._law = _law(self._resources, name, R0, L, phi_reg)
+            self._config_error = None
         except ValueError as exc:  # the tube or phi_reg does not suit the law
-            self._error("configuration", f"parameters rejected (p = {self.p!r} Pa, R0 = {self.R0!r} m, "
-                                         f"L = {self.L!r} m, partition = {self.partition!r} ({name}), "
-                                         f"phi_reg = {self.phi_reg!r} rad): {exc}")
-            return
+            self._config_error = (f"parameters rejected (R0 = {R0!r} m, L = {L!r} m, partition = "
+                                  f"{self.partition!r} ({name}), phi_reg = {phi_reg!r} rad): {exc}")
         except Exception as exc:  # a damaged FMU (table missing or unreadable), not a user error
-            self._error("configuration", f"TubeKink cannot load its table for partition = "
-                                         f"{self.partition!r}: {exc!r}")
-            return
-        self._law = law
-        self._moment_factor, self._evaluate, self._Mw = law.moment_factor, law.evaluate, law.wrinkling_moment
-        self._limit = law.phi_max
-        if not -self._limit <= self.phi <= self._limit:  # set before the domain was known
-            bad, self.phi = self.phi, 0.0
-            self._error("phi", f"phi = {bad!r} rad rejected at initialization: |phi| exceeds "
-                               f"{self._limit!r} rad, {self._domain_text()} (phi set to 0.0)")
+            self._config_error = f"TubeKink cannot load its table for partition = {self.partition!r}: {exc!r}"
+        if self._law is None:
+            self._error("configuration", self._config_error)
 
     # ------------------------------------------------------------------ life cycle
     def enter_initialization_mode(self):
@@ -389,43 +408,56 @@ class TubeKink(Fmi2Slave):
         try:
             if self._dirty:
                 self._configure()
+            elif self._law is None:
+                self._error("configuration", self._config_error)
             self._mode = _STEP
         except Exception as exc:
             self._internal_error("fmi2ExitInitializationMode", exc)
 
     def do_step(self, current_time, step_size):
-        if self._rejected or self._mode != _STEP:
+        """guard.c calls this only for a step it cannot take itself (inputs outside the
+        domain); pythonfmu's wrapper alone (win64) for every step."""
+        try:
             if self._mode != _STEP:
-                self._log("fmi2DoStep rejected: called before fmi2ExitInitializationMode", Fmi2Status.error)
+                return self._misuse("illegal call sequence: fmi2DoStep before fmi2ExitInitializationMode")
+            if not step_size > 0.0:
+                return self._misuse(f"communicationStepSize = {step_size!r} s: the step must be > 0")
+            if self._rejected:
+                return False
+            if self._dirty:
+                self._configure()
+            if self._law is None:
+                return False
+            self._domain(self._law)
+            return self._outside is None
+        except Exception as exc:
+            self._internal_error("fmi2DoStep", exc)
             return False
-        if not step_size >= 0.0:
-            self._log(f"fmi2DoStep rejected: communicationStepSize = {step_size!r} s must be >= 0",
-                     Fmi2Status.error)
-            return False
-        return True
 
     # ------------------------------------------------------------------ FMU state
     def _get_fmu_state(self):
-        return {"phi": self.phi, "p": self.p, "R0": self.R0, "L": self.L, "partition": self.partition,
-                "phi_reg": self.phi_reg, "mode": self._mode, "rejected": dict(self._rejected)}
+        return {"values": {_VARS[vr].name: self._v[vr] for vr in _VARS if vr not in _OUTPUT_VRS
+                           and _VARS[vr].type == "Real"},
+                "partition": self.partition, "mode": self._mode, "rejected": dict(self._rejected)}
 
     def _set_fmu_state(self, state):
         try:
-            params = (float(state["p"]), float(state["R0"]), float(state["L"]), int(state["partition"]),
-                      float(state["phi_reg"]))
-            phi, mode, rejected = float(state["phi"]), int(state["mode"]), dict(state["rejected"])
+            values = {name: float(x) for name, x in dict(state["values"]).items()}
+            if set(values) != {_VARS[vr].name for vr in _VARS if vr not in _OUTPUT_VRS and _VARS[vr].type == "Real"}:
+                raise KeyError("values")
+            partition, mode, rejected = int(state["partition"]), int(state["mode"]), dict(state["rejected"])
         except Exception as exc:  # guard.c lets only this FMU's own serialized states through
-            self._log(f"fmi2SetFMUstate: not a TubeKink state ({exc!r}); the instance is unchanged",
-                      Fmi2Status.error)
+            self._log(f"not a TubeKink state ({exc!r}); the instance is unchanged", Fmi2Status.error)
             return
-        if params != (self.p, self.R0, self.L, self.partition, self.phi_reg):
-            self.p, self.R0, self.L, self.partition, self.phi_reg = params
+        params = (partition, *(values[_VARS[vr].name] for vr in _REAL_PARAMETERS))
+        if params != (self.partition, *(self._v[vr] for vr in _REAL_PARAMETERS)):
+            self.partition = partition
+            for vr in _REAL_PARAMETERS:
+                self._v[vr] = values[_VARS[vr].name]
             self._dirty = True
-        self.phi, self._mode, self._rejected = phi, mode, rejected
-        self._reset_cache()
-        if self._dirty:
-            self._configure()
-            self._rejected = rejected
+        self._v[VR_PHI], self._v[VR_P] = values["phi"], values["p"]
+        self._mode, self._fresh = mode, 0  # a changed law is made at the next output or step
+        self._rejected = rejected
 
     @staticmethod
     def _fmu_state_from_bytes(state: bytes):

@@ -21,11 +21,9 @@ from __future__ import annotations
 
 import math
 
-from dataclasses import replace
-
 from ...variables import Unit, Variable, by_name as _by_name, readme_table as _readme_table
 
-__all__ = ["VARIABLES", "PYTHONFMU_VARIABLES", "UNITS", "PARTITIONS", "EVENT_INDICATORS", "partition_code",
+__all__ = ["VARIABLES", "UNITS", "PARTITIONS", "EVENT_INDICATORS", "partition_code",
            "partition_name", "by_name", "readme_table", "HALF_PI", "PHI_REG_MAX", "SYMBOLS", "P_MAX"]
 
 HALF_PI = math.pi / 2.0
@@ -149,15 +147,6 @@ VARIABLES: tuple[Variable, ...] = (
             "table's M*, no ramp); odd in phi; above the ramp M = -(p/2) dV_dphi",
             "rate of the gas volume dV/dphi, odd in phi", ("phi", "R0", "partition"), display_unit="l/rad"),
 )
-
-#: The variables TubeKink.fmu (the pythonfmu slave) serves for now: the table without V
-#: and dV_dphi, and p a fixed parameter in [1e-6, 1e12] Pa (the slave takes p as an
-#: input, and gives the volume, in a later version).
-PYTHONFMU_VARIABLES: tuple[Variable, ...] = tuple(
-    replace(v, causality="parameter", variability="fixed", initial="exact", min=1.0e-6, max=P_MAX,
-            description="Internal (gauge) pressure", summary="internal (gauge) pressure") if v.name == "p" else v
-    for v in VARIABLES if v.name not in ("V", "dV_dphi"))
-
 
 def by_name(name: str) -> Variable:
     """The variable called ``name``; KeyError otherwise."""
