@@ -2,18 +2,21 @@
 
     .venv/bin/python benchmarks/fmu_step_cost.py [--fmu dist/TubeKink.fmu] [--steps 3000] [--rounds 101]
 
-A step is fmi2SetReal(phi) + fmi2DoStep + fmi2GetReal(outputs), called through
-fmpy.fmi2.FMU2Slave in this process.  The reference is a trivial pythonfmu slave with
-the same variables (names, types, causalities, value references) whose doStep sets
-each output to a constant times phi, built here with the same pythonfmu.  Both FMUs
-are loaded at once and measured back to back in each round (in alternating order); the
-table gives the median costs and the median (and quartiles) of the rounds' ratios.  Two scenes: reading M only, and reading all six outputs.  phi sweeps
-the domain, so no two consecutive steps see the same angle (no cache hits).
+A step is fmi2SetReal (phi, or phi and p) + fmi2DoStep + fmi2GetReal (outputs), called
+through fmpy.fmi2.FMU2Slave in this process.  The reference is a trivial slave built
+here with plain pythonfmu (its own wrapper, no guard.c) with the same variables (names,
+types, causalities, value references) whose doStep sets each output to a constant
+times phi (times p for M, Q, dM_dphi).  Both FMUs are loaded at once and measured back
+to back in each round (in alternating order); the table gives the median costs and the
+median (and quartiles) of the rounds' ratios.  Three scenes: reading M only; reading all
+eight outputs; a gas-coupled master (phi and p set, M, V and dV_dphi read).  phi (and
+p) sweep their ranges, so no two consecutive steps see the same inputs (no cache hits).
 
 Also: instantiation time, from fmpy's FMU2Slave (the library bound) through
-fmi2ExitInitializationMode (the table is loaded there), first instance in the process and the median of later ones.
+fmi2ExitInitializationMode (the table is loaded there), first instance in the process
+and the median of later ones.
 
-Targets (issue 5): per-step cost <= 1.3 x the trivial slave; instantiation < 50 ms.
+Targets: per-step cost <= 1.3 x the trivial slave; instantiation < 50 ms.
 Without --fmu the FMU is built first (tubefold build-fmu into a temporary directory).
 """
 from __future__ import annotations
@@ -34,31 +37,37 @@ TRIVIAL_SLAVE = textwrap.dedent('''
 
 
     class TubeKinkTrivial(Fmi2Slave):
-        """Same variables as TubeKink; the law is a constant times phi."""
+        """Same variables as TubeKink; the law is a constant times phi (times p)."""
 
         def __init__(self, **kwargs):
             super().__init__(**kwargs)
-            self.phi = 0.0
-            self.M = self.Q = self.delta = self.M_star = self.Q_star = self.dM_dphi = 0.0
-            self.p, self.R0, self.L, self.partition, self.phi_reg = 6900.0, 0.03, 1.38, 0, 1e-3
+            self.phi, self.p = 0.0, 6900.0
+            self.M = self.Q = self.delta = self.M_star = self.Q_star = self.dM_dphi = self.V = self.dV_dphi = 0.0
+            self.R0, self.L, self.partition, self.phi_reg = 0.03, 1.38, 0, 1e-3
             c, v = Fmi2Causality, Fmi2Variability
             self.register_variable(Real("phi", causality=c.input, variability=v.continuous, start=0.0))
             for name in ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi"):
                 self.register_variable(Real(name, causality=c.output, variability=v.continuous,
                                             initial=Fmi2Initial.exact, start=0.0))
-            for name in ("p", "R0", "L"):
+            self.register_variable(Real("p", causality=c.input, variability=v.continuous, start=6900.0))
+            for name in ("R0", "L"):
                 self.register_variable(Real(name, causality=c.parameter, variability=v.fixed))
             self.register_variable(Integer("partition", causality=c.parameter, variability=v.fixed))
             self.register_variable(Real("phi_reg", causality=c.parameter, variability=v.fixed))
+            for name in ("V", "dV_dphi"):
+                self.register_variable(Real(name, causality=c.output, variability=v.continuous,
+                                            initial=Fmi2Initial.exact, start=0.0))
 
         def do_step(self, current_time, step_size):
-            phi = self.phi
-            self.M = 0.29 * phi
-            self.Q = 0.9 * phi
+            phi, p = self.phi, self.p
+            self.M = 4e-5 * p * phi
+            self.Q = 1e-4 * p * phi
             self.delta = 0.1 * phi
             self.M_star = 2.0 * phi
             self.Q_star = 0.5 * phi
-            self.dM_dphi = -0.5 * phi
+            self.dM_dphi = -1e-5 * p * phi
+            self.V = 0.0039 - 1e-4 * phi
+            self.dV_dphi = -1e-4 * phi
             return True
 ''')
 
@@ -114,29 +123,32 @@ def main(argv=None) -> int:
 
         n = args.steps
         phis = sweep(n)
-        scenes = {"M only": ("M",), "all six outputs": OUTPUTS}
+        ps = [6900.0 * (1.5 + 0.5 * phi) for phi in phis]  # a pressure that changes every step too
+        scenes = {"M only": (("M",), False), "all eight outputs": (OUTPUTS, False),
+                  "phi, p in; M, V, dV_dphi out": (("M", "V", "dV_dphi"), True)}
         cost = {(label, scene): [] for label in kinds for scene in scenes}
         ratio = {scene: [] for scene in scenes}
         labels = list(kinds)
         for r in range(args.rounds):
-            for scene, names in scenes.items():
+            for scene, (names, with_p) in scenes.items():
                 # the two FMUs back to back, in alternating order: a load that changes
                 # slowly hits both alike, and the ratio of each pair cancels it
                 for label in (labels if r % 2 == 0 else labels[::-1]):
                     ld = kinds[label]
                     vr_out = [ld.vr[x] for x in names]
-                    cost[(label, scene)].append(cs_steps(slaves[label], ld.vr["phi"], vr_out, phis))
+                    cost[(label, scene)].append(cs_steps(slaves[label], ld.vr["phi"], vr_out, phis, ld.vr["p"],
+                                                         ps if with_p else None))
                 ratio[scene].append(cost[("TubeKink", scene)][-1] / cost[(labels[0], scene)][-1])
 
         print(f"\nper-step cost through fmpy (setReal + doStep + getReal), {args.rounds} rounds x {n} steps, "
               f"Python {sys.version.split()[0]}; costs: medians; ratio: median of the rounds' ratios "
               f"[quartiles]")
-        print(f"{'scene':18s} {'trivial [us]':>13s} {'TubeKink [us]':>14s} {'ratio':>7s} {'quartiles':>15s}")
+        print(f"{'scene':30s} {'trivial [us]':>13s} {'TubeKink [us]':>14s} {'ratio':>7s} {'quartiles':>15s}")
         for scene in scenes:
             a = statistics.median(cost[(labels[0], scene)]) * 1e6
             b = statistics.median(cost[("TubeKink", scene)]) * 1e6
             q1, q2, q3 = statistics.quantiles(ratio[scene], n=4)
-            print(f"{scene:18s} {a:13.2f} {b:14.2f} {q2:7.3f}   [{q1:.3f}, {q3:.3f}]")
+            print(f"{scene:30s} {a:13.2f} {b:14.2f} {q2:7.3f}   [{q1:.3f}, {q3:.3f}]")
         print("\ninstantiation (FMU2Slave, library bound, .. fmi2ExitInitializationMode)")
         print(f"{'FMU':26s} {'first [ms]':>11s} {'later, median [ms]':>19s}")
         for label in kinds:

@@ -19,7 +19,7 @@ sys.path.insert(0, str(ROOT))
 
 from tubefold.deploy.fmu import FMU  # noqa: E402
 
-OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")  # TubeKink.fmu (pythonfmu)
+OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi", "V", "dV_dphi")  # the kink model's (TubeKink.fmu)
 STEP = 1e-3  # communication step [s]; the FMUs do not integrate, it only advances time
 
 
@@ -46,16 +46,19 @@ def _float_access(instance):
     return instance.setReal, instance.getReal
 
 
-def cs_steps(slave, vr_phi: int, vr_out: list[int], phis: Sequence[float]) -> float:
-    """Seconds per co-simulation step: set phi + doStep + get vr_out (FMI 2.0: fmi2SetReal,
-    fmi2DoStep, fmi2GetReal; FMI 3.0: the Float64 ones and fmi3DoStep)."""
+def cs_steps(slave, vr_phi: int, vr_out: list[int], phis: Sequence[float], vr_p: Optional[int] = None,
+             ps: Optional[Sequence[float]] = None) -> float:
+    """Seconds per co-simulation step: set phi (and p from ``ps``, with ``vr_p``: one call)
+    + doStep + get vr_out (FMI 2.0: fmi2SetReal, fmi2DoStep, fmi2GetReal; FMI 3.0: the
+    Float64 ones and fmi3DoStep)."""
     set_value, get_value = _float_access(slave)
     do_step = slave.doStep
-    vin = [vr_phi]
+    vin = [vr_phi] if ps is None else [vr_phi, vr_p]
+    values = [[phi] for phi in phis] if ps is None else [[phi, p] for phi, p in zip(phis, ps)]
     t = 0.0
     t0 = time.perf_counter()
-    for phi in phis:
-        set_value(vin, [phi])
+    for v in values:
+        set_value(vin, v)
         do_step(t, STEP)
         get_value(vr_out)
         t += STEP

@@ -178,9 +178,10 @@ class PiecewiseSet:
 
     ``scalar(x)`` (one float, pure Python) returns a tuple and ``__call__(x)`` (an
     array) a list of the members' values, in order.  The scalar path runs Horner's rule
-    for two members (one or two in the set) or four at once (the members zero-padded to
-    one degree and to a multiple of the lanes: leading zero coefficients leave every
-    value bit for bit unchanged)."""
+    for two members (one or two in the set), five (a set of five: a joint law's M*,
+    dM*, g, h' and volume in one loop) or four at once (the members zero-padded to one
+    degree and to a multiple of the lanes: leading zero coefficients leave every value
+    bit for bit unchanged)."""
 
     __slots__ = ("members", "_blist", "_rows", "_last", "_n", "_lanes", "_trim")
 
@@ -193,7 +194,7 @@ class PiecewiseSet:
             raise ValueError("PiecewiseSet: the members must share their break points")
         self.members = members
         self._n = len(members)
-        self._lanes = 2 if self._n <= 2 else 4
+        self._lanes = 2 if self._n <= 2 else 5 if self._n == 5 else 4
         self._trim = self._n % self._lanes != 0
         width = max(p.coeffs.shape[1] for p in members)
         lanes = -(-self._n // self._lanes) * self._lanes
@@ -226,6 +227,15 @@ class PiecewiseSet:
                 a = a * t + ca
                 b = b * t + cb
             return (a,) if self._trim else (a, b)
+        if self._lanes == 5:  # Horner's rule, five polynomials a step
+            a = b = c = d = e = 0.0
+            for ca, cb, cc, cd, ce in groups[0]:
+                a = a * t + ca
+                b = b * t + cb
+                c = c * t + cc
+                d = d * t + cd
+                e = e * t + ce
+            return (a, b, c, d, e)
         out = ()
         for cols in groups:  # Horner's rule, four polynomials a step
             a = b = c = d = 0.0

@@ -60,15 +60,21 @@ _BIT = {vr: 1 << k for k, vr in enumerate(sorted(_OUTPUT_VRS))}
 _ALL = sum(_BIT.values())
 _MASK_M = _BIT[_VR["M"]] | _BIT[_VR["M_star"]]
 _MASK_MV = _BIT[_VR["M"]] | _BIT[_VR["V"]] | _BIT[_VR["dV_dphi"]]
-_EVALUATE_FIELDS = {"M": "moment", "Q": "end_force", "delta": "delta", "M_star": "moment_factor",
-                    "Q_star": "force_factor", "dM_dphi": "stiffness", "V": "volume", "dV_dphi": "volume_rate"}
-if set(_EVALUATE_FIELDS) != {_VARS[vr].name for vr in _OUTPUT_VRS}:
-    raise ImportError("the variable table's outputs are not JointLaw's: "
-                      f"{sorted(_VARS[vr].name for vr in _OUTPUT_VRS)}")
-#: (value reference, index in JointValues) of every output, for an evaluate() result
-_FROM_EVALUATE = tuple((_VR[name], JointValues._fields.index(field)) for name, field in _EVALUATE_FIELDS.items())
+VR_M, VR_MSTAR, VR_V, VR_DV = _VR["M"], _VR["M_star"], _VR["V"], _VR["dV_dphi"]
+# JointLaw.evaluate gives (M, dM_dphi, Q, delta, M*, Q*, V, dV_dphi) (JointValues); the
+# slave stores them as two runs of value references, M..dM_dphi and V, dV_dphi
+_RUN = slice(VR_M, VR_M + 6)
+if (tuple(_VR[n] for n in ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")) != tuple(range(VR_M, VR_M + 6))
+        or VR_DV != VR_V + 1 or _OUTPUT_VRS != frozenset((*range(VR_M, VR_M + 6), VR_V, VR_DV))
+        or JointValues._fields != ("moment", "stiffness", "end_force", "delta", "moment_factor", "force_factor",
+                                   "volume", "volume_rate")):
+    raise ImportError("the variable table's outputs are not JointLaw's in the order the slave stores them: "
+                      f"{[_VARS[vr].name for vr in sorted(_OUTPUT_VRS)]}")
 
 _INSTANTIATED, _INITIALIZATION, _STEP = 0, 1, 2
+#: the log category of each status (the modelDescription's; made once: see TubeKink._log)
+_CATEGORY = {status: f"logStatus{status.name.capitalize()}" for status in Fmi2Status}
+_CATEGORY[Fmi2Status.ok] = "logAll"
 
 # Per process, shared by all instances (read-only once made): the tables by path, and the
 # laws by (path, R0, L, phi_reg); the pressure is an argument of every evaluation.
@@ -156,6 +162,7 @@ class TubeKink(Fmi2Slave):
         self._config_error = None  # why the parameters do not make a law
         self._fresh = 0  # mask of the outputs in _v that hold the law at the inputs
         self._outside = None  # the inputs are outside the domain: the message, else None
+        self._mw_p = self._mw = float("nan")  # M_w at the pressure _mw_p (M alone)
 
         for vr, v in sorted(_VARS.items()):  # registration order = value reference order
             if v.type == "Real":
@@ -177,8 +184,13 @@ class TubeKink(Fmi2Slave):
     # ------------------------------------------------------------------ logging
     def _log(self, message: str, status) -> None:
         """Log through pythonfmu.  The FMI logger takes the message as a printf format
-        (pythonfmu passes no arguments), so '%' is doubled."""
-        Fmi2Slave.log(self, message.replace("%", "%%"), status)
+        (pythonfmu passes no arguments), so '%' is doubled.  pythonfmu 0.7.0's wrapper
+        keeps a reference to the text and the category of every message it forwards
+        (never released): the categories are the constant strings of _CATEGORY, and a
+        message said again (the inputs outside the domain, at every read) is the same
+        str object (str.replace returns it as it is where it has no '%'), so only new
+        texts cost memory."""
+        Fmi2Slave.log(self, message.replace("%", "%%"), status, _CATEGORY[status])
 
     def _error(self, name: str, message: str) -> bool:
         """Refuse a value: one fmi2Error message; pending until a good value of ``name``."""
@@ -339,19 +351,25 @@ class TubeKink(Fmi2Slave):
             for vr in _OUTPUT_VRS:
                 v[vr] = 0.0
             return
-        phi, p = self._domain(law)
+        phi, p = v[VR_PHI], v[VR_P]
+        limit = law.phi_max
+        if -limit <= phi <= limit and p <= P_MAX:
+            self._outside = None
+        else:
+            phi, p = self._domain(law)
         if need & ~_MASK_M == 0:  # M, M_star: M* only
+            if p != self._mw_p:
+                self._mw_p, self._mw = p, law.wrinkling_moment_at(p)
             ms = law.moment_factor(phi)
-            v[_VR["M_star"]] = ms
-            v[_VR["M"]] = law.wrinkling_moment_at(p) * ms
+            v[VR_MSTAR] = ms
+            v[VR_M] = self._mw * ms
             self._fresh |= _MASK_M
         elif need & ~_MASK_MV == 0:  # M, V, dV_dphi: one interval search for two polynomials
-            v[_VR["M"]], v[_VR["V"]], v[_VR["dV_dphi"]] = law.moment_volume(phi, p)
+            v[VR_M], v[VR_V], v[VR_DV] = law.moment_volume(phi, p)
             self._fresh |= _MASK_MV
         else:
-            values = law.evaluate(phi, p)
-            for vr, k in _FROM_EVALUATE:
-                v[vr] = values[k]
+            M, dM, Q, delta, ms, qs, v[VR_V], v[VR_DV] = law.evaluate(phi, p)
+            v[_RUN] = M, Q, delta, ms, qs, dM
             self._fresh = _ALL
 
     def _domain(self, law: JointLaw) -> tuple[float, float]:
@@ -362,7 +380,7 @@ class TubeKink(Fmi2Slave):
         if -limit <= phi <= limit and p <= P_MAX:
             self._outside = None
             return phi, p
-        why = []
+        why = []  # outside: rare, so the message is made here
         if not -limit <= phi <= limit:
             end = limit if phi > 0.0 else -limit
             why.append(f"phi = {phi!r} rad is outside the domain |phi| <= {limit!r} rad of the "
@@ -386,6 +404,7 @@ class TubeKink(Fmi2Slave):
         self._dirty = False
         self._law = None
         self._fresh = 0
+        self._mw_p = float("nan")
         self._rejected.pop("configuration", None)
         name = PARTITIONS[self.partition]
         R0, L, phi_reg = (self._v[_VR[n]] for n in ("R0", "L", "phi_reg"))
