@@ -15,7 +15,10 @@ import sysconfig
 import textwrap
 from pathlib import Path
 
+import numpy as np
 import pytest
+
+from support import FMU_OUTPUTS, native_joint_law, native_outputs
 
 SCRIPT = textwrap.dedent("""
     import math, sys
@@ -57,17 +60,25 @@ def _libpython() -> Path:
     return lib
 
 
+#: the checker's input: phi across the break points both ways, p from a slack tube to 20 kPa
+CHECKER_INPUT = ("time,phi,p\n0,0,-500\n0.3,1.1,3000\n0.4,0.95,6900\n0.6,1.4,12000\n0.7,1.1,20000\n"
+                 "0.8,1.3,6900\n1.2,-1.3,100\n1.4,-0.5,-10\n1.5,0.6,6900\n")
+
+
 def _checker(fmu: Path, tmp: Path, *prefix: str, preload: bool = True, timeout: float = 300):
-    """The FMU Compliance Checker (a native host) on ``fmu``: libpython preloaded and
-    PYTHONPATH set to this Python's packages (numpy), as fmu_src/README.md says."""
+    """The FMU Compliance Checker (a native host) on ``fmu`` with CHECKER_INPUT:
+    libpython preloaded and PYTHONPATH set to this Python's packages (numpy), as
+    fmu_src/README.md says."""
     if not CHECKER.is_file():
         pytest.skip(f"the FMU Compliance Checker is not here ({CHECKER}: ../shared is absent)")
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p.endswith("site-packages")))
     if preload:
         env["LD_PRELOAD"] = str(_libpython())
-    out = tmp / "out.csv"
-    return subprocess.run([*prefix, str(CHECKER), "-k", "cs", "-h", "1e-3", "-s", "1", "-l", "3", "-o", str(out),
-                           "-t", str(tmp), str(fmu)], capture_output=True, text=True, env=env, timeout=timeout)
+    out, inp = tmp / "out.csv", tmp / "in.csv"
+    inp.write_text(CHECKER_INPUT)
+    return subprocess.run([*prefix, str(CHECKER), "-k", "cs", "-h", "1e-3", "-s", "1.5", "-l", "3", "-i", str(inp),
+                           "-o", str(out), "-t", str(tmp), str(fmu)], capture_output=True, text=True, env=env,
+                          timeout=timeout)
 
 
 def test_python_host_exits_cleanly(tubekink_fmu):
@@ -82,8 +93,19 @@ def test_native_host_runs_with_libpython_preloaded(tubekink_fmu, tmp_path):
     text = proc.stdout + proc.stderr  # the checker reports on stderr
     assert proc.returncode == 0, text[-2000:]
     assert "0 Warning(s)" in text and "0 Error(s)" in text, text[-2000:]
-    rows = (tmp_path / "out.csv").read_text().splitlines()
-    assert len(rows) > 100 and rows[0].startswith('"time"'), rows[:2]
+    out = np.genfromtxt(tmp_path / "out.csv", delimiter=",", names=True)
+    assert out.size > 400 and set(FMU_OUTPUTS) <= set(out.dtype.names)
+    # the inputs as the checker interpolates them (linearly) and sets them, at the start of
+    # the step (h = 1 ms) that ends at a row's time; the library's law there
+    table = np.genfromtxt(CHECKER_INPUT.splitlines(), delimiter=",", names=True)
+    t = np.maximum(out["time"] - 1e-3, 0.0)
+    phi, p = np.interp(t, table["time"], table["phi"]), np.interp(t, table["time"], table["p"])
+    assert np.all(out["M"][p <= 0] == 0.0) and (p <= 0).sum() > 10
+    law = native_joint_law(0)
+    want = np.array([native_outputs(law, x, y) for x, y in zip(phi, p)])
+    for k, name in enumerate(FMU_OUTPUTS):
+        np.testing.assert_allclose(out[name], want[:, k], rtol=1e-9, atol=1e-9 * np.abs(want[:, k]).max(),
+                                   err_msg=name)
 
 
 def test_native_host_without_libpython_gets_a_message(tubekink_fmu, tmp_path):

@@ -137,8 +137,11 @@ static int load_api(char *why, size_t n)
     memcpy(path + dir, WRAPPED_LIBRARY, sizeof WRAPPED_LIBRARY);
     lib = dlopen(path, RTLD_NOW | RTLD_LOCAL);
     if (!lib) {
-        snprintf(why, n, "cannot load %s: %s (a native host must preload libpython, see the FMU's "
-                 "documentation)", path, dlerror());
+        const char *err = dlerror();
+        snprintf(why, n, "cannot load %s: %s (%s; see the FMU's documentation)", path, err ? err : "?",
+                 err && strstr(err, "version") ? "this system's glibc or libstdc++ is older than pythonfmu's "
+                                                 "wrapper needs"
+                                               : "a native host must preload libpython");
         return 0;
     }
 #define BIND(field, symbol)                                                                  \
