@@ -98,32 +98,76 @@ def test_joint_moment_is_minus_pressure_d_volume_d_psi(fmu):
     phis = np.array([0.3, 0.8, 1.1, 1.4])
     d = 1e-6
     dV2_dpsi = (2 * law.volume(phis + d) - 2 * law.volume(phis - d)) / (4 * d)  # dpsi = 2 dphi
+    p = [ZF.pressure] * 4
     with zf.FMUJoints(ZF.replace(segments=5), fmu) as fl:
-        m_fmu = fl.start(phis)
+        m_fmu = fl.start(phis, p)
     np.testing.assert_allclose(m_fmu, -ZF.pressure * dV2_dpsi, rtol=1e-6)
     with zf.LibraryJoints(ZF.replace(segments=5)) as ll:
-        np.testing.assert_allclose(ll.start(-phis), -m_fmu, rtol=1e-12)  # odd
+        np.testing.assert_allclose(ll.start(-phis, p), -np.asarray(m_fmu), rtol=1e-12)  # odd
 
 
-@pytest.mark.parametrize("segments, tip, zeta", [(3, 0.0, 0.0), (6, 0.0, 0.0), (6, 0.2, 0.5), (20, 0.0, 0.5)])
-def test_kernel_against_dense_solves(segments, tip, zeta):
-    """The master's O(n) kernel (quasiseparable LDL^T, B omega^2 by running sums) against
-    the dense equations of PlanarChain.terms solved with numpy, at a random configuration:
-    the velocity fixed point, the accelerations, the kinetic energy."""
+def dense_terms(chain, psi):
+    """The chain's equations written densely from its definition (docs/theory.md §10),
+    independently of tubefold.deploy.mechanics: A[a, b] = sum_k m_k c_ka c_kb + m_tip
+    L_a L_b (c_ka = L_a for a < k, L_k/2 for a = k), M = A cos(theta_a - theta_b) + J,
+    B = A sin(theta_a - theta_b); returns (M, B)."""
+    L, m, J = chain.lengths, chain.masses, chain.inertias
+    n = L.size
+    c = np.zeros((n, n))
+    for k in range(n):
+        c[k, :k] = L[:k]
+        c[k, k] = 0.5 * L[k]
+    c = c[:, 1:]
+    A = (c.T * m) @ c + chain.tip_mass * np.outer(L[1:], L[1:])
+    th = np.cumsum(psi)
+    d = th[:, None] - th[None, :]
+    return A * np.cos(d) + np.diag(J[1:]), A * np.sin(d)
+
+
+def dense_accelerations(chain, psi, dpsi, tau, gravity=(0.0, 0.0)):
+    """ddpsi from the dense equations (moments tau on the pairs, Q_a = tau_a - tau_{a+1},
+    gravity's generalized force from the segments' centres written out)."""
+    M, B = dense_terms(chain, psi)
+    q = np.array(tau, dtype=float)
+    q[:-1] -= tau[1:]
+    w = np.cumsum(dpsi)
+    alpha = np.linalg.solve(M, q + gravity_force(chain, psi, gravity) - B @ (w * w))
+    return np.diff(np.concatenate([[0.0], alpha]))
+
+
+def gravity_force(chain, psi, gravity):
+    """d/dtheta_a of g . sum m x, the centres and the tip written out (finite sums)."""
+    L, m = chain.lengths, chain.masses
+    th = np.concatenate([[0.0], np.cumsum(psi)])
+    g = np.asarray(gravity, dtype=float)
+    Q = np.zeros(chain.dof)
+    for a in range(1, L.size):
+        de = L[a] * np.array([-np.sin(th[a]), np.cos(th[a])])
+        mass = 0.5 * m[a] + np.sum(m[a + 1:]) + chain.tip_mass
+        Q[a - 1] = mass * (de @ g)
+    return Q
+
+
+@pytest.mark.parametrize("segments, tip, zeta, g", [(3, 0.0, 0.0, (0, 0)), (6, 0.0, 0.0, (0, -9.81)),
+                                                    (6, 0.2, 0.5, (3.0, -9.81)), (20, 0.0, 0.5, (0, 0))])
+def test_kernel_against_dense_solves(segments, tip, zeta, g):
+    """The master's O(n) kernel (quasiseparable LDL^T, B omega^2 by running sums, gravity
+    from the generators) against the dense equations written in this test and solved
+    with numpy, at a random configuration: the velocity fixed point, the accelerations,
+    the kinetic energy, an impact."""
     z = zf.ZFold(segments=segments, tip_mass=tip, damping=zeta)
-    chain = z.chain()
+    chain = zf.Chain.of(z)
     n, c, hh = chain.dof, z.damping_coefficient, 1e-4
-    l, k = chain.coupling_generators()
-    iu = np.triu_indices(n, 1)
-    np.testing.assert_allclose(np.outer(l, k)[iu], chain.coupling[iu], rtol=1e-14)
     rng = np.random.default_rng(segments)
     psi, v, a = rng.uniform(-3, 3, n), 10 * rng.normal(size=n), 100 * rng.normal(size=n)
     moments, w, alpha = rng.normal(size=n), np.cumsum(v), np.cumsum(a)
-    Q = chain.generalized(-moments)
-    kernel = zf.ChainKernel(chain, c)
+    Q = -moments.copy()
+    Q[:-1] += moments[1:]
+    Q += gravity_force(chain, psi, g)
+    kernel = zf.ChainKernel(chain, c, g)
     kernel.start(v.tolist(), a.tolist())
     kernel.configure(psi.tolist())
-    M, Minv, B = chain.terms(psi)
+    M, B = dense_terms(chain, psi)
     Si = np.linalg.inv(np.tril(np.ones((n, n))))
     K = np.linalg.inv(M + 0.5 * hh * c * Si.T @ Si)
     c0 = K @ (M @ (w + 0.5 * hh * alpha) + 0.5 * hh * Q)
@@ -136,10 +180,19 @@ def test_kernel_against_dense_solves(segments, tip, zeta):
     v1 = rng.normal(size=n)  # as after an impact
     kernel.set_rates(v1.tolist())
     kernel.accelerations(moments.tolist(), v1.tolist(), a1)
+    np.testing.assert_allclose(a1, dense_accelerations(chain, psi, v1, -(moments + c * v1), g), rtol=0,
+                               atol=1e-12 * np.max(np.abs(a1)))
     w1 = np.cumsum(v1)
-    alpha1 = Minv @ (chain.generalized(-moments - c * v1) - B @ (w1 * w1))
-    np.testing.assert_allclose(np.cumsum(a1), alpha1, rtol=0, atol=1e-12 * np.max(np.abs(alpha1)))
     assert kernel.kinetic_energy() == pytest.approx(0.5 * w1 @ M @ w1, rel=1e-13)
+    assert chain.kinetic_energy(psi, v1) == pytest.approx(0.5 * w1 @ M @ w1, rel=1e-13)
+    # an impact of fold j: the impulse reverses its rate, M_psi^-1 e_j from the dense M
+    j = n // 2
+    S = np.tril(np.ones((n, n)))
+    col = np.linalg.solve(S.T @ M @ S, np.eye(n)[j])
+    want = v1 - (1.0 + 0.7) * v1[j] / col[j] * col
+    got = v1.tolist()
+    kernel.impact(j, 0.7, got)
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-12 * np.max(np.abs(want)))
 
 
 def test_bad_iterations():
@@ -151,7 +204,7 @@ def test_bad_iterations():
 def test_chain_kinetic_energy_from_positions():
     """T = 1/2 dpsi' M(psi) dpsi against the segments' velocities by finite differences."""
     z = ZF.replace(tip_mass=0.05)
-    chain = z.chain()
+    chain = zf.Chain.of(z)
     rng = np.random.default_rng(1)
     psi, dpsi = rng.uniform(-3, 3, z.folds), rng.uniform(-50, 50, z.folds)
     eps = 1e-7
@@ -165,19 +218,19 @@ def test_chain_kinetic_energy_from_positions():
     T = 0.5 * z.segment_mass * np.sum(v ** 2) + 0.5 * z.segment_inertia * np.sum(w ** 2) \
         + 0.5 * z.tip_mass * np.sum(vtip ** 2)
     assert chain.kinetic_energy(psi, dpsi) == pytest.approx(T, rel=1e-8)
-    assert np.allclose(chain.mass_matrix(psi), chain.mass_matrix(psi).T)
 
 
 def test_free_chain_conserves_energy():
-    """No joint moments: the centripetal terms must keep T constant (RK4, small steps)."""
-    chain = ZF.chain()
+    """No joint moments: the centripetal terms must keep T constant (RK4, small steps;
+    the dense equations of this test)."""
+    chain = zf.Chain.of(ZF)
     rng = np.random.default_rng(2)
     y = np.concatenate([rng.uniform(-2, 2, ZF.folds), rng.uniform(-20, 20, ZF.folds)])
     tau = np.zeros(ZF.folds)
     n = ZF.folds
 
     def f(y):
-        return np.concatenate([y[n:], chain.accelerations(y[:n], y[n:], tau)])
+        return np.concatenate([y[n:], dense_accelerations(chain, y[:n], y[n:], tau)])
 
     T0 = chain.kinetic_energy(y[:n], y[n:])
     h = 2e-5
@@ -207,7 +260,10 @@ def test_reference_deployments(reference_runs, name):
     else:
         assert d.settle_time == pytest.approx(ref["settle_time"], rel=1e-12)
     assert d.steps == ref["steps"]
-    assert d.energy()["rel_error"] == pytest.approx(ref["energy_rel_error"], rel=1e-6)
+    # the file's energy error: T + D + L against p dV, the ramp's share not booked
+    e = d.energy()
+    old = abs(e["kinetic_J"] + e["damping_J"] + e["dissipated_J"] - e["pressure_work_J"]) / e["pressure_work_J"]
+    assert old == pytest.approx(ref["energy_rel_error"], rel=1e-6)
 
 
 def test_deployed(main_run):
@@ -223,10 +279,10 @@ def test_deployed(main_run):
 
 
 def test_energy(main_run):
+    """The book closes: T = p dV (both halves of every fold) + the ramp's work."""
     e = main_run.energy()
-    assert e["rel_error"] < 1e-3  # against p dV (both halves of every fold)
-    assert e["rel_error_law"] < 1e-3  # against the regularized law's own work
-    assert e["max_rel_error_law"] < 2e-3
+    assert e["rel_error"] < 1e-3 and e["max_rel_error"] < 1e-3
+    assert 0 < -e["ramp_work_J"] < 2 * ZF.folds * ZF.wrinkling_moment * ZF.phi_reg  # at most 2 M_w phi_reg a fold
 
 
 def test_convergence(fmu, main_run):
@@ -290,14 +346,17 @@ def test_damping_coefficient():
 
 def test_fold_potential_is_the_laws():
     """dV/dphi = 2 M (both halves; M is conjugate to psi = 2 phi), V(0) = 0."""
-    law = KinkLaw(ZF.fold_tube, ZF.partition, method="table")
     phis = np.array([2e-4, 0.3, 0.8, 1.1, 1.4])
     d = 1e-7
-    dV = (zf.fold_potential(ZF, law, phis + d) - zf.fold_potential(ZF, law, phis - d)) / (2 * d)
+    dV = (zf.fold_potential(ZF, phis + d) - zf.fold_potential(ZF, phis - d)) / (2 * d)
     with zf.LibraryJoints(ZF.replace(segments=6)) as ll:
-        np.testing.assert_allclose(dV, 2 * np.asarray(ll.start(phis)), rtol=1e-6)
-    assert zf.fold_potential(ZF, law, 0.0) == 0.0
-    np.testing.assert_array_equal(zf.fold_potential(ZF, law, -phis), zf.fold_potential(ZF, law, phis))
+        np.testing.assert_allclose(dV, 2 * np.asarray(ll.start(phis, [ZF.pressure] * 5)), rtol=1e-6)
+    assert zf.fold_potential(ZF, 0.0) == 0.0
+    np.testing.assert_array_equal(zf.fold_potential(ZF, -phis), zf.fold_potential(ZF, phis))
+    # linear in p > 0, none at p <= 0
+    np.testing.assert_allclose(zf.fold_potential(ZF, phis, 2 * ZF.pressure), 2 * zf.fold_potential(ZF, phis),
+                               rtol=1e-15)
+    assert not np.any(zf.fold_potential(ZF, phis, -1.0))
 
 
 def test_damped_settles_straight(damped_run):
@@ -318,9 +377,7 @@ def test_damped_energy_balance(damped_run):
     """Kinetic energy + the dampers' work = p dV, at the end and all along."""
     d = damped_run
     e = d.energy()
-    assert e["rel_error"] < 1e-3
-    assert e["rel_error_law"] < 1e-5  # the ramp aside, the balance is the integrator's
-    assert e["max_rel_error_law"] < 1e-5
+    assert e["rel_error"] < 1e-5 and e["max_rel_error"] < 1e-5  # the ramp booked: the integrator's error
     assert e["damping_J"] > 0.99 * e["pressure_work_J"]  # nearly all dissipated
     assert np.all(np.diff(d.damping_work) >= 0.0)
     W = d.pressure_work()
@@ -336,7 +393,7 @@ def test_zero_damping_is_undamped(reference_runs):
     np.testing.assert_allclose(d0.zero_times, REFERENCE["default"]["zero_times"], rtol=1e-12, atol=0)
     assert d0.until == "deployed" and d0.steps == REFERENCE["default"]["steps"]
     assert not np.any(d0.damping_work) and math.isnan(d0.settle_time)
-    assert d0.summary()["settle_time_s"] is None
+    assert d0.summary()["settle_time"] is None
     # the damped code path tends to the undamped run as zeta -> 0
     tiny = zf.run(ZF.replace(damping=1e-12), "library", STEP, until="deployed")
     assert tiny.steps == und.steps
@@ -364,7 +421,7 @@ def test_settling_needs_damping_and_is_capped():
             zf.deploy(ZF, law, STEP, until="straight")
     # deployed (at 0.74 s) but not settled by t_max: reported, not raised
     d = zf.run(ZF.replace(damping=ZETA), "library", 2e-4, t_max=0.8)
-    assert not d.settled and math.isnan(d.settle_time) and d.summary()["settle_time_s"] is None
+    assert not d.settled and math.isnan(d.settle_time) and d.summary()["settle_time"] is None
     assert np.all(np.isfinite(d.zero_times)) and 0.8 < d.t[-1] < 0.8 + 2e-4 + 1e-12
     with pytest.raises(RuntimeError, match="not deployed"):
         zf.run(ZF.replace(damping=ZETA), "library", 2e-4, t_max=0.5)
@@ -374,7 +431,7 @@ def test_fmu_refuses_beyond_flat(fmu):
     """The FMU rejects |phi| > pi/2; the master says which fold and when."""
     with zf.FMUJoints(ZF, fmu) as law:
         with pytest.raises(RuntimeError, match="fold 1"):
-            law.advance(0.0, 1e-4, np.full(ZF.folds, 1.6))
+            law.advance(0.0, 1e-4, np.full(ZF.folds, 1.6), [ZF.pressure] * ZF.folds)
 
 
 # ------------------------------------------------------- TubeKinkNative.fmu, model exchange
@@ -434,58 +491,104 @@ def test_me_needs_event_indicators(fmu):
 
 
 # ------------------------------------------------------------------------ the examples
-SUMMARY_KEYS = {"deploy_time_s", "energy_rel_error", "final_phi", "steps", "fmu_calls", "wall_s", "settle_time_s"}
+SUMMARY_KEYS = {"deploy_time", "settle_time", "fold_times", "energy_error", "max_energy_error", "energy",
+                "base_peaks", "collapse", "first_crossing", "tip_speed", "final_phi", "until", "steps",
+                "event_steps", "impacts", "fmu_calls", "wall_s", "law", "step", "written"}
 
 
 def test_zfold_example_quick(tubekink_fmu, tmp_path):
+    """The example through TubeKink.fmu with its checks: the library's deploy time, the
+    histories and pictures written, the summary of `tubefold deploy --json`."""
     js = tmp_path / "summary.json"
-    r = _example("zfold_deployment", "--quick", "--fmu", str(tubekink_fmu), "--out", str(tmp_path),
-                 "--json", str(js), "--no-progress", cwd=tmp_path)
+    r = _example("zfold_deployment", "--quick", "--checks", "--fmu", str(tubekink_fmu), "--out", str(tmp_path),
+                 "--json", str(js), cwd=tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "checks: all passed" in r.stdout
     summary = json.loads(js.read_text())
     assert set(summary) == SUMMARY_KEYS
-    assert summary["settle_time_s"] is None  # undamped
+    assert summary["settle_time"] is None  # undamped
     assert len(summary["final_phi"]) == ZF.folds
-    assert summary["energy_rel_error"] < 1e-3
-    assert summary["deploy_time_s"] == pytest.approx(REFERENCE["default"]["deploy_time"], rel=1e-6)  # FMU vs library
-    for name in ("zfold_shapes.png", "zfold_histories.png"):
+    assert summary["energy_error"] < 1e-3
+    assert summary["deploy_time"] == pytest.approx(REFERENCE["default"]["deploy_time"], rel=1e-6)  # FMU vs library
+    for name in ("zfold_shapes.png", "zfold_histories.png", "histories.parquet"):
         assert (tmp_path / name).stat().st_size > 10_000
 
 
 def test_zfold_example_quick_damped(tubekink_fmu, tmp_path):
-    """--damping through the FMU: runs until settled, the tube ends straight."""
+    """The damped scene through the FMU: runs until settled, the tube ends straight."""
     js = tmp_path / "summary.json"
-    r = _example("zfold_deployment", "--quick", "--fmu", str(tubekink_fmu), "--out", str(tmp_path),
-                 "--json", str(js), "--no-progress", "--damping", str(ZETA), cwd=tmp_path)
+    r = _example("zfold_deployment", str(ROOT / "examples" / "zfold_damped.toml"), "--quick", "--fmu",
+                 str(tubekink_fmu), "--out", str(tmp_path), "--json", str(js), "--no-plots", cwd=tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
     summary = json.loads(js.read_text())
-    assert set(summary) == SUMMARY_KEYS
-    assert summary["deploy_time_s"] < summary["settle_time_s"] < zf.SETTLE_T_MAX * ZF.time_scale()
-    assert summary["settle_time_s"] == pytest.approx(REFERENCE["damped"]["settle_time"], rel=1e-6)
+    assert summary["deploy_time"] < summary["settle_time"] < zf.SETTLE_T_MAX * ZF.time_scale()
+    assert summary["settle_time"] == pytest.approx(REFERENCE["damped"]["settle_time"], rel=1e-6)
     assert max(abs(x) for x in summary["final_phi"]) <= zf.SETTLE_TOL
-    assert summary["energy_rel_error"] < 1e-3
-    for name in ("zfold_shapes.png", "zfold_histories.png"):
-        assert (tmp_path / name).stat().st_size > 10_000
+    assert summary["energy_error"] < 1e-3
 
 
 def test_zfold_example_model_exchange(native_fmu, tmp_path):
     """--interface model-exchange through TubeKinkNative.fmu: the checks pass and the
     deployment is the co-simulation's (the library's: the same tables)."""
     js = tmp_path / "summary.json"
-    r = _example("zfold_deployment", "--quick", "--interface", "model-exchange", "--fmu", str(native_fmu),
-                 "--out", str(tmp_path), "--json", str(js), "--no-progress", "--no-plots", cwd=tmp_path)
+    r = _example("zfold_deployment", "--quick", "--checks", "--interface", "model-exchange", "--fmu",
+                 str(native_fmu), "--out", str(tmp_path), "--json", str(js), "--no-plots", cwd=tmp_path)
     assert r.returncode == 0, r.stdout + r.stderr
     assert "TubeKinkNative.fmu by model-exchange" in r.stdout and "checks: all passed" in r.stdout
     summary = json.loads(js.read_text())
-    assert summary["deploy_time_s"] == pytest.approx(REFERENCE["default"]["deploy_time"], rel=1e-9)
+    assert summary["deploy_time"] == pytest.approx(REFERENCE["default"]["deploy_time"], rel=1e-9)
 
 
-@pytest.mark.parametrize("bad", ["-0.1", "nan", "inf", "abc"])
-def test_zfold_example_bad_damping(bad, tmp_path):
-    r = _example("zfold_deployment", "--damping", bad, "--out", str(tmp_path), cwd=tmp_path)
-    assert r.returncode == 2
-    assert "--damping" in r.stderr
+@pytest.mark.parametrize("args, words", [
+    (["--damping", "-0.1"], "--damping: damping"), (["--damping", "nan"], "--damping"),
+    (["--damping", "abc"], "--damping"), (["--step", "-1"], "--step: the communication step must be a number > 0"),
+    (["--segments", "2"], "--segments: segments must be an integer >= 3"),
+    (["--phi0", "2"], "phi0 = 2.0 rad: start below pi/2"),
+    (["--segment-length", "0.1"], "too short for the kink"),
+])
+def test_zfold_example_bad_arguments(args, words, tmp_path):
+    """Bad arguments: one clear line naming the argument and the value, exit 2, no traceback."""
+    r = _example("zfold_deployment", *args, "--out", str(tmp_path), cwd=tmp_path)
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert words in r.stderr
+
+
+def test_zfold_example_help_is_whole(tmp_path):
+    r = _example("zfold_deployment", "--help", cwd=tmp_path)
+    assert r.returncode == 0
+    assert "the regularization width)." in r.stdout and "zfold_gas.toml" in r.stdout
+
+
+@pytest.mark.parametrize("name", ["default", "damped", "gravity", "gas"])
+def test_example_scenes_load(name):
+    """Every scene beside the example reads; the default one is ZFold()."""
+    scene, run = zf.scene.read_scene(ROOT / "examples" / f"zfold_{name}.toml")
+    assert run["step"] == 1e-4
+    if name == "default":
+        assert scene == zf.ZFold()
+
+
+def test_cli_deploy_json_and_errors(tmp_path, capsys):
+    """`tubefold deploy SCENE --json`: one JSON object; a bad field: one line, exit 2."""
+    from tubefold.cli import main
+
+    scene = tmp_path / "s.toml"
+    scene.write_text("[geometry]\nsegments = 3\n[run]\nstep = 2e-4\n")
+    assert main(["deploy", str(scene), "--out", str(tmp_path / "o"), "--json", "--no-plots", "--csv"]) == 0
+    out = capsys.readouterr().out
+    summary = json.loads(out)
+    assert set(summary) == SUMMARY_KEYS and summary["step"] == 2e-4 and len(summary["fold_times"]) == 2
+    head = (tmp_path / "o" / "histories.csv").read_text().splitlines()[0]
+    assert head.startswith("t [s],phi_1 [rad],dphi_1 [rad/s],M_1 [N m],p_1 [Pa]")
+    for text, words in [("[geometry]\nradius = 0\n", "radius must be > 0, got 0"),
+                        ("[loads]\ngravity = 1\n", "gravity must be a list of numbers, got 1"),
+                        ("[run]\nstep = -1\n", "run.step: must be a number > 0"),
+                        ("[run]\nlaw = 'x.fmu'\n", "is not a file"),
+                        ("[wrong]\na = 1\n", "wrong: unknown field")]:
+        scene.write_text(text)
+        assert main(["deploy", str(scene), "--out", str(tmp_path / "o")]) == 2
+        err = capsys.readouterr().err
+        assert err.count("\n") == 1 and words in err, err
 
 
 def test_bending_example_quick(tubekink_fmu, tmp_path):
@@ -493,3 +596,25 @@ def test_bending_example_quick(tubekink_fmu, tmp_path):
     assert r.returncode == 0, r.stdout + r.stderr
     assert "ok" in r.stdout.splitlines()[-1]
     assert (tmp_path / "bending_experiment.png").stat().st_size > 10_000
+
+
+# --------------------------------------------------------------- every fold-law path, FMI 3.0
+@pytest.fixture(scope="module")
+def native3(tmp_path_factory):
+    """TubeKinkNative.fmu for FMI 3.0, as `tubefold build-fmu --kind native --fmi-version 3` builds it."""
+    from tubefold.fmu_src.build import build_fmu
+
+    with zf.FMU(build_fmu(tmp_path_factory.mktemp("fmi3") / "fmi3", "TubeKink", kind="native", fmi_version=3)) as f:
+        yield f
+
+
+@pytest.mark.parametrize("version", [2, 3])
+@pytest.mark.parametrize("interface", zf.INTERFACES)
+def test_every_law_path_deploys_as_the_library(native, native3, version, interface, reference_runs):
+    """TubeKinkNative.fmu, FMI 2.0 and 3.0, co-simulation and model exchange, drives the
+    master with the library law's deploy times (the same tables), at constant p."""
+    fmu = native if version == 2 else native3
+    assert fmu.fmi_version == version
+    d = zf.run(ZF, fmu, STEP, interface=interface)
+    np.testing.assert_allclose(d.zero_times, REFERENCE["default"]["zero_times"], rtol=1e-12, atol=0)
+    assert d.steps == REFERENCE["default"]["steps"] and d.fmu_calls > 0
