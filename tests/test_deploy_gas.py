@@ -127,12 +127,26 @@ def test_gas_per_segment_opens_the_folds_in_the_order_the_gas_reaches_them():
     assert moved1[-1] < moved1[0]
 
 
-def test_fmu_with_p_as_a_parameter_refuses_a_changing_pressure(tubekink_fmu):
-    """An FMU of the first family has p as a fixed parameter: with a gas it stops with a
-    message naming the FMU and what it needs, rather than run at the wrong pressure."""
+def test_fmu_with_p_as_a_parameter_refuses_a_changing_pressure(tubekink_fmu, tmp_path):
+    """An FMU of the first family has p as a fixed parameter (here TubeKink.fmu with its
+    modelDescription saying so): with a gas it stops with a message naming the FMU and
+    what it needs, rather than run at the wrong pressure."""
+    import re
+    import zipfile
+
+    first = tmp_path / "TubeKink.fmu"
+    with zipfile.ZipFile(tubekink_fmu) as src, zipfile.ZipFile(first, "w") as dst:
+        for info in src.infolist():
+            data = src.read(info)
+            if info.filename == "modelDescription.xml":
+                data = re.sub(rb'(<ScalarVariable name="p" [^>]*?)causality="input" '
+                              rb'variability="continuous"', rb'\1causality="parameter" variability="fixed" '
+                              rb'initial="exact"', data, count=1)
+                assert b'causality="parameter" variability="fixed" initial="exact"' in data
+            dst.writestr(info, data)
     z = zf.ZFold(**ORIFICE)
     with pytest.raises(RuntimeError, match="needs an FMU that takes p as an input"):
-        zf.run(z, tubekink_fmu, STEP)
+        zf.run(z, first, STEP)
 
 
 @pytest.mark.skip(reason="the FMUs take p as a fixed parameter until the FMU family (p as an input) lands; "
