@@ -3,9 +3,12 @@ compare it with the library.
 
     python examples/fmu_demo.py [--fmu dist/TubeKink.fmu] [--out dist]
 
-The input is phi(t) = 1.5 sin(2 pi t) rad over one second (both fold directions, through
-phi = 0 and past the contact angle phi = 1), communication step 1 ms.  Prints the largest
-deviation of M and Q from `tubefold.KinkLaw` and writes a plot of M*(phi) and Q*(phi).
+The inputs are phi(t) = 1.5 sin(2 pi t) rad over one second (both fold directions,
+through phi = 0 and past the contact angle phi = 1) and the gauge pressure p(t), rising
+from 3450 to 6900 Pa as a gas would drive it; communication step 1 ms.  Prints the largest
+deviation of M and Q from `tubefold.KinkLaw` (the paper's tube at 6900 Pa, scaled by
+p / 6900 Pa: M and Q are proportional to p) and writes a plot of M*(phi) and Q*(phi),
+which do not depend on p.
 """
 from __future__ import annotations
 
@@ -37,9 +40,9 @@ def main(argv=None) -> int:
         print(f"built {fmu}")
 
     t = np.linspace(0.0, 1.0, 1001)
-    signal = np.zeros(t.size, dtype=[("time", float), ("phi", float)])
-    signal["time"], signal["phi"] = t, 1.5 * np.sin(2 * math.pi * t)
-    res = simulate_fmu(str(fmu), input=signal, output=["phi", "M", "Q", "M_star", "Q_star"],
+    signal = np.zeros(t.size, dtype=[("time", float), ("phi", float), ("p", float)])
+    signal["time"], signal["phi"], signal["p"] = t, 1.5 * np.sin(2 * math.pi * t), 6900.0 * (0.5 + 0.5 * t)
+    res = simulate_fmu(str(fmu), input=signal, output=["phi", "p", "M", "Q", "M_star", "Q_star"],
                        output_interval=1e-3, stop_time=1.0)
 
     tube = Tube(radius=0.03, length=1.38, pressure=6900.0)  # the FMU's defaults
@@ -48,8 +51,9 @@ def main(argv=None) -> int:
     x = np.abs(phi)
     reg = 1e-3  # the FMU's default phi_reg: a linear ramp through phi = 0
     keep = x >= reg
-    m_ref = np.sign(phi[keep]) * law.moment(x[keep])
-    q_ref = law.force(x[keep])
+    scale = res["p"][keep] / tube.pressure
+    m_ref = np.sign(phi[keep]) * law.moment(x[keep]) * scale
+    q_ref = law.force(x[keep]) * scale
     err_m = float(np.max(np.abs(res["M"][keep] - m_ref) / np.abs(m_ref)))
     err_q = float(np.max(np.abs(res["Q"][keep] - q_ref) / np.abs(q_ref)))
     print(f"{res.size} steps through fmpy; |phi| >= phi_reg: max relative deviation from "
@@ -77,7 +81,7 @@ def main(argv=None) -> int:
         ax.grid(alpha=0.3)
         ax.legend(fontsize=8)
     a2.set_ylim(0, 0.6)
-    fig.suptitle("TubeKink.fmu, minimum-energy partition, p = 6900 Pa, R0 = 30 mm, L = 1.38 m",
+    fig.suptitle("TubeKink.fmu, minimum-energy partition, p from 3450 to 6900 Pa, R0 = 30 mm, L = 1.38 m",
                  fontsize=10)
     fig.tight_layout()
     png = out / "tubekink_demo.png"

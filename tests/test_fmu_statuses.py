@@ -12,7 +12,9 @@ from __future__ import annotations
 
 import ctypes
 import math
+import re
 from ctypes import POINTER, byref, c_char_p, c_double, c_int, c_uint, c_void_p
+from pathlib import Path
 
 import pytest
 
@@ -152,6 +154,12 @@ def run_cases(fmu: FMU) -> tuple[dict, dict, dict]:
         "get_outputs_instantiated": (Raw, lambda r: r.get_real(OUTS)),
         "status_in_instantiated": (Raw, lambda r: r.real_status()[0]),
         "setup_twice": (Raw, lambda r: r.setup() if r.setup() == OK else ERROR),
+        "setup_nan_start": (Raw, lambda r: r("SetupExperiment", c_int(0), c_double(0.0), c_double(math.nan), c_int(0),
+                                             c_double(0.0))),
+        "setup_bad_tolerance": (Raw, lambda r: r("SetupExperiment", c_int(1), c_double(-1e-6), c_double(0.0),
+                                                 c_int(0), c_double(0.0))),
+        "setup_tolerance": (Raw, lambda r: r("SetupExperiment", c_int(1), c_double(1e-6), c_double(0.0), c_int(1),
+                                             c_double(2.0))),
         "enter_init_twice": (started, lambda r: r.enter()),
         "setup_after_init": (started, lambda r: r.setup()),
         "set_fixed_R0_after_init": (started, lambda r: r.set_real(R0, 0.04)),
@@ -278,6 +286,10 @@ def test_the_same_status_as_the_native_fmu_case_by_case(both):
     assert set(native) == set(python)
     differ = {k: (native[k], python[k]) for k in native if native[k] != python[k]}
     assert differ == DIFFERENT
+    root = Path(__file__).resolve().parents[1]
+    for doc in ("README.md", "fmu_src/README.md"):  # they say how many cases
+        text = (root / doc).read_text(encoding="utf-8")
+        assert re.findall(r"(\d+) cases (?:run )?on both FMUs", text) == [str(len(python))], doc
 
 
 def test_the_statuses_the_readme_promises(both):

@@ -591,6 +591,11 @@ fmi2Status fmi2SetupExperiment(fmi2Component c, fmi2Boolean tolDefined, fmi2Real
         log_message(g, fmi2Error, "startTime = %s s is not finite", repr(start, a));
         return failed(g);
     }
+    if (tolDefined && !(is_finite(tol) && tol > 0.0)) {
+        char a[32];
+        log_message(g, fmi2Error, "tolerance = %s is not a finite number > 0", repr(tol, a));
+        return failed(g);
+    }
     g->layer.time = g->layer.start_time = g->layer.last_successful_time = start;
     return outcome(g, api.setupExperiment(g->inner, tolDefined, tol, start, stopDefined, stop));
 }
