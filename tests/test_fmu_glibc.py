@@ -92,3 +92,23 @@ def test_the_guard_builds_from_its_documented_source(binaries, tmp_path):
     res = subprocess.run(cmd, capture_output=True, text=True)
     assert res.returncode == 0 and not res.stderr, res.stderr
     assert needed_versions(out) == needed_versions(binaries[0])
+
+
+def test_the_guard_links_without_naming_libdl(binaries, tmp_path):
+    """Its .symver lines need no library but libc where glibc is 2.34 or later (the dl*
+    functions' first versions are there): compiled as a default build would (fmpy's CMake
+    project links no libdl), it links and needs the same symbol versions."""
+    import os
+
+    from tubefold.fmu_src.native.build import fmi_include_dir
+    from tubefold.fmu_src.python.build import GUARD_SOURCE, guard_flags
+
+    libc = os.confstr("CS_GNU_LIBC_VERSION") if "CS_GNU_LIBC_VERSION" in os.confstr_names else ""
+    if not libc.startswith("glibc ") or tuple(map(int, libc.split()[1].split(".")[:2])) < (2, 34):
+        pytest.skip(f"the dl* functions are in libdl, not libc, here ({libc or 'not glibc'})")
+    defines = [f for f in guard_flags("{00000000-0000-0000-0000-000000000000}") if f.startswith("-D")]
+    out = tmp_path / "TubeKink.so"
+    res = subprocess.run(["gcc", "-shared", "-fPIC", *defines, f"-I{fmi_include_dir()}", str(GUARD_SOURCE),
+                          "-o", str(out)], capture_output=True, text=True)
+    assert res.returncode == 0, res.stderr
+    assert needed_versions(out)["GLIBC"] <= (2, 17)
