@@ -40,37 +40,52 @@ def sweep(n: int) -> list[float]:
     return [1.5 * (0.5 + 0.5 * math.sin(0.37 * k)) + 1e-6 * (k % 7) for k in range(n)]
 
 
+def pressures(n: int) -> list[float]:
+    """n gauge pressures in [3450, 10350] Pa around the paper's 6900 Pa, no two consecutive
+    ones equal (as a gas model would drive ``p``)."""
+    return [6900.0 * (1.0 + 0.5 * math.sin(0.23 * k)) for k in range(n)]
+
+
 def _float_access(instance):
     if hasattr(instance, "setFloat64"):  # FMI 3.0
         return instance.setFloat64, instance.getFloat64
     return instance.setReal, instance.getReal
 
 
-def cs_steps(slave, vr_phi: int, vr_out: list[int], phis: Sequence[float]) -> float:
-    """Seconds per co-simulation step: set phi + doStep + get vr_out (FMI 2.0: fmi2SetReal,
-    fmi2DoStep, fmi2GetReal; FMI 3.0: the Float64 ones and fmi3DoStep)."""
+def _rows(values: Sequence) -> list[list[float]]:
+    """Each call's input values as a list (a bare number: one input)."""
+    return [list(v) if isinstance(v, (tuple, list)) else [v] for v in values]
+
+
+def cs_steps(slave, vr_in, vr_out: list[int], values: Sequence) -> float:
+    """Seconds per co-simulation step: set the inputs ``vr_in`` (a value reference or a
+    list) to the call's row of ``values`` (one set call), doStep, get ``vr_out`` (FMI 2.0:
+    fmi2SetReal, fmi2DoStep, fmi2GetReal; FMI 3.0: the Float64 ones and fmi3DoStep)."""
     set_value, get_value = _float_access(slave)
     do_step = slave.doStep
-    vin = [vr_phi]
+    vin = list(vr_in) if isinstance(vr_in, (tuple, list)) else [vr_in]
+    rows = _rows(values)
     t = 0.0
     t0 = time.perf_counter()
-    for phi in phis:
-        set_value(vin, [phi])
+    for row in rows:
+        set_value(vin, row)
         do_step(t, STEP)
         get_value(vr_out)
         t += STEP
-    return (time.perf_counter() - t0) / len(phis)
+    return (time.perf_counter() - t0) / len(rows)
 
 
-def me_evaluations(model, vr_phi: int, vr_out: list[int], phis: Sequence[float]) -> float:
-    """Seconds per model-exchange evaluation in continuous-time mode: set phi + get vr_out."""
+def me_evaluations(model, vr_in, vr_out: list[int], values: Sequence) -> float:
+    """Seconds per model-exchange evaluation in continuous-time mode: set the inputs +
+    get vr_out (as cs_steps, without the step)."""
     set_value, get_value = _float_access(model)
-    vin = [vr_phi]
+    vin = list(vr_in) if isinstance(vr_in, (tuple, list)) else [vr_in]
+    rows = _rows(values)
     t0 = time.perf_counter()
-    for phi in phis:
-        set_value(vin, [phi])
+    for row in rows:
+        set_value(vin, row)
         get_value(vr_out)
-    return (time.perf_counter() - t0) / len(phis)
+    return (time.perf_counter() - t0) / len(rows)
 
 
 class Loaded:

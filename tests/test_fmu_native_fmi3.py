@@ -730,6 +730,16 @@ def wine_env(tmp_path_factory):
     return {**os.environ, "WINEPREFIX": str(tmp_path_factory.mktemp("wineprefix")), "WINEDEBUG": "-all"}
 
 
+@pytest.mark.parametrize("mode", ["bench", "benchme"])
+def test_c_host_benchmark_modes_run(fmi3, hosts, mode):
+    """host_fmi3's benchmark modes (co-simulation, model exchange; phi and p set in one
+    call) run and report a time per call."""
+    lib = fmi3.dir / "binaries" / "x86_64-linux" / "TubeKinkNative.so"
+    out = _run_host([str(hosts[0]), str(lib), fmi3.md.guid, mode, "500", "3", "8"])
+    (line,) = [ln.split() for ln in out.splitlines() if ln.startswith("ns_per_step")]
+    assert 0 < float(line[1]) <= float(line[2]) and "sink" not in out
+
+
 def _same_within_4_ulp(other: str, lin: str) -> None:
     """Another platform's host output ``other`` against the Linux x86_64 one ``lin``: the
     same lines, statuses and events, outputs and derivatives within 4 ulp."""

@@ -163,6 +163,14 @@ def test_wine_win64_same_statuses_and_outputs(linux_host, wine_host):
         assert [ln.split()[:4] for ln in a] == [ln.split()[:4] for ln in b]  # statuses, phi, events
 
 
+@pytest.mark.parametrize("mode", ["bench", "benchme"])
+def test_host_benchmark_modes_run(linux_host, mode):
+    """The C host's benchmark modes (benchmarks/native_step_cost.py: phi and p set in one
+    call, swept) run and report a time per call."""
+    lines = [ln.split() for ln in run_native_host(linux_host, mode, 500, 3, 8) if ln.startswith("ns_per_step")]
+    assert len(lines) == 1 and 0 < float(lines[0][1]) <= float(lines[0][2])
+
+
 @pytest.fixture(scope="module")
 def aarch64_host(native_dir, tmp_path_factory):
     """The C host cross-compiled for aarch64-linux, run under qemu-user on the FMU's

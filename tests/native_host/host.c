@@ -15,8 +15,9 @@
  *   host LIB GUID cases
  *       the bad-input and wrong-state cases, each on a fresh instance: "case NAME STATUS";
  *   host LIB GUID bench STEPS ROUNDS NOUT          (co-simulation)
- *   host LIB GUID benchme STEPS ROUNDS             (model exchange: setReal(phi) + getReal(M))
- *       prints "ns_per_step MIN MEDIAN".
+ *   host LIB GUID benchme STEPS ROUNDS NOUT        (model exchange, continuous-time mode)
+ *       STEPS x (setReal(phi, p) [+ doStep] + getReal(the first NOUT outputs)), phi and p
+ *       swept as in benchmarks/timing.py, ROUNDS times: "ns_per_step MIN MEDIAN".
  *
  * Numbers print with %.17g (they read back exactly).  Log messages print as
  * "log STATUS CATEGORY MESSAGE".  On Linux it ends with "libpython: absent" or
@@ -451,10 +452,20 @@ static int bench(int argc, char **argv, int model_exchange)
 {
     long steps = atol(argv[4]), k;
     int rounds = atoi(argv[5]), nout = argc > 6 ? atoi(argv[6]) : 1, r;
-    double *ns = (double *)malloc(sizeof(double) * (size_t)rounds), out[NOUT];
+    fmi2ValueReference in_vr[2];
+    double *ns = (double *)malloc(sizeof(double) * (size_t)rounds), out[NOUT], sink = 0.0, *in;
     fmi2Component c;
     if (!ns || steps < 1 || rounds < 1 || nout < 1 || nout > NOUT)
         return 2;
+    in = (double *)malloc(sizeof(double) * 2 * (size_t)steps);
+    if (!in)
+        return 2;
+    for (k = 0; k < steps; k++) { /* as benchmarks/timing.py: no two consecutive calls alike */
+        in[2 * k] = 1.5 * (0.5 + 0.5 * sin(0.37 * (double)k)) + 1e-6 * (double)(k % 7);
+        in[2 * k + 1] = 6900.0 * (1.0 + 0.5 * sin(0.23 * (double)k));
+    }
+    in_vr[0] = VR_PHI;
+    in_vr[1] = VR_P;
     quiet = 1;
     c = start(model_exchange ? fmi2ModelExchange : fmi2CoSimulation, 0, DEF, 0.0);
     if (model_exchange)
@@ -462,18 +473,21 @@ static int bench(int argc, char **argv, int model_exchange)
     for (r = 0; r < rounds; r++) {
         double t0 = now_ns();
         for (k = 0; k < steps; k++) {
-            double phi = 1.5 * ((double)(k % 2000) / 1000.0 - 1.0) + 1e-7 * (double)r;
-            SetReal(c, &VR_PHI, 1, &phi);
+            SetReal(c, in_vr, 2, in + 2 * k);
             if (!model_exchange)
                 DoStep(c, 1e-3 * (double)k, 1e-3, fmi2True);
             GetReal(c, OUTS, (size_t)nout, out);
+            sink += out[0];
         }
         ns[r] = (now_ns() - t0) / (double)steps;
     }
     qsort(ns, (size_t)rounds, sizeof *ns, cmp);
     printf("ns_per_step %.3f %.3f\n", ns[0], ns[rounds / 2]);
+    if (sink != sink)
+        printf("sink nan\n");
     Terminate(c);
     FreeInstance(c);
+    free(in);
     free(ns);
     return 0;
 }

@@ -17,9 +17,10 @@
  *       "me STATUS EVENT PHI M Q delta M_star Q_star dM_dphi z..." (EVENT 1 if handled);
  *   host_fmi3 LIB TOKEN bad
  *       the bad-input and wrong-state cases, each on a fresh instance: "bad NAME STATUS";
- *   host_fmi3 LIB TOKEN bench STEPS ROUNDS NOUT
- *       STEPS x (fmi3SetFloat64(phi) + fmi3DoStep + fmi3GetFloat64(NOUT outputs)), ROUNDS
- *       times: "ns_per_step MIN MEDIAN".
+ *   host_fmi3 LIB TOKEN bench STEPS ROUNDS NOUT     (co-simulation)
+ *   host_fmi3 LIB TOKEN benchme STEPS ROUNDS NOUT   (model exchange, continuous-time mode)
+ *       STEPS x (fmi3SetFloat64(phi, p) [+ fmi3DoStep] + fmi3GetFloat64(NOUT outputs)),
+ *       phi and p swept as in benchmarks/timing.py, ROUNDS times: "ns_per_step MIN MEDIAN".
  *
  * Value references: phi 0, outputs 1..6, p 7, R0 8, L 9, partition 10, phi_reg 11, V 12, dV_dphi 13
  * (fmu_src/models/TubeKink/variables.py).  Log messages print as "log STATUS CATEGORY MESSAGE".
@@ -323,28 +324,41 @@ static void run_bad(void)
     }
 }
 
-static void run_bench(char **argv)
+static void run_bench(char **argv, int me)
 {
     long steps = atol(argv[0]), s;
     int rounds = atoi(argv[1]), nout = atoi(argv[2]), r;
-    double *ns, sink = 0.0, *phis;
-    fmi3ValueReference phi_vr = VR_PHI;
+    static const fmi3ValueReference in_vr[2] = {VR_PHI, VR_P};
+    double *ns, sink = 0.0, *in;
     fmi3Float64 out[NOUT];
     fmi3Instance c;
     if (steps < 1 || rounds < 1 || nout < 1 || nout > NOUT)
         exit(1);
     ns = (double *)calloc((size_t)rounds, sizeof(double));
-    phis = (double *)malloc((size_t)steps * sizeof(double));
-    if (!ns || !phis)
+    in = (double *)malloc(2 * (size_t)steps * sizeof(double));
+    if (!ns || !in)
         exit(1);
-    for (s = 0; s < steps; s++) /* in (0, 1.5]: no two consecutive steps see the same angle */
-        phis[s] = 1.5 * (0.5 + 0.5 * sin(0.37 * (double)s)) + 1e-6 * (double)(s % 7);
-    c = stepping();
+    for (s = 0; s < steps; s++) { /* as benchmarks/timing.py: no two consecutive steps alike */
+        in[2 * s] = 1.5 * (0.5 + 0.5 * sin(0.37 * (double)s)) + 1e-6 * (double)(s % 7);
+        in[2 * s + 1] = 6900.0 * (1.0 + 0.5 * sin(0.23 * (double)s));
+    }
+    if (me) {
+        fmi3Boolean need, stop, nominals, values, defined;
+        fmi3Float64 next;
+        c = model_exchange();
+        EnterInitializationMode(c, fmi3False, 0.0, 0.0, fmi3False, 0.0);
+        ExitInitializationMode(c);
+        UpdateDiscreteStates(c, &need, &stop, &nominals, &values, &defined, &next);
+        EnterContinuousTimeMode(c);
+    } else {
+        c = stepping();
+    }
     for (r = 0; r < rounds; r++) {
         double t0 = now_ns(), t = 0.0;
         for (s = 0; s < steps; s++, t += 1e-3) {
-            SetFloat64(c, &phi_vr, 1, &phis[s], 1);
-            step(c, t, 1e-3);
+            SetFloat64(c, in_vr, 2, in + 2 * s, 2);
+            if (!me)
+                step(c, t, 1e-3);
             GetFloat64(c, OUT_VR, (size_t)nout, out, (size_t)nout);
             sink += out[0];
         }
@@ -355,14 +369,14 @@ static void run_bench(char **argv)
     if (sink != sink)
         printf("sink nan\n");
     FreeInstance(c);
-    free(phis);
+    free(in);
     free(ns);
 }
 
 int main(int argc, char **argv)
 {
     if (argc < 4) {
-        fprintf(stderr, "usage: host_fmi3 LIB TOKEN cs|me|bad|bench ...\n");
+        fprintf(stderr, "usage: host_fmi3 LIB TOKEN cs|me|bad|bench|benchme ...\n");
         return 1;
     }
 #ifdef _WIN32
@@ -383,8 +397,8 @@ int main(int argc, char **argv)
             run_me(argc - 4, argv + 4);
     } else if (strcmp(argv[3], "bad") == 0) {
         run_bad();
-    } else if (strcmp(argv[3], "bench") == 0 && argc >= 7) {
-        run_bench(argv + 4);
+    } else if ((strcmp(argv[3], "bench") == 0 || strcmp(argv[3], "benchme") == 0) && argc >= 7) {
+        run_bench(argv + 4, argv[3][5] == 'm');
     } else {
         fprintf(stderr, "host_fmi3: bad arguments\n");
         return 1;
