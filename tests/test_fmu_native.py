@@ -486,10 +486,11 @@ def test_libcosim_runs_the_native_fmu(native_fmu, native_dir):
     ex.add_manipulator(man)
     ex.integer_initial_value(i, vr["partition"], 1)
     law = native_joint_law(1)
-    for phi in np.linspace(-1.5, 1.5, 61):
-        man.slave_real_values(i, [vr["phi"]], [float(phi)])
+    for k, phi in enumerate(np.linspace(-1.5, 1.5, 61)):  # p an input too, as a gas model drives it
+        p = (6900.0, 2.1e4, 0.0, 350.5)[k % 4]
+        man.slave_real_values(i, [vr["phi"], vr["p"]], [float(phi), p])
         assert ex.step(1)
-        assert obs.last_real_values(i, VR_OUT) == law_outputs(law, phi), phi
+        assert obs.last_real_values(i, VR_OUT) == law_outputs(law, phi, p), (phi, p)
 
 
 # ---------------------------------------------------------------------------- the pressure input, the volume
