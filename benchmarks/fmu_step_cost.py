@@ -136,8 +136,8 @@ def main(argv=None) -> int:
                 for label in (labels if r % 2 == 0 else labels[::-1]):
                     ld = kinds[label]
                     vr_out = [ld.vr[x] for x in names]
-                    cost[(label, scene)].append(cs_steps(slaves[label], ld.vr["phi"], vr_out, phis, ld.vr["p"],
-                                                         ps if with_p else None))
+                    vr_in, rows = ([ld.vr["phi"], ld.vr["p"]], list(zip(phis, ps))) if with_p else (ld.vr["phi"], phis)
+                    cost[(label, scene)].append(cs_steps(slaves[label], vr_in, vr_out, rows))
                 ratio[scene].append(cost[("TubeKink", scene)][-1] / cost[(labels[0], scene)][-1])
 
         print(f"\nper-step cost through fmpy (setReal + doStep + getReal), {args.rounds} rounds x {n} steps, "
