@@ -149,10 +149,37 @@ def test_fmu_with_p_as_a_parameter_refuses_a_changing_pressure(tubekink_fmu, tmp
         zf.run(z, first, STEP)
 
 
-@pytest.mark.skip(reason="the FMUs take p as a fixed parameter until the FMU family (p as an input) lands; "
-                         "test_fmu_with_p_as_a_parameter_refuses_a_changing_pressure checks the refusal")
-def test_gas_driven_deploy_time_is_the_same_through_every_law_path():
-    """Library, co-simulation, model exchange, FMI 3.0: the gas-driven deploy time."""
+@pytest.fixture(scope="module")
+def fold_fmus(tubekink_fmu, native_fmu, tmp_path_factory):
+    """TubeKink.fmu, TubeKinkNative.fmu for FMI 2.0 and for FMI 3.0, each opened once."""
+    from tubefold.fmu_src.build import build_fmu
+
+    native3 = build_fmu(tmp_path_factory.mktemp("fmi3") / "fmi3", "TubeKink", kind="native", fmi_version=3)
+    fmus = {"python": zf.FMU(tubekink_fmu), "native2": zf.FMU(native_fmu), "native3": zf.FMU(native3)}
+    yield fmus
+    for f in fmus.values():
+        f.close()
+
+
+@pytest.mark.parametrize("path", [("python", "co-simulation"), ("native2", "co-simulation"),
+                                  ("native2", "model-exchange"), ("native3", "co-simulation"),
+                                  ("native3", "model-exchange")], ids="-".join)
+def test_gas_driven_deploy_time_is_the_same_through_every_law_path(fold_fmus, path):
+    """The folds' law through TubeKink.fmu (co-simulation) and TubeKinkNative.fmu (FMI 2.0
+    and 3.0, co-simulation and model exchange), each taking the gas's p(t) as its input
+    at every step and giving the folds' volumes: the same steps, fold times and gas as the
+    library's law (the FMUs' outputs are JointLaw's bit for bit at every p), while the
+    pressure runs from 10 Pa through choking to above the regulated 6900 Pa."""
+    z = zf.ZFold(**ORIFICE, orifice_area=1e-4, thermal="adiabatic")
+    ref = zf.run(z, "library", STEP, until="deployed")
+    name, interface = path
+    d = zf.run(z, fold_fmus[name], STEP, interface=interface, until="deployed")
+    p = ref.pressure[:, 0]
+    assert p[0] == 10.0 - z.ambient_pressure and p.max() > z.pressure  # the pressure the FMUs followed
+    assert d.steps == ref.steps and d.event_steps == ref.event_steps and d.fmu_calls > 0
+    np.testing.assert_allclose(d.zero_times, ref.zero_times, rtol=1e-12, atol=0)
+    np.testing.assert_allclose(d.gas["p_abs"], ref.gas["p_abs"], rtol=1e-12, atol=0)
+    np.testing.assert_allclose(d.moments, ref.moments, rtol=1e-12, atol=1e-12 * np.abs(ref.moments).max())
 
 
 def test_cli_deploy_json_with_gas(tmp_path, capsys):
