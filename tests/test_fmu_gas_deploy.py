@@ -139,3 +139,32 @@ def test_a_refused_gas_step_names_the_fmu(tubegas_fmus):
             src.advance(0.0, 1e-4, [-1.0] * zfold.folds, None)
         src.close()
         assert src.instance is None
+
+
+def test_tubefold_deploy_takes_the_gas_fmu_from_the_scenes_run_table(kink_fmus, tubegas_fmus, tmp_path, capsys):
+    """`tubefold deploy SCENE.toml` with ``[run] law`` = TubeKinkNative.fmu and ``gas`` =
+    TubeGas.fmu (paths relative to the scene): the summary's deploy time and gas masses are
+    the library run's to 1e-9; a gas path that is not an .fmu file is one line naming
+    run.gas, exit status 2."""
+    import json
+    import shutil
+    from pathlib import Path
+
+    from tubefold.cli import main
+
+    scene = Path(__file__).resolve().parents[1] / "examples" / "zfold_gas.toml"
+    shutil.copy(kink_fmus[2], tmp_path / "TubeKinkNative.fmu")
+    shutil.copy(tubegas_fmus[2], tmp_path / "TubeGas.fmu")
+    text = scene.read_text().replace('[run]\n', '[run]\nlaw = "TubeKinkNative.fmu"\ngas = "TubeGas.fmu"\n')
+    (tmp_path / "gas.toml").write_text(text)
+    assert main(["deploy", str(scene), "--out", str(tmp_path / "lib"), "--json", "--no-plots", "--step", "2e-4"]) == 0
+    lib = json.loads(capsys.readouterr().out)
+    assert main(["deploy", str(tmp_path / "gas.toml"), "--out", str(tmp_path / "fmu"), "--json", "--no-plots",
+                 "--step", "2e-4"]) == 0
+    fmus = json.loads(capsys.readouterr().out)
+    assert fmus["deploy_time"] == pytest.approx(lib["deploy_time"], rel=1e-9)
+    for key in ("mass_start", "mass_supplied", "mass_end", "pressure_peak"):
+        assert fmus["gas"][key] == pytest.approx(lib["gas"][key], rel=1e-9), key
+    (tmp_path / "bad.toml").write_text(text.replace('gas = "TubeGas.fmu"', 'gas = "TubeGas.zip"'))
+    assert main(["deploy", str(tmp_path / "bad.toml"), "--json"]) == 2
+    assert "run.gas: must be the path of TubeGas.fmu, got 'TubeGas.zip'" in capsys.readouterr().err

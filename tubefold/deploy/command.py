@@ -10,7 +10,9 @@ TubeKinkNative.fmu, FMI 2.0 or 3.0, relative to the scene file; with MuJoCo the 
 plugin hosts, default TubeKinkNative.fmu, and "library" the library's law in a Python
 callback), ``interface`` ("co-simulation" or "model-exchange"; with MuJoCo also "auto",
 the default), ``step`` [s] (default 1e-4; MuJoCo's unless the scene's ``timestep``),
-``until`` ("deployed" or "settled"), ``t_max`` [s].
+``until`` ("deployed" or "settled"), ``t_max`` [s], ``gas`` (planar engine: the path of
+TubeGas.fmu, relative to the scene file, for the scene's one control volume instead of
+the library's gas).
 """
 from __future__ import annotations
 
@@ -25,7 +27,7 @@ from .scene import SceneError, ZFold, read_scene
 __all__ = ["deploy_scene", "summary_text", "RUN_KEYS", "ENGINES"]
 
 #: The keys of a scene file's [run] table.
-RUN_KEYS = ("engine", "law", "interface", "step", "until", "t_max")
+RUN_KEYS = ("engine", "law", "interface", "step", "until", "t_max", "gas")
 #: The engines a scene may run in.
 ENGINES = ("planar", "mujoco")
 
@@ -64,6 +66,9 @@ def deploy_scene(scene: Union[str, Path, ZFold], out: Optional[Union[str, Path]]
     if which not in ENGINES:
         raise SceneError(f"run.engine: must be one of {', '.join(ENGINES)}; got {which!r}")
     if which == "mujoco":
+        if settings.get("gas") is not None:
+            raise SceneError("run.gas: TubeGas.fmu drives the planar engine; with MuJoCo the library's gas "
+                             "sets the plugin's pressure")
         return _deploy_mujoco(zfold, settings, base, name, out, table_format, mjcf)
     if mjcf is not None:
         raise SceneError("--mjcf writes the MuJoCo model: it needs engine = 'mujoco'")
@@ -79,6 +84,13 @@ def deploy_scene(scene: Union[str, Path, ZFold], out: Optional[Union[str, Path]]
         raise SceneError(f"run.interface: must be one of {', '.join(INTERFACES)}; got {way!r}")
     h = _positive("run.step", settings.get("step", 1e-4))
     kw = {"t_max": _positive("run.t_max", settings["t_max"])} if settings.get("t_max") is not None else {}
+    gas = settings.get("gas")
+    if gas is not None:
+        if not isinstance(gas, str) or not gas.endswith(".fmu"):
+            raise SceneError(f"run.gas: must be the path of TubeGas.fmu, got {gas!r}")
+        kw["gas"] = str(base / gas)
+        if not Path(kw["gas"]).is_file():
+            raise SceneError(f"run.gas: {kw['gas']!r} is not a file")
     d = run(zfold, choice, h, until=settings.get("until"), interface=way, **kw)
     directory = Path(out) if out is not None else Path("dist") / name
     directory.mkdir(parents=True, exist_ok=True)

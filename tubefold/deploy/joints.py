@@ -233,12 +233,13 @@ class FMUJoints(_FMUFolds):
     """One co-simulation instance (FMU2Slave or FMU3Slave) of TubeKink.fmu or
     TubeKinkNative.fmu per fold.
 
-    Parameters set before initialization: p, R0, L = L_seg, partition, phi_reg; phi
-    (the start angle) too.  Per communication step from t to t + h and fold:
-    set phi(t + h) (and p(t + h) where p is an input), doStep(t, h), get (phi, M).  The
-    FMU rejects a bad phi at the set by keeping the old one and discarding the next
-    doStep; the phi read back with M guards the extra reads at an event, which have no
-    doStep.  ``owns_fmu``: close ``fmu`` with the joints.
+    Parameters set before initialization: R0, L = L_seg, partition, phi_reg, and p (the
+    scene's, as a start value where p is an input); phi (the start angle) too.  Per
+    communication step from t to t + h and fold: set phi(t + h) (and p(t + h) where p is
+    an input), doStep(t, h), get (phi, M).  A phi or p the FMU refuses is an error
+    status at the set or a discarded doStep, which fmpy raises and this adapter reports
+    naming the fold, the time and the value; the phi read back with M guards the extra
+    reads at an event, which have no doStep.  ``owns_fmu``: close ``fmu`` with the joints.
 
     An FMU with the outputs V and dV_dphi (``gives_volumes``) gives the folds' gas
     volumes too (:meth:`volumes`: set phi, get V and dV/dphi, before the step), which
