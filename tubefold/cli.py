@@ -119,6 +119,8 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument("--csv", action="store_true", help="write the histories as CSV instead of Parquet")
     d.add_argument("--no-plots", action="store_true", help="write no picture")
     d.add_argument("--gif", action="store_true", help="also write an animated GIF")
+    d.add_argument("--gas", metavar="FMU", help="the path of TubeGas.fmu for the scene's control volume "
+                                                 "(default: [run] gas, else the library's gas)")
     d.add_argument("--engine", choices=("planar", "mujoco"), help="the engine (default: [run] engine, else planar)")
     d.add_argument("--mjcf", metavar="FILE", help="MuJoCo: also write the model as MJCF (XML) to FILE")
 
@@ -254,7 +256,8 @@ def _deploy(args, out) -> None:
 
     _, summary = deploy_scene(args.scene, args.out, step=args.step, law=args.law, interface=args.interface,
                               until=args.until, t_max=args.t_max, table_format="csv" if args.csv else "parquet",
-                              plots=not args.no_plots, gif=args.gif, engine=args.engine, mjcf=args.mjcf)
+                              plots=not args.no_plots, gif=args.gif, engine=args.engine, mjcf=args.mjcf,
+                              gas=args.gas)
     out.write(json.dumps(summary) + "\n" if args.json else summary_text(summary))
 
 

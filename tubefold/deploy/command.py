@@ -42,11 +42,12 @@ def deploy_scene(scene: Union[str, Path, ZFold], out: Optional[Union[str, Path]]
                  step: Optional[float] = None, law: Optional[str] = None, interface: Optional[str] = None,
                  until: Optional[str] = None, t_max: Optional[float] = None, table_format: str = "parquet",
                  plots: bool = True, gif: bool = False, label: Optional[str] = None, engine: Optional[str] = None,
-                 mjcf: Optional[Union[str, Path]] = None) -> tuple[Deployment, dict]:
+                 mjcf: Optional[Union[str, Path]] = None, gas: Optional[str] = None) -> tuple[Deployment, dict]:
     """Deploy ``scene`` (a TOML file, or a :class:`ZFold` with the run given here), write
     ``histories.parquet`` (or ``.csv``), ``zfold_shapes.png`` and ``zfold_histories.png``
     (and ``zfold_deployment.gif``) into ``out`` (default ``dist/SCENE-NAME``); the
-    arguments given override the [run] table.  ``engine`` "mujoco": MuJoCo (no
+    arguments given override the [run] table (their paths are relative to the working
+    directory, the scene's to the scene file; ``gas``: TubeGas.fmu).  ``engine`` "mujoco": MuJoCo (no
     pictures: its viewer draws the model; ``mjcf``: write the model there too, as
     MuJoCo steps it on its own).  Returns the deployment and its summary (with
     ``written``: the files).  SceneError naming the field for a bad scene or run."""
@@ -58,9 +59,11 @@ def deploy_scene(scene: Union[str, Path, ZFold], out: Optional[Union[str, Path]]
     for key in settings:
         if key not in RUN_KEYS:
             raise SceneError(f"run.{key}: unknown (known: {', '.join(RUN_KEYS)})")
-    if law is not None:
-        base = Path(".")
-    given = {"engine": engine, "law": law, "interface": interface, "step": step, "until": until, "t_max": t_max}
+    given = {"engine": engine, "law": law, "interface": interface, "step": step, "until": until, "t_max": t_max,
+             "gas": gas}
+    # the scene's paths are relative to the scene file, the ones given here to the working directory
+    bases = {key: (Path(".") if given[key] is not None else base) for key in ("law", "gas")}
+    base = bases["law"]
     settings.update({k: v for k, v in given.items() if v is not None})
     which = settings.get("engine", "planar")
     if which not in ENGINES:
@@ -88,7 +91,7 @@ def deploy_scene(scene: Union[str, Path, ZFold], out: Optional[Union[str, Path]]
     if gas is not None:
         if not isinstance(gas, str) or not gas.endswith(".fmu"):
             raise SceneError(f"run.gas: must be the path of TubeGas.fmu, got {gas!r}")
-        kw["gas"] = str(base / gas)
+        kw["gas"] = str(bases["gas"] / gas)
         if not Path(kw["gas"]).is_file():
             raise SceneError(f"run.gas: {kw['gas']!r} is not a file")
     d = run(zfold, choice, h, until=settings.get("until"), interface=way, **kw)
