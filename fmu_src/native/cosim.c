@@ -254,7 +254,7 @@ static Status give_up(Model *m, const unsigned char *saved, double t0, double t,
     char a[32], b[32];
     log->log(log->env, STATUS_DISCARD, NULL, "the step from t = %s s cannot be taken: %s at t = %s s; the FMU "
              "stays at t = %s s", model_repr(t0, a), why, model_repr(t, b), model_repr(t0, a));
-    model_state_restore(m, saved, log);
+    memcpy(m, saved, model_size());
     model_set_time(m, t0);
     return STATUS_DISCARD;
 }
@@ -275,18 +275,18 @@ Status cosim_step(CoSim *s, Model *m, double t0, double h, double *reached, cons
     *reached = t0;
     if (st != STATUS_OK)
         return st;
-    saved = (unsigned char *)malloc(model_state_size());
+    saved = (unsigned char *)malloc(model_size()); /* the model at t0, to go back to */
     if (!saved) {
         log->log(log->env, STATUS_ERROR, NULL, "out of memory");
         return STATUS_ERROR;
     }
-    model_state_save(m, saved);
+    memcpy(saved, m, model_size());
 #define FAIL(status)                                                                                         \
     do {                                                                                                      \
         Status f_ = (status);                                                                                 \
         if (f_ == STATUS_DISCARD) {                                                                           \
             *s = start;                                                                                       \
-            model_state_restore(m, saved, log);                                                               \
+            memcpy(m, saved, model_size());                                                                   \
             model_set_time(m, t0);                                                                            \
         }                                                                                                     \
         free(saved);                                                                                          \

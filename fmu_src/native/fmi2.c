@@ -107,7 +107,7 @@ typedef struct {
 #define LAYER_MAGIC 0x544b4632u /* "TKF2" */
 
 typedef struct {
-    FmiStateTag tag; /* magic LAYER_MAGIC */
+    FmiStateTag tag; /* fmi_state_magic(LAYER_MAGIC) */
     int32_t type, state, step_discarded, reserved;
     double time, start_time, last_successful_time, tolerance;
     CoSim cs;
@@ -348,7 +348,7 @@ fmi2Status fmi2Reset(fmi2Component comp)
     Instance *c = (Instance *)comp;
     if (!enter(c, "fmi2Reset", ANY_STATE))
         return failed(c);
-    model_reset(c->model);
+    fmi_model_reset(c->model);
     c->state = S_INSTANTIATED;
     c->time = c->start_time = c->last_successful_time = c->tolerance = 0.0;
     c->step_discarded = 0;
@@ -775,15 +775,15 @@ static Status restore(Instance *c, const unsigned char *blob)
     int states = S_INSTANTIATED | S_INITIALIZATION | S_TERMINATED | S_ERROR
                | (me ? S_EVENT | S_CONTINUOUS : S_STEP_COMPLETE | S_STEP_FAILED);
     memcpy(&h, blob, sizeof h);
-    if (h.tag.magic != LAYER_MAGIC || h.tag.size != blob_size() || h.type != (int32_t)c->type || !(h.state & states)
-        || (h.state & (h.state - 1)) != 0 || !isfinite(h.time) || !isfinite(h.start_time)
+    if (h.tag.magic != fmi_state_magic(LAYER_MAGIC) || h.tag.size != blob_size() || h.type != (int32_t)c->type
+        || !(h.state & states) || (h.state & (h.state - 1)) != 0 || !isfinite(h.time) || !isfinite(h.start_time)
         || !isfinite(h.last_successful_time) || (h.step_discarded != 0 && h.step_discarded != 1)
         || !(isfinite(h.tolerance) && h.tolerance >= 0.0) || !cosim_valid(&h.cs)) {
         log_message(c, STATUS_ERROR, NULL, "not an FMU state of this " MODEL_NAME " %s instance; state unchanged",
                     me ? "model-exchange" : "co-simulation");
         return STATUS_ERROR;
     }
-    if (model_state_restore(c->model, blob + sizeof h, &c->log) != STATUS_OK)
+    if (fmi_state_restore(c->model, blob, sizeof h, &c->log) != STATUS_OK)
         return STATUS_ERROR;
     c->state = h.state;
     c->step_discarded = h.step_discarded;

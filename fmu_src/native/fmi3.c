@@ -65,7 +65,7 @@ typedef enum { MODEL_EXCHANGE, CO_SIMULATION } Interface;
 /* The layer's part of an FMU state; the model's bytes follow it. */
 #define STATE_MAGIC 0x544b3346u /* "TK3F" */
 typedef struct {
-    FmiStateTag tag; /* magic STATE_MAGIC */
+    FmiStateTag tag; /* fmi_state_magic(STATE_MAGIC) */
     int interface, state;
     double time, start_time, stop_time, tolerance;
     int stop_defined;
@@ -419,7 +419,7 @@ FMI3_Export fmi3Status fmi3Terminate(fmi3Instance instance)
 FMI3_Export fmi3Status fmi3Reset(fmi3Instance instance)
 {
     BEGIN("fmi3Reset", ANY_STATE);
-    model_reset(c->model);
+    fmi_model_reset(c->model);
     c->state = INSTANTIATED;
     c->time = c->start_time = c->tolerance = 0.0;
     c->stop_time = INFINITY;
@@ -760,7 +760,7 @@ FMI3_Export fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUSt
     if (null_argument(c, "FMUState", FMUState)
         || !read_header(c, FMUState, state_size(), &h))
         return fmi3Error;
-    if (settle(c, model_state_restore(c->model, bytes + sizeof h, &c->log)) >= fmi3Error)
+    if (settle(c, fmi_state_restore(c->model, bytes, sizeof h, &c->log)) >= fmi3Error)
         return fmi3Error;
     c->state = h.state;
     c->time = h.time;

@@ -127,11 +127,32 @@ int fmi_no_variables(const char *type_name, size_t nvr, unsigned first_vr, const
     return 0;
 }
 
+static void silent(void *env, Status status, const char *category, const char *format, ...)
+{
+    (void)env, (void)status, (void)category, (void)format;
+}
+
+void fmi_model_reset(Model *m)
+{
+    static const ModelLog quiet = {silent, NULL}; /* the setters take any start value in silence */
+    unsigned vr;
+    memset(m, 0, model_size());
+    for (vr = 0; vr < N_VARIABLES; vr++) {
+        const VariableInfo *v = &model_variables[vr];
+        if (v->causality != CAUSALITY_PARAMETER && v->causality != CAUSALITY_INPUT)
+            continue;
+        if (v->type == TYPE_REAL)
+            model_set_real(m, vr, v->start, &quiet);
+        else
+            model_set_integer(m, vr, (int)v->start, &quiet);
+    }
+}
+
 Model *fmi_model_new(void)
 {
-    Model *m = (Model *)calloc(1, model_size());
+    Model *m = (Model *)malloc(model_size());
     if (m)
-        model_reset(m);
+        fmi_model_reset(m);
     return m;
 }
 
@@ -150,6 +171,15 @@ int fmi_finite_states(const double x[], size_t n, const ModelLog *log)
 
 /* ------------------------------------------------------------------ FMU states */
 
+uint32_t fmi_state_magic(uint32_t layer_magic)
+{
+    const char *c;
+    uint32_t h = layer_magic; /* FNV-1a over the model's name, from the layer's magic */
+    for (c = MODEL_NAME; *c; c++)
+        h = (h ^ (uint32_t)(unsigned char)*c) * 16777619u;
+    return h;
+}
+
 size_t fmi_state_size(size_t header_size)
 {
     return header_size + model_state_size();
@@ -163,23 +193,24 @@ static unsigned char *state_block(void *state, size_t size, const ModelLog *log)
     return block;
 }
 
-int fmi_state_save(void **state, uint32_t magic, void *header, size_t header_size, const Model *m,
+int fmi_state_save(void **state, uint32_t layer_magic, void *header, size_t header_size, const Model *m,
                    const ModelLog *log)
 {
     FmiStateTag tag;
     unsigned char *block = state_block(*state, fmi_state_size(header_size), log);
     if (!block)
         return 0;
-    tag.magic = magic;
+    tag.magic = fmi_state_magic(layer_magic);
     tag.size = (uint32_t)fmi_state_size(header_size);
     memcpy(header, &tag, sizeof tag);
     memcpy(block, header, header_size);
-    model_state_save(m, block + header_size);
+    memcpy(block + header_size, m, model_state_size());
     *state = block;
     return 1;
 }
 
-int fmi_state_tagged(const void *bytes, size_t size, uint32_t magic, size_t header_size, const ModelLog *log)
+int fmi_state_tagged(const void *bytes, size_t size, uint32_t layer_magic, size_t header_size,
+                     const ModelLog *log)
 {
     FmiStateTag tag;
     size_t want = fmi_state_size(header_size);
@@ -189,11 +220,56 @@ int fmi_state_tagged(const void *bytes, size_t size, uint32_t magic, size_t head
         return 0;
     }
     memcpy(&tag, bytes, sizeof tag);
-    if (tag.magic != magic || tag.size != want) {
+    if (tag.magic != fmi_state_magic(layer_magic) || tag.size != want) {
         log->log(log->env, STATUS_ERROR, NULL, "not an FMU state of this FMU (" MODEL_NAME ")");
         return 0;
     }
     return 1;
+}
+
+/* Does every parameter and input of m hold a value its setter would take (fmi_real_value,
+ * fmi_integer_value)? */
+static int settable_values(Model *m, const ModelLog *log)
+{
+    unsigned vr;
+    for (vr = 0; vr < N_VARIABLES; vr++) {
+        const VariableInfo *v = &model_variables[vr];
+        double x;
+        int k;
+        if (v->causality != CAUSALITY_PARAMETER && v->causality != CAUSALITY_INPUT)
+            continue;
+        if (v->type == TYPE_REAL) {
+            if (model_get_real(m, vr, EVALUATE_FOLLOW, &x, log) != STATUS_OK || !isfinite(x))
+                return 0;
+            if (v->causality == CAUSALITY_INPUT)
+                continue; /* an input beyond its range is the getters' to answer */
+        } else {
+            if (model_get_integer(m, vr, &k, log) != STATUS_OK)
+                return 0;
+            x = (double)k;
+        }
+        if (v->bounded && !(v->min <= x && x <= v->max))
+            return 0;
+    }
+    return 1;
+}
+
+Status fmi_state_restore(Model *m, const unsigned char *block, size_t header_size, const ModelLog *log)
+{
+    const char *why = "bad header or values";
+    Model *next = (Model *)malloc(model_size());
+    if (!next) {
+        log->log(log->env, STATUS_ERROR, NULL, "out of memory");
+        return STATUS_ERROR;
+    }
+    fmi_model_reset(next);
+    memcpy(next, block + header_size, model_state_size());
+    if (settable_values(next, log) && (why = model_state_restored(next, log)) == NULL)
+        memcpy(m, next, model_size());
+    else
+        log->log(log->env, STATUS_ERROR, NULL, "not a state of this model (%s); state unchanged", why);
+    free(next);
+    return why ? STATUS_ERROR : STATUS_OK;
 }
 
 int fmi_state_copy(void **state, const void *bytes, size_t size, const ModelLog *log)

@@ -39,32 +39,43 @@ MODEL_INTERNAL int fmi_integer_value(unsigned vr, long long value, const ModelLo
  * (nvr = 0), else 0 and the message for the first value reference. */
 MODEL_INTERNAL int fmi_no_variables(const char *type_name, size_t nvr, unsigned first_vr, const ModelLog *log);
 
-/* A new model with its start values (model_size, model_reset), or NULL if out of memory;
- * free() frees it. */
+/* A new model with its start values, or NULL if out of memory; free() frees it. */
 MODEL_INTERNAL Model *fmi_model_new(void);
+/* The model as new: all zeros, then the start value of every parameter and input
+ * through model_set_real / model_set_integer. */
+MODEL_INTERNAL void fmi_model_reset(Model *m);
 
 /* Values for the continuous states: every one finite (else the message for the first). */
 MODEL_INTERNAL int fmi_finite_states(const double x[], size_t n, const ModelLog *log);
 
 /* FMU states.  A state is one block: the layer's header, which begins with an FmiStateTag,
- * then the model's state (model_state_save).  A layer keeps its own header fields and
- * their checks; these functions frame the block. */
+ * then the model's bytes (model_state_size, model.h).  A layer keeps its own header fields
+ * and their checks; these functions frame the block, copy the model's bytes and restore
+ * them. */
 typedef struct {
-    uint32_t magic; /* the layer's */
+    uint32_t magic; /* fmi_state_magic of the layer's */
     uint32_t size;  /* of the whole block, header included */
 } FmiStateTag;
 
+/* The tag's magic: the layer's, mixed with the model's name (a state of one model is not
+ * another's). */
+MODEL_INTERNAL uint32_t fmi_state_magic(uint32_t layer_magic);
 /* The size of a state block whose layer header has header_size bytes. */
 MODEL_INTERNAL size_t fmi_state_size(size_t header_size);
-/* Write a state: tag the header (magic, size), then header and the model's state into
+/* Write a state: tag the header (magic, size), then header and the model's bytes into
  * *state (a block of this layer, reused; a new one if *state is NULL).  0: out of memory
  * (logged), *state unchanged. */
-MODEL_INTERNAL int fmi_state_save(void **state, uint32_t magic, void *header, size_t header_size, const Model *m,
-                                  const ModelLog *log);
+MODEL_INTERNAL int fmi_state_save(void **state, uint32_t layer_magic, void *header, size_t header_size,
+                                  const Model *m, const ModelLog *log);
 /* Are `bytes` (size bytes) a state block of this layer (size, magic, the tag's size)?
  * 0: the message says why. */
-MODEL_INTERNAL int fmi_state_tagged(const void *bytes, size_t size, uint32_t magic, size_t header_size,
+MODEL_INTERNAL int fmi_state_tagged(const void *bytes, size_t size, uint32_t layer_magic, size_t header_size,
                                     const ModelLog *log);
+/* Restore the model's bytes of a state block (its layer header checked): into a new model,
+ * the parameters and inputs checked as their setters would, then model_state_restored.
+ * STATUS_ERROR with the message, m unchanged, if they are not a state of this model. */
+MODEL_INTERNAL Status fmi_state_restore(Model *m, const unsigned char *block, size_t header_size,
+                                        const ModelLog *log);
 /* A copy of the size bytes into *state (reused; a new block if *state is NULL).  0: out
  * of memory (logged), *state unchanged. */
 MODEL_INTERNAL int fmi_state_copy(void **state, const void *bytes, size_t size, const ModelLog *log);

@@ -4,8 +4,8 @@
  * The layers own everything FMI: the state machines, argument checks, the checks that
  * the variable table alone decides (value reference known, type, causality and
  * variability allow the call in the current state, value finite, a parameter within its
- * declared min and max), variadic logging, the FMU states as bytes, time, statuses, the
- * event iteration and, in co-simulation, the integration of the continuous states.  They
+ * declared min and max), variadic logging, the FMU states (their header, the copy of
+ * the model's bytes and the checks on restore), time, statuses, the event iteration and, in co-simulation, the integration of the continuous states.  They
  * know a model only through model_variables[] (generated from its variable table) and
  * the counts of its config.h.
  *
@@ -66,14 +66,6 @@ extern MODEL_INTERNAL const VariableInfo model_variables[N_VARIABLES];
 /* The GUID / instantiation token of this build (token.c, written by the build). */
 extern MODEL_INTERNAL const char model_instantiation_token[];
 
-/* Is v finite and inside the declared bounds of variable vr?  (A model checks restored
- * FMU states with it.) */
-static inline int model_in_bounds(unsigned vr, double v)
-{
-    const VariableInfo *info = &model_variables[vr];
-    return isfinite(v) && (!info->bounded || (info->min <= v && v <= info->max));
-}
-
 /* Messages from the model: the layer's variadic logger (printf format) and its context.
  * category NULL: the layer picks it from the status. */
 typedef void (*ModelLogger)(void *env, Status status, const char *category, const char *format, ...);
@@ -81,6 +73,14 @@ typedef struct {
     ModelLogger log;
     void *env;
 } ModelLog;
+
+/* A value reference a model function has no variable for (the layer's checks keep it
+ * from coming): the message, STATUS_ERROR.  what: "Real", "settable Integer", ... */
+static inline Status model_no_variable(const ModelLog *log, const char *what, unsigned vr)
+{
+    log->log(log->env, STATUS_ERROR, NULL, "the model has no %s variable with valueReference %u", what, vr);
+    return STATUS_ERROR;
+}
 
 /* Which discrete state the outputs follow. */
 typedef enum {
@@ -101,10 +101,10 @@ typedef struct {
 
 typedef struct Model Model;
 
-/* Life cycle: a layer allocates model_size() bytes (fmi_model_new, zeroed) and frees
- * them; model_reset sets the start values, nothing configured. */
+/* Life cycle: a layer allocates model_size() bytes and frees them.  A new model (and one
+ * reset) is all zeros, then given the start value of every parameter and input through
+ * the setters below (fmi_model_reset): nothing configured. */
 MODEL_INTERNAL size_t model_size(void);
-MODEL_INTERNAL void model_reset(Model *m);
 
 /* Setters: the layer has checked that vr is a variable of this type that may be set
  * now and that value is finite (and, for a parameter, inside the declared bounds). */
@@ -117,6 +117,13 @@ MODEL_INTERNAL Status model_set_integer(Model *m, unsigned vr, int value, const 
  * parameters here. */
 MODEL_INTERNAL Status model_configure(Model *m, const ModelLog *log);
 MODEL_INTERNAL int model_configured(const Model *m);
+
+/* The model configured (now, if it was not): what a model function that needs the
+ * parameters calls first. */
+static inline Status model_ensure_configured(Model *m, const ModelLog *log)
+{
+    return model_configured(m) ? STATUS_OK : model_configure(m, log);
+}
 
 /* Getters of any variable of the type.  Outputs need a configured model; an input
  * outside the model's domain gives STATUS_DISCARD (values: at the nearest end of it). */
@@ -171,10 +178,16 @@ MODEL_INTERNAL Status model_cosim_step(Model *m, double t0, double h, const Mode
 MODEL_INTERNAL Status model_partial_derivative(Model *m, unsigned unknown, unsigned known, Evaluation how,
                                               double *value, const ModelLog *log);
 
-/* The model's state as bytes (values and discrete states, no pointers): for FMU states. */
+/* FMU states.  The model's part of one is the first model_state_size() bytes of its
+ * struct Model: its inputs, parameters and states, values only (sizeof(struct Model), or
+ * the offset of its first derived member; the members from there on are derived again).
+ * The layer frames and copies these bytes (fmi_common.c).  It restores them into a new
+ * model (fmi_model_reset), checks that every parameter and input holds a value its setter
+ * would take (model_in_bounds; inputs finite) and then asks model_state_restored, which
+ * checks the rest and derives again what the bytes do not hold: NULL, or why these are
+ * not a state of this model ("bad header or values"), and the layer keeps the model as
+ * it was.  (The co-simulation solver keeps a step's start as a copy of the whole model.) */
 MODEL_INTERNAL size_t model_state_size(void);
-MODEL_INTERNAL void model_state_save(const Model *m, unsigned char *bytes);
-/* STATUS_ERROR (model unchanged) if the bytes are not a state of this model. */
-MODEL_INTERNAL Status model_state_restore(Model *m, const unsigned char *bytes, const ModelLog *log);
+MODEL_INTERNAL const char *model_state_restored(Model *m, const ModelLog *log);
 
 #endif

@@ -12,8 +12,6 @@
 
 #include <math.h>
 #include <stdint.h>
-#include <stdlib.h>
-#include <string.h>
 
 struct Model {
     double F, m, k, c, x0, v0, F_step, t_step; /* input and parameters, as set */
@@ -21,28 +19,9 @@ struct Model {
     int32_t stepped, side, crossings, configured;
 };
 
-#define STATE_MAGIC 0x53444d31u /* "SDM1" */
-typedef struct {
-    uint32_t magic, size;
-    struct Model m;
-} SavedState;
-
 size_t model_size(void)
 {
     return sizeof(struct Model);
-}
-
-void model_reset(Model *m)
-{
-    memset(m, 0, sizeof *m);
-    m->F = model_variables[VR_F].start;
-    m->m = model_variables[VR_M].start;
-    m->k = model_variables[VR_K].start;
-    m->c = model_variables[VR_C].start;
-    m->x0 = model_variables[VR_X0].start;
-    m->v0 = model_variables[VR_V0].start;
-    m->F_step = model_variables[VR_F_STEP].start;
-    m->t_step = model_variables[VR_T_STEP].start;
 }
 
 Status model_set_real(Model *m, unsigned vr, double value, const ModelLog *log)
@@ -58,8 +37,7 @@ Status model_set_real(Model *m, unsigned vr, double value, const ModelLog *log)
     case VR_F_STEP: p = &m->F_step; break;
     case VR_T_STEP: p = &m->t_step; break;
     default:
-        log->log(log->env, STATUS_ERROR, NULL, "the model has no settable Real variable with valueReference %u", vr);
-        return STATUS_ERROR;
+        return model_no_variable(log, "settable Real", vr);
     }
     *p = value;
     m->configured = 0;
@@ -69,8 +47,7 @@ Status model_set_real(Model *m, unsigned vr, double value, const ModelLog *log)
 Status model_set_integer(Model *m, unsigned vr, int value, const ModelLog *log)
 {
     (void)m, (void)value;
-    log->log(log->env, STATUS_ERROR, NULL, "the model has no settable Integer variable with valueReference %u", vr);
-    return STATUS_ERROR;
+    return model_no_variable(log, "settable Integer", vr);
 }
 
 Status model_configure(Model *m, const ModelLog *log)
@@ -100,11 +77,6 @@ static double force(const Model *m)
     return m->stepped ? m->F + m->F_step : m->F;
 }
 
-static Status ensure_configured(Model *m, const ModelLog *log)
-{
-    return m->configured ? STATUS_OK : model_configure(m, log);
-}
-
 Status model_get_real(Model *m, unsigned vr, Evaluation how, double *value, const ModelLog *log)
 {
     (void)how; /* the discrete states change only in model_update_discrete_states */
@@ -119,25 +91,22 @@ Status model_get_real(Model *m, unsigned vr, Evaluation how, double *value, cons
     case VR_T_STEP: *value = m->t_step; return STATUS_OK;
     default: break;
     }
-    if (ensure_configured(m, log) != STATUS_OK)
+    if (model_ensure_configured(m, log) != STATUS_OK)
         return STATUS_ERROR;
     switch (vr) {
     case VR_X: *value = m->x; return STATUS_OK;
     case VR_V: case VR_DER_X: *value = m->v; return STATUS_OK;
     case VR_DER_V: *value = (force(m) - m->k * m->x - m->c * m->v) / m->m; return STATUS_OK;
     default:
-        log->log(log->env, STATUS_ERROR, NULL, "the model has no Real variable with valueReference %u", vr);
-        return STATUS_ERROR;
+        return model_no_variable(log, "Real", vr);
     }
 }
 
 Status model_get_integer(Model *m, unsigned vr, int *value, const ModelLog *log)
 {
-    if (vr != VR_CROSSINGS) {
-        log->log(log->env, STATUS_ERROR, NULL, "the model has no Integer variable with valueReference %u", vr);
-        return STATUS_ERROR;
-    }
-    if (ensure_configured(m, log) != STATUS_OK)
+    if (vr != VR_CROSSINGS)
+        return model_no_variable(log, "Integer", vr);
+    if (model_ensure_configured(m, log) != STATUS_OK)
         return STATUS_ERROR;
     *value = m->crossings;
     return STATUS_OK;
@@ -145,7 +114,7 @@ Status model_get_integer(Model *m, unsigned vr, int *value, const ModelLog *log)
 
 Status model_check_domain(Model *m, const ModelLog *log)
 {
-    return ensure_configured(m, log); /* any finite force and state will do */
+    return model_ensure_configured(m, log); /* any finite force and state will do */
 }
 
 void model_get_states(const Model *m, double x[])
@@ -178,7 +147,7 @@ void model_get_nominals(const Model *m, double nominal[])
 
 Status model_event_indicators(Model *m, double z[], const ModelLog *log)
 {
-    if (ensure_configured(m, log) != STATUS_OK)
+    if (model_ensure_configured(m, log) != STATUS_OK)
         return STATUS_ERROR;
     z[0] = m->x;
     return STATUS_OK;
@@ -188,7 +157,7 @@ Status model_update_discrete_states(Model *m, ModelEvent *ev, const ModelLog *lo
 {
     char a[32], b[32];
     int side = m->x > 0.0;
-    if (ensure_configured(m, log) != STATUS_OK)
+    if (model_ensure_configured(m, log) != STATUS_OK)
         return STATUS_ERROR;
     if (!m->stepped && m->time >= m->t_step) {
         m->stepped = 1;
@@ -217,7 +186,7 @@ Status model_partial_derivative(Model *m, unsigned unknown, unsigned known, Eval
 {
     double a = m->k / m->m, b = m->c / m->m, acc = (force(m) - m->k * m->x - m->c * m->v) / m->m;
     (void)how;
-    if (ensure_configured(m, log) != STATUS_OK)
+    if (model_ensure_configured(m, log) != STATUS_OK)
         return STATUS_ERROR;
     *value = 0.0;
     switch (unknown) {
@@ -244,32 +213,12 @@ Status model_partial_derivative(Model *m, unsigned unknown, unsigned known, Eval
 
 size_t model_state_size(void)
 {
-    return sizeof(SavedState);
+    return sizeof(struct Model);
 }
 
-void model_state_save(const Model *m, unsigned char *bytes)
+const char *model_state_restored(Model *m, const ModelLog *log)
 {
-    SavedState s;
-    memset(&s, 0, sizeof s);
-    s.magic = STATE_MAGIC;
-    s.size = (uint32_t)sizeof s;
-    s.m = *m;
-    memcpy(bytes, &s, sizeof s);
-}
-
-Status model_state_restore(Model *m, const unsigned char *bytes, const ModelLog *log)
-{
-    SavedState s;
-    const Model *n = &s.m;
-    memcpy(&s, bytes, sizeof s);
-    if (s.magic != STATE_MAGIC || s.size != sizeof s || !isfinite(n->F) || !model_in_bounds(VR_M, n->m)
-        || !model_in_bounds(VR_K, n->k) || !model_in_bounds(VR_C, n->c) || !model_in_bounds(VR_X0, n->x0)
-        || !model_in_bounds(VR_V0, n->v0) || !model_in_bounds(VR_F_STEP, n->F_step)
-        || !model_in_bounds(VR_T_STEP, n->t_step) || !isfinite(n->x) || !isfinite(n->v) || !isfinite(n->time)
-        || (n->stepped & ~1) || (n->side & ~1) || n->crossings < 0 || (n->configured & ~1)) {
-        log->log(log->env, STATUS_ERROR, NULL, "not a state of this model (bad header or values); state unchanged");
-        return STATUS_ERROR;
-    }
-    *m = s.m;
-    return STATUS_OK;
+    (void)log;
+    return isfinite(m->x) && isfinite(m->v) && isfinite(m->time) && !(m->stepped & ~1) && !(m->side & ~1)
+        && m->crossings >= 0 && !(m->configured & ~1) ? NULL : "bad header or values";
 }

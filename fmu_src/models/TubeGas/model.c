@@ -30,7 +30,6 @@
 
 #include <math.h>
 #include <stdint.h>
-#include <stdlib.h>
 #include <string.h>
 
 #include "gas.h"
@@ -47,6 +46,7 @@ typedef struct {
 } Values;
 
 struct Model {
+    /* an FMU state holds these (model_state_size) */
     /* inputs and parameters, as set (each inside its bounds) */
     double V, dV_dt;
     int32_t thermal, supply, n_table, reserved;
@@ -58,51 +58,19 @@ struct Model {
     GasState cs;                   /* co-simulation: the gas at the last communication point */
     int32_t configured, started, cosim, regime;
     int32_t domain_logged;         /* the out-of-domain message for these values was logged */
+    /* derived: the values of the current states and inputs, once computed */
     int32_t fresh;                 /* `values` and `status` are those of the current values */
-    int32_t status, reserved2;
+    int32_t status;
     Values values;
-    /* derived from the parameters (model_configure, model_state_restore) */
+    /* derived from the parameters (model_configure, model_state_restored) */
     GasVolume gas;
 };
-
-#define STATE_MAGIC 0x54474d31u /* "TGM1" */
-
-/* What model_state_save writes: the model but for what is derived again on restore. */
-typedef struct {
-    uint32_t magic, size;
-    struct Model m;
-} SavedState;
 
 /* ------------------------------------------------------------------ life cycle */
 
 size_t model_size(void)
 {
     return sizeof(struct Model);
-}
-
-void model_reset(Model *m)
-{
-    int i;
-    memset(m, 0, sizeof *m);
-    m->V = model_variables[VR_V].start;
-    m->dV_dt = model_variables[VR_DV_DT].start;
-    m->thermal = (int32_t)model_variables[VR_THERMAL].start;
-    m->supply = (int32_t)model_variables[VR_SUPPLY].start;
-    m->n_table = (int32_t)model_variables[VR_N_TABLE].start;
-    m->R = model_variables[VR_R].start;
-    m->gamma = model_variables[VR_GAMMA].start;
-    m->T0 = model_variables[VR_T0].start;
-    m->p_ambient = model_variables[VR_P_AMBIENT].start;
-    m->p_start = model_variables[VR_P_START].start;
-    m->m_start = model_variables[VR_M_START].start;
-    m->T_s = model_variables[VR_T_S].start;
-    m->p_s = model_variables[VR_P_S].start;
-    m->A = model_variables[VR_A].start;
-    m->Cd = model_variables[VR_CD].start;
-    for (i = 0; i < GAS_TABLE_MAX; i++) {
-        m->t_table[i] = model_variables[VR_T_TABLE_1 + i].start;
-        m->mdot_table[i] = model_variables[VR_MDOT_TABLE_1 + i].start;
-    }
 }
 
 /* ------------------------------------------------------------------ parameters */
@@ -193,8 +161,7 @@ Status model_set_real(Model *m, unsigned vr, double value, const ModelLog *log)
             p = &m->mdot_table[vr - VR_MDOT_TABLE_1];
             break;
         }
-        log->log(log->env, STATUS_ERROR, NULL, "the model has no settable Real variable with valueReference %u", vr);
-        return STATUS_ERROR;
+        return model_no_variable(log, "settable Real", vr);
     }
     *p = value;
     m->configured = 0;
@@ -209,9 +176,7 @@ Status model_set_integer(Model *m, unsigned vr, int value, const ModelLog *log)
     case VR_SUPPLY: m->supply = value; break;
     case VR_N_TABLE: m->n_table = value; break;
     default:
-        log->log(log->env, STATUS_ERROR, NULL, "the model has no settable Integer variable with valueReference %u",
-                 vr);
-        return STATUS_ERROR;
+        return model_no_variable(log, "settable Integer", vr);
     }
     m->configured = 0;
     return STATUS_OK;
@@ -246,11 +211,6 @@ void model_set_time(Model *m, double time)
     }
 }
 
-static Status ensure_configured(Model *m, const ModelLog *log)
-{
-    return m->configured ? STATUS_OK : model_configure(m, log);
-}
-
 /* ------------------------------------------------------------------ evaluation */
 
 /* Are the current values in the domain?  STATUS_DISCARD with the message (once)
@@ -282,7 +242,7 @@ static Status compute(Model *m, Values *v, const ModelLog *log);
 static Status evaluate(Model *m, Values *v, const ModelLog *log)
 {
     Status st;
-    if (ensure_configured(m, log) != STATUS_OK) {
+    if (model_ensure_configured(m, log) != STATUS_OK) {
         memset(v, 0, sizeof *v);
         return STATUS_ERROR;
     }
@@ -384,8 +344,7 @@ Status model_get_real(Model *m, unsigned vr, Evaluation how, double *value, cons
     case VR_DER_U: *value = v.dU; break;
     case VR_DER_W: *value = v.dW; break;
     default:
-        log->log(log->env, STATUS_ERROR, NULL, "the model has no Real variable with valueReference %u", vr);
-        return STATUS_ERROR;
+        return model_no_variable(log, "Real", vr);
     }
     return st;
 }
@@ -397,20 +356,19 @@ Status model_get_integer(Model *m, unsigned vr, int *value, const ModelLog *log)
     case VR_SUPPLY: *value = m->supply; return STATUS_OK;
     case VR_N_TABLE: *value = m->n_table; return STATUS_OK;
     case VR_REGIME:
-        if (ensure_configured(m, log) != STATUS_OK)
+        if (model_ensure_configured(m, log) != STATUS_OK)
             return STATUS_ERROR;
         *value = m->regime;
         return STATUS_OK;
     default:
-        log->log(log->env, STATUS_ERROR, NULL, "the model has no Integer variable with valueReference %u", vr);
-        return STATUS_ERROR;
+        return model_no_variable(log, "Integer", vr);
     }
 }
 
 Status model_check_domain(Model *m, const ModelLog *log)
 {
     char a[32];
-    if (ensure_configured(m, log) != STATUS_OK)
+    if (model_ensure_configured(m, log) != STATUS_OK)
         return STATUS_ERROR;
     if (m->V > 0.0)
         return STATUS_OK;
@@ -472,7 +430,7 @@ Status model_event_indicators(Model *m, double z[], const ModelLog *log)
 {
     Values v;
     Status st;
-    if (ensure_configured(m, log) != STATUS_OK)
+    if (model_ensure_configured(m, log) != STATUS_OK)
         return STATUS_ERROR;
     if (m->gas.supply.kind == GAS_MASS_FLOW) {
         z[0] = z[1] = 1.0;
@@ -529,7 +487,7 @@ static void update_regime(Model *m, const ModelLog *log)
 Status model_update_discrete_states(Model *m, ModelEvent *ev, const ModelLog *log)
 {
     double next;
-    if (ensure_configured(m, log) != STATUS_OK)
+    if (model_ensure_configured(m, log) != STATUS_OK)
         return STATUS_ERROR;
     m->started = 1;
     update_regime(m, log);
@@ -655,18 +613,7 @@ Status model_partial_derivative(Model *m, unsigned unknown, unsigned known, Eval
 
 size_t model_state_size(void)
 {
-    return sizeof(SavedState);
-}
-
-void model_state_save(const Model *m, unsigned char *bytes)
-{
-    SavedState s;
-    memset(&s, 0, sizeof s);
-    s.magic = STATE_MAGIC;
-    s.size = (uint32_t)sizeof s;
-    memcpy(&s.m, m, sizeof *m);
-    memset(&s.m.gas, 0, sizeof s.m.gas); /* derived again on restore */
-    memcpy(bytes, &s, sizeof s);
+    return offsetof(struct Model, fresh);
 }
 
 static int flag(int32_t x)
@@ -674,43 +621,24 @@ static int flag(int32_t x)
     return x == 0 || x == 1;
 }
 
-/* Every value of a saved model a state may hold. */
-static int valid(const Model *n)
+/* The values of a restored model's run (its inputs and parameters checked by the layer). */
+static int valid_run(const Model *m)
 {
-    const double *cs = &n->cs.t;
+    const double *cs = &m->cs.t;
     int i;
-    if (!isfinite(n->V) || !isfinite(n->dV_dt) || !isfinite(n->time) || !flag(n->configured) || !flag(n->started)
-        || !flag(n->cosim) || !flag(n->domain_logged) || n->regime < 0 || n->regime > GAS_SHUT
-        || !model_in_bounds(VR_THERMAL, n->thermal) || !model_in_bounds(VR_SUPPLY, n->supply)
-        || !model_in_bounds(VR_N_TABLE, n->n_table) || !model_in_bounds(VR_R, n->R)
-        || !model_in_bounds(VR_GAMMA, n->gamma) || !model_in_bounds(VR_T0, n->T0)
-        || !model_in_bounds(VR_P_AMBIENT, n->p_ambient) || !model_in_bounds(VR_P_START, n->p_start)
-        || !model_in_bounds(VR_M_START, n->m_start) || !model_in_bounds(VR_T_S, n->T_s)
-        || !model_in_bounds(VR_P_S, n->p_s) || !model_in_bounds(VR_A, n->A) || !model_in_bounds(VR_CD, n->Cd))
+    if (!isfinite(m->time) || !flag(m->configured) || !flag(m->started) || !flag(m->cosim)
+        || !flag(m->domain_logged) || m->regime < 0 || m->regime > GAS_SHUT)
         return 0;
-    for (i = 0; i < GAS_TABLE_MAX; i++)
-        if (!model_in_bounds(VR_T_TABLE_1 + i, n->t_table[i]) || !model_in_bounds(VR_MDOT_TABLE_1 + i,
-                                                                                  n->mdot_table[i]))
-            return 0;
     for (i = 0; i < N_CONTINUOUS_STATES; i++)
-        if (!isfinite(n->x[i]))
+        if (!isfinite(m->x[i]))
             return 0;
-    for (i = 0; i < (int)(sizeof n->cs / sizeof(double)); i++)
+    for (i = 0; i < (int)(sizeof m->cs / sizeof(double)); i++)
         if (!isfinite(cs[i]))
             return 0;
-    return !n->cosim || (n->configured && n->cs.m > 0.0 && n->cs.V > 0.0 && n->cs.U > 0.0);
+    return !m->cosim || (m->configured && m->cs.m > 0.0 && m->cs.V > 0.0 && m->cs.U > 0.0);
 }
 
-Status model_state_restore(Model *m, const unsigned char *bytes, const ModelLog *log)
+const char *model_state_restored(Model *m, const ModelLog *log)
 {
-    SavedState s;
-    Model *n = &s.m;
-    memcpy(&s, bytes, sizeof s);
-    n->fresh = 0;
-    if (s.magic != STATE_MAGIC || s.size != sizeof s || !valid(n) || (n->configured && !derive(n, log))) {
-        log->log(log->env, STATUS_ERROR, NULL, "not a state of this model (bad header or values); state unchanged");
-        return STATUS_ERROR;
-    }
-    *m = s.m;
-    return STATUS_OK;
+    return valid_run(m) && (!m->configured || derive(m, log)) ? NULL : "bad header or values";
 }

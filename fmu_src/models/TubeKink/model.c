@@ -32,19 +32,18 @@
 #include "model.h"
 
 #include <math.h>
-#include <stdint.h>
-#include <stdlib.h>
-#include <string.h>
 
 #include "kink_law.h"
 
 #define P_MAX (model_variables[VR_P].max)
 
 struct Model {
+    /* an FMU state holds these (model_state_size) */
     double phi, p;     /* the inputs, as set */
     TkParams par;      /* the parameters, as set (each inside its bounds) */
     int branch;        /* the active branch, signed */
     int configured;    /* law is derived from par */
+    /* derived from them */
     TkLaw law;
     int fresh;         /* out[] holds the outputs at (phi, p) for cached_br */
     int fresh_m;       /* out[TK_M], out[TK_MSTAR] do (reading M alone evaluates one polynomial) */
@@ -58,31 +57,11 @@ struct Model {
     int domain_logged; /* the out-of-domain message for these inputs was logged */
 };
 
-#define STATE_MAGIC 0x544b4d33u /* "TKM3" */
-
-/* What model_state_save writes (no pointers, no padding left uninitialized). */
-typedef struct {
-    uint32_t magic, size;
-    double phi, p, R0, L, phi_reg;
-    int32_t partition, branch, configured, reserved;
-} SavedState;
-
 /* ------------------------------------------------------------------ life cycle */
 
 size_t model_size(void)
 {
     return sizeof(struct Model);
-}
-
-void model_reset(Model *m)
-{
-    memset(m, 0, sizeof *m);
-    m->phi = model_variables[VR_PHI].start;
-    m->p = model_variables[VR_P].start;
-    m->par.R0 = model_variables[VR_R0].start;
-    m->par.L = model_variables[VR_L].start;
-    m->par.partition = (int)model_variables[VR_PARTITION].start;
-    m->par.phi_reg = model_variables[VR_PHI_REG].start;
 }
 
 static void stale(Model *m)
@@ -118,8 +97,7 @@ Status model_set_real(Model *m, unsigned vr, double value, const ModelLog *log)
     case VR_L: m->par.L = value; break;
     case VR_PHI_REG: m->par.phi_reg = value; break;
     default:
-        log->log(log->env, STATUS_ERROR, NULL, "the model has no settable Real variable with valueReference %u", vr);
-        return STATUS_ERROR;
+        return model_no_variable(log, "settable Real", vr);
     }
     unconfigure(m);
     return STATUS_OK;
@@ -127,11 +105,8 @@ Status model_set_real(Model *m, unsigned vr, double value, const ModelLog *log)
 
 Status model_set_integer(Model *m, unsigned vr, int value, const ModelLog *log)
 {
-    if (vr != VR_PARTITION) {
-        log->log(log->env, STATUS_ERROR, NULL, "the model has no settable Integer variable with valueReference %u",
-                 vr);
-        return STATUS_ERROR;
-    }
+    if (vr != VR_PARTITION)
+        return model_no_variable(log, "settable Integer", vr);
     m->par.partition = value;
     unconfigure(m);
     return STATUS_OK;
@@ -243,15 +218,10 @@ static const TkBranch *branch_for(const Model *m, double phi, Evaluation how)
     return br;
 }
 
-static Status ensure_configured(Model *m, const ModelLog *log)
-{
-    return m->configured ? STATUS_OK : model_configure(m, log);
-}
-
 Status model_check_domain(Model *m, const ModelLog *log)
 {
     double phi, p;
-    Status s = ensure_configured(m, log);
+    Status s = model_ensure_configured(m, log);
     return s != STATUS_OK ? s : domain(m, &phi, &p, log);
 }
 
@@ -286,11 +256,9 @@ Status model_get_real(Model *m, unsigned vr, Evaluation how, double *value, cons
     default: break;
     }
     i = output_index(vr);
-    if (i < 0) {
-        log->log(log->env, STATUS_ERROR, NULL, "the model has no Real variable with valueReference %u", vr);
-        return STATUS_ERROR;
-    }
-    s = ensure_configured(m, log);
+    if (i < 0)
+        return model_no_variable(log, "Real", vr);
+    s = model_ensure_configured(m, log);
     if (s != STATUS_OK) {
         *value = 0.0;
         return s;
@@ -318,10 +286,8 @@ Status model_get_real(Model *m, unsigned vr, Evaluation how, double *value, cons
 
 Status model_get_integer(Model *m, unsigned vr, int *value, const ModelLog *log)
 {
-    if (vr != VR_PARTITION) {
-        log->log(log->env, STATUS_ERROR, NULL, "the model has no Integer variable with valueReference %u", vr);
-        return STATUS_ERROR;
-    }
+    if (vr != VR_PARTITION)
+        return model_no_variable(log, "Integer", vr);
     *value = m->par.partition;
     return STATUS_OK;
 }
@@ -329,7 +295,7 @@ Status model_get_integer(Model *m, unsigned vr, int *value, const ModelLog *log)
 Status model_event_indicators(Model *m, double z[], const ModelLog *log)
 {
     size_t i;
-    Status s = ensure_configured(m, log);
+    Status s = model_ensure_configured(m, log);
     if (s != STATUS_OK)
         return s;
     for (i = 0; i < N_EVENT_INDICATORS; i++) {
@@ -371,7 +337,7 @@ Status model_partial_derivative(Model *m, unsigned unknown, unsigned known, Eval
                  "(the knowns of a derivative are phi, p, R0, L, phi_reg)", known);
         return STATUS_ERROR;
     }
-    s = ensure_configured(m, log);
+    s = model_ensure_configured(m, log);
     if (s != STATUS_OK)
         return s;
     s = domain(m, &phi, &p, log);
@@ -390,56 +356,17 @@ Status model_partial_derivative(Model *m, unsigned unknown, unsigned known, Eval
 
 size_t model_state_size(void)
 {
-    return sizeof(SavedState);
+    return offsetof(struct Model, law);
 }
 
-void model_state_save(const Model *m, unsigned char *bytes)
+const char *model_state_restored(Model *m, const ModelLog *log)
 {
-    SavedState s;
-    memset(&s, 0, sizeof s);
-    s.magic = STATE_MAGIC;
-    s.size = (uint32_t)sizeof s;
-    s.phi = m->phi;
-    s.p = m->p;
-    s.R0 = m->par.R0;
-    s.L = m->par.L;
-    s.phi_reg = m->par.phi_reg;
-    s.partition = m->par.partition;
-    s.branch = m->branch;
-    s.configured = m->configured;
-    memcpy(bytes, &s, sizeof s);
-}
-
-Status model_state_restore(Model *m, const unsigned char *bytes, const ModelLog *log)
-{
-    SavedState s;
-    Model next;
-    memcpy(&s, bytes, sizeof s);
-    /* the inputs: any finite value (one beyond its range is the getters' to answer) */
-    if (s.magic != STATE_MAGIC || s.size != sizeof s || !isfinite(s.phi) || !isfinite(s.p)
-        || !model_in_bounds(VR_R0, s.R0) || !model_in_bounds(VR_L, s.L) || !model_in_bounds(VR_PHI_REG, s.phi_reg)
-        || !model_in_bounds(VR_PARTITION, (double)s.partition) || (s.configured != 0 && s.configured != 1)) {
-        log->log(log->env, STATUS_ERROR, NULL, "not a state of this model (bad header or values); state unchanged");
-        return STATUS_ERROR;
-    }
-    model_reset(&next);
-    next.phi = s.phi;
-    next.p = s.p;
-    next.par.R0 = s.R0;
-    next.par.L = s.L;
-    next.par.phi_reg = s.phi_reg;
-    next.par.partition = s.partition;
-    if (s.configured) {
-        char problem[640];
-        if (!tk_configure(&next.law, &next.par, problem, sizeof problem) || s.branch < -next.law.n_breaks
-            || s.branch > next.law.n_breaks) {
-            log->log(log->env, STATUS_ERROR, NULL, "not a state of this model (its parameters or branch do not "
-                     "configure); state unchanged");
-            return STATUS_ERROR;
-        }
-        next.configured = 1;
-        next.branch = s.branch;
-    }
-    *m = next;
-    return STATUS_OK;
+    char problem[640];
+    (void)log;
+    if (m->configured != 0 && m->configured != 1)
+        return "bad header or values";
+    if (m->configured && (!tk_configure(&m->law, &m->par, problem, sizeof problem) || m->branch < -m->law.n_breaks
+                          || m->branch > m->law.n_breaks))
+        return "its parameters or branch do not configure";
+    return NULL;
 }

@@ -3,9 +3,6 @@
  * native step-cost benchmarks). */
 #include "model.h"
 
-#include <stdlib.h>
-#include <string.h>
-
 struct Model {
     double real[N_VARIABLES];
     int partition, configured;
@@ -14,15 +11,6 @@ struct Model {
 size_t model_size(void)
 {
     return sizeof(struct Model);
-}
-
-void model_reset(Model *m)
-{
-    unsigned i;
-    memset(m, 0, sizeof *m);
-    for (i = 0; i < N_VARIABLES; i++)
-        m->real[i] = model_variables[i].start;
-    m->partition = (int)model_variables[VR_PARTITION].start;
 }
 
 Status model_set_real(Model *m, unsigned vr, double value, const ModelLog *log)
@@ -111,14 +99,8 @@ size_t model_state_size(void)
     return sizeof(struct Model);
 }
 
-void model_state_save(const Model *m, unsigned char *bytes)
+const char *model_state_restored(Model *m, const ModelLog *log)
 {
-    memcpy(bytes, m, sizeof *m);
-}
-
-Status model_state_restore(Model *m, const unsigned char *bytes, const ModelLog *log)
-{
-    (void)log;
-    memcpy(m, bytes, sizeof *m);
-    return STATUS_OK;
+    (void)m, (void)log;
+    return NULL;
 }
