@@ -28,68 +28,18 @@
  *
  * Numbers print with %.17g.  Log messages print as "log STATUS CATEGORY MESSAGE".
  */
-#if defined(_WIN32)
-#define __USE_MINGW_ANSI_STDIO 1
-#include <windows.h>
-#else
-#define _POSIX_C_SOURCE 200809L
-#include <dlfcn.h>
-#endif
+#define HOST_NAME "gas_host"
+#define HOST_FMI 2
+#include "host_fmu.h" /* loading, symbols, logger; first: the feature macros */
 
 #include <math.h>
-#include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
-#include <time.h>
 
-#include "fmi2FunctionTypes.h" /* types only: the functions come from the library */
-
-static int quiet;
-
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
-                   fmi2String message, ...)
-{
-    va_list ap;
-    (void)env, (void)name;
-    if (quiet)
-        return;
-    printf("log %d %s ", (int)status, category ? category : "-");
-    va_start(ap, message);
-    vprintf(message, ap);
-    va_end(ap);
-    printf("\n");
-}
-
-#if defined(_WIN32)
-static HMODULE lib;
-static void *sym(const char *name)
-{
-    void *f = (void *)GetProcAddress(lib, name);
-    if (!f) {
-        fprintf(stderr, "gas_host: %s not found\n", name);
-        exit(2);
-    }
-    return f;
-}
-#else
-static void *lib;
-static void *sym(const char *name)
-{
-    void *f = dlsym(lib, name);
-    if (!f) {
-        fprintf(stderr, "gas_host: %s not found: %s\n", name, dlerror());
-        exit(2);
-    }
-    return f;
-}
-#endif
-
-#define FN(name) static fmi2##name##TYPE *name
-FN(Instantiate); FN(FreeInstance); FN(SetupExperiment); FN(EnterInitializationMode); FN(ExitInitializationMode);
-FN(Terminate); FN(SetReal); FN(GetReal); FN(SetInteger); FN(GetInteger); FN(DoStep); FN(EnterContinuousTimeMode);
-FN(NewDiscreteStates); FN(GetEventIndicators); FN(SetTime); FN(SetContinuousStates); FN(GetDerivatives);
-#define LOAD(name) *(void **)(&name) = sym("fmi2" #name)
+#define FUNCTIONS(F)                                                                                         \
+    F(Instantiate) F(FreeInstance) F(SetupExperiment) F(EnterInitializationMode) F(ExitInitializationMode)    \
+    F(Terminate) F(SetReal) F(GetReal) F(SetInteger) F(GetInteger) F(DoStep) F(EnterContinuousTimeMode)       \
+    F(NewDiscreteStates) F(GetEventIndicators) F(SetTime) F(SetContinuousStates) F(GetDerivatives)
+FUNCTIONS(HOST_DECLARE)
 
 /* value references (fmu_src/models/TubeGas/variables.py) */
 enum { V_V = 0, V_DV_DT = 1, V_P = 2, V_REGIME = 9, V_THERMAL = 13, V_SUPPLY = 14, V_R = 15, V_GAMMA = 16,
@@ -97,26 +47,6 @@ enum { V_V = 0, V_DV_DT = 1, V_P = 2, V_REGIME = 9, V_THERMAL = 13, V_SUPPLY = 1
 static const fmi2ValueReference OUTS[7] = {2, 3, 4, 5, 6, 7, 8}; /* p p_abs T m mdot U W */
 static fmi2CallbackFunctions cb;
 static const char *guid;
-
-static double now_ns(void)
-{
-#if defined(_WIN32)
-    LARGE_INTEGER f, c;
-    QueryPerformanceFrequency(&f);
-    QueryPerformanceCounter(&c);
-    return 1e9 * (double)c.QuadPart / (double)f.QuadPart;
-#else
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return 1e9 * (double)ts.tv_sec + (double)ts.tv_nsec;
-#endif
-}
-
-static int cmp(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
 
 static fmi2Component make(fmi2Type type)
 {
@@ -349,11 +279,11 @@ static int bench(int me_mode, int steps, int rounds)
     double *ns = (double *)malloc(sizeof(double) * (size_t)rounds), t = 0.0;
     const fmi2ValueReference in[2] = {V_V, V_DV_DT};
     int r, k;
-    quiet = 1;
+    host_quiet = 1;
     if (me_mode)
         continuous(c);
     for (r = 0; r < rounds; r++) {
-        double t0 = now_ns();
+        double t0 = host_now_ns();
         for (k = 0; k < steps; k++) {
             double v = 0.0039 * (1.0 + 1e-3 * sin(0.37 * k)), p;
             if (me_mode) {
@@ -373,9 +303,9 @@ static int bench(int me_mode, int steps, int rounds)
                 t += 1e-8;
             }
         }
-        ns[r] = (now_ns() - t0) / steps;
+        ns[r] = (host_now_ns() - t0) / steps;
     }
-    qsort(ns, (size_t)rounds, sizeof *ns, cmp);
+    qsort(ns, (size_t)rounds, sizeof *ns, host_compare_doubles);
     printf("ns_per_step %.3f %.3f\n", ns[0], ns[rounds / 2]);
     {
         fmi2Integer regime = -1;
@@ -393,23 +323,12 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: gas_host LIB GUID cs|me|cases|bench|benchme ...\n");
         return 2;
     }
-#if defined(_WIN32)
-    lib = LoadLibraryA(argv[1]);
-#else
-    lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
-#endif
-    if (!lib) {
-        fprintf(stderr, "gas_host: cannot load %s\n", argv[1]);
-        return 2;
-    }
+    host_load(argv[1]);
     guid = argv[2];
-    cb.logger = logger;
+    FUNCTIONS(HOST_RESOLVE)
+    cb.logger = host_logger;
     cb.allocateMemory = calloc;
     cb.freeMemory = free;
-    LOAD(Instantiate); LOAD(FreeInstance); LOAD(SetupExperiment); LOAD(EnterInitializationMode);
-    LOAD(ExitInitializationMode); LOAD(Terminate); LOAD(SetReal); LOAD(GetReal); LOAD(SetInteger); LOAD(GetInteger);
-    LOAD(DoStep); LOAD(EnterContinuousTimeMode); LOAD(NewDiscreteStates); LOAD(GetEventIndicators); LOAD(SetTime);
-    LOAD(SetContinuousStates); LOAD(GetDerivatives);
     if (!strcmp(argv[3], "cs") && argc == 8)
         return cs(atoi(argv[4]), atoi(argv[5]), atoi(argv[6]), strtod(argv[7], NULL));
     if (!strcmp(argv[3], "me") && argc == 6)

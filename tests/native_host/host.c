@@ -24,99 +24,28 @@
  * "libpython: present" (from /proc/self/maps) and exits with 3 if libpython was loaded
  * (unless HOST_ALLOW_LIBPYTHON is set).
  */
-#if defined(_WIN32)
-#define __USE_MINGW_ANSI_STDIO 1
-#include <windows.h>
-#else
-#define _POSIX_C_SOURCE 200809L
-#include <dlfcn.h>
-#endif
+#define HOST_NAME "host"
+#define HOST_FMI 2
+#include "host_fmu.h" /* loading, symbols, logger; first: the feature macros */
 
 #include <math.h>
-#include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
-#include <time.h>
-
-#include "fmi2FunctionTypes.h" /* types only: the functions come from the library */
-
-static int quiet; /* no log lines (bench) */
-
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
-                   fmi2String message, ...)
-{
-    va_list ap;
-    (void)env;
-    (void)name;
-    if (quiet)
-        return;
-    printf("log %d %s ", (int)status, category ? category : "-");
-    va_start(ap, message);
-    vprintf(message, ap); /* the message is a format (the FMU escapes its '%') */
-    va_end(ap);
-    printf("\n");
-}
-
-#if defined(_WIN32)
-static HMODULE lib;
-static void *sym(const char *name)
-{
-    void *f = (void *)GetProcAddress(lib, name);
-    if (!f) {
-        fprintf(stderr, "host: %s not found\n", name);
-        exit(2);
-    }
-    return f;
-}
-#else
-static void *lib;
-static void *sym(const char *name)
-{
-    void *f = dlsym(lib, name);
-    if (!f) {
-        fprintf(stderr, "host: %s not found: %s\n", name, dlerror());
-        exit(2);
-    }
-    return f;
-}
-#endif
 
 /* the library's functions: fmi2X is called as X */
-#define FN(name) static fmi2##name##TYPE *name
-FN(Instantiate); FN(FreeInstance); FN(SetupExperiment); FN(EnterInitializationMode); FN(ExitInitializationMode);
-FN(Terminate); FN(Reset); FN(SetReal); FN(GetReal); FN(SetInteger); FN(GetInteger); FN(DoStep);
-FN(GetDirectionalDerivative); FN(EnterEventMode); FN(NewDiscreteStates); FN(EnterContinuousTimeMode);
-FN(CompletedIntegratorStep); FN(GetEventIndicators); FN(SetTime); FN(GetRealStatus); FN(GetBooleanStatus);
-FN(GetFMUstate); FN(SetFMUstate); FN(FreeFMUstate); FN(DeSerializeFMUstate); FN(SetBoolean);
-FN(GetNominalsOfContinuousStates); FN(GetContinuousStates); FN(SetDebugLogging);
-#define LOAD(name) *(void **)(&name) = sym("fmi2" #name)
+#define FUNCTIONS(F)                                                                                         \
+    F(Instantiate) F(FreeInstance) F(SetupExperiment) F(EnterInitializationMode) F(ExitInitializationMode)    \
+    F(Terminate) F(Reset) F(SetReal) F(GetReal) F(SetInteger) F(GetInteger) F(DoStep)                         \
+    F(GetDirectionalDerivative) F(EnterEventMode) F(NewDiscreteStates) F(EnterContinuousTimeMode)            \
+    F(CompletedIntegratorStep) F(GetEventIndicators) F(SetTime) F(GetRealStatus) F(GetBooleanStatus)          \
+    F(GetFMUstate) F(SetFMUstate) F(FreeFMUstate) F(DeSerializeFMUstate) F(SetBoolean)                        \
+    F(GetNominalsOfContinuousStates) F(GetContinuousStates) F(SetDebugLogging)
+FUNCTIONS(HOST_DECLARE)
 
 #define NOUT 8 /* M, Q, delta, M_star, Q_star, dM_dphi, V, dV_dphi */
 static const fmi2ValueReference OUTS[NOUT] = {1, 2, 3, 4, 5, 6, 12, 13};
 static const fmi2ValueReference VR_PHI = 0, VR_P = 7, VR_R0 = 8, VR_L = 9, VR_PARTITION = 10, VR_PHI_REG = 11;
 static fmi2CallbackFunctions cb;
 static const char *guid;
-
-static double now_ns(void)
-{
-#if defined(_WIN32)
-    LARGE_INTEGER f, c;
-    QueryPerformanceFrequency(&f);
-    QueryPerformanceCounter(&c);
-    return 1e9 * (double)c.QuadPart / (double)f.QuadPart;
-#else
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return 1e9 * (double)ts.tv_sec + (double)ts.tv_nsec;
-#endif
-}
-
-static int cmp(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
 
 static fmi2Component make(fmi2Type type)
 {
@@ -466,12 +395,12 @@ static int bench(int argc, char **argv, int model_exchange)
     }
     in_vr[0] = VR_PHI;
     in_vr[1] = VR_P;
-    quiet = 1;
+    host_quiet = 1;
     c = start(model_exchange ? fmi2ModelExchange : fmi2CoSimulation, 0, DEF, 0.0);
     if (model_exchange)
         event_iteration(c);
     for (r = 0; r < rounds; r++) {
-        double t0 = now_ns();
+        double t0 = host_now_ns();
         for (k = 0; k < steps; k++) {
             SetReal(c, in_vr, 2, in + 2 * k);
             if (!model_exchange)
@@ -479,9 +408,9 @@ static int bench(int argc, char **argv, int model_exchange)
             GetReal(c, OUTS, (size_t)nout, out);
             sink += out[0];
         }
-        ns[r] = (now_ns() - t0) / (double)steps;
+        ns[r] = (host_now_ns() - t0) / (double)steps;
     }
-    qsort(ns, (size_t)rounds, sizeof *ns, cmp);
+    qsort(ns, (size_t)rounds, sizeof *ns, host_compare_doubles);
     printf("ns_per_step %.3f %.3f\n", ns[0], ns[rounds / 2]);
     if (sink != sink)
         printf("sink nan\n");
@@ -518,24 +447,10 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: host LIB GUID sweep|me|cases|bench|benchme ...\n");
         return 2;
     }
-#if defined(_WIN32)
-    lib = LoadLibraryA(argv[1]);
-#else
-    lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
-#endif
-    if (!lib) {
-        fprintf(stderr, "host: cannot load %s\n", argv[1]);
-        return 2;
-    }
+    host_load(argv[1]);
     guid = argv[2];
-    LOAD(Instantiate); LOAD(FreeInstance); LOAD(SetupExperiment); LOAD(EnterInitializationMode);
-    LOAD(ExitInitializationMode); LOAD(Terminate); LOAD(Reset); LOAD(SetReal); LOAD(GetReal); LOAD(SetInteger);
-    LOAD(GetInteger); LOAD(DoStep); LOAD(GetDirectionalDerivative); LOAD(EnterEventMode); LOAD(NewDiscreteStates);
-    LOAD(EnterContinuousTimeMode); LOAD(CompletedIntegratorStep); LOAD(GetEventIndicators); LOAD(SetTime);
-    LOAD(GetRealStatus); LOAD(GetBooleanStatus); LOAD(GetFMUstate); LOAD(SetFMUstate); LOAD(FreeFMUstate);
-    LOAD(DeSerializeFMUstate); LOAD(SetBoolean); LOAD(GetNominalsOfContinuousStates); LOAD(GetContinuousStates);
-    LOAD(SetDebugLogging);
-    cb.logger = logger;
+    FUNCTIONS(HOST_RESOLVE)
+    cb.logger = host_logger;
     if (strcmp(argv[3], "sweep") == 0 && argc >= 9)
         rc = sweep(argc, argv);
     else if (strcmp(argv[3], "me") == 0 && argc >= 6)

@@ -26,49 +26,17 @@
  * (fmu_src/models/TubeKink/variables.py).  Log messages print as "log STATUS CATEGORY MESSAGE".
  * Exit status: 0 done, 1 usage, 2 load or instantiation failed.
  */
+#define HOST_NAME "host_fmi3"
+#define HOST_FMI 3
+#include "host_fmu.h" /* loading, symbols, logger; first: the feature macros */
+
 #include <math.h>
-#include <stdint.h>
-#include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
-#include <time.h>
-
-#ifdef _WIN32
-#include <windows.h>
-#else
-#include <dlfcn.h>
-#endif
-
-#include "fmi3FunctionTypes.h" /* types only: the functions come from the library */
 
 enum { VR_PHI = 0, VR_P = 7, VR_R0 = 8, VR_L = 9, VR_PARTITION = 10, VR_PHIREG = 11 };
 #define NOUT 8 /* M, Q, delta, M_star, Q_star, dM_dphi, V, dV_dphi */
 static const fmi3ValueReference OUT_VR[NOUT] = {1, 2, 3, 4, 5, 6, 12, 13};
 static const fmi3ValueReference PAR_VR[4] = {VR_P, VR_R0, VR_L, VR_PHIREG};
-
-static void logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3String category, fmi3String message)
-{
-    (void)env;
-    printf("log %d %s %s\n", (int)status, category ? category : "-", message ? message : "");
-}
-
-#ifdef _WIN32
-static HMODULE lib;
-static void *load_symbol(const char *name) { return (void *)(intptr_t)GetProcAddress(lib, name); }
-#else
-static void *lib;
-static void *load_symbol(const char *name) { return dlsym(lib, name); }
-#endif
-
-static void *sym(const char *name)
-{
-    void *f = load_symbol(name);
-    if (!f) {
-        fprintf(stderr, "host_fmi3: %s not found\n", name);
-        exit(2);
-    }
-    return f;
-}
 
 /* the library's functions: fmi3X is called as X */
 #define FUNCTIONS(F)                                                                                         \
@@ -76,9 +44,7 @@ static void *sym(const char *name)
     F(ExitInitializationMode) F(Terminate) F(Reset) F(SetFloat64) F(GetFloat64) F(SetInt64) F(GetInt64)       \
     F(DoStep) F(GetDirectionalDerivative) F(GetAdjointDerivative) F(EnterEventMode) F(UpdateDiscreteStates)  \
     F(EnterContinuousTimeMode) F(SetTime) F(GetEventIndicators) F(GetNumberOfEventIndicators) F(EnterStepMode)
-#define DECLARE(name) static fmi3##name##TYPE *name;
-FUNCTIONS(DECLARE)
-#define LOAD(name) name = (fmi3##name##TYPE *)(intptr_t)sym("fmi3" #name);
+FUNCTIONS(HOST_DECLARE)
 
 static const char *token;
 
@@ -92,30 +58,10 @@ static void print_bits(double v)
 
 static int worst(int a, int b) { return a > b ? a : b; }
 
-static double now_ns(void)
-{
-#ifdef _WIN32
-    LARGE_INTEGER f, c;
-    QueryPerformanceFrequency(&f);
-    QueryPerformanceCounter(&c);
-    return (double)c.QuadPart * 1e9 / (double)f.QuadPart;
-#else
-    struct timespec ts;
-    clock_gettime(CLOCK_MONOTONIC, &ts);
-    return (double)ts.tv_sec * 1e9 + (double)ts.tv_nsec;
-#endif
-}
-
-static int cmp_double(const void *a, const void *b)
-{
-    double x = *(const double *)a, y = *(const double *)b;
-    return (x > y) - (x < y);
-}
-
 static fmi3Instance cosimulation(void)
 {
     fmi3Instance c = InstantiateCoSimulation("host", token, NULL, fmi3False, fmi3True, fmi3False, fmi3False, NULL, 0,
-                                             NULL, logger, NULL);
+                                             NULL, host_logger, NULL);
     if (!c) {
         fprintf(stderr, "host_fmi3: fmi3InstantiateCoSimulation failed\n");
         exit(2);
@@ -125,7 +71,7 @@ static fmi3Instance cosimulation(void)
 
 static fmi3Instance model_exchange(void)
 {
-    fmi3Instance c = InstantiateModelExchange("host", token, NULL, fmi3False, fmi3True, NULL, logger);
+    fmi3Instance c = InstantiateModelExchange("host", token, NULL, fmi3False, fmi3True, NULL, host_logger);
     if (!c) {
         fprintf(stderr, "host_fmi3: fmi3InstantiateModelExchange failed\n");
         exit(2);
@@ -354,7 +300,7 @@ static void run_bench(char **argv, int me)
         c = stepping();
     }
     for (r = 0; r < rounds; r++) {
-        double t0 = now_ns(), t = 0.0;
+        double t0 = host_now_ns(), t = 0.0;
         for (s = 0; s < steps; s++, t += 1e-3) {
             SetFloat64(c, in_vr, 2, in + 2 * s, 2);
             if (!me)
@@ -362,9 +308,9 @@ static void run_bench(char **argv, int me)
             GetFloat64(c, OUT_VR, (size_t)nout, out, (size_t)nout);
             sink += out[0];
         }
-        ns[r] = (now_ns() - t0) / (double)steps;
+        ns[r] = (host_now_ns() - t0) / (double)steps;
     }
-    qsort(ns, (size_t)rounds, sizeof(double), cmp_double);
+    qsort(ns, (size_t)rounds, sizeof(double), host_compare_doubles);
     printf("ns_per_step %.2f %.2f\n", ns[0], ns[rounds / 2]);
     if (sink != sink)
         printf("sink nan\n");
@@ -379,16 +325,8 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: host_fmi3 LIB TOKEN cs|me|bad|bench|benchme ...\n");
         return 1;
     }
-#ifdef _WIN32
-    lib = LoadLibraryA(argv[1]);
-#else
-    lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
-#endif
-    if (!lib) {
-        fprintf(stderr, "host_fmi3: cannot load %s\n", argv[1]);
-        return 2;
-    }
-    FUNCTIONS(LOAD)
+    host_load(argv[1]);
+    FUNCTIONS(HOST_RESOLVE)
     token = argv[2];
     if ((strcmp(argv[3], "cs") == 0 || strcmp(argv[3], "me") == 0) && argc >= 9) {
         if (argv[3][0] == 'c')

@@ -17,49 +17,21 @@
  * Numbers print with %.17g (they read back exactly).  Log messages print as
  * "log STATUS CATEGORY MESSAGE".
  */
-#define _POSIX_C_SOURCE 200809L
-#include <dlfcn.h>
+#define HOST_NAME "host_states"
+#define HOST_FMI 2
+#include "host_fmu.h" /* loading, symbols, logger; first: the feature macros */
 
 #include <math.h>
-#include <stdarg.h>
-#include <stdio.h>
-#include <stdlib.h>
 #include <string.h>
-
-#include "fmi2FunctionTypes.h" /* types only: the functions come from the library */
 
 #define MAXV 64
 
-static void logger(fmi2ComponentEnvironment env, fmi2String name, fmi2Status status, fmi2String category,
-                   fmi2String message, ...)
-{
-    va_list ap;
-    (void)env;
-    (void)name;
-    printf("log %d %s ", (int)status, category ? category : "-");
-    va_start(ap, message);
-    vprintf(message, ap); /* the message is a format (the FMU escapes its '%') */
-    va_end(ap);
-    printf("\n");
-}
-
-static void *lib;
-static void *sym(const char *name)
-{
-    void *f = dlsym(lib, name);
-    if (!f) {
-        fprintf(stderr, "host_states: %s not found: %s\n", name, dlerror());
-        exit(2);
-    }
-    return f;
-}
-
-#define FN(name) static fmi2##name##TYPE *name
-FN(Instantiate); FN(FreeInstance); FN(SetupExperiment); FN(EnterInitializationMode); FN(ExitInitializationMode);
-FN(Terminate); FN(SetReal); FN(GetReal); FN(GetInteger); FN(DoStep); FN(EnterEventMode); FN(NewDiscreteStates);
-FN(EnterContinuousTimeMode); FN(CompletedIntegratorStep); FN(GetEventIndicators); FN(SetTime);
-FN(GetContinuousStates); FN(SetContinuousStates); FN(GetDerivatives);
-#define LOAD(name) *(void **)(&name) = sym("fmi2" #name)
+#define FUNCTIONS(F)                                                                                         \
+    F(Instantiate) F(FreeInstance) F(SetupExperiment) F(EnterInitializationMode) F(ExitInitializationMode)    \
+    F(Terminate) F(SetReal) F(GetReal) F(GetInteger) F(DoStep) F(EnterEventMode) F(NewDiscreteStates)        \
+    F(EnterContinuousTimeMode) F(CompletedIntegratorStep) F(GetEventIndicators) F(SetTime)                   \
+    F(GetContinuousStates) F(SetContinuousStates) F(GetDerivatives)
+FUNCTIONS(HOST_DECLARE)
 
 static size_t parse_vrs(const char *s, fmi2ValueReference *out)
 {
@@ -113,7 +85,7 @@ static double event_iteration(fmi2Component c)
 
 int main(int argc, char **argv)
 {
-    fmi2CallbackFunctions cb = {logger, calloc, free, NULL, NULL};
+    fmi2CallbackFunctions cb = {host_logger, calloc, free, NULL, NULL};
     fmi2Component c;
     double h;
     long n, k;
@@ -123,16 +95,8 @@ int main(int argc, char **argv)
         fprintf(stderr, "usage: host_states LIB GUID cs|me NX NZ H N REALS INTS [VR=VALUE ...]\n");
         return 2;
     }
-    lib = dlopen(argv[1], RTLD_NOW | RTLD_LOCAL);
-    if (!lib) {
-        fprintf(stderr, "host_states: %s\n", dlerror());
-        return 2;
-    }
-    LOAD(Instantiate); LOAD(FreeInstance); LOAD(SetupExperiment); LOAD(EnterInitializationMode);
-    LOAD(ExitInitializationMode); LOAD(Terminate); LOAD(SetReal); LOAD(GetReal); LOAD(GetInteger); LOAD(DoStep);
-    LOAD(EnterEventMode); LOAD(NewDiscreteStates); LOAD(EnterContinuousTimeMode); LOAD(CompletedIntegratorStep);
-    LOAD(GetEventIndicators); LOAD(SetTime); LOAD(GetContinuousStates); LOAD(SetContinuousStates);
-    LOAD(GetDerivatives);
+    host_load(argv[1]);
+    FUNCTIONS(HOST_RESOLVE)
     me = strcmp(argv[3], "me") == 0;
     nx = (size_t)strtoul(argv[4], NULL, 10);
     nz = (size_t)strtoul(argv[5], NULL, 10);
@@ -223,6 +187,6 @@ int main(int argc, char **argv)
     }
     Terminate(c);
     FreeInstance(c);
-    dlclose(lib);
+    host_unload();
     return 0;
 }
