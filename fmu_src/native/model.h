@@ -5,7 +5,8 @@
  * the variable table alone decides (value reference known, type, causality and
  * variability allow the call in the current state, value finite, a parameter within its
  * declared min and max), variadic logging, the FMU states (their header, the copy of
- * the model's bytes and the checks on restore), time, statuses, the event iteration and, in co-simulation, the integration of the continuous states.  They
+ * the model's bytes and the checks on restore), the start values, time, statuses, the
+ * event iteration and, in co-simulation, the integration of the continuous states.  They
  * know a model only through model_variables[] (generated from its variable table) and
  * the counts of its config.h.
  *

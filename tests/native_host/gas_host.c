@@ -108,13 +108,6 @@ static void continuous(fmi2Component c)
     EnterContinuousTimeMode(c);
 }
 
-static void print_values(const double *v, int n)
-{
-    int k;
-    for (k = 0; k < n; k++)
-        printf(" %.17g", v[k]);
-}
-
 static int cs(int thermal, int supply, int steps, double h0)
 {
     fmi2Component c = start(fmi2CoSimulation, thermal, supply);
@@ -131,7 +124,7 @@ static int cs(int thermal, int supply, int steps, double h0)
         GetReal(c, OUTS, 7, out);
         GetInteger(c, (const fmi2ValueReference[]){V_REGIME}, 1, &regime);
         printf("cs %d %.17g", s, t);
-        print_values(out, 7);
+        host_print_doubles(out, 7);
         printf(" %d\n", (int)regime);
         if (s != 0)
             break;
@@ -171,13 +164,13 @@ static int me(int thermal, int supply)
                         if (s == 0)
                             s = (int)GetEventIndicators(c, z, 2);
                         printf("me %d %.17g", s, times[f]);
-                        print_values(x, 3);
-                        print_values(u, 2);
-                        print_values(dx, 3);
-                        print_values(out, 2);
-                        print_values(out + 2, 1);
-                        print_values(out + 4, 1);
-                        print_values(z, 2);
+                        host_print_doubles(x, 3);
+                        host_print_doubles(u, 2);
+                        host_print_doubles(dx, 3);
+                        host_print_doubles(out, 2);
+                        host_print_doubles(out + 2, 1);
+                        host_print_doubles(out + 4, 1);
+                        host_print_doubles(z, 2);
                         printf("\n");
                     }
     Terminate(c);

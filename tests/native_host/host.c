@@ -84,13 +84,6 @@ static void event_iteration(fmi2Component c)
     EnterContinuousTimeMode(c);
 }
 
-static void print_values(const double *v, int n)
-{
-    int k;
-    for (k = 0; k < n; k++)
-        printf(" %.17g", v[k]);
-}
-
 static int sweep(int argc, char **argv)
 {
     double par[4], out[NOUT], d[NOUT], one = 1.0;
@@ -115,8 +108,8 @@ static int sweep(int argc, char **argv)
         GetReal(c, OUTS, NOUT, out);
         GetDirectionalDerivative(c, OUTS, NOUT, &VR_PHI, 1, &one, d);
         printf("out %d %.17g", s, phi);
-        print_values(out, NOUT);
-        print_values(d, NOUT);
+        host_print_doubles(out, NOUT);
+        host_print_doubles(d, NOUT);
         printf("\n");
     }
     Terminate(c);
@@ -141,16 +134,16 @@ static int me(int argc, char **argv)
         GetEventIndicators(c, z, 6);
         CompletedIntegratorStep(c, fmi2True, &ev, &term);
         printf("me %d %.17g %d", s, phi, (int)ev);
-        print_values(out, NOUT);
-        print_values(z, 6);
+        host_print_doubles(out, NOUT);
+        host_print_doubles(z, 6);
         printf("\n");
         if (ev) {
             EnterEventMode(c);
             event_iteration(c);
             s = (int)GetReal(c, OUTS, NOUT, out);
             printf("me %d %.17g 2", s, phi);
-            print_values(out, NOUT);
-            print_values(z, 6);
+            host_print_doubles(out, NOUT);
+            host_print_doubles(z, 6);
             printf("\n");
         }
     }

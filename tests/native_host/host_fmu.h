@@ -1,7 +1,7 @@
 /* host_fmu.h: what the plain C hosts of this folder share: loading an FMU's binary
  * (dlopen; LoadLibrary on Windows, cross-compiled with mingw-w64 and run under Wine),
- * resolving its functions, the logger ("log STATUS CATEGORY MESSAGE") and, for the
- * benchmark modes, a clock and an order for qsort.
+ * resolving its functions, the logger ("log STATUS CATEGORY MESSAGE"), numbers as
+ * "%.17g" and, for the benchmark modes, a clock and an order for qsort.
  *
  * A host defines HOST_NAME (its name in messages) and HOST_FMI (2 or 3) and includes this
  * first: it sets the feature macros before any system header and includes the FMI
@@ -115,6 +115,14 @@ static void host_logger(fmi3InstanceEnvironment env, fmi3Status status, fmi3Stri
     printf("log %d %s %s\n", (int)status, category ? category : "-", message ? message : "");
 }
 #endif
+
+/* The n numbers v, each as " %.17g" (they read back exactly). */
+static inline void host_print_doubles(const double *v, int n)
+{
+    int k;
+    for (k = 0; k < n; k++)
+        printf(" %.17g", v[k]);
+}
 
 /* Nanoseconds of a monotonic clock. */
 static inline double host_now_ns(void)
