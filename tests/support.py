@@ -8,8 +8,13 @@
 * `FMU`, `open_fmu(path)`: the project's one fmpy loader (tubefold.deploy.fmu);
 * TubeKinkNative.fmu: `NATIVE_VR` (value references), `native_joint_law` (the library's
   law for the FMU's parameters), `compile_native_host` / `run_native_host` (the C
-  master tests/native_host/host.c, natively or with mingw-w64 for Wine),
-  `native_guid`;
+  masters of tests/native_host/, natively or with mingw-w64 for Wine), `native_guid`,
+  `glibc_versions` (what a binary needs of the C library);
+* the C hosts on an FMU's binaries: `host_on_linux`, `host_under_wine`, `host_under_qemu`
+  (aarch64-linux), skipping where Wine, mingw-w64 or the cross tools are missing, and
+  `parse_host_cases` (their ``cases`` output);
+* `CHECKER`, `compliance_check`: the FMU Compliance Checker on an FMU, clean or failing;
+* sweeps: `SIX_STUDY` (the six-case study) and `study_text` (a spec with [run] settings added);
 * TubeGas.fmu: `GAS_CASES` (the tests' parameter sets), `gas_parameters` (the FMU's
   defaults and changes), `gas_volume` (the library's ControlVolume of them),
   `gas_start_values`.
@@ -30,8 +35,10 @@ DATA = Path(__file__).resolve().parent / "data"
 __all__ = ["DATA", "read_reference", "rel_error", "FMU", "open_fmu", "FMU_OUTPUTS", "FMU_DEFAULTS", "FMU_RTOL",
            "FMI2_DISCARD", "FMI2_ERROR", "fmu_value_references", "kink_law", "fmu_reference", "assert_close",
            "unzip_fmu", "FMUInstance", "NATIVE_VR", "NATIVE_OUTPUTS", "native_joint_law", "native_outputs",
-           "compile_native_host", "aarch64_runner", "within_ulps", "AARCH64_CC", "run_native_host", "native_guid",
-           "HOST_C", "GAS_CASES", "gas_parameters", "gas_volume", "gas_start_values"]
+           "compile_native_host", "aarch64_runner", "glibc_versions", "within_ulps", "AARCH64_CC", "run_native_host",
+           "native_guid", "HOST_C", "parse_host_cases", "MINGW", "host_on_linux", "host_under_wine", "host_under_qemu",
+           "CHECKER", "compliance_check", "GAS_CASES", "gas_parameters", "gas_volume", "gas_start_values", "SIX_STUDY",
+           "study_text"]
 
 #: Digits of the mpmath arithmetic that compares a result with a reference string.
 _COMPARE_DPS = 40
@@ -300,6 +307,16 @@ def aarch64_runner() -> tuple[list[str] | None, str]:
     return [qemu, "-L", str(AARCH64_SYSROOT)], ""
 
 
+def glibc_versions(so: Path, objdump: str = "objdump") -> tuple[list[tuple[int, ...]], str]:
+    """(the GLIBC symbol versions the binary ``so`` names, sorted; its dynamic symbol table,
+    ``objdump -T``)."""
+    import re
+    import subprocess
+
+    dyn = subprocess.run([objdump, "-T", str(so)], capture_output=True, text=True, check=True).stdout
+    return sorted({tuple(map(int, v.split("."))) for v in re.findall(r"GLIBC_([0-9.]+)", dyn)}), dyn
+
+
 def within_ulps(a, b, n: int = 4) -> bool:
     """Every number of ``a`` within ``n`` ulps of the one of ``b`` (scaled by the larger)."""
     x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
@@ -315,6 +332,115 @@ def run_native_host(cmd: list, *args, env: dict | None = None, timeout: float = 
                          timeout=timeout)
     assert res.returncode == 0, f"{res.returncode}: {res.stdout[-3000:]}{res.stderr[-3000:]}"
     return res.stdout.splitlines()
+
+
+def parse_host_cases(lines: list[str]) -> tuple[dict, dict, dict]:
+    """(statuses, values, messages) of a C host's ``cases`` output: per case NAME its status
+    ("case NAME STATUS"), the numbers it reported ("value NAME X") and the log lines that
+    came before it ("log ...", without the "log ")."""
+    statuses, values, messages, pending = {}, {}, {}, []
+    for line in lines:
+        kind, _, rest = line.partition(" ")
+        if kind == "log":
+            pending.append(rest)
+        elif kind == "case":
+            name, status = rest.split()
+            statuses[name], messages[name], pending = int(status), pending, []
+        elif kind == "value":
+            name, value = rest.split()
+            values[name] = float(value)
+    return statuses, values, messages
+
+
+MINGW = "x86_64-w64-mingw32-gcc"
+
+
+def host_on_linux(unzipped: Path, identifier: str, dest: Path, source: Path = HOST_C) -> list:
+    """[host, the binary, GUID]: the C host ``source`` compiled into ``dest`` for the FMU
+    extracted in ``unzipped`` (modelIdentifier ``identifier``), on its linux64 binary."""
+    exe = compile_native_host(dest, source=source)
+    return [exe, Path(unzipped) / "binaries" / "linux64" / f"{identifier}.so", native_guid(unzipped)]
+
+
+def host_under_wine(unzipped: Path, identifier: str, tmp_path_factory, source: Path = HOST_C) -> tuple[list, dict]:
+    """([wine, host.exe, the DLL, GUID], environment): the C host ``source`` compiled with
+    mingw-w64, on the FMU's win64 DLL, in a fresh Wine prefix.  Skips where mingw-w64 or
+    Wine is missing; AssertionError if the FMU has no win64 binary although mingw-w64 is
+    installed."""
+    import os
+    import shutil
+
+    import pytest
+
+    if shutil.which(MINGW) is None:
+        pytest.skip(f"{MINGW} (Debian: gcc-mingw-w64-x86-64) not installed")
+    wine = shutil.which("wine64") or shutil.which("wine")
+    if wine is None:
+        pytest.skip("wine (Debian: wine64) not installed")
+    dll = Path(unzipped) / "binaries" / "win64" / f"{identifier}.dll"
+    assert dll.is_file(), "the FMU has no win64 binary although mingw-w64 is installed"
+    exe = compile_native_host(tmp_path_factory.mktemp("winhost"), cc=MINGW, source=source)
+    env = {**os.environ, "WINEPREFIX": str(tmp_path_factory.mktemp("wineprefix")), "WINEDEBUG": "-all",
+           "WINEDLLOVERRIDES": "mscoree,mshtml="}  # no Mono or Gecko install prompt in a fresh prefix
+    return [wine, exe, dll, native_guid(unzipped)], env
+
+
+def host_under_qemu(unzipped: Path, identifier: str, dest: Path, source: Path = HOST_C) -> list:
+    """[qemu-aarch64, -L, sysroot, host, the binary, GUID]: the C host ``source``
+    cross-compiled for aarch64-linux into ``dest``, on the FMU's aarch64-linux binary,
+    run under qemu-user.  Skips where the cross compiler or qemu-user is missing;
+    AssertionError if the FMU has no aarch64-linux binary although they are there."""
+    import pytest
+
+    runner, why = aarch64_runner()
+    if runner is None:
+        pytest.skip(why)
+    so = Path(unzipped) / "binaries" / "aarch64-linux" / f"{identifier}.so"
+    assert so.is_file(), "the FMU has no aarch64-linux binary although the cross compiler is installed"
+    exe = compile_native_host(dest, cc=AARCH64_CC, source=source)
+    return [*runner, exe, so, native_guid(unzipped)]
+
+
+def _find_checker() -> Path | None:
+    """$FMUCHECK, else shared/tools/fmucheck/fmuCheck.linux64 next to the checkout or above it
+    (../shared of the project's worktrees), else the machine's /work/shared; None if absent."""
+    import os
+
+    if os.environ.get("FMUCHECK"):
+        path = Path(os.environ["FMUCHECK"])
+        return path if path.is_file() else None
+    for parent in [*ROOT.parents, Path("/work")]:
+        path = parent / "shared" / "tools" / "fmucheck" / "fmuCheck.linux64"
+        if path.is_file():
+            return path
+    return None
+
+
+#: The FMU Compliance Checker (FMI 1.0/2.0), or None where it is absent.
+CHECKER = _find_checker()
+
+
+def compliance_check(fmu: Path, kind: str, tmp: Path, stop: str, inputs: str | None = None,
+                     output: str = "o.csv") -> np.ndarray:
+    """The Compliance Checker's run of ``fmu`` (``kind`` "me" or "cs", steps of 1e-3 s to
+    ``stop``, log level 4; ``inputs``: the text of an input CSV) in ``tmp``: AssertionError
+    unless it ends with no warning and no error; its output table (``tmp / output``).
+    Skips where the checker is absent."""
+    import subprocess
+
+    import pytest
+
+    if CHECKER is None:
+        pytest.skip("the FMU Compliance Checker (../shared/tools/fmucheck/fmuCheck.linux64) is absent")
+    args = [str(CHECKER), "-k", kind, "-h", "1e-3", "-s", stop, "-l", "4"]
+    if inputs is not None:
+        (tmp / "in.csv").write_text(inputs)
+        args += ["-i", str(tmp / "in.csv")]
+    res = subprocess.run([*args, "-o", str(tmp / output), str(fmu)], capture_output=True, text=True, timeout=300,
+                         cwd=tmp)
+    text = res.stdout + res.stderr
+    assert res.returncode == 0 and "0 Warning(s)" in text and "0 Error(s)" in text, text[-3000:]
+    return np.genfromtxt(tmp / output, delimiter=",", names=True)
 
 
 # ----------------------------------------------------------------------------- TubeGas.fmu
@@ -366,3 +492,25 @@ def gas_start_values(params: dict) -> tuple[dict, dict]:
     """(reals, integers) of ``params`` for FMU.initialize."""
     integers = {k: v for k, v in params.items() if k in ("thermal", "supply", "n_table")}
     return {k: v for k, v in params.items() if k not in integers}, integers
+
+
+# ----------------------------------------------------------------------------- sweeps
+#: The sweep tests' six-case study: three pressures by two dampings of a three-segment boom.
+SIX_STUDY = """[study]
+name = "six"
+[run]
+step = 5e-4
+[fixed]
+segments = 3
+[grid]
+pressure = [5000.0, 6900.0, 9000.0]
+damping = [0.0, 1.0]
+"""
+
+
+def study_text(text: str, **run) -> str:
+    """A study spec's text (dedented) with the extra [run] settings ``run``."""
+    import textwrap
+
+    extra = "".join(f"{k} = {v!r}\n".replace("'", '"') for k, v in run.items())
+    return textwrap.dedent(text).replace("[run]\n", "[run]\n" + extra)

@@ -18,7 +18,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from support import FMU_OUTPUTS, native_joint_law, native_outputs
+from support import CHECKER, FMU_OUTPUTS, native_joint_law, native_outputs
 
 SCRIPT = textwrap.dedent("""
     import math, sys
@@ -32,19 +32,6 @@ SCRIPT = textwrap.dedent("""
     print("ok", res.size)
 """)
 
-def _find_checker() -> Path:
-    """$FMUCHECK, else shared/tools/fmucheck/fmuCheck.linux64 next to the checkout or above it
-    (../shared of the project's worktrees)."""
-    if os.environ.get("FMUCHECK"):
-        return Path(os.environ["FMUCHECK"])
-    for parent in Path(__file__).resolve().parents[1:]:
-        path = parent / "shared" / "tools" / "fmucheck" / "fmuCheck.linux64"
-        if path.is_file():
-            return path
-    return Path("../shared/tools/fmucheck/fmuCheck.linux64")
-
-
-CHECKER = _find_checker()
 INVALID_AT_EXIT = "finalizePythonInterpreter"
 
 
@@ -69,8 +56,8 @@ def _checker(fmu: Path, tmp: Path, *prefix: str, preload: bool = True, timeout: 
     """The FMU Compliance Checker (a native host) on ``fmu`` with CHECKER_INPUT:
     libpython preloaded and PYTHONPATH set to this Python's packages (numpy), as
     fmu_src/README.md says."""
-    if not CHECKER.is_file():
-        pytest.skip(f"the FMU Compliance Checker is not here ({CHECKER}: ../shared is absent)")
+    if CHECKER is None:
+        pytest.skip("the FMU Compliance Checker (../shared/tools/fmucheck/fmuCheck.linux64) is absent")
     env = dict(os.environ, PYTHONPATH=os.pathsep.join(p for p in sys.path if p.endswith("site-packages")))
     if preload:
         env["LD_PRELOAD"] = str(_libpython())

@@ -19,10 +19,7 @@ from __future__ import annotations
 
 import ctypes
 import math
-import re
 import shutil
-import subprocess
-import xml.etree.ElementTree as ET
 import zipfile
 from pathlib import Path
 
@@ -30,7 +27,7 @@ import numpy as np
 import pytest
 from mpmath import mpf
 
-from support import FMU, GAS_CASES, gas_parameters, gas_start_values, gas_volume
+from support import FMU, GAS_CASES, compliance_check, gas_parameters, gas_start_values, gas_volume, glibc_versions
 
 try:
     from reference import gas as ref
@@ -38,8 +35,6 @@ except ImportError:  # pragma: no cover - run from the repository root
     from tests.reference import gas as ref
 
 ROOT = Path(__file__).resolve().parents[1]
-CHECKER = next((p for p in (ROOT.parent / "shared" / "tools" / "fmucheck" / "fmuCheck.linux64",
-                            Path("/work/shared/tools/fmucheck/fmuCheck.linux64")) if p.is_file()), None)
 OUTPUTS = ("p", "p_abs", "T", "m", "mdot", "U", "W")
 DERIVATIVES = ("der(m)", "der(U)", "der(W)")
 DISCARD, ERROR = 2, 3
@@ -543,8 +538,7 @@ def test_binary_needs_glibc_2_17_at_most(tubegas_fmus, tmp_path, folder, objdump
         if f"binaries/{folder}/TubeGas.so" not in z.namelist():
             pytest.skip(f"no {folder} binary: its compiler is not installed")
         (tmp_path / "g.so").write_bytes(z.read(f"binaries/{folder}/TubeGas.so"))
-    dyn = subprocess.run([objdump, "-T", str(tmp_path / "g.so")], capture_output=True, text=True, check=True).stdout
-    versions = sorted({tuple(map(int, x.split("."))) for x in re.findall(r"GLIBC_([0-9.]+)", dyn)})
+    versions, dyn = glibc_versions(tmp_path / "g.so", objdump)
     assert versions and max(versions) <= (2, 17), versions
     exported = {line.split()[-1] for line in dyn.splitlines() if " .text" in line and " g " in line}
     assert exported and all(name.startswith("fmi2") for name in exported), exported
@@ -554,13 +548,7 @@ def test_binary_needs_glibc_2_17_at_most(tubegas_fmus, tmp_path, folder, objdump
 def test_compliance_checker_is_clean(tubegas_fmus, kind, tmp_path):
     """The checker's run of the defaults (3 s: choked, subsonic, the valve shut) in both
     interfaces: no warning or error; co-simulation ends where the library's steps do."""
-    if CHECKER is None:
-        pytest.skip("the FMU Compliance Checker (../shared/tools/fmucheck/fmuCheck.linux64) is absent")
-    res = subprocess.run([str(CHECKER), "-k", kind, "-h", "1e-3", "-s", "3", "-l", "4", "-o", str(tmp_path / "o.csv"),
-                          str(tubegas_fmus[2])], capture_output=True, text=True, timeout=300, cwd=tmp_path)
-    text = res.stdout + res.stderr
-    assert res.returncode == 0 and "0 Warning(s)" in text and "0 Error(s)" in text, text[-3000:]
-    out = np.genfromtxt(tmp_path / "o.csv", delimiter=",", names=True)
+    out = compliance_check(tubegas_fmus[2], kind, tmp_path, "3")
     assert out["time"][-1] == 3.0 and out["regime"][-1] == 3
     params = gas_parameters()
     lib = gas_volume(params)

@@ -21,7 +21,6 @@ Tests that need a missing tool skip with the reason.
 from __future__ import annotations
 
 import math
-import os
 import shutil
 import subprocess
 import zipfile
@@ -29,12 +28,11 @@ from pathlib import Path
 
 import pytest
 
-from support import (AARCH64_CC, aarch64_runner, compile_native_host, gas_parameters, gas_volume, native_guid,
-                     run_native_host, within_ulps)
+from support import (gas_parameters, gas_volume, host_on_linux, host_under_qemu, host_under_wine, native_guid,
+                     parse_host_cases, run_native_host, within_ulps)
 
 ROOT = Path(__file__).resolve().parents[1]
 HOST = ROOT / "tests" / "native_host" / "gas_host.c"
-MINGW = "x86_64-w64-mingw32-gcc"
 OK, DISCARD, ERROR = 0, 2, 3
 TABLE = {"supply": 0, "n_table": 4, "t_table[1]": 0.0, "t_table[2]": 0.01, "t_table[3]": 0.02, "t_table[4]": 0.05,
          "mdot_table[1]": 1e-3, "mdot_table[2]": 3e-3, "mdot_table[3]": 3e-3, "mdot_table[4]": 0.0}
@@ -61,47 +59,18 @@ def unzipped(tubegas_fmus, tmp_path_factory) -> Path:
 
 @pytest.fixture(scope="module")
 def linux_host(unzipped, tmp_path_factory):
-    exe = compile_native_host(tmp_path_factory.mktemp("gas_host"), source=HOST)
-    return [exe, unzipped / "binaries" / "linux64" / "TubeGas.so", native_guid(unzipped)]
+    return host_on_linux(unzipped, "TubeGas", tmp_path_factory.mktemp("gas_host"), source=HOST)
 
 
 @pytest.fixture(scope="module")
 def wine_host(unzipped, tmp_path_factory):
-    if shutil.which(MINGW) is None:
-        pytest.skip(f"{MINGW} (Debian: gcc-mingw-w64-x86-64) not installed")
-    wine = shutil.which("wine64") or shutil.which("wine")
-    if wine is None:
-        pytest.skip("wine (Debian: wine64) not installed")
-    dll = unzipped / "binaries" / "win64" / "TubeGas.dll"
-    assert dll.is_file(), "the FMU has no win64 binary although mingw-w64 is installed"
-    exe = compile_native_host(tmp_path_factory.mktemp("gas_winhost"), cc=MINGW, source=HOST)
-    env = {**os.environ, "WINEPREFIX": str(tmp_path_factory.mktemp("gas_wineprefix")), "WINEDEBUG": "-all",
-           "WINEDLLOVERRIDES": "mscoree,mshtml="}
-    return [wine, exe, dll, native_guid(unzipped)], env
+    return host_under_wine(unzipped, "TubeGas", tmp_path_factory, source=HOST)
 
 
 @pytest.fixture(scope="module")
 def aarch64_host(unzipped, tmp_path_factory):
     """The host for aarch64 under qemu-user, with the FMU's aarch64-linux binary."""
-    runner, why = aarch64_runner()
-    if runner is None:
-        pytest.skip(why)
-    lib = unzipped / "binaries" / "aarch64-linux" / "TubeGas.so"
-    assert lib.is_file(), "the FMU has no aarch64-linux binary although the cross compiler is installed"
-    exe = compile_native_host(tmp_path_factory.mktemp("gas_aarch64"), cc=AARCH64_CC, source=HOST)
-    return [*runner, exe, lib, native_guid(unzipped)]
-
-
-def parse_cases(lines):
-    statuses, messages, pending = {}, {}, []
-    for line in lines:
-        kind, _, rest = line.partition(" ")
-        if kind == "log":
-            pending.append(rest)
-        elif kind == "case":
-            name, status = rest.split()
-            statuses[name], messages[name], pending = int(status), pending, []
-    return statuses, messages
+    return host_under_qemu(unzipped, "TubeGas", tmp_path_factory.mktemp("gas_aarch64"), source=HOST)
 
 
 def rows(lines, kind):
@@ -133,7 +102,7 @@ def _params(thermal, supply):
 
 
 def test_cases_give_the_readmes_statuses(linux_runs):
-    statuses, messages = parse_cases(linux_runs["cases"])
+    statuses, _, messages = parse_host_cases(linux_runs["cases"])
     assert statuses == STATUS
     for name, status in statuses.items():
         if status != OK and name != "me_derivatives_m_negative":  # (its message came with the states)
@@ -182,7 +151,7 @@ def test_model_exchange_in_c_is_energy_rates(linux_runs, thermal, supply):
 
 
 def _same_as_linux(linux_runs, other, what: str) -> None:
-    assert parse_cases(other["cases"])[0] == STATUS, what
+    assert parse_host_cases(other["cases"])[0] == STATUS, what
     for key, got in other.items():
         if key == "cases":
             continue

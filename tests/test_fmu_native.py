@@ -23,8 +23,8 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from support import (FMU, NATIVE_OUTPUTS, NATIVE_VR, compile_native_host, native_guid, native_joint_law,
-                     native_outputs, run_native_host)
+from support import (FMU, NATIVE_OUTPUTS, NATIVE_VR, compile_native_host, glibc_versions, native_guid,
+                     native_joint_law, native_outputs, run_native_host)
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -176,8 +176,7 @@ def test_linux_binary_needs_glibc_2_17_at_most_and_no_python(native_dir):
     so = native_dir / "binaries" / "linux64" / "TubeKinkNative.so"
     if shutil.which("objdump") is None:
         pytest.skip("objdump (binutils) not installed")
-    dyn = subprocess.run(["objdump", "-T", str(so)], capture_output=True, text=True, check=True).stdout
-    versions = sorted({tuple(map(int, v.split("."))) for v in re.findall(r"GLIBC_([0-9.]+)", dyn)})
+    versions, dyn = glibc_versions(so)
     assert versions and max(versions) <= (2, 17), versions
     needed = subprocess.run(["objdump", "-p", str(so)], capture_output=True, text=True, check=True).stdout
     libs = re.findall(r"NEEDED\s+(\S+)", needed)

@@ -19,12 +19,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from support import AARCH64_CC, aarch64_runner, compile_native_host, native_guid, run_native_host, within_ulps
+from support import (compile_native_host, compliance_check, host_on_linux, host_under_qemu, host_under_wine,
+                     native_guid, parse_host_cases, run_native_host, within_ulps)
 
 ROOT = Path(__file__).resolve().parents[1]
-CHECKER = next((p for p in (ROOT.parent / "shared" / "tools" / "fmucheck" / "fmuCheck.linux64",
-                            Path("/work/shared/tools/fmucheck/fmuCheck.linux64")) if p.is_file()), None)
-MINGW = "x86_64-w64-mingw32-gcc"
 OK, DISCARD, ERROR = 0, 2, 3
 
 #: case -> status (tests/native_host/host.c, ``cases``)
@@ -76,45 +74,18 @@ VALUES = {"last_successful_time_after_discard": 0.001, "terminated_after_discard
           "last_successful_time_after_set_fmu_state": 0.0, "last_successful_time_after_reset": 0.0}
 
 
-def parse_cases(lines):
-    """(statuses, values, messages per case) from the host's ``cases`` output."""
-    statuses, values, messages, pending = {}, {}, {}, []
-    for line in lines:
-        kind, _, rest = line.partition(" ")
-        if kind == "log":
-            pending.append(rest)
-        elif kind == "case":
-            name, status = rest.split()
-            statuses[name], messages[name], pending = int(status), pending, []
-        elif kind == "value":
-            name, value = rest.split()
-            values[name] = float(value)
-    return statuses, values, messages
-
-
 @pytest.fixture(scope="module")
 def linux_host(native_dir, tmp_path_factory):
-    exe = compile_native_host(tmp_path_factory.mktemp("host"))
-    return [exe, native_dir / "binaries" / "linux64" / "TubeKinkNative.so", native_guid(native_dir)]
+    return host_on_linux(native_dir, "TubeKinkNative", tmp_path_factory.mktemp("host"))
 
 
 @pytest.fixture(scope="module")
 def wine_host(native_dir, tmp_path_factory):
-    if shutil.which(MINGW) is None:
-        pytest.skip(f"{MINGW} (Debian: gcc-mingw-w64-x86-64) not installed")
-    wine = shutil.which("wine64") or shutil.which("wine")
-    if wine is None:
-        pytest.skip("wine (Debian: wine64) not installed")
-    dll = native_dir / "binaries" / "win64" / "TubeKinkNative.dll"
-    assert dll.is_file(), "the FMU has no win64 binary although mingw-w64 is installed"
-    exe = compile_native_host(tmp_path_factory.mktemp("winhost"), cc=MINGW)
-    env = {**os.environ, "WINEPREFIX": str(tmp_path_factory.mktemp("wineprefix")), "WINEDEBUG": "-all",
-           "WINEDLLOVERRIDES": "mscoree,mshtml="}  # no Mono or Gecko install prompt in a fresh prefix
-    return [wine, exe, dll, native_guid(native_dir)], env
+    return host_under_wine(native_dir, "TubeKinkNative", tmp_path_factory)
 
 
 def test_state_machine_and_bad_inputs_table(linux_host):
-    statuses, values, messages = parse_cases(run_native_host(linux_host, "cases"))
+    statuses, values, messages = parse_host_cases(run_native_host(linux_host, "cases"))
     assert statuses == STATUS
     assert values == VALUES
     for name, status in statuses.items():
@@ -143,8 +114,8 @@ def test_state_machine_and_bad_inputs_table(linux_host):
 
 def test_wine_win64_same_statuses_and_outputs(linux_host, wine_host):
     wine_cmd, env = wine_host
-    lin = parse_cases(run_native_host(linux_host, "cases"))
-    win = parse_cases([ln.rstrip("\r") for ln in run_native_host(wine_cmd, "cases", env=env)])
+    lin = parse_host_cases(run_native_host(linux_host, "cases"))
+    win = parse_host_cases([ln.rstrip("\r") for ln in run_native_host(wine_cmd, "cases", env=env)])
     assert win[0] == lin[0] == STATUS and win[1] == lin[1]
     assert win[2] == lin[2]  # the same messages, numbers and all
     phis = [repr(x) for x in np.linspace(-1.57, 1.57, 157)]
@@ -175,13 +146,7 @@ def test_host_benchmark_modes_run(linux_host, mode):
 def aarch64_host(native_dir, tmp_path_factory):
     """The C host cross-compiled for aarch64-linux, run under qemu-user on the FMU's
     aarch64-linux binary."""
-    runner, why = aarch64_runner()
-    if runner is None:
-        pytest.skip(why)
-    so = native_dir / "binaries" / "aarch64-linux" / "TubeKinkNative.so"
-    assert so.is_file(), "the FMU has no aarch64-linux binary although the cross compiler is installed"
-    exe = compile_native_host(tmp_path_factory.mktemp("a64host"), cc=AARCH64_CC)
-    return [*runner, exe, so, native_guid(native_dir)]
+    return host_under_qemu(native_dir, "TubeKinkNative", tmp_path_factory.mktemp("a64host"))
 
 
 def _numbers(lines, kind, n_key):
@@ -195,7 +160,7 @@ def test_aarch64_linux_same_statuses_and_outputs_within_4_ulp(linux_host, aarch6
     qemu-user: every case's status, value and message as on x86_64; the co-simulation
     sweeps' outputs and derivatives within 4 ulp of x86_64's, with the same statuses;
     model exchange: the same statuses and events, outputs and indicators within 4 ulp."""
-    lin, arm = parse_cases(run_native_host(linux_host, "cases")), parse_cases(run_native_host(aarch64_host, "cases"))
+    lin, arm = (parse_host_cases(run_native_host(h, "cases")) for h in (linux_host, aarch64_host))
     assert arm[0] == lin[0] == STATUS and arm[1] == lin[1] and arm[2] == lin[2]
     assert run_native_host(aarch64_host, "cases")[-1] == "libpython: absent"
     phis = [repr(x) for x in np.linspace(-1.57, 1.57, 157)] + ["1e-3", "1.0", "1.2052621624180369", "0.0"]
@@ -211,24 +176,17 @@ def test_aarch64_linux_same_statuses_and_outputs_within_4_ulp(linux_host, aarch6
         assert within_ulps(xa, xb), partition
 
 
-def _checker(fmu: Path, kind: str, tmp: Path) -> str:
-    if CHECKER is None:
-        pytest.skip("the FMU Compliance Checker (../shared/tools/fmucheck/fmuCheck.linux64) is absent")
-    csv = tmp / "in.csv"  # crosses +-1 and +-the crossover, both ways
-    csv.write_text("time,phi\n0,0\n0.3,1.1\n0.4,0.95\n0.6,1.4\n0.7,1.1\n0.8,1.3\n1.2,-1.3\n1.4,-0.5\n1.5,0.6\n")
-    res = subprocess.run([str(CHECKER), "-k", kind, "-h", "1e-3", "-s", "1.5", "-l", "4", "-i", str(csv),
-                          "-o", str(tmp / f"out_{kind}.csv"), str(fmu)], capture_output=True, text=True,
-                         timeout=300, cwd=tmp)
-    text = res.stdout + res.stderr
-    assert res.returncode == 0, text[-3000:]
-    assert "0 Warning(s)" in text and "0 Error(s)" in text, text[-3000:]
-    return text
+#: the checker's input: phi across +-1 and +-the crossover, both ways
+CHECKER_INPUT = "time,phi\n0,0\n0.3,1.1\n0.4,0.95\n0.6,1.4\n0.7,1.1\n0.8,1.3\n1.2,-1.3\n1.4,-0.5\n1.5,0.6\n"
+
+
+def _checker(fmu: Path, kind: str, tmp: Path):
+    return compliance_check(fmu, kind, tmp, "1.5", inputs=CHECKER_INPUT, output=f"out_{kind}.csv")
 
 
 @pytest.mark.parametrize("kind", ["me", "cs"])
 def test_compliance_checker_is_clean(native_fmu, kind, tmp_path):
-    _checker(native_fmu, kind, tmp_path)
-    out = np.genfromtxt(tmp_path / f"out_{kind}.csv", delimiter=",", names=True)
+    out = _checker(native_fmu, kind, tmp_path)
     assert out.size > 400 and np.all(np.isfinite(out["M"]))
 
 

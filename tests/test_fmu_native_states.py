@@ -29,11 +29,10 @@ import numpy as np
 import pytest
 from mpmath import mp, mpf
 
-from support import AARCH64_CC, FMU, aarch64_runner, compile_native_host, within_ulps
+from support import (AARCH64_CC, FMU, aarch64_runner, compile_native_host, compliance_check, glibc_versions,
+                     within_ulps)
 
 ROOT = Path(__file__).resolve().parents[1]
-CHECKER = next((p for p in (ROOT.parent / "shared" / "tools" / "fmucheck" / "fmuCheck.linux64",
-                            Path("/work/shared/tools/fmucheck/fmuCheck.linux64")) if p.is_file()), None)
 PARAMS = dict(m=1.0, k=100.0, c=0.5, x0=0.1, v0=0.0, F_step=5.0, t_step=0.503)
 STOP = 2.0
 ERROR = 3
@@ -258,20 +257,13 @@ def test_binary_needs_glibc_2_17_at_most(fmus, tmp_path):
         pytest.skip("objdump (binutils) not installed")
     with zipfile.ZipFile(fmus[2]) as z:
         (tmp_path / "s.so").write_bytes(z.read("binaries/linux64/SpringDamper.so"))
-    dyn = subprocess.run(["objdump", "-T", str(tmp_path / "s.so")], capture_output=True, text=True, check=True).stdout
-    versions = sorted({tuple(map(int, v.split("."))) for v in re.findall(r"GLIBC_([0-9.]+)", dyn)})
+    versions, _ = glibc_versions(tmp_path / "s.so")
     assert versions and max(versions) <= (2, 17), versions
 
 
 @pytest.mark.parametrize("kind", ["me", "cs"])
 def test_compliance_checker_is_clean(fmus, kind, tmp_path):
-    if CHECKER is None:
-        pytest.skip("the FMU Compliance Checker (../shared/tools/fmucheck/fmuCheck.linux64) is absent")
-    res = subprocess.run([str(CHECKER), "-k", kind, "-h", "1e-3", "-s", "2", "-l", "4", "-o", str(tmp_path / "o.csv"),
-                          str(fmus[2])], capture_output=True, text=True, timeout=300, cwd=tmp_path)
-    text = res.stdout + res.stderr
-    assert res.returncode == 0 and "0 Warning(s)" in text and "0 Error(s)" in text, text[-3000:]
-    out = np.genfromtxt(tmp_path / "o.csv", delimiter=",", names=True)
+    out = compliance_check(fmus[2], kind, tmp_path, "2")
     assert out["time"][-1] == 2.0 and out["crossings"][-1] == len(crossings(F_step=0.0))  # the defaults
     if kind == "cs":  # the FMU's solver
         assert abs(out["x"][-1] - float(exact(2.0, F_step=0.0)[0])) < 1e-9

@@ -22,31 +22,15 @@ from tubefold.deploy.spec import SpecError, parse_spec  # noqa: E402
 from tubefold.deploy.store import ResultStore  # noqa: E402
 from tubefold.deploy.sweep import run_sweep  # noqa: E402
 
+from support import SIX_STUDY, study_text  # noqa: E402
+
 #: Columns that depend on where and how fast a case ran.
 RUN_COLUMNS = ["wall_s", "worker"]
-
-SIX = """
-[study]
-name = "six"
-[run]
-step = 5e-4
-[fixed]
-segments = 3
-[grid]
-pressure = [5000.0, 6900.0, 9000.0]
-damping = [0.0, 1.0]
-"""
-
-
-def spec(text: str, **run) -> str:
-    """A spec's text with extra [run] settings."""
-    extra = "".join(f"{k} = {v!r}\n".replace("'", '"') for k, v in run.items())
-    return textwrap.dedent(text).replace("[run]\n", "[run]\n" + extra)
 
 
 def write_spec(tmp_path, text: str, **run):
     path = tmp_path / "study.toml"
-    path.write_text(spec(text, **run))
+    path.write_text(study_text(text, **run))
     return path
 
 
@@ -64,16 +48,17 @@ def cluster():
 
 # ------------------------------------------------------------------------------ specs
 def test_spec_grid_order_ids_and_ranges():
-    study = parse_spec(spec(SIX))
+    study = parse_spec(study_text(SIX_STUDY))
     assert [(c.params["pressure"], c.params["damping"]) for c in study.cases] == \
         [(p, d) for p in (5000.0, 6900.0, 9000.0) for d in (0.0, 1.0)]
     assert all(c.params["segments"] == 3 and c.params["radius"] == 0.03 for c in study.cases)
     assert len({c.case_id for c in study.cases}) == 6
-    assert [c.case_id for c in parse_spec(spec(SIX)).cases] == [c.case_id for c in study.cases]
+    assert [c.case_id for c in parse_spec(study_text(SIX_STUDY)).cases] == [c.case_id for c in study.cases]
     # the id follows the parameters and the run settings, not the position
-    other = parse_spec(spec(SIX).replace("[5000.0, 6900.0, 9000.0]", "[9000.0]"))
+    other = parse_spec(study_text(SIX_STUDY).replace("[5000.0, 6900.0, 9000.0]", "[9000.0]"))
     assert other.cases[0].case_id == study.cases[4].case_id
-    assert parse_spec(spec(SIX).replace("step = 5e-4", "step = 1e-3")).cases[0].case_id != study.cases[0].case_id
+    slower = parse_spec(study_text(SIX_STUDY).replace("step = 5e-4", "step = 1e-3"))
+    assert slower.cases[0].case_id != study.cases[0].case_id
     ranged = parse_spec("[run]\nstep = 1e-3\n[grid]\nsegments = {from = 3, to = 5}\n"
                         "tip_mass = {from = 0.001, to = 0.1, num = 3, log = true}\n")
     assert [c.params["segments"] for c in ranged.cases] == [3, 3, 3, 4, 4, 4, 5, 5, 5]
@@ -174,7 +159,7 @@ def test_stop_impacts_are_counted_for_each_fold(tmp_path):
 
 
 def test_rows_have_every_column_and_the_csv_round_trips_bit_for_bit(tmp_path):
-    path = write_spec(tmp_path, SIX)
+    path = write_spec(tmp_path, SIX_STUDY)
     assert main(["sweep", str(path), "--out", str(tmp_path / "csv"), "--workers", "0", "--csv", "--quiet"]) == 0
     assert (tmp_path / "csv" / "cases.csv").is_file() and not list((tmp_path / "csv" / "parts").iterdir())
     run_sweep(path, str(tmp_path / "pq"), workers=0, progress=False)
@@ -187,7 +172,7 @@ def test_rows_have_every_column_and_the_csv_round_trips_bit_for_bit(tmp_path):
 
 # ---------------------------------------------------------------------- Dask, resume
 def test_distributed_equals_serial_bit_for_bit(tmp_path, cluster):
-    path = write_spec(tmp_path, SIX, batch=1)
+    path = write_spec(tmp_path, SIX_STUDY, batch=1)
     serial = run_sweep(path, str(tmp_path / "serial"), workers=0, progress=False)
     dist = run_sweep(path, str(tmp_path / "dask"), client=cluster, progress=False)
     assert (serial.ran, dist.ran, dist.workers, dist.failed) == (6, 6, 2, 0)
@@ -199,7 +184,7 @@ def test_distributed_equals_serial_bit_for_bit(tmp_path, cluster):
 
 @pytest.mark.parametrize("where", ["serial", "dask"])
 def test_interrupted_sweep_resumes_to_the_same_table(tmp_path, where, request):
-    path = write_spec(tmp_path, SIX, batch=1)
+    path = write_spec(tmp_path, SIX_STUDY, batch=1)
     out = str(tmp_path / "out")
     run = {"workers": 0} if where == "serial" else {"client": request.getfixturevalue("cluster")}
 
@@ -222,7 +207,7 @@ def test_interrupted_sweep_resumes_to_the_same_table(tmp_path, where, request):
 
 
 def test_results_go_to_a_url_that_fsspec_understands(tmp_path):
-    path = write_spec(tmp_path, SIX)
+    path = write_spec(tmp_path, SIX_STUDY)
     url = f"memory://tubefold-tests/{tmp_path.name}/study"
     result = run_sweep(path, url, workers=0, progress=False)
     assert result.table == url + "/cases.parquet"
@@ -232,8 +217,8 @@ def test_results_go_to_a_url_that_fsspec_understands(tmp_path):
 
 def test_a_results_directory_refuses_another_study(tmp_path):
     out = str(tmp_path / "out")
-    run_sweep(write_spec(tmp_path, SIX), out, workers=0, progress=False)
-    other = write_spec(tmp_path, SIX.replace("9000.0", "9500.0"))
+    run_sweep(write_spec(tmp_path, SIX_STUDY), out, workers=0, progress=False)
+    other = write_spec(tmp_path, SIX_STUDY.replace("9000.0", "9500.0"))
     with pytest.raises(ValueError, match="holds another study"):
         run_sweep(other, out, workers=0, progress=False)
 

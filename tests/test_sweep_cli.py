@@ -28,18 +28,8 @@ from tubefold.deploy.case import COLUMNS  # noqa: E402
 from tubefold.deploy.store import UNITS, ResultStore  # noqa: E402
 from tubefold.deploy.sweep import ProgressBar, SweepResult, run_sweep  # noqa: E402
 
-SIX = """[study]
-name = "six"
-[run]
-step = 5e-4
-until = "deployed"
-batch = 1
-[fixed]
-segments = 3
-[grid]
-pressure = [5000.0, 6900.0, 9000.0]
-damping = [0.0, 1.0]
-"""
+from support import SIX_STUDY, study_text  # noqa: E402
+
 #: Two cases that run and fail: not deployed by t_max.
 NOT_DEPLOYED = '[run]\nstep = 1e-3\nt_max = 0.01\nuntil = "deployed"\n[fixed]\nsegments = 3\n' \
                '[grid]\npressure = [5000.0, 6900.0]\n'
@@ -48,7 +38,7 @@ NOT_DEPLOYED = '[run]\nstep = 1e-3\nt_max = 0.01\nuntil = "deployed"\n[fixed]\ns
 @pytest.fixture
 def six(tmp_path):
     path = tmp_path / "six.toml"
-    path.write_text(SIX)
+    path.write_text(study_text(SIX_STUDY, until="deployed", batch=1))
     return path
 
 
