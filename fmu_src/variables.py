@@ -15,7 +15,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Mapping, Sequence, Union
 
-__all__ = ["Variable", "Unit", "Number", "by_name", "check_table", "readme_table", "readme_number", "states"]
+__all__ = ["Variable", "Unit", "Number", "calculated_output", "fixed_parameter", "by_name", "check_table",
+           "readme_table", "readme_number", "states"]
 
 Number = Union[float, int]
 
@@ -65,6 +66,26 @@ class Variable:
     derivative_of: str | None = None
     declared_type: str | None = None
     nominal: float | None = None
+
+
+def calculated_output(vr: int, name: str, unit: str, description: str, summary: str, depends_on: tuple[str, ...],
+                      *, quantity: str | None = None, display_unit: str | None = None, minimum: float | None = None,
+                      nominal: float | None = None) -> Variable:
+    """A continuous Real output the model calculates (initial "calculated"), depending on
+    ``depends_on``; ``minimum``: its declared min, if any."""
+    return Variable(name, vr, "output", "continuous", "Real", description, summary, unit=unit,
+                    display_unit=display_unit, quantity=quantity, min=minimum, initial="calculated",
+                    depends_on=depends_on, nominal=nominal)
+
+
+def fixed_parameter(vr: int, name: str, unit: str, start: float, bounds: tuple[float, float], description: str,
+                    summary: str, *, quantity: str | None = None, display_unit: str | None = None,
+                    constraint: str = "") -> Variable:
+    """A fixed Real parameter (initial "exact") with its default ``start`` and inclusive
+    ``bounds`` (min, max)."""
+    return Variable(name, vr, "parameter", "fixed", "Real", description, summary, unit=unit,
+                    display_unit=display_unit, quantity=quantity, start=start, min=bounds[0], max=bounds[1],
+                    initial="exact", constraint=constraint)
 
 
 def by_name(variables: Sequence[Variable], name: str) -> Variable:

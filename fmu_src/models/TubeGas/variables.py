@@ -19,7 +19,8 @@ increasing) is checked at fmi2ExitInitializationMode (``constraint``).
 """
 from __future__ import annotations
 
-from ...variables import Unit, Variable, by_name as _by_name, readme_table as _readme_table
+from ...variables import Unit, Variable, by_name as _by_name, calculated_output as _output
+from ...variables import fixed_parameter as _parameter, readme_table as _readme_table
 
 __all__ = ["VARIABLES", "UNITS", "THERMAL_MODELS", "SUPPLIES", "REGIMES", "TABLE_POINTS", "STATES",
            "table_names", "by_name", "readme_table", "SYMBOLS", "GAMMA_MAX"]
@@ -73,22 +74,6 @@ def _deps(*groups: tuple[str, ...]) -> tuple[str, ...]:
 
 
 _GAS_STATE = _deps(("m", "U", "V", "thermal", "R", "gamma", "T0"), _START)
-
-
-def _output(vr: int, name: str, unit: str, description: str, summary: str, depends_on: tuple[str, ...], *,
-            quantity: str | None = None, display_unit: str | None = None, minimum: float | None = None,
-            nominal: float | None = None) -> Variable:
-    return Variable(name, vr, "output", "continuous", "Real", description, summary, unit=unit,
-                    display_unit=display_unit, quantity=quantity, min=minimum, initial="calculated",
-                    depends_on=depends_on, nominal=nominal)
-
-
-def _parameter(vr: int, name: str, unit: str, start: float, bounds: tuple[float, float], description: str,
-               summary: str, *, quantity: str | None = None, display_unit: str | None = None,
-               constraint: str = "") -> Variable:
-    return Variable(name, vr, "parameter", "fixed", "Real", description, summary, unit=unit,
-                    display_unit=display_unit, quantity=quantity, start=start, min=bounds[0], max=bounds[1],
-                    initial="exact", constraint=constraint)
 
 
 def _integer(vr: int, name: str, codes: tuple[str, ...], start: int, description: str, declared: str) -> Variable:

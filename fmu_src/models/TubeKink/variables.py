@@ -21,7 +21,8 @@ from __future__ import annotations
 
 import math
 
-from ...variables import Unit, Variable, by_name as _by_name, readme_table as _readme_table
+from ...variables import Unit, Variable, by_name as _by_name, calculated_output as _output
+from ...variables import fixed_parameter as _parameter, readme_table as _readme_table
 
 __all__ = ["VARIABLES", "UNITS", "PARTITIONS", "EVENT_INDICATORS", "partition_code",
            "partition_name", "by_name", "readme_table", "HALF_PI", "PHI_REG_MAX", "SYMBOLS", "P_MAX"]
@@ -71,21 +72,6 @@ UNITS: tuple[Unit, ...] = (
 
 _RAMP = ("for |phi| < phi_reg the law is regularized: M = M(phi_reg) phi / phi_reg "
          "(continuous and odd; the exact law jumps from 0 to 2 M_w at phi = 0)")
-
-
-def _output(vr: int, name: str, unit: str, description: str, summary: str, depends_on: tuple[str, ...], *,
-            quantity: str | None = None, display_unit: str | None = None, minimum: float | None = None) -> Variable:
-    return Variable(name, vr, "output", "continuous", "Real", description, summary, unit=unit,
-                    display_unit=display_unit, quantity=quantity, min=minimum, initial="calculated",
-                    depends_on=depends_on)
-
-
-def _parameter(vr: int, name: str, unit: str, start: float, bounds: tuple[float, float], description: str,
-               summary: str, *, quantity: str | None = None, display_unit: str | None = None,
-               constraint: str = "") -> Variable:
-    return Variable(name, vr, "parameter", "fixed", "Real", description, summary, unit=unit,
-                    display_unit=display_unit, quantity=quantity, start=start, min=bounds[0], max=bounds[1],
-                    initial="exact", constraint=constraint)
 
 
 #: The variables, in value-reference order (value reference = index).
