@@ -34,7 +34,8 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from timing import ROOT, Loaded, arguments, compile_host, host_cell, ratio_cell, version  # noqa: E402
+from timing import (ROOT, Loaded, arguments, build_side_by_side, compile_host, host_cell, ratio_cell,  # noqa: E402
+                    version)
 
 HOST = ROOT / "tests" / "native_host" / "gas_host.c"
 
@@ -43,19 +44,6 @@ GAS = {"p_s": 1.0e5, "p_start": 6.0e4, "A": 1.0e-6, "Cd": 0.8}
 INTEGERS = {"thermal": 1, "supply": 1}
 STEP = 1e-5  # communication step [s]: 3 s of gas over 15 rounds, subsonic all along
 OUTPUTS = ("p", "p_abs", "T", "m", "mdot", "U", "W")
-
-
-def build(tmp: Path) -> dict:
-    """{(label, FMI version): Loaded}: TubeGasTrivial and TubeGas, FMI 2.0 and 3.0, each
-    with a co-simulation and a model-exchange instance of the gas above."""
-    from tubefold.fmu_src.build import build_fmu
-
-    loaded = {}
-    for v in (2, 3):
-        for label, name in (("trivial", "TubeGasTrivial"), ("TubeGas", "TubeGas")):
-            fmu = build_fmu(tmp / f"fmi{v}", name, kind="native", fmi_version=v, platforms=["x86_64-linux"])
-            loaded[(label, v)] = _Gas(fmu, tmp / f"{name}{v}")
-    return loaded
 
 
 class _Gas(Loaded):
@@ -143,7 +131,9 @@ def main(argv=None) -> int:
     ap = arguments(__doc__, steps=10000, rounds=15, host_calls="calls")
     args = ap.parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="gas_bench_") as tmpd:
-        fmus = build(Path(tmpd))
+        # TubeGasTrivial and TubeGas, each with a co-simulation and a model-exchange
+        # instance of the gas above
+        fmus = build_side_by_side(Path(tmpd), (("trivial", "TubeGasTrivial"), ("TubeGas", "TubeGas")), _Gas)
         vs, points = volumes(args.steps), states(args.steps)
         scenes = {("CS step", "p only"): ("p",), ("CS step", "all outputs"): OUTPUTS,
                   ("ME evaluation", "derivatives"): False, ("ME evaluation", "derivatives + indicators"): True}

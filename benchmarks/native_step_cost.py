@@ -34,23 +34,11 @@ import tempfile
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from timing import (ROOT, Loaded, arguments, compile_host, cs_steps, host_cell, me_evaluations,  # noqa: E402
-                    pressures, ratio_cell, sweep, version)
+from timing import (ROOT, arguments, build_side_by_side, compile_host, cs_steps, host_cell,  # noqa: E402
+                    me_evaluations, pressures, ratio_cell, sweep, version)
 
 HOSTS = {2: ROOT / "tests" / "native_host" / "host.c", 3: ROOT / "tests" / "native_host" / "host_fmi3.c"}
 PLATFORM = {2: "linux64", 3: "x86_64-linux"}
-
-
-def build(tmp: Path) -> dict:
-    """{(label, FMI version): Loaded FMU}: TubeKinkTrivial and TubeKinkNative, FMI 2.0 and 3.0."""
-    from tubefold.fmu_src.build import build_fmu
-
-    loaded = {}
-    for v in (2, 3):
-        for label, name in (("trivial", "TubeKinkTrivial"), ("TubeKinkNative", "TubeKink")):
-            fmu = build_fmu(tmp / f"fmi{v}", name, kind="native", fmi_version=v, platforms=["x86_64-linux"])
-            loaded[(label, v)] = Loaded(fmu, tmp / f"{name}{v}")
-    return loaded
 
 
 def main(argv=None) -> int:
@@ -59,7 +47,7 @@ def main(argv=None) -> int:
 
     with tempfile.TemporaryDirectory(prefix="native_bench_") as tmpd:
         tmp = Path(tmpd)
-        fmus = build(tmp)
+        fmus = build_side_by_side(tmp, (("trivial", "TubeKinkTrivial"), ("TubeKinkNative", "TubeKink")))
         outputs = [v.name for v in fmus[("TubeKinkNative", 2)].md.modelVariables if v.causality == "output"]
         rows = list(zip(sweep(args.steps), pressures(args.steps)))
         scenes = {"M only": ("M",), "all outputs": tuple(outputs)}

@@ -120,6 +120,20 @@ class Loaded:
                 FMU.release(inst)
 
 
+def build_side_by_side(tmp: Path, models: Sequence[tuple[str, str]], loaded: type = Loaded) -> dict:
+    """{(label, FMI version): loaded(FMU, its unzip folder)}: each (label, model name) of
+    ``models`` built as a native FMU for x86_64-linux into ``tmp``, FMI 2.0 and 3.0 (the
+    benchmarks' reference and measured FMUs, loaded side by side)."""
+    from tubefold.fmu_src.build import build_fmu
+
+    out = {}
+    for v in (2, 3):
+        for label, name in models:
+            fmu = build_fmu(tmp / f"fmi{v}", name, kind="native", fmi_version=v, platforms=["x86_64-linux"])
+            out[(label, v)] = loaded(fmu, tmp / f"{name}{v}")
+    return out
+
+
 def compile_host(source: Path, exe: Path, extra_flags: Sequence[str] = ()) -> Path:
     """A C host (tests/native_host/) compiled with gcc -O2 against fmpy's FMI headers."""
     from tubefold.fmu_src.native.build import fmi_include_dir
