@@ -25,8 +25,9 @@ included):
   the skin's edge, and the capsules themselves meet only if a contact goes through it);
   contact sensors per pair
   (``contact_<a>_<b>``, ``ground_<k>``: matches and the least distance; ``ground_force``:
-  the net force), the energy sensors and the ``tubefold.power`` sensor (the
-  constraints' and the dampers' power);
+  the net force), the ``e_potential`` sensor and the ``tubefold.power`` sensor (the
+  constraints' and the dampers' power, the kinetic energy: MuJoCo 4.1's ``e_kinetic``
+  sensor, stepped, holds the last integrator stage's);
 * the keyframe ``folded``: the z-fold's start angles.
 """
 from __future__ import annotations
@@ -230,12 +231,11 @@ def model_xml(zfold: ZFold, timestep: float, *, law: str = "plugin", fmu: str | 
     ET.SubElement(sensor, "force", name="base_force", site="base")
     ET.SubElement(sensor, "torque", name="base_torque", site="base")
     ET.SubElement(sensor, "framelinvel", name="tip_velocity", objtype="site", objname="tip")
-    ET.SubElement(sensor, "e_kinetic", name="kinetic")
     ET.SubElement(sensor, "e_potential", name="potential")
     if plugin:
         ET.SubElement(sensor, "plugin", name="power", plugin=POWER_PLUGIN)
     else:
-        ET.SubElement(sensor, "user", name="power", dim="2", needstage="acc", datatype="real")
+        ET.SubElement(sensor, "user", name="power", dim="3", needstage="acc", datatype="real")
     if contact:
         for a, b in segment_pairs(n):
             ET.SubElement(sensor, "contact", name=f"contact_{a}_{b}", geom1=f"segment{a}", geom2=f"segment{b}",
