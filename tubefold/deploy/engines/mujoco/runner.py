@@ -65,6 +65,9 @@ CHATTER_IMPACTS, CHATTER_STEPS = 3, 10
 #: The quiet path: at least QUIET_MIN steps foreseen (fewer: the careful path), at most
 #: QUIET_MAX in one rollout ...
 QUIET_MIN, QUIET_MAX = 4, 256
+#: ... a forecast of fewer makes the next ones wait as many careful steps as there were
+#: such forecasts in a row, up to QUIET_WAIT ...
+QUIET_WAIT = 4
 #: ... foreseen with each fold's acceleration bounded by this factor over its present one ...
 QUIET_SAFETY = 2.0
 #: ... and a contact's clearance covered by this factor over the points' speed bound.
@@ -131,22 +134,22 @@ def _hermite(q0: list, q1: list, v0: list, v1: list, h: float, s: float) -> list
     return [a * x0 + b * u0 + c * x1 + d * u1 for x0, x1, u0, u1 in zip(q0, q1, v0, v1)]
 
 
-def quiet_time(q: list, v: list, a: list, lower: list, upper: list, safety: float = QUIET_SAFETY) -> float:
+def quiet_time(q: list, v: list, a: list, lower: list, upper: list, safety: float = QUIET_SAFETY,
+               enough: float = 0.0) -> float:
     """The time [s] before which no fold (angle q, rate v, acceleration a) reaches its
     bracket (lower, upper), if each fold's acceleration stays within ``safety |a|``:
     the least positive root of ``w t + safety |a| t^2 / 2 = gap`` over the folds and
-    both ends (w the rate toward the end).  A forecast, not a bound: the quiet path
-    checks its steps after."""
+    both ends (w the rate toward the end); as soon as one is below ``enough``, that one.
+    A forecast, not a bound: the quiet path checks its steps after."""
     best = math.inf
+    sqrt = math.sqrt
     for x, u, acc, lo, hi in zip(q, v, a, lower, upper):
         A = safety * abs(acc)
         for gap, w in ((hi - x, u), (x - lo, -u)):
             if gap == math.inf:
                 continue
-            if gap <= 0.0:
-                return 0.0
             if A > 0.0:
-                disc = math.sqrt(w * w + 2.0 * A * gap)
+                disc = sqrt(w * w + 2.0 * A * gap) if gap > 0.0 else abs(w)
                 t = 2.0 * gap / (w + disc) if w > 0.0 else (disc - w) / A
             elif w > 0.0:
                 t = gap / w
@@ -154,6 +157,8 @@ def quiet_time(q: list, v: list, a: list, lower: list, upper: list, safety: floa
                 continue
             if t < best:
                 best = t
+                if t < enough:
+                    return t
     return best
 
 
@@ -332,41 +337,54 @@ class _Levels:
 
 
 class _Clearance:
-    """The contacts' clearance: the least distance of the pairs that may touch (the
-    contact sensors' pairs) less their margins, and how long the tube's motion keeps
-    it.  Every point of the tube moves at most at ``lever * sum_j |dpsi_j|`` (the base
-    is welded, every fold a hinge; ``lever`` the tube's length plus 4 R0 bounds every
-    point's distance from every hinge), so two points close in at most at twice that."""
+    """The contacts' clearance: the distance less the margin of each pair that may touch
+    (the contact sensors' pairs), and how long the tube's motion keeps them apart.  The
+    base is welded and every fold a hinge, so only the folds between two segments move
+    one against the other: a point of segment b moves against segment a (a < b) at most
+    at ``sum_{a <= j < b} |dpsi_j| ((b - j) L + 2 R0)`` (its distance from fold j's hinge,
+    which lies up to R0 off the axis), and against the ground at the same sum over every
+    fold before it; times CLEARANCE_SAFETY."""
 
     def __init__(self, model, zfold: ZFold) -> None:
         import mujoco
 
-        gid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"segment{k}") for k in range(1, zfold.segments + 1)]
-        pairs = [(gid[a - 1], gid[b - 1]) for a, b in segment_pairs(zfold.segments)]
+        n, nf, L, R = zfold.segments, zfold.folds, zfold.segment_length, zfold.radius
+        gid = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, f"segment{k}") for k in range(1, n + 1)]
+
+        def lever(a: int, b: int) -> list:  # the folds (1-based j joins segments j, j+1) moving b against a
+            return [((b - j) * L + 2.0 * R) * CLEARANCE_SAFETY if a <= j < b else 0.0 for j in range(1, nf + 1)]
+
+        pairs = [(gid[a - 1], gid[b - 1], lever(a, b)) for a, b in segment_pairs(n)]
         if zfold.ground == "plane":
             ground = mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "ground")
-            pairs += [(ground, g) for g in gid[1:]]
-        self.pairs = [(a, b, float(model.geom_margin[a] + model.geom_margin[b])) for a, b in pairs]
-        self.rate = 2.0 * CLEARANCE_SAFETY * (zfold.segments * zfold.segment_length + 4.0 * zfold.radius)
-        self.far = 10.0 * zfold.segments * zfold.segment_length
+            pairs += [(ground, gid[k - 1], lever(1, k)) for k in range(2, n + 1)]
+        self.pairs = [(a, b, float(model.geom_margin[a] + model.geom_margin[b])) for a, b, _ in pairs]
+        self.levers = np.array([w for _, _, w in pairs]).T  # (folds, pairs)
+        self.far = 10.0 * n * L
 
-    def gap(self, model, data) -> float:
-        """The least distance less the margin [m] over the pairs at the data's positions
-        (its kinematics computed here)."""
+    def gaps(self, model, data) -> np.ndarray:
+        """Each pair's distance less its margin [m] at the data's positions (its
+        kinematics computed here)."""
         import mujoco
 
         mujoco.mj_kinematics(model, data)
-        dist = mujoco.mj_geomDistance
-        far = self.far
-        return min(dist(model, data, a, b, far, None) - margin for a, b, margin in self.pairs)
+        dist, far = mujoco.mj_geomDistance, self.far
+        return np.array([dist(model, data, a, b, far, None) - margin for a, b, margin in self.pairs])
 
-    def rows(self, gap: float, h: float, speed0: float, speeds: np.ndarray) -> int:
-        """How many leading steps of h [s] the gap [m] covers: the tube's rate sums at
-        the steps' ends ``speeds`` (sum_j |dpsi_j|), speed0 at the first's start; a
-        step closes in at most at the larger of its ends' (times the safety factor)."""
-        ends = np.concatenate([[speed0], speeds])
-        closing = np.cumsum(np.maximum(ends[:-1], ends[1:])) * (h * self.rate)
-        return int(np.searchsorted(closing, gap, side="left"))
+    def forecast(self, gaps: np.ndarray, h: float, v: list) -> float:
+        """The steps of h [s] the gaps cover at the folds' present rates v."""
+        rates = np.abs(np.asarray(v)) @ self.levers * h
+        with np.errstate(divide="ignore"):
+            return float(np.min(gaps / rates))
+
+    def rows(self, gaps: np.ndarray, h: float, v0: np.ndarray, V: np.ndarray) -> int:
+        """How many leading steps of h [s] the gaps cover: the folds' rates v0 at the
+        first's start and V (steps, folds) at the steps' ends; a step closes a pair at
+        most at the larger of its ends' bounds."""
+        rates = np.abs(np.vstack([v0[None, :], V])) @ self.levers
+        closing = np.cumsum(np.maximum(rates[:-1], rates[1:]), axis=0) * h
+        ok = (closing < gaps).all(axis=1)
+        return ok.size if ok.all() else int(np.argmin(ok))
 
 
 class _Column:
@@ -384,13 +402,15 @@ class _Column:
             self.blocks.append(np.array(self.rows, dtype=float))
             self.rows.clear()
 
-    def block(self, values: np.ndarray) -> None:
+    def block(self, values) -> None:
+        """Rows as an array, or a function that gives them (called at the end)."""
         self._flush()
         self.blocks.append(values)
 
     def array(self) -> np.ndarray:
         self._flush()
-        return np.concatenate(self.blocks) if len(self.blocks) > 1 else self.blocks[0]
+        blocks = [b() if callable(b) else b for b in self.blocks]
+        return np.concatenate(blocks) if len(blocks) > 1 else blocks[0]
 
 
 def _impact(model, data, j: int, restitution: float) -> float:
@@ -843,34 +863,43 @@ class _Quiet:
         self.start = np.empty((1, n))
         self.warm = np.empty((1, model.nv))
         self.clearance = _Clearance(model, run.zfold) if run.contact else None
-        self.cap = 16  # the most steps of the next rollout: doubles after a rollout kept whole, halves otherwise
+        self.wait = self.backoff = 0  # careful steps before the clearance is measured again, and their number
+        self.cap = 32  # the most steps of the next rollout: halves after one that gave back most, else doubles
 
     def possible(self) -> bool:
         """Whether the quiet path may run now: no gas, no substeps, no fold at rest on its stop."""
         run = self.run
         return not run.gas and not run.fine and run.ncon == 0 and not any(run.resting)
 
-    def horizon(self) -> tuple[int, float]:
-        """(the steps foreseen quiet, the contacts' clearance [m] now, inf without)."""
+    def horizon(self) -> tuple[int, Optional[np.ndarray]]:
+        """(the steps foreseen quiet, the contacts' clearances [m] now, None without).
+        After a forecast of too few, the next ones wait a few careful steps (one more
+        after each such forecast in a row, at most QUIET_WAIT)."""
+        if self.wait:
+            self.wait -= 1
+            return 0, None
         run, data = self.run, self.run.data
         nf, h = run.nf, run.h
+        enough = QUIET_MIN * h
         q, v = data.qpos[:nf].tolist(), data.qvel[:nf].tolist()
-        T = quiet_time(q, v, data.qacc[:nf].tolist(), run.levels.lower, run.levels.upper)
-        if run.until == "deployed":  # no further than the deployment can come (the last fold's reaching 0)
-            last = [i for i, x in enumerate(run.deployed.zero_times) if math.isnan(x)]
-            if last:
-                acc = data.qacc[:nf].tolist()
-                reach = max(quiet_time([q[i]], [v[i]], [acc[i]], [0.0 if q[i] > 0 else -math.inf],
-                                       [math.inf if q[i] > 0 else 0.0]) for i in last)
-                T = min(T, reach + 2.0 * h)
+        a = data.qacc[:nf].tolist()
+        T = quiet_time(q, v, a, run.levels.lower, run.levels.upper, enough=enough)
+        if T >= enough and run.until == "deployed" and run.deployed.undeployed == 1:
+            i = next(k for k, x in enumerate(run.deployed.zero_times) if math.isnan(x))
+            up = q[i] > 0.0  # no further than the last fold's deployment can come
+            reach = quiet_time([q[i]], [v[i]], [a[i]], [0.0 if up else -math.inf], [math.inf if up else 0.0])
+            T = min(T, reach + 2.0 * h)
         K = min(self.cap, int(T / h) if T < math.inf else QUIET_MAX)
-        gap = math.inf
+        gaps = None
         if self.clearance is not None and K >= QUIET_MIN:
-            gap = self.clearance.gap(self.model, data)
-            speed = sum(abs(x) for x in v) * self.clearance.rate * h
-            if speed > 0.0:
-                K = min(K, int(gap / speed))
-        return K, gap
+            gaps = self.clearance.gaps(self.model, data)
+            K = min(K, int(min(self.clearance.forecast(gaps, h, v), QUIET_MAX)))
+        if K < QUIET_MIN:
+            self.backoff = min(self.backoff + 1, QUIET_WAIT)
+            self.wait = self.backoff
+        else:
+            self.backoff = 0
+        return K, gaps
 
     def turn(self) -> Optional[bool]:
         """Quiet steps: None if too few are foreseen (the careful path takes the next),
@@ -878,7 +907,7 @@ class _Quiet:
         import mujoco
 
         run, model, data = self.run, self.model, self.run.data
-        K, gap = self.horizon()
+        K, gaps = self.horizon()
         if K < QUIET_MIN:
             return None
         h, nf, spec = run.h, run.nf, run.spec
@@ -887,24 +916,23 @@ class _Quiet:
         start, warm = self.start, self.warm
         mujoco.mj_getState(model, data, start[0], spec)
         warm[0] = data.qacc_warmstart
-        t_start = float(data.time)
-        q_start, v_start = data.qpos[:nf].copy(), data.qvel[:nf].copy()
-        w_start = run._law_work()
         _moved(data)
         states, sensors = self.states[:, :K], self.sensors[:, :K]
         self.rollout.rollout([model], [data], start, None, skip_checks=True, nstep=K, initial_warmstart=warm,
                              state=states, sensordata=sensors)
-        self.run.quiet_calls += 1
+        run.quiet_calls += 1
         S, D = states[0], sensors[0]
         t1 = S[:, 0]
-        Q, V = S[:, self.q], S[:, self.v]
+        Q = S[:, self.q]
+        t_start = float(start[0, 0])
         # the steps kept: each within its folds' brackets ...
         n_in = run.levels.rows_inside(Q)
-        # ... in MuJoCo's time (a warning stops a rollout) ...
-        good = np.abs(t1 - (t_start + h * np.arange(1, K + 1))) <= 1e-9 * (1.0 + abs(t_start)) + K * 1e-15
-        n_ok = K if good.all() else int(np.argmin(good))
+        # ... in MuJoCo's time (a warning stops a rollout, its last rows repeat the state) ...
+        n_ok = K
+        if not float(t1[-1]) - t_start > (K - 0.5) * h:
+            n_ok = int(np.argmin(np.diff(np.concatenate([[t_start], t1])) > 0.5 * h))
         if self.clearance is not None:  # ... within the contacts' clearance, no contact sensed
-            n_ok = min(n_ok, self.clearance.rows(gap, h, float(np.abs(v_start).sum()), np.abs(V).sum(axis=1)))
+            n_ok = min(n_ok, self.clearance.rows(gaps, h, start[0, self.v], S[:, self.v]))
             touched = (D[:, run.contacts.adr] > 0.0).any(axis=1)
             if touched.any():
                 n_ok = min(n_ok, int(np.argmax(touched)))
@@ -913,16 +941,19 @@ class _Quiet:
         deployed, until = run.deployed, run.until
         found = []  # (step, time, fold) of the deployments
         if n and not deployed.done:
+            start_sign = run.start_sign
             for i in range(nf):
                 if math.isnan(deployed.zero_times[i]):
                     col = Q[:n, i]
-                    cross = (col == 0.0) | (np.signbit(col) != (run.start_sign[i] < 0))
-                    if cross.any():
-                        r = int(np.argmax(cross))
-                        q0, v0 = (q_start[i], v_start[i]) if r == 0 else (Q[r - 1, i], V[r - 1, i])
-                        t0 = t_start if r == 0 else float(t1[r - 1])
+                    cross = np.signbit(col) != (start_sign[i] < 0)
+                    cross |= col == 0.0
+                    r = int(np.argmax(cross))
+                    if cross[r]:
+                        before = S[r - 1] if r else start[0]
+                        t0 = float(before[0])
                         dt = float(t1[r]) - t0
-                        root = hermite_root(float(q0), float(col[r]), dt * float(v0), dt * float(V[r, i]))
+                        root = hermite_root(float(before[self.q][i]), float(col[r]), dt * float(before[self.v][i]),
+                                            dt * float(S[r, self.v][i]))
                         found.append((r, t0 + dt * root, i))
         # the step at which every fold has deployed (-1: before these)
         all_row = -1 if deployed.done else (max(r for r, _, _ in found) if len(found) == deployed.undeployed
@@ -930,44 +961,37 @@ class _Quiet:
         stop, done = n, False
         if until == "deployed" and all_row is not None:
             stop, done = all_row + 1, True
-        past = np.nonzero(t1[:stop] > run.t_max)[0]
-        if past.size and past[0] + 1 < stop:
-            stop, done = int(past[0]) + 1, False
-        if until == "settled":
-            for r in range(stop):
-                t0r = t_start if r == 0 else float(t1[r - 1])
-                kin_end = (lambda r=r: float(D[r + 1, run.a_kin])) if r + 1 < K else (lambda: _kinetic(model, data))
-                if run._settled(t0r, float(t1[r]), Q[r].tolist(), kin_end, float(D[r, run.a_kin]),
-                                all_row is not None and r >= all_row):
-                    stop, done = r + 1, True
-                    break
+        if stop and float(t1[stop - 1]) > run.t_max:
+            past = int(np.argmax(t1[:stop] > run.t_max)) + 1
+            if past < stop:
+                stop, done = past, False
+        if until == "settled" and stop:
+            r = self._settled(stop, all_row, S, D)
+            if r is not None:
+                stop, done = r + 1, True
         for r, t, i in sorted(found):
             if r < stop:
                 deployed.update(t, [i])
         # the step that crosses a level (MuJoCo's step as the careful path would take it) goes on there
         again = n_in < n_ok and stop == n and not done
+        waste = K - stop - (1 if again else 0)
+        self.cap = max(QUIET_MIN, self.cap // 2) if waste > K // 2 else min(QUIET_MAX, 2 * self.cap)
         if stop == 0 and not again:  # nothing kept: back to the start, the careful path next
             mujoco.mj_setState(model, data, start[0], spec)
             _moved(data)
-            self.cap = max(QUIET_MIN, self.cap // 2)
             return None
         if stop:
-            self._keep(stop, t_start, q_start, v_start, w_start, S, D)
-        self.cap = min(QUIET_MAX, self.cap * 2) if stop == K else max(QUIET_MIN, self.cap // 2)
+            self._keep(stop, S, D)
         run.steps += stop
         run.quiet_steps += stop
         run.ncon = 0 if self.clearance is not None else data.ncon
         if again:
-            if stop:
-                run.state[:] = S[stop - 1]
-                t0, q0, v0 = float(t1[stop - 1]), Q[stop - 1].tolist(), V[stop - 1].tolist()
-                w_law = float(S[stop - 1][self.work].sum()) if run.plugin else run.law_work_cb
-            else:
-                run.state[:] = start[0]
-                t0, q0, v0, w_law = t_start, q_start.tolist(), v_start.tolist(), w_start
+            before = S[stop - 1] if stop else start[0]
+            run.state[:] = before
+            w_law = float(before[self.work].sum()) if run.plugin else run.law_work_cb
             mujoco.mj_setState(model, data, S[stop], spec)
             data.sensordata[:] = D[stop]  # the sensors of the step's start, as mj_step leaves them
-            return run.finish(t0, q0, v0, w_law, h)
+            return run.finish(float(before[0]), before[self.q].tolist(), before[self.v].tolist(), w_law, h)
         if stop < K:  # the data at the last step kept
             mujoco.mj_setState(model, data, S[stop - 1], spec)
             _moved(data)
@@ -979,33 +1003,78 @@ class _Quiet:
             run.progress(min(t_end / run.t_max, 1.0), t_end)
         return False
 
-    def _keep(self, n: int, t_start: float, q_start, v_start, w_start: float, S: np.ndarray, D: np.ndarray) -> None:
-        """The record of the first n steps of the rollout (states S, sensors D)."""
+    def _settled(self, n: int, all_row: Optional[int], S: np.ndarray, D: np.ndarray) -> Optional[int]:
+        """The first of the n steps (states S, sensors D) after which the run has
+        settled (the careful path's test, :meth:`Runner._settled`, step by step), or None;
+        all_row: the step by which every fold has deployed (None: not by the n-th)."""
+        run = self.run
+        K = S.shape[0]
+        Q = S[:n, self.q]
+        kin = D[:n, run.a_kin]  # the kinetic energy at each step's start
+        if run.settling is not None:  # only where every fold lies within the band can it have settled
+            if all_row is None:
+                return None
+            reach = run.tol + (run.zfold.phi_reg if run.settling.gravity else 0.0)
+            rows = np.nonzero(np.all(np.abs(0.5 * Q) <= reach, axis=1))[0]
+            t1 = S[:n, 0]
+            for r in rows[rows >= all_row].tolist():
+                t0 = float(S[r - 1, 0]) if r else float(self.start[0, 0])
+                end = (lambda r=r: float(D[r + 1, run.a_kin])) if r + 1 < K else (lambda: _kinetic(self.model,
+                                                                                                run.data))
+                if run._settled(t0, float(t1[r]), Q[r].tolist(), end, float(kin[r]), True):
+                    return r
+            return None
+        # at rest: the kinetic energy at the steps' starts below the band's for a time scale
+        t0 = np.concatenate([self.start[0, :1], S[:n - 1, 0]])
+        above = kin > run.band
+        last = np.maximum.accumulate(np.where(above, np.arange(n), -1))  # the last step above, up to each
+        carry = run.calm_since
+        first = np.where(last >= 0, np.minimum(last + 1, n - 1), 0)  # each step's calm run's first step
+        since = t0[first]
+        if not math.isnan(carry):
+            since = np.where(last < 0, carry, since)
+        # the test holds at a calm step after its run's first (or carried) one, a time scale on
+        later = (np.arange(n) > first) | ((last < 0) & (not math.isnan(carry)))
+        hit = ~above & later & (t0 - since >= run.window)
+        if hit.any():
+            r = int(np.argmax(hit))
+            run.settle_time = float(since[r])
+            return r
+        run.calm_since = math.nan if above[-1] else float(since[-1] if not (last[-1] < 0 and math.isnan(carry))
+                                                           else t0[0])
+        return None
+
+    def _keep(self, n: int, S: np.ndarray, D: np.ndarray) -> None:
+        """The record of the first n steps of the rollout (states S, sensors D), the
+        histories' columns taken from them at the end."""
         run = self.run
         c = run.cols
-        t1 = S[:n, 0]
-        Q, V = S[:n, self.q], S[:n, self.v]
-        c["t"].block(np.concatenate([[t_start], t1[:-1]]))
-        c["q"].block(np.vstack([q_start[None, :], Q[:-1]]))
-        c["v"].block(np.vstack([v_start[None, :], V[:-1]]))
-        c["e"].block(D[:n][:, run.picked])
+        S = np.concatenate([self.start, S[:n]])  # the steps' starts and the last one's end
+        D = D[:n].copy()
+        q, v, picked = self.q, self.v, run.picked
+        c["t"].block(lambda: S[:-1, 0])
+        c["q"].block(lambda: S[:-1, q])
+        c["v"].block(lambda: S[:-1, v])
+        c["e"].block(lambda: D[:, picked])
+        loss = run.impact_loss
         if run.plugin:
-            work = S[:n][:, self.work].sum(axis=1)
-            w_law = np.concatenate([[w_start], work[:-1]])
-            c["m"].block(S[:n][:, self.moment])
-        else:
-            Q0 = np.vstack([q_start[None, :], Q[:-1]])
-            m_all = run.callback.moments(np.vstack([q_start[None, :], Q]))
-            m0, m1 = m_all[:-1], m_all[1:]
-            step_work = (0.5 * (m0 + m1) * (Q - Q0)).sum(axis=1).tolist()
+            work = self.work
+            c["w"].block(lambda: np.column_stack([S[:-1][:, work].sum(axis=1), np.full(n, loss)]))
+            moment = self.moment
+            c["m"].block(lambda: S[1:][:, moment])
+        else:  # the law's work by the trapezoidal rule, step after step as the careful path
+            Q = S[:, q]
+            m_all = run.callback.moments(Q)
+            step_work = (0.5 * (m_all[:-1] + m_all[1:]) * (Q[1:] - Q[:-1])).sum(axis=1).tolist()
             w_law = np.empty(n)
             lw = run.law_work_cb
             for r, x in enumerate(step_work):
                 w_law[r] = lw
                 lw -= x
             run.law_work_cb = lw
-            c["m"].block(m1)
-        c["w"].block(np.column_stack([w_law, np.full(n, run.impact_loss)]))
-        c["p"].block(np.tile(np.asarray(run.p_now, dtype=float), (n, 1)))
+            c["w"].block(np.column_stack([w_law, np.full(n, loss)]))
+            c["m"].block(m_all[1:])
+        p = np.asarray(run.p_now, dtype=float)
+        c["p"].block(lambda: np.tile(p, (n, 1)))
         if run.contacts.names:
-            run.contacts.add_rows(c["t"].blocks[-1], D[:n])
+            run.contacts.add_rows(S[:-1, 0], D)
