@@ -16,7 +16,11 @@ runner, its books, against the planar master.
   it comes to rest straight, the base carrying it;
 * tilted folds: out-of-plane motion, the energy balanced;
 * the scene's [mujoco] group, the MJCF (it loads in MuJoCo on its own), `tubefold
-  deploy --engine mujoco --mjcf`, and a bad FMU path.
+  deploy --engine mujoco --mjcf`, and a bad FMU path;
+* the quiet path (the steps where nothing can happen in one rollout) gives the careful
+  path's steps and records to the bit, in every kind of scene, and takes most steps;
+  the cubic Hermite interpolant's first root; the book's kinetic energy is the
+  recorded state's; the gas's table times and the choke's end end steps.
 
 Skips without mujoco or a C compiler.
 """
@@ -304,3 +308,95 @@ def test_build_mujoco_plugin_command(tmp_path, capsys):
     assert main(["build-mujoco-plugin", "--out", str(tmp_path)]) == 0
     built = capsys.readouterr().out.strip()
     assert built == str(tmp_path / "libtubefold_fmu_joint.so") and (tmp_path / "libtubefold_fmu_joint.so").is_file()
+
+
+# ---------------------------------------------------------------------- the quiet path
+HISTORIES = ("t", "psi", "dpsi", "moments", "kinetic", "potential", "law_work", "constraint_work", "damping_work",
+             "impact_loss", "base_force", "base_torque", "tip_velocity", "ground_force", "pressure")
+
+
+@pytest.mark.parametrize("name, scene, step, kw, share", [
+    ("damped, deployed", dict(damping=0.5, **PLANAR), 8e-4, dict(until="deployed"), 0.45),
+    ("damped, settled", dict(damping=0.5, **PLANAR), 4e-4, {}, 0.85),
+    ("undamped, two impacts", PLANAR, 4e-4, {}, 0.6),
+    ("contact", {}, 1e-4, {}, 0.4),
+    ("tilted, damped, settled", dict(damping=0.5, fold_tilts=(0.2, -0.15, 0.1), **PLANAR), 4e-4, {}, 0.8),
+    ("callback", dict(events="stages", **PLANAR), 2e-4, dict(law="callback"), 0.9),
+])
+def test_the_quiet_path_takes_the_careful_steps_to_the_bit(plugin, native_fmu, name, scene, step, kw, share):
+    """Where no fold can reach a breakpoint or a stop and no contact can begin, MuJoCo's
+    steps run in one rollout: the same steps, events, times and records as one step at a
+    time, to the bit; and the rollouts take at least ``share`` of the steps (with
+    contact, the steps in contact are the careful path's)."""
+    z = ZFold(**scene)
+    fmu = {} if kw.get("law") == "callback" else {"fmu": native_fmu}
+    careful = deploy(z, step, quiet=False, **fmu, **kw)
+    quiet = deploy(z, step, **fmu, **kw)
+    assert careful.quiet_steps == 0 and quiet.quiet_steps > share * quiet.steps, (quiet.quiet_steps, quiet.steps)
+    for key in HISTORIES:
+        np.testing.assert_array_equal(getattr(quiet, key), getattr(careful, key), err_msg=key)
+    np.testing.assert_array_equal(quiet.zero_times, careful.zero_times)
+    assert (quiet.steps, quiet.event_steps, quiet.impacts) == (careful.steps, careful.event_steps, careful.impacts)
+    assert quiet.settle_time == careful.settle_time or (math.isnan(quiet.settle_time)
+                                                        and math.isnan(careful.settle_time))
+    assert quiet.contacts == careful.contacts
+
+
+def test_hermite_root_is_the_first_root():
+    from tubefold.deploy.engines.mujoco import hermite_root
+
+    def f(s, p0, p1, m0, m1):
+        s2, s3 = s * s, s * s * s
+        return (2 * s3 - 3 * s2 + 1) * p0 + (s3 - 2 * s2 + s) * m0 + (-2 * s3 + 3 * s2) * p1 + (s3 - s2) * m1
+
+    rng = np.random.default_rng(7)
+    grid = np.linspace(0.0, 1.0, 20001)
+    for _ in range(2000):
+        p0 = rng.uniform(-1, 1) * 10 ** rng.uniform(-12, 0)
+        p1 = -math.copysign(rng.uniform(0, 1) * 10 ** rng.uniform(-6, 0), p0)
+        m0, m1 = rng.uniform(-3, 3, 2)
+        s = hermite_root(p0, p1, m0, m1)
+        values = f(grid, p0, p1, m0, m1)
+        first = grid[np.argmax(np.sign(values) != np.sign(p0))]  # the first grid point past the first root
+        assert 0.0 < s <= first and abs(f(s, p0, p1, m0, m1)) <= 4e-15 * max(1.0, abs(m0), abs(m1))
+    # a fold just past a breakpoint that comes back to it at once (it dips below and rises again)
+    s = hermite_root(-2e-12, 1.69e-5, 8.34e-5, 2.94e-3)
+    assert 2e-8 < s < 3e-8
+    assert hermite_root(1.0, 0.0, -1.0, -1.0) == 1.0 and hermite_root(1.0, -1.0, -2.0, -2.0) == 0.5
+
+
+def test_the_books_kinetic_energy_is_the_recorded_states(plugin, native_fmu):
+    """The book's kinetic energy is MuJoCo's 1/2 v.M(q).v at each recorded state (after
+    mj_step MuJoCo 4.1's e_kinetic sensor holds the last RK4 stage's)."""
+    z = ZFold(damping=0.5, **PLANAR)
+    d = deploy(z, 4e-4, fmu=native_fmu, until="deployed")
+    model = mujoco.MjModel.from_xml_string(d.xml)
+    data = mujoco.MjData(model)
+    M = np.zeros((model.nv, model.nv))
+    rows = np.linspace(0, d.t.size - 1, 40).astype(int)
+    T = []
+    for q, v in zip(d.psi[rows], d.dpsi[rows]):
+        data.qpos[:], data.qvel[:] = q, v
+        mujoco.mj_fwdPosition(model, data)
+        mujoco.mj_fullM(model, data, M)
+        T.append(0.5 * v @ M @ v)
+    np.testing.assert_allclose(d.kinetic[rows], T, rtol=1e-12, atol=1e-15)
+
+
+def test_the_gas_events_end_steps(plugin, native_fmu):
+    """The supply table's times and the instant the orifice stops choking end MuJoCo's
+    steps, as they end the planar master's."""
+    from tubefold.deploy.loads import supply_of
+
+    z = ZFold(gas_model="single", start_pressure=10.0, supply="mass-flow", damping=0.5, contact="none",
+              supply_table=((0.0, 1e-3), (0.01234, 4e-3), (0.05, 2e-3)))
+    d = deploy(z, 2e-4, fmu=native_fmu, until="deployed")
+    for t in (0.01234, 0.05):
+        assert np.min(np.abs(d.t - t)) <= 1e-15
+    assert d.gas_events == 2 and d.summary()["gas_events"] == 2
+    z = ZFold(gas_model="single", start_pressure=10.0, supply="orifice", orifice_area=2e-5, damping=0.5,
+              contact="none")
+    d = deploy(z, 2e-4, fmu=native_fmu, until="deployed")
+    p_c = supply_of(z).critical_pressure
+    k = np.argmax(d.gas["p_abs"] >= p_c)
+    assert 0 < k and abs(d.gas["p_abs"][k] - p_c) <= 1e-9 * p_c and d.gas_events >= 1

@@ -529,6 +529,8 @@ class Runner:
         # the histories: t, psi, dpsi at each step's start; the sensors there; (law work there,
         # impact loss); M and p at each step's end (and the start: one row more until the last record)
         self.cols = {k: _Column() for k in ("t", "q", "v", "e", "w", "m", "p")}
+        c = self.cols  # the careful path's rows (the lists stay the columns' own)
+        self.t_rows, self.q_rows, self.v_rows, self.e_rows, self.w_rows = (c[k].rows for k in "tqvew")
         self.gas_rows: list = [self.pressure.row(self.pressure.state)] if self.gas else []
         self.cols["p"].rows.append(list(self.p_now))
         self.impacts, self.impact_loss, self.event_steps, self.steps = 0, 0.0, 0, 0
@@ -576,15 +578,15 @@ class Runner:
                 cb.__exit__()
 
     def _law_work(self) -> float:
-        return float(self.data.plugin_state[self.work_s].sum()) if self.plugin else self.law_work_cb
+        return sum(self.data.plugin_state[self.work_s].tolist()) if self.plugin else self.law_work_cb
 
     def _record(self, t: float, q: list, v: list, w_law: float) -> None:
-        c, sd = self.cols, self.data.sensordata
-        c["t"].rows.append(t)
-        c["q"].rows.append(q)
-        c["v"].rows.append(v)
-        c["e"].rows.append(sd[self.picked].tolist())
-        c["w"].rows.append((w_law, self.impact_loss))
+        sd = self.data.sensordata
+        self.t_rows.append(t)
+        self.q_rows.append(q)
+        self.v_rows.append(v)
+        self.e_rows.append(sd[self.picked].tolist())
+        self.w_rows.append((w_law, self.impact_loss))
         if self.contacts.names:
             self.contacts.add(t, sd)
 
@@ -606,7 +608,7 @@ class Runner:
         ncon0 = self.ncon
         q0 = qpos_v.tolist()
         v0 = qvel_v.tolist()
-        w_law = float(ps_v[self.work_s].sum()) if plugin else self.law_work_cb
+        w_law = sum(ps_v[self.work_s].tolist()) if plugin else self.law_work_cb
         gas = self.gas
         if gas:  # the pressure over the step: the gas's, extrapolated to the step's middle
             k = 0.5 * hs / self.h_prev if self.h_prev else 0.0
@@ -707,11 +709,12 @@ class Runner:
             self.law_work_cb -= sum(0.5 * (a + b) * (x - y) for a, b, x, y in zip(m0, m_end, q_end, q0))
         self.cols["m"].rows.append(m_end)  # M at the step's end, the approach side at an event (the planar record)
         resting = self.resting
-        for i in range(nf):
-            if resting[i] and abs(q1[i]) < math.pi - 0.01:
-                resting[i] = False
-                model.jnt_limited[i] = 0
-                self.recent[i] = []
+        if True in resting:
+            for i in range(nf):
+                if resting[i] and abs(q1[i]) < math.pi - 0.01:
+                    resting[i] = False
+                    model.jnt_limited[i] = 0
+                    self.recent[i] = []
         t1 = data.time
         if gas:
             if not gas_done:  # the gas over the step, the folds' volumes from the angles at its ends
@@ -720,13 +723,15 @@ class Runner:
                 self.p_prev, self.p_now, self.h_prev = self.p_now, p1, t1 - t0
                 if self.choke is not None:
                     self.choke = pr.indicator(pr.state)
-            if t1 >= self.gas_time * (1.0 - 1e-12):
+            if t1 >= self.gas_time * (1.0 - 1e-12):  # the step has ended at the table's time
                 self.gas_time = pr.next_time(t1)
+                self.gas_events += 1
             self.gas_rows.append(pr.row(pr.state))
-        self.cols["p"].rows.append(list(self.p_now))
+        self.cols["p"].rows.append(self.p_now)  # (a new list at each of the gas's steps, never changed)
         # finer while contacts are on and the tube moves (at rest on them: the full step)
-        self.ncon = data.ncon
-        self.fine = self.contact and data.ncon > 0 and float(data.sensordata[self.a_kin]) > CONTACT_REST * self.e_scale
+        if self.contact:
+            self.ncon = data.ncon
+            self.fine = data.ncon > 0 and float(data.sensordata[self.a_kin]) > CONTACT_REST * self.e_scale
         deployed = self.deployed
         if not deployed.done:
             dt = t1 - t0
@@ -740,7 +745,7 @@ class Runner:
         if self.until == "settled" and self._settled(t0, t1, q1, lambda: _kinetic(model, data),
                                                      float(data.sensordata[self.a_kin]), deployed.done):
             return True
-        if self._past(t1, q1):
+        if t1 > self.t_max and self._past(t1, q1):
             return True
         if self.progress is not None and self.steps % self.progress_every == 0:
             self.progress(min(t1 / self.t_max, 1.0), t1)
@@ -988,7 +993,7 @@ class _Quiet:
         if again:
             before = S[stop - 1] if stop else start[0]
             run.state[:] = before
-            w_law = float(before[self.work].sum()) if run.plugin else run.law_work_cb
+            w_law = sum(before[self.work].tolist()) if run.plugin else run.law_work_cb
             mujoco.mj_setState(model, data, S[stop], spec)
             data.sensordata[:] = D[stop]  # the sensors of the step's start, as mj_step leaves them
             return run.finish(float(before[0]), before[self.q].tolist(), before[self.v].tolist(), w_law, h)
