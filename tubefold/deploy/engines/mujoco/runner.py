@@ -6,8 +6,8 @@ Two paths, with the same outcome:
 * **careful**: one ``mj_step`` per turn, and after it
 
   - *the stops* (``stops = "impact"``): a step after which a fold is past |psi| = pi
-    is taken again, cut at the instant the fold reaches its stop (the root of the cubic
-    Hermite interpolant of psi over the full step), and the fold's relative rate is
+    is taken again, cut at the instant the fold reaches its stop (the first root of the
+    cubic Hermite interpolant of psi over the full step), and the fold's relative rate is
     reversed by a Newton impact with the z-fold's restitution and MuJoCo's mass matrix,
     as the planar master does; MuJoCo's joint limits are off.  A fold that strikes its
     stop at every step (a restitution below 1 that has let it come to rest on it) is
@@ -27,9 +27,11 @@ Two paths, with the same outcome:
   ``mujoco.rollout`` (MuJoCo's steps in C, their states and sensors recorded), and
   checked after: the first step that ends outside its fold's bracket, or that the
   contacts' clearance no longer covers, and those after it are given back (the data set
-  to the state before it) for the careful path.  K comes from the folds' angles, rates
-  and accelerations (:func:`quiet_time`); the steps kept are the careful path's, to the
-  bit, and so is the record (the energy book's quadratures take every step).
+  to the state before it) for the careful path, which cuts a crossing step from the
+  rollout's end of it.  K comes from the folds' angles, rates and accelerations
+  (:func:`quiet_time`) and the contacts' clearance; the steps kept are the careful
+  path's, to the bit, and so is the record (the energy book's quadratures take every
+  step).
 
 The book: MuJoCo's kinetic and potential energy, the law's work from the plugin's state
 (the callback's by the trapezoidal rule here), the work of the constraints and the
