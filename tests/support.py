@@ -9,7 +9,10 @@
 * TubeKinkNative.fmu: `NATIVE_VR` (value references), `native_joint_law` (the library's
   law for the FMU's parameters), `compile_native_host` / `run_native_host` (the C
   master tests/native_host/host.c, natively or with mingw-w64 for Wine),
-  `native_guid`.
+  `native_guid`;
+* TubeGas.fmu: `GAS_CASES` (the tests' parameter sets), `gas_parameters` (the FMU's
+  defaults and changes), `gas_volume` (the library's ControlVolume of them),
+  `gas_start_values`.
 """
 from __future__ import annotations
 
@@ -27,8 +30,8 @@ DATA = Path(__file__).resolve().parent / "data"
 __all__ = ["DATA", "read_reference", "rel_error", "FMU", "open_fmu", "FMU_OUTPUTS", "FMU_DEFAULTS", "FMU_RTOL",
            "FMI2_DISCARD", "FMI2_ERROR", "fmu_value_references", "kink_law", "fmu_reference", "assert_close",
            "unzip_fmu", "FMUInstance", "NATIVE_VR", "NATIVE_OUTPUTS", "native_joint_law", "native_outputs",
-           "compile_native_host",
-           "run_native_host", "native_guid", "HOST_C"]
+           "compile_native_host", "aarch64_runner", "within_ulps", "AARCH64_CC", "run_native_host", "native_guid",
+           "HOST_C", "GAS_CASES", "gas_parameters", "gas_volume", "gas_start_values"]
 
 #: Digits of the mpmath arithmetic that compares a result with a reference string.
 _COMPARE_DPS = 40
@@ -93,8 +96,8 @@ def open_fmu(path: str | Path, unzipdir: str | Path | None = None) -> FMU:
 # value references from the one table of FMU variables, the library's reference values of
 # the FMU's outputs, and FMU2Slave instances through fmpy.
 
-#: the FMU's outputs, in value-reference order
-FMU_OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi")
+#: the FMUs' outputs, in value-reference order (V and dV_dphi after the parameters)
+FMU_OUTPUTS = ("M", "Q", "delta", "M_star", "Q_star", "dM_dphi", "V", "dV_dphi")
 #: the default parameters of the FMU (the paper's experiment)
 FMU_DEFAULTS = dict(p=6900.0, R0=0.03, L=1.38, partition=0, phi_reg=1e-3)
 #: relative tolerance of the FMU against the library (with an absolute floor, see assert_close)
@@ -102,12 +105,12 @@ FMU_RTOL = 1e-9
 FMI2_DISCARD, FMI2_ERROR = 2, 3
 
 
-def fmu_value_references(native: bool = False) -> dict[str, int]:
-    """{name: value reference} of TubeKink.fmu's variables (TubeKinkNative.fmu's with
-    ``native``: the whole table of fmu_src/models/TubeKink/variables.py)."""
-    from tubefold.fmu_src.models.TubeKink.variables import PYTHONFMU_VARIABLES, VARIABLES
+def fmu_value_references() -> dict[str, int]:
+    """{name: value reference} of the variables of both FMUs of the kink model (the one
+    table of fmu_src/models/TubeKink/variables.py)."""
+    from tubefold.fmu_src.models.TubeKink.variables import VARIABLES
 
-    return {v.name: v.value_reference for v in (VARIABLES if native else PYTHONFMU_VARIABLES)}
+    return {v.name: v.value_reference for v in VARIABLES}
 
 
 @lru_cache(maxsize=None)
@@ -120,8 +123,9 @@ def kink_law(p: float, R0: float, L: float, partition: int, method: str = "table
 
 
 def fmu_reference(phi, p=6900.0, R0=0.03, L=1.38, partition=0, phi_reg=1e-3, method="table") -> dict:
-    """The FMU's outputs from the library, made here from tubefold.KinkLaw: the law at
-    |phi|, the ramp below phi_reg, the symmetries (M, M* odd; the rest even)."""
+    """The FMU's outputs from the library, made here from tubefold.KinkLaw (p > 0): the
+    law at |phi|, the ramp up to phi_reg, the symmetries (M, M*, dV/dphi odd; the rest
+    even); V of both halves, dV/dphi = -2 M / p of the law (no ramp, Eq. 51)."""
     import math
 
     law = kink_law(p, R0, L, partition, method)
@@ -141,6 +145,8 @@ def fmu_reference(phi, p=6900.0, R0=0.03, L=1.38, partition=0, phi_reg=1e-3, met
         "Q_star": law.force_factor(x) * scale,
         "delta": law.end_displacement(x),
         "dM_dphi": mw * dms,
+        "V": 2.0 * law.volume(x),
+        "dV_dphi": np.where(phi < 0.0, 1.0, -1.0) * 2.0 * law.moment(x) / p,
     }
 
 
@@ -228,9 +234,8 @@ class FMUInstance:
 # ---------------------------------------------------------------------------- TubeKinkNative.fmu
 ROOT = Path(__file__).resolve().parents[1]
 HOST_C = ROOT / "tests" / "native_host" / "host.c"
-NATIVE_VR = fmu_value_references(native=True)  # both FMUs are made from the model's one table
-#: TubeKinkNative.fmu's outputs, in value-reference order (V and dV_dphi after the parameters)
-NATIVE_OUTPUTS = FMU_OUTPUTS + ("V", "dV_dphi")
+NATIVE_VR = fmu_value_references()  # both FMUs are made from the model's one table
+NATIVE_OUTPUTS = FMU_OUTPUTS
 
 
 @lru_cache(maxsize=None)
@@ -276,6 +281,31 @@ def compile_native_host(dest: Path, cc: str = "gcc", flags: tuple[str, ...] = ()
     return exe
 
 
+AARCH64_CC = "aarch64-linux-gnu-gcc"
+AARCH64_SYSROOT = Path("/usr/aarch64-linux-gnu")
+
+
+def aarch64_runner() -> tuple[list[str] | None, str]:
+    """([qemu-aarch64, -L, sysroot], "") to run aarch64-linux programs here, or (None, the
+    reason they cannot run: Debian's gcc-aarch64-linux-gnu, qemu-user)."""
+    import shutil
+
+    if shutil.which(AARCH64_CC) is None:
+        return None, f"{AARCH64_CC} (Debian: gcc-aarch64-linux-gnu) not installed"
+    qemu = shutil.which("qemu-aarch64") or shutil.which("qemu-aarch64-static")
+    if qemu is None:
+        return None, "qemu-aarch64 (Debian: qemu-user) not installed"
+    if not (AARCH64_SYSROOT / "lib" / "ld-linux-aarch64.so.1").is_file():
+        return None, f"no aarch64 C library in {AARCH64_SYSROOT} (Debian: libc6-arm64-cross)"
+    return [qemu, "-L", str(AARCH64_SYSROOT)], ""
+
+
+def within_ulps(a, b, n: int = 4) -> bool:
+    """Every number of ``a`` within ``n`` ulps of the one of ``b`` (scaled by the larger)."""
+    x, y = np.asarray(a, dtype=float), np.asarray(b, dtype=float)
+    return bool(np.all((x == y) | (np.abs(x - y) <= n * np.spacing(np.maximum(np.abs(x), np.abs(y))))))
+
+
 def run_native_host(cmd: list, *args, env: dict | None = None, timeout: float = 300) -> list[str]:
     """Run the host (``cmd``: its command, e.g. [exe, lib, guid] or ["wine", exe, lib, guid])
     with ``args``; its stdout lines.  AssertionError if it fails."""
@@ -285,3 +315,54 @@ def run_native_host(cmd: list, *args, env: dict | None = None, timeout: float = 
                          timeout=timeout)
     assert res.returncode == 0, f"{res.returncode}: {res.stdout[-3000:]}{res.stderr[-3000:]}"
     return res.stdout.splitlines()
+
+
+# ----------------------------------------------------------------------------- TubeGas.fmu
+#: the cases of the TubeGas.fmu tests: parameters beyond the FMU's defaults (an orifice
+#: supply in space, isothermal, from 1 Pa)
+GAS_CASES = {
+    "isothermal-orifice": {},
+    "adiabatic-orifice": dict(thermal=1, T0=250.0, T_s=300.0, p_ambient=101325.0, p_start=101325.0, p_s=250000.0,
+                              A=1.2e-5, Cd=0.9),
+    "isothermal-table": {"supply": 0, "n_table": 4, "t_table[1]": 0.0, "t_table[2]": 0.01, "t_table[3]": 0.02,
+                         "t_table[4]": 0.05, "mdot_table[1]": 1e-3, "mdot_table[2]": 3e-3, "mdot_table[3]": 3e-3,
+                         "mdot_table[4]": 0.0},
+    "adiabatic-table-air": {"thermal": 1, "supply": 0, "R": 287.05, "n_table": 3, "t_table[1]": -0.01,
+                            "t_table[2]": 0.004, "t_table[3]": 0.03, "mdot_table[1]": 2e-3, "mdot_table[2]": 5e-4,
+                            "mdot_table[3]": 4e-3, "m_start": 2e-6, "T_s": 320.0},
+    "adiabatic-constant-monatomic": dict(thermal=1, supply=0, gamma=5.0 / 3.0, R=2077.1, T0=300.0, p_start=50.0),
+}
+
+
+def gas_parameters(**over) -> dict:
+    """The parameters (and the input V) of TubeGas.fmu: its defaults, then ``over``."""
+    from tubefold.fmu_src.models.TubeGas.variables import VARIABLES
+
+    out = {v.name: v.start for v in VARIABLES if v.causality == "parameter" or v.name == "V"}
+    unknown = set(over) - set(out)
+    assert not unknown, unknown
+    out.update(over)
+    return out
+
+
+def gas_volume(params: dict):
+    """tubefold.gas.ControlVolume of TubeGas.fmu's parameters (``gas_parameters``): the
+    library model the FMU must equal."""
+    from tubefold import gas
+    from tubefold.fmu_src.models.TubeGas.variables import THERMAL_MODELS
+
+    g = gas.GasProperties("fmu-gas", params["R"], params["gamma"])
+    if params["supply"] == 0:
+        pts = [(params[f"t_table[{i}]"], params[f"mdot_table[{i}]"]) for i in range(1, params["n_table"] + 1)]
+        supply = gas.MassFlowSupply(pts, temperature=params["T_s"])
+    else:
+        supply = gas.OrificeSupply(params["p_s"], params["T_s"], params["A"], params["Cd"], gas=g)
+    start = {"start_mass": params["m_start"]} if params["m_start"] > 0 else {"start_pressure": params["p_start"]}
+    return gas.ControlVolume(g, THERMAL_MODELS[params["thermal"]], supply, ambient_pressure=params["p_ambient"],
+                             temperature=params["T0"], **start)
+
+
+def gas_start_values(params: dict) -> tuple[dict, dict]:
+    """(reals, integers) of ``params`` for FMU.initialize."""
+    integers = {k: v for k, v in params.items() if k in ("thermal", "supply", "n_table")}
+    return {k: v for k, v in params.items() if k not in integers}, integers

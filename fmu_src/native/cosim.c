@@ -57,16 +57,40 @@ Status cosim_start(CoSim *s, Model *m, double t, const ModelLog *log)
     int changed;
     Status st;
     model_set_time(m, t);
+#ifdef MODEL_COSIM_STEP
+    model_cosim_start(m);
+#endif
     st = event_iteration(s, m, t, &changed, log);
     if (st < STATUS_DISCARD)
         s->started = 1;
     return st;
 }
 
-#if N_CONTINUOUS_STATES == 0
+#if defined(MODEL_COSIM_STEP)
 
-Status cosim_step(CoSim *s, Model *m, double t0, double t1, double *reached, const ModelLog *log)
+Status cosim_step(CoSim *s, Model *m, double t0, double h, double *reached, const ModelLog *log)
 {
+    double t1 = t0 + h;
+    Status st = model_check_domain(m, log);
+    *reached = t0;
+    if (st != STATUS_OK)
+        return st;
+    if (!s->started && (st = cosim_start(s, m, t0, log)) >= STATUS_DISCARD)
+        return st;
+    if (s->terminate)
+        return STATUS_OK;
+    if ((st = model_cosim_step(m, t0, h, log)) != STATUS_OK)
+        return st; /* STATUS_DISCARD: the model is where it was at t0 */
+    model_set_time(m, t1);
+    *reached = t1;
+    return STATUS_OK;
+}
+
+#elif N_CONTINUOUS_STATES == 0
+
+Status cosim_step(CoSim *s, Model *m, double t0, double h, double *reached, const ModelLog *log)
+{
+    double t1 = t0 + h;
     Status st = model_check_domain(m, log);
     int changed;
     *reached = t0;
@@ -168,15 +192,33 @@ static double error_norm(double rtol, const double x[], const double x5[], const
     return sqrt(sum / NX);
 }
 
+/* The cube root of e > 0 (finite) from +, *, / and the exact frexp, ldexp alone: the
+ * same bits on every IEEE 754 platform (the C libraries' cbrt are not correctly rounded
+ * and differ: glibc's on x86_64 and aarch64 in the last bit, which would change the
+ * step sizes from one platform to the other).  e = m 2^(3q) with m in [0.5, 4);
+ * Newton's iteration from 1 has converged to an ulp or two after 7 steps. */
+static double cube_root(double e)
+{
+    int k, q, i;
+    double m = frexp(e, &k), y = 1.0;
+    q = (k >= 0 ? k : k - 2) / 3; /* floor(k / 3) */
+    m = ldexp(m, k - 3 * q);      /* k - 3q in {0, 1, 2} */
+    for (i = 0; i < 8; i++)
+        y = (2.0 * y + m / (y * y)) / 3.0;
+    return ldexp(y, q);
+}
+
 /* The step's factor for an error norm e: 0.9 e^(-1/6), within [0.2, 5] (the sixth root,
- * a little more cautious than the fifth the error's order suggests, from sqrt and cbrt:
- * no exp, log or pow, whose glibc 2.29 symbol versions would raise the glibc the
- * binary needs). */
+ * a little more cautious than the fifth the error's order suggests, from sqrt, correctly
+ * rounded by IEEE 754, and cube_root: no exp, log or pow, whose glibc 2.29 symbol
+ * versions would raise the glibc the binary needs). */
 static double factor(double e)
 {
     if (!(e > 0.0))
         return 5.0;
-    return fmin(5.0, fmax(0.2, 0.9 / sqrt(cbrt(e))));
+    if (!(e < 1e4)) /* 0.9 e^(-1/6) < 0.2 (and inf, NaN) */
+        return 0.2;
+    return fmin(5.0, fmax(0.2, 0.9 / sqrt(cube_root(e))));
 }
 
 #if N_EVENT_INDICATORS > 0
@@ -217,8 +259,9 @@ static Status give_up(Model *m, const unsigned char *saved, double t0, double t,
     return STATUS_DISCARD;
 }
 
-Status cosim_step(CoSim *s, Model *m, double t0, double t1, double *reached, const ModelLog *log)
+Status cosim_step(CoSim *s, Model *m, double t0, double h, double *reached, const ModelLog *log)
 {
+    double t1 = t0 + h;
     double x[NX], k1[NX], x5[NX], err[NX], k7[NX], nominal[NX];
     double t = t0, h_prop, tol_t;
     long steps = 0;

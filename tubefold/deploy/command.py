@@ -10,7 +10,9 @@ TubeKinkNative.fmu, FMI 2.0 or 3.0, relative to the scene file; with MuJoCo the 
 plugin hosts, default TubeKinkNative.fmu, and "library" the library's law in a Python
 callback), ``interface`` ("co-simulation" or "model-exchange"; with MuJoCo also "auto",
 the default), ``step`` [s] (default 1e-4; MuJoCo's unless the scene's ``timestep``),
-``until`` ("deployed" or "settled"), ``t_max`` [s].
+``until`` ("deployed" or "settled"), ``t_max`` [s], ``gas`` (planar engine: the path of
+TubeGas.fmu, relative to the scene file, for the scene's one control volume instead of
+the library's gas).
 """
 from __future__ import annotations
 
@@ -25,7 +27,7 @@ from .scene import SceneError, ZFold, read_scene
 __all__ = ["deploy_scene", "summary_text", "RUN_KEYS", "ENGINES"]
 
 #: The keys of a scene file's [run] table.
-RUN_KEYS = ("engine", "law", "interface", "step", "until", "t_max")
+RUN_KEYS = ("engine", "law", "interface", "step", "until", "t_max", "gas")
 #: The engines a scene may run in.
 ENGINES = ("planar", "mujoco")
 
@@ -40,11 +42,12 @@ def deploy_scene(scene: Union[str, Path, ZFold], out: Optional[Union[str, Path]]
                  step: Optional[float] = None, law: Optional[str] = None, interface: Optional[str] = None,
                  until: Optional[str] = None, t_max: Optional[float] = None, table_format: str = "parquet",
                  plots: bool = True, gif: bool = False, label: Optional[str] = None, engine: Optional[str] = None,
-                 mjcf: Optional[Union[str, Path]] = None) -> tuple[Deployment, dict]:
+                 mjcf: Optional[Union[str, Path]] = None, gas: Optional[str] = None) -> tuple[Deployment, dict]:
     """Deploy ``scene`` (a TOML file, or a :class:`ZFold` with the run given here), write
     ``histories.parquet`` (or ``.csv``), ``zfold_shapes.png`` and ``zfold_histories.png``
     (and ``zfold_deployment.gif``) into ``out`` (default ``dist/SCENE-NAME``); the
-    arguments given override the [run] table.  ``engine`` "mujoco": MuJoCo (no
+    arguments given override the [run] table (their paths are relative to the working
+    directory, the scene's to the scene file; ``gas``: TubeGas.fmu).  ``engine`` "mujoco": MuJoCo (no
     pictures: its viewer draws the model; ``mjcf``: write the model there too, as
     MuJoCo steps it on its own).  Returns the deployment and its summary (with
     ``written``: the files).  SceneError naming the field for a bad scene or run."""
@@ -56,14 +59,19 @@ def deploy_scene(scene: Union[str, Path, ZFold], out: Optional[Union[str, Path]]
     for key in settings:
         if key not in RUN_KEYS:
             raise SceneError(f"run.{key}: unknown (known: {', '.join(RUN_KEYS)})")
-    if law is not None:
-        base = Path(".")
-    given = {"engine": engine, "law": law, "interface": interface, "step": step, "until": until, "t_max": t_max}
+    given = {"engine": engine, "law": law, "interface": interface, "step": step, "until": until, "t_max": t_max,
+             "gas": gas}
+    # the scene's paths are relative to the scene file, the ones given here to the working directory
+    bases = {key: (Path(".") if given[key] is not None else base) for key in ("law", "gas")}
+    base = bases["law"]
     settings.update({k: v for k, v in given.items() if v is not None})
     which = settings.get("engine", "planar")
     if which not in ENGINES:
         raise SceneError(f"run.engine: must be one of {', '.join(ENGINES)}; got {which!r}")
     if which == "mujoco":
+        if settings.get("gas") is not None:
+            raise SceneError("run.gas: TubeGas.fmu drives the planar engine; with MuJoCo the library's gas "
+                             "sets the plugin's pressure")
         return _deploy_mujoco(zfold, settings, base, name, out, table_format, mjcf)
     if mjcf is not None:
         raise SceneError("--mjcf writes the MuJoCo model: it needs engine = 'mujoco'")
@@ -79,6 +87,13 @@ def deploy_scene(scene: Union[str, Path, ZFold], out: Optional[Union[str, Path]]
         raise SceneError(f"run.interface: must be one of {', '.join(INTERFACES)}; got {way!r}")
     h = _positive("run.step", settings.get("step", 1e-4))
     kw = {"t_max": _positive("run.t_max", settings["t_max"])} if settings.get("t_max") is not None else {}
+    gas = settings.get("gas")
+    if gas is not None:
+        if not isinstance(gas, str) or not gas.endswith(".fmu"):
+            raise SceneError(f"run.gas: must be the path of TubeGas.fmu, got {gas!r}")
+        kw["gas"] = str(bases["gas"] / gas)
+        if not Path(kw["gas"]).is_file():
+            raise SceneError(f"run.gas: {kw['gas']!r} is not a file")
     d = run(zfold, choice, h, until=settings.get("until"), interface=way, **kw)
     directory = Path(out) if out is not None else Path("dist") / name
     directory.mkdir(parents=True, exist_ok=True)
