@@ -618,3 +618,17 @@ def test_every_law_path_deploys_as_the_library(native, native3, version, interfa
     d = zf.run(ZF, fmu, STEP, interface=interface)
     np.testing.assert_allclose(d.zero_times, REFERENCE["default"]["zero_times"], rtol=1e-12, atol=0)
     assert d.steps == REFERENCE["default"]["steps"] and d.fmu_calls > 0
+
+
+@pytest.mark.parametrize("root, shape", [(0.3, "line"), (0.7, "cubic"), (1e-6, "exp")])
+def test_sign_change_ends_just_past_the_root(root, shape):
+    """The gas's event location: the bracket's upper end, within 1e-12 past the root,
+    on f(s_hi)'s side or at it, for a root near either end and a lopsided function."""
+    from tubefold.deploy.stepper import sign_change
+
+    f = {"line": lambda s: s - root,
+         "cubic": lambda s: (s - root) ** 3 + 1e-3 * (s - root),
+         "exp": lambda s: math.expm1(40.0 * (s - root))}[shape]
+    for g in (f, lambda x: -f(x)):  # either sign order
+        s = sign_change(g, 1.0, g(0.0), g(1.0))
+        assert root <= s <= root + 2e-12 and g(s) * g(1.0) >= 0.0

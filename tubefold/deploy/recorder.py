@@ -36,7 +36,7 @@ from .loads import FoldVolumes, fold_potential, kink_law, straight_volume
 from .mechanics import Chain
 from .scene import ZFold
 
-__all__ = ["Recorder", "Deployment", "GAS_COLUMNS", "write_columns"]
+__all__ = ["Recorder", "Deployment", "GAS_COLUMNS", "fold_columns", "gas_columns", "write_columns"]
 
 #: The gas's recorded quantities: name -> unit.
 GAS_COLUMNS = {"p_abs": "Pa", "mass": "kg", "temperature": "K", "volume": "m^3", "internal_energy": "J",
@@ -91,6 +91,24 @@ class Recorder:
             rows = [self._source.row(st) for st in self.gas]
             out["gas"] = {n: np.array([r[n] for r in rows], dtype=float) for n in GAS_COLUMNS}
         return out
+
+
+def fold_columns(t: np.ndarray, phi: np.ndarray, dpsi: np.ndarray, moments: np.ndarray,
+                 pressure: np.ndarray) -> list[tuple[str, str, np.ndarray]]:
+    """The histories every engine writes first, as (name, unit, values): t [s], then each
+    fold's phi [rad], dphi/dt [rad/s] (from dpsi, the hinge rate), M [N m] and p [Pa]
+    (arrays of one row per record, one column per fold)."""
+    cols = [("t", "s", t)]
+    for j in range(phi.shape[1]):
+        cols += [(f"phi_{j + 1}", "rad", phi[:, j]), (f"dphi_{j + 1}", "rad/s", 0.5 * dpsi[:, j]),
+                 (f"M_{j + 1}", "N m", moments[:, j]), (f"p_{j + 1}", "Pa", pressure[:, j])]
+    return cols
+
+
+def gas_columns(gas: Optional[dict]) -> list[tuple[str, str, np.ndarray]]:
+    """The gas's histories (``gas``: name -> values per record, the keys of
+    :data:`GAS_COLUMNS`) as gas_<name> columns; none without gas."""
+    return [] if gas is None else [(f"gas_{k}", GAS_COLUMNS[k], v) for k, v in gas.items()]
 
 
 def _trapezoid(t: np.ndarray, left: np.ndarray, right: np.ndarray) -> np.ndarray:
@@ -383,19 +401,14 @@ class Deployment:
     def histories(self) -> list[tuple[str, str, np.ndarray]]:
         """Every history as (name, unit, values per record): t, each fold's phi, dphi/dt,
         M and p, the base reaction, the energy book's pieces, the gas's state."""
-        cols = [("t", "s", self.t)]
-        for j in range(self.zfold.folds):
-            cols += [(f"phi_{j + 1}", "rad", self.phi[:, j]), (f"dphi_{j + 1}", "rad/s", 0.5 * self.dpsi[:, j]),
-                     (f"M_{j + 1}", "N m", self.moments[:, j]), (f"p_{j + 1}", "Pa", self.pressure[:, j])]
+        cols = fold_columns(self.t, self.phi, self.dpsi, self.moments, self.pressure)
         b = self.base
         cols += [("base_Fx", "N", b[:, 0]), ("base_Fy", "N", b[:, 1]), ("base_M", "N m", b[:, 2]),
                  ("kinetic", "J", self.kinetic), ("damping_work", "J", self.damping_work),
                  ("impact_loss", "J", self.dissipated), ("gravity_energy", "J", self.gravity_energy()),
                  ("pressure_work", "J", self.pressure_work()), ("ramp_work", "J", self.ramp_work()),
                  ("balance", "J", self.balance())]
-        if self.gas is not None:
-            cols += [(f"gas_{k}", GAS_COLUMNS[k], v) for k, v in self.gas.items()]
-        return cols
+        return cols + gas_columns(self.gas)
 
     def write_histories(self, path: str | Path, fmt: str = "parquet") -> Path:
         """Write :meth:`histories` to ``path`` (:func:`write_columns`)."""

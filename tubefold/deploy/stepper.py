@@ -29,7 +29,7 @@ fixed-step master (the stops and phi = 0 still located) for comparison.
 from __future__ import annotations
 
 import math
-from typing import Optional
+from typing import Callable, Optional
 
 import numpy as np
 
@@ -38,7 +38,7 @@ from .loads import FoldVolumes
 from .mechanics import Chain, ChainKernel
 from .scene import HALF_PI
 
-__all__ = ["Stepper", "Events", "Bracket", "first_crossing", "EVENT_NUDGE"]
+__all__ = ["Stepper", "Events", "Bracket", "first_crossing", "sign_change", "EVENT_NUDGE"]
 
 #: One-sided evaluation of the law at an event: phi = breakpoint +- this [rad].
 EVENT_NUDGE = 1e-12
@@ -68,6 +68,33 @@ def first_crossing(c0: float, c1: float, c2: float, side: float, s_min: float = 
             if best is None or r < best:
                 best = r
     return best
+
+
+def sign_change(f: Callable[[float], float], s_hi: float, f_lo: float, f_hi: float,
+                tol: float = 1e-12) -> float:
+    """The point just past the root of f in (0, s_hi], where f(0) = f_lo and f(s_hi) =
+    f_hi have opposite signs: the upper end of the bracket, narrowed by the Illinois
+    method (regula falsi with the stale end's value halved) to width ``tol`` or for 100
+    iterations, so that f there is 0 or has f_hi's sign."""
+    lo, hi, side = 0.0, s_hi, 0
+    for _ in range(100):
+        if hi - lo <= tol:
+            break
+        s = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
+        if not lo < s < hi:
+            s = 0.5 * (lo + hi)
+        fs = f(s)
+        if (fs < 0.0) == (f_lo < 0.0):
+            lo, f_lo = s, fs
+            if side == -1:
+                f_hi *= 0.5
+            side = -1
+        else:
+            hi, f_hi = s, fs
+            if side == 1:
+                f_lo *= 0.5
+            side = 1
+    return hi
 
 
 class Events:
@@ -240,24 +267,7 @@ class Stepper:
             _positions(psi, v, a, s * hh, psi1, phi1)
             return pr.indicator(pr.trial(t, s * hh, fv.of(phi1)[0], phi1))
 
-        lo, hi, f_lo, f_hi, side = 0.0, 1.0, self._indicator, at(1.0), 0
-        for _ in range(100):
-            if hi - lo <= 1e-12:
-                break
-            s = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
-            if not lo < s < hi:
-                s = 0.5 * (lo + hi)
-            f = at(s)
-            if (f < 0.0) == (f_lo < 0.0):
-                lo, f_lo = s, f
-                if side == -1:
-                    f_hi *= 0.5
-                side = -1
-            else:
-                hi, f_hi = s, f
-                if side == 1:
-                    f_lo *= 0.5
-                side = 1
+        hi = sign_change(at, 1.0, self._indicator, at(1.0))
         self.gas_events += 1
         hh *= hi
         _positions(psi, v, a, hh, psi1, phi1)

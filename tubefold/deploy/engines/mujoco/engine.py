@@ -207,10 +207,9 @@ class MujocoDeployment:
     def histories(self) -> list[tuple[str, str, np.ndarray]]:
         """Every history as (name, unit, values per record), as the planar engine's
         (:meth:`tubefold.deploy.recorder.Deployment.histories`) where they are the same."""
-        cols = [("t", "s", self.t)]
-        for j in range(self.zfold.folds):
-            cols += [(f"phi_{j + 1}", "rad", self.phi[:, j]), (f"dphi_{j + 1}", "rad/s", 0.5 * self.dpsi[:, j]),
-                     (f"M_{j + 1}", "N m", self.moments[:, j]), (f"p_{j + 1}", "Pa", self.pressure[:, j])]
+        from ...recorder import fold_columns, gas_columns
+
+        cols = fold_columns(self.t, self.phi, self.dpsi, self.moments, self.pressure)
         F, T, G = self.base_force, self.base_torque, self.ground_force
         cols += [(f"base_F{a}", "N", F[:, i]) for i, a in enumerate("xyz")]
         cols += [(f"base_M{a}", "N m", T[:, i]) for i, a in enumerate("xyz")]
@@ -219,11 +218,7 @@ class MujocoDeployment:
                  ("law_work", "J", self.law_work), ("contact_work", "J", self.constraint_work),
                  ("damping_work", "J", self.damping_work), ("impact_loss", "J", self.impact_loss),
                  ("balance", "J", self.balance())]
-        if self.gas is not None:
-            from ...recorder import GAS_COLUMNS
-
-            cols += [(f"gas_{k}", GAS_COLUMNS[k], v) for k, v in self.gas.items()]
-        return cols
+        return cols + gas_columns(self.gas)
 
     def write_histories(self, path: str | Path, fmt: str = "parquet") -> Path:
         """Write :meth:`histories` to ``path`` (:func:`tubefold.deploy.recorder.write_columns`)."""

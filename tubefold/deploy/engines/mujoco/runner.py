@@ -50,6 +50,7 @@ from ...joints import fold_law
 from ...loads import FoldVolumes, fold_potential, pressure_source
 from ...mechanics import Chain
 from ...scene import HALF_PI, ZFold
+from ...stepper import sign_change
 from .mjcf import LIMIT_TOLERANCE, segment_pairs
 
 __all__ = ["Runner", "hermite_root", "quiet_time", "NUDGE", "CONTACT_SUBSTEPS", "QUIET_MIN", "QUIET_MAX"]
@@ -781,25 +782,7 @@ class Runner:
             phi = [0.5 * x for x in _hermite(q0, q1, v0, v1, hs, s)]
             return pr.indicator(pr.trial(t0, s * hs, vol.of(phi)[0], phi))
 
-        lo, hi, f_lo, f_hi, side = 0.0, s_hi, self.choke, at(s_hi), 0
-        for _ in range(100):
-            if hi - lo <= 1e-12:
-                break
-            s = (lo * f_hi - hi * f_lo) / (f_hi - f_lo)
-            if not lo < s < hi:
-                s = 0.5 * (lo + hi)
-            f = at(s)
-            if (f < 0.0) == (f_lo < 0.0):
-                lo, f_lo = s, f
-                if side == -1:
-                    f_hi *= 0.5
-                side = -1
-            else:
-                hi, f_hi = s, f
-                if side == 1:
-                    f_lo *= 0.5
-                side = 1
-        return max(hi, 1e-9)
+        return max(sign_change(at, s_hi, self.choke, at(s_hi)), 1e-9)
 
     def _settled(self, t0: float, t1: float, q1: list, kinetic: Callable[[], float], kinetic0: float,
                  deployed: bool) -> bool:
