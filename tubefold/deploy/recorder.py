@@ -36,7 +36,7 @@ from .loads import FoldVolumes, fold_potential, kink_law, straight_volume
 from .mechanics import Chain
 from .scene import ZFold
 
-__all__ = ["Recorder", "Deployment", "GAS_COLUMNS", "fold_columns", "gas_columns", "write_columns"]
+__all__ = ["Recorder", "Results", "Deployment", "GAS_COLUMNS", "fold_columns", "gas_columns", "write_columns"]
 
 #: The gas's recorded quantities: name -> unit.
 GAS_COLUMNS = {"p_abs": "Pa", "mass": "kg", "temperature": "K", "volume": "m^3", "internal_energy": "J",
@@ -118,7 +118,77 @@ def _trapezoid(t: np.ndarray, left: np.ndarray, right: np.ndarray) -> np.ndarray
     return np.concatenate([[0.0], np.cumsum(inc)])
 
 
-class Deployment:
+class Results:
+    """What both engines' results share, from their attributes ``zfold``, ``t``,
+    ``psi``, ``pressure`` (each fold's gauge pressure [Pa] per record), ``gas`` (None,
+    or arrays of :data:`GAS_COLUMNS`), ``deploy_time``, ``settle_time``, ``zero_times``
+    and the counts; each engine adds its histories, books and loads."""
+
+    @property
+    def phi(self) -> np.ndarray:
+        return 0.5 * self.psi
+
+    @property
+    def final_phi(self) -> np.ndarray:
+        return 0.5 * self.psi[-1]
+
+    @property
+    def settled(self) -> bool:
+        """Whether the run reached the settled state (damped runs only)."""
+        return bool(np.isfinite(self.settle_time))
+
+    def record_at(self, time: Optional[float] = None) -> int:
+        """The index of the record nearest ``time`` [s] (default the deployment), from
+        the first at or after it."""
+        return min(int(np.searchsorted(self.t, self.deploy_time if time is None else time)), self.t.size - 1)
+
+    def wrinkling_moment(self) -> np.ndarray:
+        """M_w(p(t)) [N m] at the clamp (the first segment's pressure: fold 1's)."""
+        p = self.pressure[:, 0]
+        return np.where(p > 0.0, p, 0.0) * (0.5 * math.pi * self.zfold.radius ** 3)
+
+    def write_histories(self, path: str | Path, fmt: str = "parquet") -> Path:
+        """Write the engine's ``histories()`` to ``path`` (:func:`write_columns`)."""
+        return write_columns(self.histories(), path, fmt)
+
+    def summary_core(self, energy: dict, book: dict, fmu_calls: Optional[int]) -> dict:
+        """The summary's keys both engines give (JSON values; None for what does not
+        apply): ``energy`` the engine's ``energy()``, ``book`` what of it the summary
+        shows, ``fmu_calls`` the law's FMU calls (None: not counted)."""
+        return {
+            "deploy_time": float(self.deploy_time) if math.isfinite(self.deploy_time) else None,
+            "settle_time": float(self.settle_time) if self.settled else None,
+            "fold_times": [float(x) if math.isfinite(x) else None for x in self.zero_times],
+            "energy_error": energy["rel_error"],
+            "max_energy_error": energy["max_rel_error"],
+            "energy": book,
+            "base_peaks": self.base_peaks(),
+            "collapse": self.collapse(),
+            "first_crossing": self.crossing(),
+            "tip_speed": self.tip_speed(),
+            "final_phi": [float(x) for x in self.final_phi],
+            "until": self.until,
+            "steps": int(self.steps),
+            "event_steps": int(self.event_steps),
+            "impacts": int(self.impacts),
+            "fmu_calls": fmu_calls,
+            "wall_s": float(self.wall_s),
+            "law": self.law_name,
+            "step": float(self.step),
+        }
+
+    def gas_summary(self) -> dict:
+        """The gas's masses [kg], gauge pressures [Pa] and volumes [m^3] at the start,
+        peak and end (the run must have a gas)."""
+        g = self.gas
+        p = g["p_abs"] - self.zfold.ambient_pressure
+        return {"mass_start": float(g["mass"][0]), "mass_supplied": float(g["supplied_mass"][-1]),
+                "mass_end": float(g["mass"][-1]), "pressure_start": float(p[0]), "pressure_peak": float(np.max(p)),
+                "pressure_end": float(p[-1]), "volume_start": float(g["volume"][0]),
+                "volume_end": float(g["volume"][-1]), "straight_volume": straight_volume(self.zfold)}
+
+
+class Deployment(Results):
     """The result of a deployment (:func:`tubefold.deploy.engines.planar.deploy`).
 
     Histories at every communication point (rows): ``t`` [s], ``psi``, ``dpsi``,
@@ -147,19 +217,6 @@ class Deployment:
         self._cache: dict = {}
 
     # ---------------------------------------------------------------- histories
-    @property
-    def phi(self) -> np.ndarray:
-        return 0.5 * self.psi
-
-    @property
-    def final_phi(self) -> np.ndarray:
-        return 0.5 * self.psi[-1]
-
-    @property
-    def settled(self) -> bool:
-        """Whether the run reached the settled state (damped runs only)."""
-        return bool(np.isfinite(self.settle_time))
-
     def head(self, n: int) -> "Deployment":
         """The first n records of the run (to compare it with one that stopped earlier)."""
         rec = {"t": self.t[:n], "psi": self.psi[:n], "v": self.dpsi[:n], "a": self.ddpsi[:n],
@@ -232,11 +289,6 @@ class Deployment:
         return {"force": float(np.max(np.hypot(b[:, 0], b[:, 1]))), "force_x": float(np.max(np.abs(b[:, 0]))),
                 "force_y": float(np.max(np.abs(b[:, 1]))), "moment": float(np.max(np.abs(b[:, 2])))}
 
-    def wrinkling_moment(self) -> np.ndarray:
-        """M_w(p(t)) [N m] at the clamp (the first segment's pressure: fold 1's)."""
-        p = self.pressure[:, 0]
-        return np.where(p > 0.0, p, 0.0) * (0.5 * math.pi * self.zfold.radius ** 3)
-
     def collapse(self) -> dict:
         """The base moment against 2 M_w(p(t)) (:func:`tubefold.deploy.criteria.collapse`)."""
         from .criteria import collapse
@@ -253,7 +305,7 @@ class Deployment:
 
     def tip_speed(self, time: Optional[float] = None) -> float:
         """|velocity of the free end| [m/s] at the record nearest ``time`` (default the deployment)."""
-        k = min(int(np.searchsorted(self.t, self.deploy_time if time is None else time)), self.t.size - 1)
+        k = self.record_at(time)
         return float(np.hypot(*self.chain.tip_velocity(self.psi[k], self.dpsi[k])))
 
     # ---------------------------------------------------------------- energy
@@ -364,38 +416,12 @@ class Deployment:
 
     # ---------------------------------------------------------------- summary
     def summary(self) -> dict:
-        """The main numbers (JSON values; None for what does not apply)."""
+        """The main numbers (JSON values; None for what does not apply): the keys of
+        :meth:`Results.summary_core`, the energy book, the FMU calls, the gas's."""
         e = self.energy()
-        fold_times = [float(x) if math.isfinite(x) else None for x in self.zero_times]
-        out = {
-            "deploy_time": float(self.deploy_time) if math.isfinite(self.deploy_time) else None,
-            "settle_time": float(self.settle_time) if self.settled else None,
-            "fold_times": fold_times,
-            "energy_error": e["rel_error"],
-            "max_energy_error": e["max_rel_error"],
-            "energy": {k: v for k, v in e.items() if k != "gas"},
-            "base_peaks": self.base_peaks(),
-            "collapse": self.collapse(),
-            "first_crossing": self.crossing(),
-            "tip_speed": self.tip_speed(),
-            "final_phi": [float(x) for x in self.final_phi],
-            "until": self.until,
-            "steps": int(self.steps),
-            "event_steps": int(self.event_steps),
-            "impacts": int(self.impacts),
-            "fmu_calls": int(self.fmu_calls),
-            "wall_s": float(self.wall_s),
-            "law": self.law_name,
-            "step": float(self.step),
-        }
+        out = self.summary_core(e, {k: v for k, v in e.items() if k != "gas"}, int(self.fmu_calls))
         if self.gas is not None:
-            g = self.gas
-            p = g["p_abs"] - self.zfold.ambient_pressure
-            out["gas"] = {"mass_start": float(g["mass"][0]), "mass_supplied": float(g["supplied_mass"][-1]),
-                          "mass_end": float(g["mass"][-1]), "pressure_start": float(p[0]),
-                          "pressure_peak": float(np.max(p)), "pressure_end": float(p[-1]),
-                          "volume_start": float(g["volume"][0]), "volume_end": float(g["volume"][-1]),
-                          "straight_volume": straight_volume(self.zfold), **self.gas_energy()}
+            out["gas"] = {**self.gas_summary(), **self.gas_energy()}
         return out
 
     def histories(self) -> list[tuple[str, str, np.ndarray]]:
@@ -409,10 +435,6 @@ class Deployment:
                  ("pressure_work", "J", self.pressure_work()), ("ramp_work", "J", self.ramp_work()),
                  ("balance", "J", self.balance())]
         return cols + gas_columns(self.gas)
-
-    def write_histories(self, path: str | Path, fmt: str = "parquet") -> Path:
-        """Write :meth:`histories` to ``path`` (:func:`write_columns`)."""
-        return write_columns(self.histories(), path, fmt)
 
     def at(self, times: Sequence[float]) -> np.ndarray:
         """psi at the communication points nearest to ``times``."""

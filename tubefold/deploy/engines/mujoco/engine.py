@@ -15,7 +15,8 @@ from typing import Callable, Optional
 
 import numpy as np
 
-from ...criteria import SETTLE_T_MAX, SETTLE_TOL
+from ...criteria import SETTLE_T_MAX, SETTLE_TOL, collapse
+from ...recorder import Results, fold_columns, gas_columns
 from ...scene import ZFold
 from .mjcf import hinge_at_edge, model_xml
 from .runner import Runner, hermite_root
@@ -97,7 +98,7 @@ def fmu_has_input(fmu: str | Path, name: str) -> bool:
 
 
 @dataclass
-class MujocoDeployment:
+class MujocoDeployment(Results):
     """The result of :func:`deploy`: times, the books, and the histories at every step.
 
     Histories (one row per MuJoCo step's start, and the last state): ``t`` [s], ``psi``
@@ -145,18 +146,6 @@ class MujocoDeployment:
     wall_s: float
     xml: str = field(repr=False, default="")
 
-    @property
-    def phi(self) -> np.ndarray:
-        return 0.5 * self.psi
-
-    @property
-    def final_phi(self) -> np.ndarray:
-        return 0.5 * self.psi[-1]
-
-    @property
-    def settled(self) -> bool:
-        return bool(np.isfinite(self.settle_time))
-
     def balance(self) -> np.ndarray:
         """The book's residual at each point [J]: kinetic and potential energy now minus
         at the start, minus the work of the laws, the constraints and the dampers, plus
@@ -194,21 +183,15 @@ class MujocoDeployment:
     def collapse(self) -> dict:
         """The base moment (the torque about z) against 2 M_w (:func:`tubefold.deploy.
         criteria.collapse`, as the planar engine reports it)."""
-        from ...criteria import collapse
-
-        mw = np.maximum(self.pressure[:, 0], 0.0) * (0.5 * math.pi * self.zfold.radius ** 3)
-        return collapse(self.t, self.base_torque[:, 2], mw)
+        return collapse(self.t, self.base_torque[:, 2], self.wrinkling_moment())
 
     def tip_speed(self, time: Optional[float] = None) -> float:
         """|velocity of the free end| [m/s] at the record nearest ``time`` (default the deployment)."""
-        k = min(int(np.searchsorted(self.t, self.deploy_time if time is None else time)), self.t.size - 1)
-        return float(np.linalg.norm(self.tip_velocity[k]))
+        return float(np.linalg.norm(self.tip_velocity[self.record_at(time)]))
 
     def histories(self) -> list[tuple[str, str, np.ndarray]]:
         """Every history as (name, unit, values per record), as the planar engine's
         (:meth:`tubefold.deploy.recorder.Deployment.histories`) where they are the same."""
-        from ...recorder import fold_columns, gas_columns
-
         cols = fold_columns(self.t, self.phi, self.dpsi, self.moments, self.pressure)
         F, T, G = self.base_force, self.base_torque, self.ground_force
         cols += [(f"base_F{a}", "N", F[:, i]) for i, a in enumerate("xyz")]
@@ -219,12 +202,6 @@ class MujocoDeployment:
                  ("damping_work", "J", self.damping_work), ("impact_loss", "J", self.impact_loss),
                  ("balance", "J", self.balance())]
         return cols + gas_columns(self.gas)
-
-    def write_histories(self, path: str | Path, fmt: str = "parquet") -> Path:
-        """Write :meth:`histories` to ``path`` (:func:`tubefold.deploy.recorder.write_columns`)."""
-        from ...recorder import write_columns
-
-        return write_columns(self.histories(), path, fmt)
 
     def crossing(self) -> Optional[dict]:
         """The first contact of two segments that are not neighbours after they had been
@@ -263,43 +240,9 @@ class MujocoDeployment:
         until, steps, event_steps, impacts, wall_s, law, step), the contacts' (``contacts``),
         the steps taken in rollouts (``quiet_steps``) and, with a gas, its events' cuts."""
         e = self.energy()
-        return {
-            "engine": "mujoco",
-            "deploy_time": float(self.deploy_time) if math.isfinite(self.deploy_time) else None,
-            "settle_time": float(self.settle_time) if self.settled else None,
-            "fold_times": [float(x) if math.isfinite(x) else None for x in self.zero_times],
-            "energy_error": e["rel_error"],
-            "max_energy_error": e["max_rel_error"],
-            "energy": e,
-            "base_peaks": self.base_peaks(),
-            "collapse": self.collapse(),
-            "first_crossing": self.crossing(),
-            "tip_speed": self.tip_speed(),
-            "contacts": self.contact_summary(),
-            "final_phi": [float(x) for x in self.final_phi],
-            "until": self.until,
-            "steps": int(self.steps),
-            "event_steps": int(self.event_steps),
-            "impacts": int(self.impacts),
-            "quiet_steps": int(self.quiet_steps),
-            **({"gas_events": int(self.gas_events)} if self.gas is not None else {}),
-            "fmu_calls": None,  # inside MuJoCo's step: the plugin does not count them
-            "wall_s": float(self.wall_s),
-            "law": self.law_name,
-            "step": float(self.step),
-            **({"gas": self.gas_summary()} if self.gas is not None else {}),
-        }
-
-    def gas_summary(self) -> dict:
-        """The gas's numbers, as the planar engine's summary has them."""
-        from ...loads import straight_volume
-
-        g = self.gas
-        p = g["p_abs"] - self.zfold.ambient_pressure
-        return {"mass_start": float(g["mass"][0]), "mass_supplied": float(g["supplied_mass"][-1]),
-                "mass_end": float(g["mass"][-1]), "pressure_start": float(p[0]), "pressure_peak": float(np.max(p)),
-                "pressure_end": float(p[-1]), "volume_start": float(g["volume"][0]),
-                "volume_end": float(g["volume"][-1]), "straight_volume": straight_volume(self.zfold)}
+        return {"engine": "mujoco", **self.summary_core(e, e, None),
+                "contacts": self.contact_summary(), "quiet_steps": int(self.quiet_steps),
+                **({"gas_events": int(self.gas_events), "gas": self.gas_summary()} if self.gas is not None else {})}
 
 
 def _check_until(until: Optional[str], damped: bool) -> str:
