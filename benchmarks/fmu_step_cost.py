@@ -30,7 +30,7 @@ import time
 from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from timing import FMU, OUTPUTS, ROOT, arguments, cs_steps, sweep  # noqa: E402
+from timing import FMU, OUTPUTS, arguments, cs_steps, sweep  # noqa: E402
 
 TRIVIAL_SLAVE = textwrap.dedent('''
     from pythonfmu import Fmi2Causality, Fmi2Initial, Fmi2Slave, Fmi2Variability, Integer, Real

@@ -185,7 +185,6 @@ class _FMUFolds(FoldJoints):
         if variable is None:
             raise ValueError(f"{self._label} has no variable p (the gauge pressure)")
         self.pressure_input = variable.causality == "input"
-        self._vr_p = fmu.vrs("p")
         self._p_fixed = None
 
     def _set(self, inst, vrs, values) -> None:

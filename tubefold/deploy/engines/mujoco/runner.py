@@ -537,7 +537,7 @@ class Runner:
         self.gas_rows: list = [self.pressure.row(self.pressure.state)] if self.gas else []
         self.cols["p"].rows.append(list(self.p_now))
         self.impacts, self.impact_loss, self.event_steps, self.steps = 0, 0.0, 0, 0
-        self.quiet_steps, self.quiet_calls = 0, 0
+        self.quiet_steps = 0
         self.recent: list[list[int]] = [[] for _ in range(nf)]  # the steps of each fold's recent impacts
         self.resting = [False] * nf
         self.law_work_cb = 0.0  # the callback's law work (the plugin keeps its own)
@@ -598,7 +598,7 @@ class Runner:
         """One MuJoCo step, cut at its first event, and the book; whether the run stops."""
         import mujoco
 
-        model, data, nf, levels = self.model, self.data, self.nf, self.levels
+        model, data = self.model, self.data
         plugin, cb, ps_v = self.plugin, self.callback, data.plugin_state
         qpos_v, qvel_v, opt = data.qpos, data.qvel, model.opt
         h = self.h
@@ -910,7 +910,6 @@ class _Quiet:
         states, sensors = self.states[:, :K], self.sensors[:, :K]
         self.rollout.rollout([model], [data], start, None, skip_checks=True, nstep=K, initial_warmstart=warm,
                              state=states, sensordata=sensors)
-        run.quiet_calls += 1
         S, D = states[0], sensors[0]
         t1 = S[:, 0]
         Q = S[:, self.q]
